@@ -1,0 +1,54 @@
+#include "cost/cost.hpp"
+
+#include <cmath>
+
+namespace sindyrl {
+
+double SineReference::operator()(double t) const {
+  return offset + amplitude * std::sin(2.0 * M_PI * t / period + phase);
+}
+
+double SineReference::Rate(double t) const {
+  return amplitude * (2.0 * M_PI / period) * std::cos(2.0 * M_PI * t / period + phase);
+}
+
+double WrapAngle(double a) {
+  // (−π, π]: remainder gives [−π, π]; map −π to π.
+  double w = std::remainder(a, 2.0 * M_PI);
+  if (w <= -M_PI) w += 2.0 * M_PI;
+  return w;
+}
+
+void Cost::Accumulate(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, double t,
+                      Eigen::VectorXd* cost) const {
+  for (const CostTerm& term : terms_) {
+    switch (term.kind) {
+      case CostTerm::Kind::kState:
+        *cost += term.weight * (x.col(term.index).array() - term.target).square().matrix();
+        break;
+      case CostTerm::Kind::kStateReference: {
+        const double r = term.reference(t);
+        *cost += term.weight * (x.col(term.index).array() - r).square().matrix();
+        break;
+      }
+      case CostTerm::Kind::kAngle:
+        for (Eigen::Index i = 0; i < x.rows(); ++i) {
+          const double e =
+              WrapAngle(std::atan2(x(i, term.sin_index), x(i, term.index)) - term.target);
+          (*cost)(i) += term.weight * e * e;
+        }
+        break;
+      case CostTerm::Kind::kAction:
+        *cost += term.weight * u.col(term.index).array().square().matrix();
+        break;
+    }
+  }
+}
+
+double Cost::Evaluate(const Eigen::VectorXd& x, const Eigen::VectorXd& u, double t) const {
+  Eigen::VectorXd c = Eigen::VectorXd::Zero(1);
+  Accumulate(Eigen::MatrixXd(x.transpose()), Eigen::MatrixXd(u.transpose()), t, &c);
+  return c(0);
+}
+
+}  // namespace sindyrl

@@ -1,0 +1,78 @@
+#pragma once
+// The candidate-term library Θ(z) over the variables z = (state, action).
+//
+// Polynomial terms follow PySINDy's PolynomialLibrary exactly: bias "1" first (unless
+// include_bias is false), then degree 1, 2, ..., d, and within a degree the combinations with
+// replacement of the variable indices in index order (states, then actions). Names join the
+// factors with spaces, powers as "x^2": "1", "x", "u", "x^2", "x u", ...
+//
+// Explicit terms follow the polynomial ones. Grammar:
+//   term   := "1" | factor ("*" factor)*
+//   factor := NAME ["^" INT] | "sin(" NAME ")" | "cos(" NAME ")"
+// with optional spaces around tokens. Their response name is PySINDy-style: factors separated
+// by one space ("sin_th thdot", "x^2 u", "sin(th)"). Duplicate terms (same canonical product,
+// polynomial or explicit) are refused.
+
+#include <Eigen/Dense>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace sindyrl {
+
+struct LibraryOptions {
+  // All monomials up to this degree; nullopt: no polynomial part. When neither a degree nor
+  // terms are given, MakeLibrary uses degree 2.
+  std::optional<int> polynomial_degree;
+  bool include_bias = true;
+  std::vector<std::string> terms;
+
+  // Empty when valid, else one sentence naming the field ("library.polynomial_degree ...").
+  std::string Validate() const;
+};
+
+// One factor of a term: variable `var` raised to `power`, or sin/cos of it.
+struct Factor {
+  enum class Kind { kPower, kSin, kCos };
+  Kind kind = Kind::kPower;
+  int var = 0;
+  int power = 1;
+  bool operator==(const Factor&) const = default;
+};
+
+// A product of factors; empty = the constant 1.
+struct Term {
+  std::vector<Factor> factors;
+  std::string name;
+};
+
+class FeatureLibrary {
+ public:
+  FeatureLibrary() = default;
+  // variable_names: state names then action names. Throws Error(kInvalidArgument) naming
+  // "model.library.terms[i]" with the character position and reason for a bad term.
+  FeatureLibrary(const LibraryOptions& options, std::vector<std::string> variable_names);
+
+  int size() const { return static_cast<int>(terms_.size()); }
+  int num_variables() const { return static_cast<int>(variable_names_.size()); }
+  const std::vector<Term>& terms() const { return terms_; }
+  std::vector<std::string> names() const;
+  const std::vector<std::string>& variable_names() const { return variable_names_; }
+
+  // z: n × num_variables (one sample per row). theta: resized to n × size().
+  void Evaluate(const Eigen::MatrixXd& z, Eigen::MatrixXd* theta) const;
+  // Same for z given as its two blocks x (n × nx) and u (n × nu), without concatenating.
+  void Evaluate(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, Eigen::MatrixXd* theta) const;
+  // One point (size num_variables) → size() values.
+  Eigen::VectorXd EvaluatePoint(const Eigen::VectorXd& z) const;
+
+ private:
+  std::vector<std::string> variable_names_;
+  std::vector<Term> terms_;
+};
+
+// Parses one explicit term. Throws Error(kInvalidArgument) "<field> ...at position P: reason".
+Term ParseTerm(const std::string& text, const std::vector<std::string>& variable_names,
+               const std::string& field);
+
+}  // namespace sindyrl

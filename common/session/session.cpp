@@ -1,0 +1,181 @@
+#include "session/session.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "core/error.hpp"
+
+namespace sindyrl {
+namespace {
+
+// The exploration stream is separate from the planner's, so exploring does not shift the
+// planner's draws (and the other way round).
+constexpr uint64_t kExploreSalt = 0x5eed0fe7c0ffee11ULL;
+
+bool AllFinite(const Eigen::VectorXd& v) { return v.allFinite(); }
+
+void CheckVector(const Eigen::VectorXd& v, Eigen::Index expected, const std::string& field,
+                 const char* what) {
+  if (v.size() != expected) {
+    ThrowInvalid(field + " has " + std::to_string(v.size()) + " values; this session's " + what +
+                 " has " + std::to_string(expected));
+  }
+  if (!AllFinite(v)) ThrowInvalid(field + " must contain only finite numbers");
+}
+
+}  // namespace
+
+ControlProblem SessionConfig::Problem() const {
+  ControlProblem p;
+  p.dt = dt;
+  p.u_low = u_low;
+  p.u_high = u_high;
+  p.angles = angles;
+  p.cost = cost;
+  return p;
+}
+
+std::vector<std::string> SessionConfig::variable_names() const {
+  std::vector<std::string> names = state_names;
+  names.insert(names.end(), action_names.begin(), action_names.end());
+  return names;
+}
+
+Session::Session(std::string id, SessionConfig config, double created_at)
+    : id_(std::move(id)),
+      config_(std::move(config)),
+      created_at_(created_at),
+      library_(config_.model.library, config_.variable_names()),
+      problem_(config_.Problem()),
+      buffer_(config_.state_dim(), config_.action_dim(), config_.buffer_capacity),
+      planner_(MakePlanner(config_.planner)),
+      explore_rng_(config_.planner.seed ^ kExploreSalt) {}
+
+PushResult Session::AddTransitions(const std::vector<Transition>& batch,
+                                   const std::vector<bool>& has_t) {
+  for (size_t i = 0; i < batch.size(); ++i) {
+    const std::string f = "transitions[" + std::to_string(i) + "]";
+    CheckVector(batch[i].x, config_.state_dim(), f + ".x", "state");
+    CheckVector(batch[i].u, config_.action_dim(), f + ".u", "action");
+    CheckVector(batch[i].x_next, config_.state_dim(), f + ".x_next", "state");
+    if (i < has_t.size() && has_t[i] && !std::isfinite(batch[i].t)) {
+      ThrowInvalid(f + ".t must be a finite number");
+    }
+  }
+  std::lock_guard lock(data_mu_);
+  double t = buffer_.empty() ? -config_.dt : buffer_.last_t();
+  for (size_t i = 0; i < batch.size(); ++i) {
+    Transition tr = batch[i];
+    tr.t = (i < has_t.size() && has_t[i]) ? batch[i].t : t + config_.dt;
+    t = tr.t;
+    buffer_.Push(tr);
+  }
+  since_refit_ += static_cast<int64_t>(batch.size());
+  PushResult r;
+  r.accepted = static_cast<int>(batch.size());
+  const RefitOptions& rf = config_.refit;
+  if (rf.every > 0 && since_refit_ >= rf.every && buffer_.size() >= rf.min_samples) {
+    const int64_t window = rf.window;
+    const int64_t available = window > 0 ? std::min(window, buffer_.size()) : buffer_.size();
+    if (available >= library_.size()) {
+      FitLocked(window);
+      r.refit = true;
+    }
+  }
+  r.buffer_size = buffer_.size();
+  r.model_version = model_version();
+  return r;
+}
+
+SnapshotPtr Session::Refit(std::optional<int64_t> window) {
+  std::lock_guard lock(data_mu_);
+  return FitLocked(window.value_or(config_.refit.window));
+}
+
+SnapshotPtr Session::FitLocked(int64_t window) {
+  const TransitionBatch data = buffer_.Recent(window);
+  if (data.rows() < library_.size()) {
+    throw Error(ErrorCode::kNotReady, "the fit window holds " + std::to_string(data.rows()) +
+                                          " transitions; this session's library has " +
+                                          std::to_string(library_.size()) +
+                                          " features, so at least that many are needed");
+  }
+  Eigen::MatrixXd theta;
+  library_.Evaluate(data.x, data.u, &theta);
+  const Eigen::MatrixXd xdot = (data.x_next - data.x) / config_.dt;
+  FitResult fit = config_.model.kind == "ls" ? FitRidge(theta, xdot, config_.model.ridge)
+                                             : FitStlsq(theta, xdot, config_.model.stlsq);
+  auto snapshot = std::make_shared<ModelSnapshot>();
+  snapshot->at_transition = buffer_.total_pushed();
+  snapshot->features = library_.names();
+  snapshot->equations = FormatEquations(fit.coefficients, snapshot->features, config_.state_names);
+  snapshot->model = std::make_shared<SparseModel>(config_.model.kind, library_, config_.state_dim(),
+                                                  config_.action_dim(), std::move(fit));
+  since_refit_ = 0;
+  std::lock_guard model_lock(model_mu_);
+  snapshot->version = (current_ ? current_->version : 0) + 1;
+  current_ = snapshot;
+  history_.push_back(snapshot);
+  while (static_cast<int>(history_.size()) > config_.history_limit) history_.pop_front();
+  return snapshot;
+}
+
+ActResult Session::Act(const Eigen::VectorXd& x, double t, const ActOptions& options) {
+  CheckVector(x, config_.state_dim(), "x", "state");
+  if (!std::isfinite(t)) ThrowInvalid("t must be a finite number");
+  const SnapshotPtr snapshot = current_model();
+  ActResult r;
+  std::lock_guard lock(plan_mu_);
+  if (!snapshot || options.explore) {
+    r.u.resize(config_.action_dim());
+    for (int j = 0; j < config_.action_dim(); ++j) {
+      r.u(j) = explore_rng_.Uniform(config_.u_low(j), config_.u_high(j));
+    }
+    r.source = "exploration";
+    r.model_version = snapshot ? snapshot->version : 0;
+    return r;
+  }
+  PlanResult plan = planner_->Plan(*snapshot->model, problem_, x, t);
+  r.u = plan.action;
+  r.source = "planner";
+  r.model_version = snapshot->version;
+  if (std::isfinite(plan.expected_cost)) r.expected_cost = plan.expected_cost;
+  if (options.return_plan) r.plan = std::move(plan.plan);
+  return r;
+}
+
+Eigen::MatrixXd Session::Predict(const Eigen::VectorXd& x, const Eigen::MatrixXd& u,
+                                 double t) const {
+  CheckVector(x, config_.state_dim(), "x", "state");
+  if (u.cols() != config_.action_dim()) {
+    ThrowInvalid("u rows must have " + std::to_string(config_.action_dim()) + " values");
+  }
+  if (!u.allFinite()) ThrowInvalid("u must contain only finite numbers");
+  const SnapshotPtr snapshot = current_model();
+  if (!snapshot)
+    throw Error(ErrorCode::kNotReady,
+                "this session has no fitted model yet; push transitions and refit first");
+  return Rollout(*snapshot->model, problem_, x, t, u);
+}
+
+SnapshotPtr Session::current_model() const {
+  std::lock_guard lock(model_mu_);
+  return current_;
+}
+
+std::vector<SnapshotPtr> Session::history() const {
+  std::lock_guard lock(model_mu_);
+  return {history_.begin(), history_.end()};
+}
+
+int64_t Session::buffer_size() const {
+  std::lock_guard lock(data_mu_);
+  return buffer_.size();
+}
+
+int64_t Session::model_version() const {
+  std::lock_guard lock(model_mu_);
+  return current_ ? current_->version : 0;
+}
+
+}  // namespace sindyrl

@@ -1,0 +1,141 @@
+#pragma once
+// A session: one controller's replay buffer, its current model and model history, its
+// planner, its cost. The server maps HTTP/JSON onto these methods; nothing here knows HTTP.
+//
+// Concurrency: transitions and refits of one session are serialised by the session; `act`
+// takes the current immutable model (a shared_ptr copy) and plans without blocking a refit,
+// which swaps in a new model when done. Sessions are independent of each other.
+
+#include <Eigen/Dense>
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/random.hpp"
+#include "library/feature_library.hpp"
+#include "model/sparse_model.hpp"
+#include "optimizer/stlsq.hpp"
+#include "planner/planner.hpp"
+#include "replay/replay_buffer.hpp"
+
+namespace sindyrl {
+
+struct ModelOptions {
+  std::string kind = "sindy";  // "sindy" | "ls"
+  LibraryOptions library;      // default: polynomial degree 2
+  StlsqOptions stlsq;          // kind sindy
+  RidgeOptions ridge;          // kind ls
+};
+
+struct RefitOptions {
+  int64_t every = 25;         // automatic refit after this many new transitions; 0: manual only
+  int64_t window = 400;       // most recent transitions to fit on; 0: the whole buffer
+  int64_t min_samples = 100;  // no automatic refit below this buffer size
+};
+
+struct SessionConfig {
+  std::string name;
+  std::vector<std::string> state_names;
+  std::vector<std::string> action_names;
+  double dt = 0.05;
+  Eigen::VectorXd u_low, u_high;
+  std::vector<AnglePair> angles;
+  ModelOptions model;
+  int64_t buffer_capacity = 100000;
+  RefitOptions refit;
+  PlannerOptions planner;
+  Cost cost;
+  int history_limit = 50;  // models kept in the history, oldest dropped first
+
+  int state_dim() const { return static_cast<int>(state_names.size()); }
+  int action_dim() const { return static_cast<int>(action_names.size()); }
+  ControlProblem Problem() const;
+  // All variable names, states then actions (the library's inputs).
+  std::vector<std::string> variable_names() const;
+};
+
+// One fitted model and where it came from. Immutable once published.
+struct ModelSnapshot {
+  int64_t version = 0;
+  int64_t at_transition = 0;  // buffer's total_pushed() when the fit's window was taken
+  std::shared_ptr<const SparseModel> model;
+  std::vector<std::string> features;
+  std::vector<std::string> equations;
+};
+using SnapshotPtr = std::shared_ptr<const ModelSnapshot>;
+
+struct PushResult {
+  int accepted = 0;
+  int64_t buffer_size = 0;
+  int64_t model_version = 0;
+  bool refit = false;
+};
+
+struct ActOptions {
+  bool return_plan = false;
+  bool explore = false;
+};
+
+struct ActResult {
+  Eigen::VectorXd u;
+  std::string source;  // "planner" | "exploration"
+  int64_t model_version = 0;
+  std::optional<double> expected_cost;  // planner only; nullopt when not finite
+  Eigen::MatrixXd plan;                 // when return_plan and planned
+};
+
+class Session {
+ public:
+  // config must be valid (the server validates). Builds the library now, so a bad term fails
+  // here with Error(kInvalidArgument).
+  Session(std::string id, SessionConfig config, double created_at);
+
+  const std::string& id() const { return id_; }
+  const SessionConfig& config() const { return config_; }
+  double created_at() const { return created_at_; }
+  const FeatureLibrary& library() const { return library_; }
+
+  // Validates the whole batch first (sizes, finiteness: message names "transitions[i].x"),
+  // stores it whole, then refits if due. A transition without t gets the previous t + dt
+  // (0 for the first ever).
+  PushResult AddTransitions(const std::vector<Transition>& batch, const std::vector<bool>& has_t);
+  // Fits on the most recent `window` transitions (nullopt: the configured window; 0: all).
+  // Error(kNotReady) when they are fewer than the library's features.
+  SnapshotPtr Refit(std::optional<int64_t> window = std::nullopt);
+
+  ActResult Act(const Eigen::VectorXd& x, double t, const ActOptions& options);
+  // Error(kNotReady) before the first fit.
+  Eigen::MatrixXd Predict(const Eigen::VectorXd& x, const Eigen::MatrixXd& u, double t) const;
+
+  SnapshotPtr current_model() const;         // null before the first fit
+  std::vector<SnapshotPtr> history() const;  // oldest first, at most history_limit
+  int64_t buffer_size() const;
+  int64_t model_version() const;
+
+ private:
+  SnapshotPtr FitLocked(int64_t window);  // requires data_mu_
+
+  std::string id_;
+  SessionConfig config_;
+  double created_at_;
+  FeatureLibrary library_;
+  ControlProblem problem_;
+
+  mutable std::mutex data_mu_;  // buffer_, since_refit_, fits (serialised)
+  ReplayBuffer buffer_;
+  int64_t since_refit_ = 0;
+
+  mutable std::mutex model_mu_;  // current_, history_ (held only to copy or swap pointers)
+  SnapshotPtr current_;
+  std::deque<SnapshotPtr> history_;
+
+  std::mutex plan_mu_;  // planner_ and explore_rng_ (per-session random streams)
+  std::unique_ptr<Planner> planner_;
+  Rng explore_rng_;
+};
+
+}  // namespace sindyrl

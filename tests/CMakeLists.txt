@@ -1,0 +1,31 @@
+# Unit tests of the core (no HTTP), the client's own tests, and integration tests that start
+# the real daemon (and client) binaries on loopback.
+file(GLOB UNIT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
+add_executable(unit_tests ${UNIT_SOURCES})
+target_link_libraries(unit_tests PRIVATE sindyrl_core Catch2::Catch2WithMain nlohmann_json::nlohmann_json)
+target_compile_definitions(unit_tests PRIVATE
+  SINDYRL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/reference")
+catch_discover_tests(unit_tests TEST_PREFIX "unit: ")
+
+file(GLOB CLIENT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/client/*.cpp)
+if(CLIENT_TEST_SOURCES AND TARGET sindyrl_client_lib AND TARGET sindyrld)
+  add_executable(client_tests ${CLIENT_TEST_SOURCES})
+  target_link_libraries(client_tests PRIVATE sindyrl_client_lib Catch2::Catch2WithMain)
+  target_compile_definitions(client_tests PRIVATE
+    SINDYRL_CLIENT_PATH="$<TARGET_FILE:sindyrl>"
+    SINDYRLD_PATH="$<TARGET_FILE:sindyrld>")
+  add_dependencies(client_tests sindyrl sindyrld)
+  catch_discover_tests(client_tests TEST_PREFIX "client: ")
+endif()
+
+file(GLOB INTEGRATION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/integration/*.cpp)
+if(INTEGRATION_SOURCES AND TARGET sindyrld)
+  add_executable(integration_tests ${INTEGRATION_SOURCES})
+  target_link_libraries(integration_tests PRIVATE Catch2::Catch2WithMain
+    nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads)
+  target_compile_definitions(integration_tests PRIVATE
+    SINDYRLD_PATH="$<TARGET_FILE:sindyrld>"
+    SINDYRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(integration_tests sindyrld)
+  catch_discover_tests(integration_tests TEST_PREFIX "integration: ")
+endif()
