@@ -29,3 +29,19 @@ if(INTEGRATION_SOURCES AND TARGET sindyrld)
   add_dependencies(integration_tests sindyrld)
   catch_discover_tests(integration_tests TEST_PREFIX "integration: ")
 endif()
+
+# The STLSQ fixtures must be what tests/reference/make_fixtures.py writes (it exits 77, a skip,
+# when the interpreter has no NumPy; Debian's /usr/bin/python3 has python3-numpy).
+if(EXISTS /usr/bin/python3)
+  set(SINDYRL_REFERENCE_PYTHON /usr/bin/python3)
+else()
+  find_program(SINDYRL_REFERENCE_PYTHON python3)
+endif()
+if(SINDYRL_REFERENCE_PYTHON)
+  add_test(NAME "reference: fixtures match make_fixtures.py"
+    COMMAND ${SINDYRL_REFERENCE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/reference/make_fixtures.py --check)
+  set_tests_properties("reference: fixtures match make_fixtures.py" PROPERTIES
+    SKIP_RETURN_CODE 77 TIMEOUT 60)
+else()
+  message(STATUS "no python3: the fixture drift check is not registered")
+endif()
