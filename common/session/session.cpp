@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <span>
 
 #include "core/error.hpp"
 
@@ -45,11 +46,34 @@ Session::Session(std::string id, SessionConfig config, double created_at)
     : id_(std::move(id)),
       config_(std::move(config)),
       created_at_(created_at),
-      library_(config_.model.library, config_.variable_names()),
       problem_(config_.Problem()),
       buffer_(config_.state_dim(), config_.action_dim(), config_.buffer_capacity),
-      planner_(MakePlanner(config_.planner)),
-      explore_rng_(config_.planner.seed ^ kExploreSalt) {}
+      explore_rng_(config_.planner.seed ^ kExploreSalt) {
+  if (config_.agent.dqn_agent()) {
+    dqn_ = std::make_unique<DqnAgent>(config_.state_dim(), problem_, config_.agent.dqn);
+    return;
+  }
+  if (config_.model.sparse()) {
+    library_ = FeatureLibrary(config_.model.library, config_.variable_names());
+  } else {
+    nn_trainer_ =
+        std::make_unique<NnTrainer>(config_.state_dim(), config_.action_dim(), config_.model.nn);
+  }
+  planner_ = MakePlanner(config_.planner);
+}
+
+int64_t Session::min_fit_samples() const {
+  return config_.model.sparse() ? library_.size() : NnTrainer::kMinSamples;
+}
+
+void Session::RequireModelAgent(const char* what) const {
+  if (dqn_) {
+    ThrowInvalid(
+        std::string(
+            "this session's agent.kind is dqn, which learns no dynamics model, so it has no ") +
+        what);
+  }
+}
 
 PushResult Session::AddTransitions(const std::vector<Transition>& batch,
                                    const std::vector<bool>& has_t) {
@@ -63,21 +87,30 @@ PushResult Session::AddTransitions(const std::vector<Transition>& batch,
     }
   }
   std::lock_guard lock(data_mu_);
+  std::vector<Transition> timed(batch);
   double t = buffer_.empty() ? -config_.dt : buffer_.last_t();
-  for (size_t i = 0; i < batch.size(); ++i) {
-    Transition tr = batch[i];
-    tr.t = (i < has_t.size() && has_t[i]) ? batch[i].t : t + config_.dt;
-    t = tr.t;
-    buffer_.Push(tr);
+  for (size_t i = 0; i < timed.size(); ++i) {
+    if (!(i < has_t.size() && has_t[i])) timed[i].t = t + config_.dt;
+    t = timed[i].t;
   }
-  since_refit_ += static_cast<int64_t>(batch.size());
   PushResult r;
   r.accepted = static_cast<int>(batch.size());
+  if (dqn_) {
+    {
+      std::lock_guard agent_lock(plan_mu_);
+      dqn_->Observe(std::span<const Transition>(timed));
+    }
+    for (const Transition& tr : timed) buffer_.Push(tr);
+    r.buffer_size = buffer_.size();
+    return r;
+  }
+  for (const Transition& tr : timed) buffer_.Push(tr);
+  since_refit_ += static_cast<int64_t>(batch.size());
   const RefitOptions& rf = config_.refit;
   if (rf.every > 0 && since_refit_ >= rf.every && buffer_.size() >= rf.min_samples) {
     const int64_t window = rf.window;
     const int64_t available = window > 0 ? std::min(window, buffer_.size()) : buffer_.size();
-    if (available >= library_.size()) {
+    if (available >= min_fit_samples()) {
       FitLocked(window);
       r.refit = true;
     }
@@ -88,29 +121,37 @@ PushResult Session::AddTransitions(const std::vector<Transition>& batch,
 }
 
 SnapshotPtr Session::Refit(std::optional<int64_t> window) {
+  RequireModelAgent("model to refit");
   std::lock_guard lock(data_mu_);
   return FitLocked(window.value_or(config_.refit.window));
 }
 
 SnapshotPtr Session::FitLocked(int64_t window) {
   const TransitionBatch data = buffer_.Recent(window);
-  if (data.rows() < library_.size()) {
-    throw Error(ErrorCode::kNotReady, "the fit window holds " + std::to_string(data.rows()) +
-                                          " transitions; this session's library has " +
-                                          std::to_string(library_.size()) +
-                                          " features, so at least that many are needed");
+  if (data.rows() < min_fit_samples()) {
+    throw Error(ErrorCode::kNotReady,
+                "the fit window holds " + std::to_string(data.rows()) +
+                    " transitions; this session's model needs at least " +
+                    std::to_string(min_fit_samples()) +
+                    (config_.model.sparse() ? " (one per library feature)" : ""));
   }
-  Eigen::MatrixXd theta;
-  library_.Evaluate(data.x, data.u, &theta);
-  const Eigen::MatrixXd xdot = (data.x_next - data.x) / config_.dt;
-  FitResult fit = config_.model.kind == "ls" ? FitRidge(theta, xdot, config_.model.ridge)
-                                             : FitStlsq(theta, xdot, config_.model.stlsq);
   auto snapshot = std::make_shared<ModelSnapshot>();
+  snapshot->kind = config_.model.kind;
   snapshot->at_transition = buffer_.total_pushed();
-  snapshot->features = library_.names();
-  snapshot->equations = FormatEquations(fit.coefficients, snapshot->features, config_.state_names);
-  snapshot->model = std::make_shared<SparseModel>(config_.model.kind, library_, config_.state_dim(),
-                                                  config_.action_dim(), std::move(fit));
+  if (config_.model.sparse()) {
+    Eigen::MatrixXd theta;
+    library_.Evaluate(data.x, data.u, &theta);
+    const Eigen::MatrixXd xdot = (data.x_next - data.x) / config_.dt;
+    FitResult fit = config_.model.kind == "ls" ? FitRidge(theta, xdot, config_.model.ridge)
+                                               : FitStlsq(theta, xdot, config_.model.stlsq);
+    snapshot->features = library_.names();
+    snapshot->equations =
+        FormatEquations(fit.coefficients, snapshot->features, config_.state_names);
+    snapshot->model = std::make_shared<SparseModel>(
+        config_.model.kind, library_, config_.state_dim(), config_.action_dim(), std::move(fit));
+  } else {
+    snapshot->nn = nn_trainer_->Fit(data, config_.dt);
+  }
   since_refit_ = 0;
   std::lock_guard model_lock(model_mu_);
   snapshot->version = (current_ ? current_->version : 0) + 1;
@@ -123,8 +164,15 @@ SnapshotPtr Session::FitLocked(int64_t window) {
 ActResult Session::Act(const Eigen::VectorXd& x, double t, const ActOptions& options) {
   CheckVector(x, config_.state_dim(), "x", "state");
   if (!std::isfinite(t)) ThrowInvalid("t must be a finite number");
-  const SnapshotPtr snapshot = current_model();
   ActResult r;
+  if (dqn_) {
+    std::lock_guard lock(plan_mu_);
+    DqnAction a = dqn_->Act(x, t, options.greedy);
+    r.u = std::move(a.u);
+    r.source = std::move(a.source);
+    return r;
+  }
+  const SnapshotPtr snapshot = current_model();
   std::lock_guard lock(plan_mu_);
   if (!snapshot || options.explore) {
     r.u.resize(config_.action_dim());
@@ -135,7 +183,7 @@ ActResult Session::Act(const Eigen::VectorXd& x, double t, const ActOptions& opt
     r.model_version = snapshot ? snapshot->version : 0;
     return r;
   }
-  PlanResult plan = planner_->Plan(*snapshot->model, problem_, x, t);
+  PlanResult plan = planner_->Plan(*snapshot->dynamics(), problem_, x, t);
   r.u = plan.action;
   r.source = "planner";
   r.model_version = snapshot->version;
@@ -146,6 +194,7 @@ ActResult Session::Act(const Eigen::VectorXd& x, double t, const ActOptions& opt
 
 Eigen::MatrixXd Session::Predict(const Eigen::VectorXd& x, const Eigen::MatrixXd& u,
                                  double t) const {
+  RequireModelAgent("model to predict with");
   CheckVector(x, config_.state_dim(), "x", "state");
   if (u.cols() != config_.action_dim()) {
     ThrowInvalid("u rows must have " + std::to_string(config_.action_dim()) + " values");
@@ -155,7 +204,7 @@ Eigen::MatrixXd Session::Predict(const Eigen::VectorXd& x, const Eigen::MatrixXd
   if (!snapshot)
     throw Error(ErrorCode::kNotReady,
                 "this session has no fitted model yet; push transitions and refit first");
-  return Rollout(*snapshot->model, problem_, x, t, u);
+  return Rollout(*snapshot->dynamics(), problem_, x, t, u);
 }
 
 SnapshotPtr Session::current_model() const {
@@ -176,6 +225,16 @@ int64_t Session::buffer_size() const {
 int64_t Session::model_version() const {
   std::lock_guard lock(model_mu_);
   return current_ ? current_->version : 0;
+}
+
+}  // namespace sindyrl
+
+namespace sindyrl {
+
+std::optional<DqnStats> Session::agent_stats() const {
+  if (!dqn_) return std::nullopt;
+  std::lock_guard lock(plan_mu_);
+  return dqn_->stats();
 }
 
 }  // namespace sindyrl

@@ -15,8 +15,10 @@
 #include <string>
 #include <vector>
 
+#include "agent/dqn.hpp"
 #include "core/random.hpp"
 #include "library/feature_library.hpp"
+#include "model/nn_model.hpp"
 #include "model/sparse_model.hpp"
 #include "optimizer/stlsq.hpp"
 #include "planner/planner.hpp"
@@ -25,10 +27,20 @@
 namespace sindyrl {
 
 struct ModelOptions {
-  std::string kind = "sindy";  // "sindy" | "ls"
-  LibraryOptions library;      // default: polynomial degree 2
+  std::string kind = "sindy";  // "sindy" | "ls" | "nn"
+  LibraryOptions library;      // sindy, ls; default: polynomial degree 2
   StlsqOptions stlsq;          // kind sindy
   RidgeOptions ridge;          // kind ls
+  NnOptions nn;                // kind nn
+  bool sparse() const { return kind != "nn"; }
+};
+
+// Who chooses actions: the model-based agent (a learned model inside the planner) or the
+// model-free DQN baseline, which ignores `model` and `planner` and learns from the costs.
+struct AgentOptions {
+  std::string kind = "mbrl";  // "mbrl" | "dqn"
+  DqnOptions dqn;
+  bool dqn_agent() const { return kind == "dqn"; }
 };
 
 struct RefitOptions {
@@ -45,6 +57,7 @@ struct SessionConfig {
   Eigen::VectorXd u_low, u_high;
   std::vector<AnglePair> angles;
   ModelOptions model;
+  AgentOptions agent;
   int64_t buffer_capacity = 100000;
   RefitOptions refit;
   PlannerOptions planner;
@@ -62,9 +75,12 @@ struct SessionConfig {
 struct ModelSnapshot {
   int64_t version = 0;
   int64_t at_transition = 0;  // buffer's total_pushed() when the fit's window was taken
-  std::shared_ptr<const SparseModel> model;
-  std::vector<std::string> features;
-  std::vector<std::string> equations;
+  std::string kind;           // "sindy" | "ls" | "nn"
+  std::shared_ptr<const SparseModel> model;  // sindy, ls (null for nn)
+  std::shared_ptr<const NnModel> nn;         // nn (null otherwise)
+  std::vector<std::string> features;         // sindy, ls
+  std::vector<std::string> equations;        // sindy, ls
+  ModelPtr dynamics() const { return model ? ModelPtr(model) : ModelPtr(nn); }
 };
 using SnapshotPtr = std::shared_ptr<const ModelSnapshot>;
 
@@ -78,11 +94,12 @@ struct PushResult {
 struct ActOptions {
   bool return_plan = false;
   bool explore = false;
+  bool greedy = false;  // dqn: the greedy (evaluation) action; ignored by mbrl
 };
 
 struct ActResult {
   Eigen::VectorXd u;
-  std::string source;  // "planner" | "exploration"
+  std::string source;  // "planner" | "exploration" | "policy" (dqn)
   int64_t model_version = 0;
   std::optional<double> expected_cost;  // planner only; nullopt when not finite
   Eigen::MatrixXd plan;                 // when return_plan and planned
@@ -104,20 +121,27 @@ class Session {
   // (0 for the first ever).
   PushResult AddTransitions(const std::vector<Transition>& batch, const std::vector<bool>& has_t);
   // Fits on the most recent `window` transitions (nullopt: the configured window; 0: all).
-  // Error(kNotReady) when they are fewer than the library's features.
+  // Error(kNotReady) when they are fewer than min_fit_samples(); Error(kInvalidArgument) for a
+  // dqn session, which has no dynamics model.
   SnapshotPtr Refit(std::optional<int64_t> window = std::nullopt);
+  // The fewest transitions a fit needs: the library's feature count (sindy, ls) or
+  // NnTrainer::kMinSamples (nn).
+  int64_t min_fit_samples() const;
 
   ActResult Act(const Eigen::VectorXd& x, double t, const ActOptions& options);
-  // Error(kNotReady) before the first fit.
+  // Error(kNotReady) before the first fit; Error(kInvalidArgument) for a dqn session.
   Eigen::MatrixXd Predict(const Eigen::VectorXd& x, const Eigen::MatrixXd& u, double t) const;
 
   SnapshotPtr current_model() const;         // null before the first fit
   std::vector<SnapshotPtr> history() const;  // oldest first, at most history_limit
   int64_t buffer_size() const;
   int64_t model_version() const;
+  // dqn sessions only (nullopt otherwise).
+  std::optional<DqnStats> agent_stats() const;
 
  private:
   SnapshotPtr FitLocked(int64_t window);  // requires data_mu_
+  void RequireModelAgent(const char* what) const;
 
   std::string id_;
   SessionConfig config_;
@@ -128,14 +152,16 @@ class Session {
   mutable std::mutex data_mu_;  // buffer_, since_refit_, fits (serialised)
   ReplayBuffer buffer_;
   int64_t since_refit_ = 0;
+  std::unique_ptr<NnTrainer> nn_trainer_;  // kind nn: the mutable network and Adam state
 
   mutable std::mutex model_mu_;  // current_, history_ (held only to copy or swap pointers)
   SnapshotPtr current_;
   std::deque<SnapshotPtr> history_;
 
-  std::mutex plan_mu_;  // planner_ and explore_rng_ (per-session random streams)
+  mutable std::mutex plan_mu_;  // planner_, explore_rng_, dqn_ (taken after data_mu_ if both)
   std::unique_ptr<Planner> planner_;
   Rng explore_rng_;
+  std::unique_ptr<DqnAgent> dqn_;  // agent dqn
 };
 
 }  // namespace sindyrl

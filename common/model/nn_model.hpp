@@ -1,0 +1,115 @@
+#pragma once
+// model.kind "nn": a feed-forward network predicting ẋ from (x, u), the study's neural-network
+// dynamics model. NnTrainer owns the mutable network and its Adam state; each Fit trains on
+// the refit window (inputs and targets standardised by that window's statistics) and
+// publishes an immutable NnModel snapshot, so planners keep using the previous one meanwhile.
+// The first fit starts from seeded random weights; later fits continue from the current
+// weights for fewer steps, which keeps online adaptation cheap.
+
+#include <Eigen/Dense>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/random.hpp"
+#include "model/dynamics_model.hpp"
+#include "nn/mlp.hpp"
+#include "replay/replay_buffer.hpp"
+
+namespace sindyrl {
+
+struct NnOptions {
+  std::vector<int> hidden = {64, 64};  // ReLU layers; the output layer is linear
+  double lr = 1e-3;                    // Adam
+  int batch_size = 64;                 // minibatches drawn from the refit window
+  int steps = 200;                     // gradient steps per refit, from the current weights
+  int first_steps = 1000;              // gradient steps of the first fit, from fresh weights
+  WeightInit init = WeightInit::kHeUniform;
+  uint64_t seed = 1;
+
+  // Empty when valid, else one sentence naming the field ("model.nn.hidden ...").
+  std::string Validate() const;
+};
+
+// What one fit did. Losses are mean squared errors in standardised units over the window.
+struct NnFitReport {
+  std::vector<int> layers;   // input, hidden..., output sizes
+  std::string architecture;  // e.g. "4-64-64-2 relu, linear output"
+  int64_t parameters = 0;
+  int64_t samples = 0;        // rows of the window
+  int steps = 0;              // gradient steps of this fit
+  int64_t total_steps = 0;    // since the trainer was created
+  int64_t fit_index = 0;      // 1 for the first fit
+  double initial_loss = 0.0;  // before this fit's steps (continuing fits: the old weights)
+  double loss = 0.0;          // after them
+  Eigen::VectorXd rmse;       // per state, in units of ẋ, after training
+  double seconds = 0.0;
+};
+
+class NnModel final : public DynamicsModel {
+ public:
+  // network maps (x, u), states then actions, to ẋ in the data's own units.
+  NnModel(Mlp network, int state_dim, int action_dim, NnFitReport report);
+
+  std::string kind() const override { return "nn"; }
+  int state_dim() const override { return nx_; }
+  int action_dim() const override { return nu_; }
+  // Autonomous (ignores t). Uses scratch->buffers[0 .. layers]; allocation-free once warm
+  // for layers of up to 128 units.
+  void Derivative(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, double t,
+                  Eigen::MatrixXd* xdot, ModelScratch* scratch) const override;
+
+  const Mlp& network() const { return net_; }
+  const NnFitReport& report() const { return report_; }
+
+ private:
+  Mlp net_;
+  int nx_, nu_;
+  NnFitReport report_;
+  Eigen::Index chunk_rows_;  // rows per pass, so Eigen's GEMM blocks stay on the stack
+};
+
+// Not thread-safe: the session serialises fits. Snapshots it returned stay valid and
+// unchanged.
+class NnTrainer {
+ public:
+  static constexpr int kMinSamples = 2;
+
+  // Throws Error(kInvalidArgument) with options.Validate()'s message.
+  NnTrainer(int state_dim, int action_dim, const NnOptions& options);
+
+  // One sample per row: x n × nx, u n × nu, xdot n × nx (finite). Error(kInvalidArgument)
+  // on a bad shape or value, Error(kNotReady) below kMinSamples rows.
+  std::shared_ptr<const NnModel> Fit(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u,
+                                     const Eigen::MatrixXd& xdot);
+  // Targets are the forward differences (x_next − x)/dt, as for the sparse models.
+  std::shared_ptr<const NnModel> Fit(const TransitionBatch& window, double dt);
+
+  const NnOptions& options() const { return options_; }
+  int64_t fits() const { return fits_; }
+  int64_t total_steps() const { return adam_.steps(); }
+
+ private:
+  // Moves to the statistics of the new window without changing the function in data units.
+  void Restandardise(const Eigen::RowVectorXd& in_mean, const Eigen::RowVectorXd& in_scale,
+                     const Eigen::RowVectorXd& out_mean, const Eigen::RowVectorXd& out_scale);
+  // Per-output sum of squared errors over the window (standardised units).
+  Eigen::RowVectorXd SquaredErrors(const Eigen::MatrixXd& z, const Eigen::MatrixXd& y);
+  Mlp InDataUnits() const;
+
+  int nx_, nu_;
+  NnOptions options_;
+  Rng rng_;
+  Mlp net_;  // in standardised units
+  Adam adam_;
+  Eigen::RowVectorXd in_mean_, in_scale_, out_mean_, out_scale_;
+  int64_t fits_ = 0;
+
+  MlpWorkspace ws_;
+  MlpParameters grads_;
+  Eigen::MatrixXd zb_, yb_, dy_;
+  std::vector<Eigen::Index> order_;
+};
+
+}  // namespace sindyrl

@@ -1,0 +1,193 @@
+#include "nn/mlp.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/error.hpp"
+
+namespace sindyrl {
+namespace {
+
+// Grows m to at least `rows` rows of exactly `cols` columns; keeps it when already big enough.
+void Reserve(Eigen::MatrixXd* m, Eigen::Index rows, Eigen::Index cols) {
+  if (m->rows() < rows || m->cols() != cols) m->resize(std::max(rows, m->rows()), cols);
+}
+
+double Draw(WeightInit init, int fan_in, int fan_out, Rng* rng) {
+  switch (init) {
+    case WeightInit::kHeUniform: {
+      const double a = std::sqrt(6.0 / fan_in);
+      return rng->Uniform(-a, a);
+    }
+    case WeightInit::kHeNormal:
+      return rng->Normal(0.0, std::sqrt(2.0 / fan_in));
+    case WeightInit::kXavierUniform: {
+      const double a = std::sqrt(6.0 / (fan_in + fan_out));
+      return rng->Uniform(-a, a);
+    }
+    case WeightInit::kLecunUniform: {
+      const double a = 1.0 / std::sqrt(static_cast<double>(fan_in));
+      return rng->Uniform(-a, a);
+    }
+  }
+  return 0.0;
+}
+
+}  // namespace
+
+const char* WeightInitName(WeightInit init) {
+  switch (init) {
+    case WeightInit::kHeUniform:
+      return "he_uniform";
+    case WeightInit::kHeNormal:
+      return "he_normal";
+    case WeightInit::kXavierUniform:
+      return "xavier_uniform";
+    case WeightInit::kLecunUniform:
+      return "lecun_uniform";
+  }
+  return "he_uniform";
+}
+
+std::optional<WeightInit> ParseWeightInit(std::string_view name) {
+  for (WeightInit w : {WeightInit::kHeUniform, WeightInit::kHeNormal, WeightInit::kXavierUniform,
+                       WeightInit::kLecunUniform}) {
+    if (name == WeightInitName(w)) return w;
+  }
+  return std::nullopt;
+}
+
+Mlp::Mlp(const std::vector<int>& sizes, WeightInit init, Rng* rng) {
+  if (sizes.size() < 2) ThrowInvalid("a network needs an input and an output size");
+  for (int s : sizes) {
+    if (s < 1) ThrowInvalid("every layer of a network needs at least one unit");
+  }
+  layers_.resize(sizes.size() - 1);
+  for (size_t l = 0; l + 1 < sizes.size(); ++l) {
+    DenseLayer& layer = layers_[l];
+    layer.w.resize(sizes[l], sizes[l + 1]);
+    for (Eigen::Index i = 0; i < layer.w.rows(); ++i) {
+      for (Eigen::Index j = 0; j < layer.w.cols(); ++j) {
+        layer.w(i, j) = Draw(init, sizes[l], sizes[l + 1], rng);
+      }
+    }
+    layer.b = Eigen::RowVectorXd::Zero(sizes[l + 1]);
+  }
+}
+
+int Mlp::max_width() const {
+  int w = input_dim();
+  for (const DenseLayer& layer : layers_) w = std::max(w, static_cast<int>(layer.w.cols()));
+  return w;
+}
+
+int64_t Mlp::num_parameters() const {
+  int64_t n = 0;
+  for (const DenseLayer& layer : layers_) n += layer.w.size() + layer.b.size();
+  return n;
+}
+
+std::vector<int> Mlp::sizes() const {
+  std::vector<int> s{input_dim()};
+  for (const DenseLayer& layer : layers_) s.push_back(static_cast<int>(layer.w.cols()));
+  return s;
+}
+
+Eigen::Block<Eigen::MatrixXd> Mlp::Forward(const Eigen::Ref<const Eigen::MatrixXd>& x,
+                                           std::span<Eigen::MatrixXd> activations) const {
+  if (activations.size() < layers_.size() || x.cols() != input_dim()) {
+    throw Error(ErrorCode::kInternal, "network input or buffers do not match its layers");
+  }
+  const Eigen::Index n = x.rows();
+  const int last = num_layers() - 1;
+  for (int l = 0; l <= last; ++l) {
+    const DenseLayer& layer = layers_[l];
+    Eigen::MatrixXd& a = activations[l];
+    Reserve(&a, n, layer.w.cols());
+    auto h = a.topRows(n);
+    if (l == 0) {
+      h.noalias() = x * layer.w;
+    } else {
+      h.noalias() = activations[l - 1].topRows(n) * layer.w;
+    }
+    h.rowwise() += layer.b;
+    if (l < last) h = h.cwiseMax(0.0);
+  }
+  return activations[last].topRows(n);
+}
+
+Eigen::Block<Eigen::MatrixXd> Mlp::Forward(const Eigen::Ref<const Eigen::MatrixXd>& x,
+                                           MlpWorkspace* ws) const {
+  if (ws->a.size() < layers_.size()) ws->a.resize(layers_.size());
+  return Forward(x, std::span<Eigen::MatrixXd>(ws->a));
+}
+
+void Mlp::Backward(const Eigen::Ref<const Eigen::MatrixXd>& x,
+                   const Eigen::Ref<const Eigen::MatrixXd>& dy, MlpWorkspace* ws,
+                   MlpParameters* grads, Eigen::MatrixXd* dx) const {
+  const Eigen::Index n = x.rows();
+  const int last = num_layers() - 1;
+  grads->resize(layers_.size());
+  if (ws->delta.size() < layers_.size()) ws->delta.resize(layers_.size());
+  Reserve(&ws->delta[last], n, output_dim());
+  ws->delta[last].topRows(n) = dy;
+  for (int l = last; l >= 0; --l) {
+    const auto d = ws->delta[l].topRows(n);
+    DenseLayer& g = (*grads)[l];
+    if (l == 0) {
+      g.w.noalias() = x.transpose() * d;
+    } else {
+      g.w.noalias() = ws->a[l - 1].topRows(n).transpose() * d;
+    }
+    g.b = d.colwise().sum();
+    if (l > 0) {
+      Eigen::MatrixXd& prev = ws->delta[l - 1];
+      Reserve(&prev, n, layers_[l].w.rows());
+      auto p = prev.topRows(n);
+      p.noalias() = d * layers_[l].w.transpose();
+      // ReLU passes the gradient only where its output was positive.
+      p = (ws->a[l - 1].topRows(n).array() > 0.0).select(p, 0.0);
+    } else if (dx) {
+      dx->resize(n, input_dim());
+      dx->noalias() = d * layers_[0].w.transpose();
+    }
+  }
+}
+
+double MseLoss(const Eigen::Ref<const Eigen::MatrixXd>& y,
+               const Eigen::Ref<const Eigen::MatrixXd>& target, Eigen::MatrixXd* dy) {
+  const double count = static_cast<double>(y.size());
+  if (dy) {
+    dy->resize(y.rows(), y.cols());
+    *dy = (2.0 / count) * (y - target);
+  }
+  return (y - target).squaredNorm() / count;
+}
+
+Adam::Adam(const Mlp& net, AdamOptions options) : options_(options) {
+  m_.resize(net.layers().size());
+  for (size_t l = 0; l < m_.size(); ++l) {
+    m_[l].w = Eigen::MatrixXd::Zero(net.layers()[l].w.rows(), net.layers()[l].w.cols());
+    m_[l].b = Eigen::RowVectorXd::Zero(net.layers()[l].b.size());
+  }
+  v_ = m_;
+}
+
+void Adam::Step(const MlpParameters& grads, Mlp* net) {
+  ++steps_;
+  const double b1 = options_.beta1, b2 = options_.beta2;
+  const double step = options_.lr / (1.0 - std::pow(b1, static_cast<double>(steps_)));
+  const double root_bc2 = std::sqrt(1.0 - std::pow(b2, static_cast<double>(steps_)));
+  MlpParameters& p = *net->mutable_layers();
+  auto update = [&](auto& param, auto& m, auto& v, const auto& g) {
+    m = b1 * m + (1.0 - b1) * g;
+    v = b2 * v + (1.0 - b2) * g.cwiseAbs2();
+    param.array() -= step * m.array() / (v.array().sqrt() / root_bc2 + options_.epsilon);
+  };
+  for (size_t l = 0; l < p.size(); ++l) {
+    update(p[l].w, m_[l].w, v_[l].w, grads[l].w);
+    update(p[l].b, m_[l].b, v_[l].b, grads[l].b);
+  }
+}
+
+}  // namespace sindyrl
