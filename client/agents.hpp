@@ -1,0 +1,44 @@
+#pragma once
+// The agents `run` and `paper` know, one table entry each: how to configure the session (its
+// model, refit and planner) and how the client drives it. Adding an agent is adding an entry.
+
+#include <cstdint>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "envs.hpp"
+
+namespace sindyrl {
+
+struct Agent {
+  enum class Driver {
+    kSession,  // the daemon plans: act → simulate → POST /step
+    kOracle,   // the core's planner, client side, with the true dynamics
+    kZero,     // u = 0, no session
+  };
+  std::string name;
+  std::string description;
+  Driver driver = Driver::kSession;
+  // kSession: the agent's part of the session body (model, refit, planner, agent), merged over
+  // the environment's problem.
+  std::function<nlohmann::json(const Environment& env, uint64_t seed)> session;
+  // Before the episode: collect env.defaults().offline_transitions noise-free transitions under
+  // uniform random actions from the initial-state distribution, push them, refit once.
+  bool offline = false;
+  // Merged into every act and step body (e.g. {"greedy": true}).
+  nlohmann::json act_options = nlohmann::json::object();
+};
+
+const std::vector<Agent>& Agents();
+// Throws std::invalid_argument naming the known agents.
+const Agent& FindAgent(const std::string& name);
+
+// The whole POST /v1/sessions body for this agent on this environment.
+nlohmann::json SessionBody(const Agent& agent, const Environment& env, uint64_t seed);
+
+// The random-shooting planner settings every planning agent shares (the oracle too).
+PlannerOptions AgentPlannerOptions(const Environment& env, uint64_t seed);
+
+}  // namespace sindyrl

@@ -1,0 +1,305 @@
+#include "cli.hpp"
+
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <csignal>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include "agents.hpp"
+#include "daemon.hpp"
+#include "envs.hpp"
+#include "http_client.hpp"
+#include "progress.hpp"
+
+namespace sindyrl {
+
+namespace {
+
+uint64_t ParseUnsigned(const std::string& text, const std::string& field, uint64_t min,
+                       uint64_t max) {
+  uint64_t v = 0;
+  bool ok = !text.empty() && text.size() <= 20;
+  for (char c : text) {
+    if (c < '0' || c > '9') {
+      ok = false;
+      break;
+    }
+    const uint64_t d = static_cast<uint64_t>(c - '0');
+    if (v > (UINT64_MAX - d) / 10) {
+      ok = false;
+      break;
+    }
+    v = v * 10 + d;
+  }
+  if (!ok) {
+    throw UsageError(field + ": expected a whole number, got '" + text + "'");
+  }
+  if (v < min || v > max) {
+    throw UsageError(field + ": " + text + " is out of range [" + std::to_string(min) + ", " +
+                     std::to_string(max) + "]");
+  }
+  return v;
+}
+
+void CheckEnv(const std::string& env) {
+  try {
+    MakeEnvironment(env);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("ENV: ") + e.what());
+  }
+}
+
+void CheckServer(const std::string& url) {
+  try {
+    CheckServerUrl(url);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+}
+
+constexpr uint64_t kMaxSteps = 1000000;
+
+}  // namespace
+
+CliCommand ParseCli(const std::vector<std::string>& args) {
+  CLI::App app{
+      "sindyrl: the reference client of sindyrld (benchmarks, closed-loop runs, the "
+      "study's experiments)",
+      "sindyrl"};
+  app.set_version_flag("--version", std::string("sindyrl ") + SINDYRL_VERSION);
+  app.require_subcommand(1);
+
+  CliCommand cmd;
+  std::string env, seed = "0", init, noise, steps, seeds = "5", jobs = "0";
+
+  auto* sim = app.add_subcommand("simulate", "open-loop run of the true simulator, CSV on stdout");
+  sim->add_option("ENV", env, "pendulum, oscillator or gym-pendulum")->required();
+  sim->add_option("--actions", cmd.simulate.actions_path, "one action per line ('-': stdin)")
+      ->required();
+  sim->add_option("--init", init, "initial state A,B (θ,θ̇ or p,v); default: the seeded draw");
+  sim->add_option("--seed", seed, "seed of the initial draw (default 0)");
+
+  auto* run = app.add_subcommand("run", "one closed-loop episode against sindyrld");
+  run->add_option("ENV", env, "pendulum, oscillator or gym-pendulum")->required();
+  std::string agents_help;
+  for (const Agent& a : Agents()) agents_help += (agents_help.empty() ? "" : ", ") + a.name;
+  run->add_option("--agent", cmd.run.agent, agents_help)->required();
+  run->add_option("--seed", seed, "seed of the episode and the planner (default 0)");
+  run->add_option("--noise", noise, "observation noise σ (default: pendulum 0.01, others 0)");
+  run->add_option("--server", cmd.run.server, "http://HOST:PORT; default: an embedded sindyrld");
+  run->add_option("--out", cmd.run_out, "write trajectory.csv, summary.json, model_history.json");
+  run->add_flag("--json", cmd.run_json, "print a one-line JSON summary last");
+  run->add_option("--steps", steps, "episode length (default: the environment's)");
+  std::string offline;
+  run->add_option("--offline", offline,
+                  "sindy-offline: transitions in the offline dataset (default: the env's)");
+  std::vector<std::string> sets;
+  run->add_option("--set", sets,
+                  "PATH=JSON: override a session field, e.g. refit.window=200 (repeatable)");
+
+  auto* paper = app.add_subcommand("paper", "every experiment of the study, report and figures");
+  paper->add_option("--seeds", seeds, "seeds per experiment (default 5)");
+  paper->add_option("--out", cmd.paper.out, "output directory (default results/)");
+  paper->add_option("--server", cmd.paper.server,
+                    "http://HOST:PORT; default: an embedded sindyrld");
+  paper->add_option("--jobs", jobs, "runs at a time (default: number of cores)");
+  paper->add_option("--steps", steps, "shorter episodes (smoke test)");
+  bool quick = false;
+  paper->add_flag("--quick", quick,
+                  "1 seed, 60-step episodes, unless --seeds/--steps say otherwise");
+
+  if (args.size() > 1 && !args[1].empty() && args[1][0] != '-' && args[1] != "simulate" &&
+      args[1] != "run" && args[1] != "paper") {
+    throw UsageError("unknown command '" + args[1] + "'; expected simulate, run or paper");
+  }
+  std::vector<const char*> argv;
+  for (const auto& a : args) argv.push_back(a.c_str());
+  try {
+    app.parse(static_cast<int>(argv.size()), argv.data());
+  } catch (const CLI::ParseError& e) {
+    std::ostringstream out, err;
+    const int code = app.exit(e, out, err);
+    if (code == 0) {
+      cmd.kind = CliCommand::Kind::kPrint;
+      cmd.text = out.str();
+      return cmd;
+    }
+    std::string message = err.str();
+    while (!message.empty() && message.back() == '\n') message.pop_back();
+    throw UsageError(message);
+  }
+
+  if (sim->parsed()) {
+    cmd.kind = CliCommand::Kind::kSimulate;
+    CheckEnv(env);
+    cmd.simulate.env = env;
+    cmd.simulate.seed = ParseUnsigned(seed, "--seed", 0, UINT64_MAX);
+    if (!init.empty() || sim->count("--init")) {
+      try {
+        cmd.simulate.init = ParsePair(init, "--init");
+      } catch (const std::invalid_argument& e) {
+        throw UsageError(e.what());
+      }
+    }
+  } else if (run->parsed()) {
+    cmd.kind = CliCommand::Kind::kRun;
+    CheckEnv(env);
+    cmd.run.env = env;
+    try {
+      FindAgent(cmd.run.agent);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--agent: ") + e.what());
+    }
+    cmd.run.seed = ParseUnsigned(seed, "--seed", 0, UINT64_MAX);
+    if (!sets.empty() && FindAgent(cmd.run.agent).driver != Agent::Driver::kSession) {
+      throw UsageError("--set: agent " + cmd.run.agent + " has no session to configure");
+    }
+    if (run->count("--offline")) {
+      if (!FindAgent(cmd.run.agent).offline) {
+        throw UsageError("--offline: agent " + cmd.run.agent + " collects no offline dataset");
+      }
+      cmd.run.offline_transitions =
+          static_cast<int>(ParseUnsigned(offline, "--offline", 1, kMaxSteps));
+    }
+    if (run->count("--noise")) {
+      double sigma = 0;
+      std::string why;
+      if (!ParseFiniteNumber(noise, &sigma, &why)) throw UsageError("--noise: " + why);
+      if (sigma < 0) throw UsageError("--noise: must be ≥ 0, got " + noise);
+      cmd.run.noise = sigma;
+    }
+    if (run->count("--steps")) {
+      cmd.run.steps = static_cast<int>(ParseUnsigned(steps, "--steps", 1, kMaxSteps));
+    }
+    if (run->count("--server")) CheckServer(cmd.run.server);
+    for (const std::string& s : sets) {
+      const auto eq = s.find('=');
+      if (eq == std::string::npos || eq == 0) {
+        throw UsageError("--set: expected PATH=JSON, got '" + s + "'");
+      }
+      auto value = nlohmann::json::parse(s.substr(eq + 1), nullptr, false);
+      if (value.is_discarded()) {
+        throw UsageError("--set " + s.substr(0, eq) + ": the value is not JSON ('" +
+                         s.substr(eq + 1) + "'); quote strings as \"...\"");
+      }
+      cmd.run.overrides.emplace_back(s.substr(0, eq), std::move(value));
+    }
+    if (run->count("--out") && cmd.run_out.empty()) throw UsageError("--out: empty directory");
+  } else if (paper->parsed()) {
+    cmd.kind = CliCommand::Kind::kPaper;
+    if (quick) {
+      cmd.paper.seeds = 1;
+      cmd.paper.steps = 60;
+    }
+    if (paper->count("--seeds")) {
+      cmd.paper.seeds = static_cast<int>(ParseUnsigned(seeds, "--seeds", 1, 1000));
+    }
+    if (paper->count("--steps")) {
+      cmd.paper.steps = static_cast<int>(ParseUnsigned(steps, "--steps", 1, kMaxSteps));
+    }
+    cmd.paper.jobs = static_cast<int>(ParseUnsigned(jobs, "--jobs", 0, 256));
+    if (paper->count("--server")) {
+      CheckServer(cmd.paper.server);
+      cmd.paper.server_label = cmd.paper.server;
+    }
+    if (cmd.paper.out.empty()) throw UsageError("--out: empty directory");
+  }
+  return cmd;
+}
+
+namespace {
+
+// Starts the embedded daemon when no server was given.
+std::unique_ptr<EmbeddedDaemon> EnsureServer(std::string* server) {
+  if (!server->empty()) return nullptr;
+  auto daemon = EmbeddedDaemon::Start(FindDaemonBinary());
+  *server = daemon->url();
+  return daemon;
+}
+
+std::string HumanSummary(const nlohmann::ordered_json& s) {
+  std::ostringstream out;
+  out << s["env"].get<std::string>() << " / " << s["agent"].get<std::string>() << " / seed "
+      << s["seed"] << ": " << s["steps"] << " steps in " << s["wall_seconds"].get<double>() << " s";
+  for (const char* key : {"tracking_mse", "success", "upright_from_step", "return"}) {
+    if (s.contains(key)) out << ", " << key << " " << s[key].dump();
+  }
+  out << "\n";
+  for (const auto& line : s["final_equations"]) out << "  " << line.get<std::string>() << "\n";
+  return out.str();
+}
+
+int Execute(CliCommand& cmd) {
+  switch (cmd.kind) {
+    case CliCommand::Kind::kPrint:
+      std::cout << cmd.text;
+      return 0;
+    case CliCommand::Kind::kSimulate:
+      Simulate(cmd.simulate, std::cout);
+      return 0;
+    case CliCommand::Kind::kRun: {
+      std::unique_ptr<EmbeddedDaemon> daemon;
+      if (FindAgent(cmd.run.agent).driver == Agent::Driver::kSession) {
+        daemon = EnsureServer(&cmd.run.server);
+      }
+      std::unique_ptr<ProgressBoard> board;
+      int slot = 0;
+      if (ProgressBoard::IsTerminal(stderr)) {
+        board = std::make_unique<ProgressBoard>(stderr, true);
+        slot = board->Begin(
+            cmd.run.env + " " + cmd.run.agent + " seed " + std::to_string(cmd.run.seed),
+            cmd.run.steps.value_or(MakeEnvironment(cmd.run.env)->episode_steps()));
+        cmd.run.progress = [&](int done, int) { board->Update(slot, done); };
+      }
+      RunResult r = RunEpisode(cmd.run);
+      if (board) {
+        board->End(slot, "finished");
+        board.reset();
+      }
+      if (daemon) daemon->Stop();
+      if (!cmd.run_out.empty()) WriteRunFiles(r, cmd.run_out);
+      if (cmd.run_json) {
+        std::cout << r.summary.dump() << "\n";
+      } else {
+        std::cout << HumanSummary(r.summary);
+      }
+      return 0;
+    }
+    case CliCommand::Kind::kPaper: {
+      auto daemon = EnsureServer(&cmd.paper.server);
+      cmd.paper.live_progress = ProgressBoard::IsTerminal(stderr);
+      const int failed = RunPaper(cmd.paper, std::cout);
+      if (daemon) daemon->Stop();
+      return failed ? 1 : 0;
+    }
+  }
+  return 1;
+}
+
+}  // namespace
+
+int RunCli(int argc, char** argv) {
+  // A daemon that dies mid-request must surface as an error, not kill the client via SIGPIPE.
+  std::signal(SIGPIPE, SIG_IGN);
+  std::vector<std::string> args(argv, argv + argc);
+  CliCommand cmd;
+  try {
+    cmd = ParseCli(args);
+  } catch (const UsageError& e) {
+    std::cerr << "sindyrl: " << e.what() << "\n";
+    if (std::string(e.what()).find("--help") == std::string::npos) {
+      std::cerr << "Run 'sindyrl --help' for usage.\n";
+    }
+    return 2;
+  }
+  try {
+    return Execute(cmd);
+  } catch (const std::exception& e) {
+    std::cerr << "sindyrl: error: " << e.what() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace sindyrl

@@ -1,0 +1,401 @@
+#include "envs.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace sindyrl {
+
+using nlohmann::json;
+
+namespace {
+
+constexpr int kSubsteps = 4;  // RK4 substeps per control step
+
+// ---- the true right-hand sides in observation coordinates, for the oracle ----
+
+// (cos θ, sin θ, θ̇) with θ̈ = a·sin θ + c·u − b·θ̇: the pendulum (a = −g) and Gymnasium's
+// (a = 3g/2l, c = 3/ml², b = 0, its speed clip being no part of the RHS).
+class AngleModel : public DynamicsModel {
+ public:
+  AngleModel(double a, double b, double c) : a_(a), b_(b), c_(c) {}
+  std::string kind() const override { return "true"; }
+  int state_dim() const override { return 3; }
+  int action_dim() const override { return 1; }
+  void Derivative(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, double t,
+                  Eigen::MatrixXd* xdot, ModelScratch* scratch) const override {
+    (void)t, (void)scratch;
+    xdot->resize(x.rows(), 3);
+    xdot->col(0) = -x.col(1).cwiseProduct(x.col(2));
+    xdot->col(1) = x.col(0).cwiseProduct(x.col(2));
+    xdot->col(2) = a_ * x.col(1) - b_ * x.col(2) + c_ * u.col(0);
+  }
+
+ private:
+  double a_, b_, c_;
+};
+
+// (p, v) with the time-varying ω²(t), γ(t) read at the rollout step's time.
+class OscillatorModel : public DynamicsModel {
+ public:
+  std::string kind() const override { return "true"; }
+  int state_dim() const override { return 2; }
+  int action_dim() const override { return 1; }
+  void Derivative(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, double t,
+                  Eigen::MatrixXd* xdot, ModelScratch* scratch) const override {
+    (void)scratch;
+    xdot->resize(x.rows(), 2);
+    xdot->col(0) = x.col(1);
+    xdot->col(1) = -OscillatorOmega2(t) * x.col(0) - OscillatorGamma(t) * x.col(1) + u.col(0);
+  }
+};
+
+json Bounds(double lo, double hi) { return {{"low", {lo}}, {"high", {hi}}}; }
+
+// The session body's problem part for the two (cos θ, sin θ, θ̇) environments.
+json AngleProblem(const std::string& name, double dt, double u_max, double target) {
+  return {
+      {"name", name},
+      {"state_names", {"cos_th", "sin_th", "thdot"}},
+      {"action_names", {"u"}},
+      {"dt", dt},
+      {"action_bounds", Bounds(-u_max, u_max)},
+      {"angles", {{{"cos", "cos_th"}, {"sin", "sin_th"}}}},
+      {"cost",
+       {{"terms",
+         {{{"angle", {{"cos", "cos_th"}, {"sin", "sin_th"}}}, {"target", target}, {"weight", 1.0}},
+          {{"state", "thdot"}, {"target", 0.0}, {"weight", 0.1}},
+          {{"action", "u"}, {"weight", 0.001}}}}}},
+  };
+}
+
+ControlProblem AngleControlProblem(double dt, double u_max, double target) {
+  ControlProblem p;
+  p.dt = dt;
+  p.u_low = Eigen::VectorXd::Constant(1, -u_max);
+  p.u_high = Eigen::VectorXd::Constant(1, u_max);
+  p.angles = {AnglePair{0, 1}};
+  CostTerm angle;
+  angle.kind = CostTerm::Kind::kAngle;
+  angle.index = 0;
+  angle.sin_index = 1;
+  angle.target = target;
+  angle.weight = 1.0;
+  CostTerm speed;
+  speed.kind = CostTerm::Kind::kState;
+  speed.index = 2;
+  speed.weight = 0.1;
+  CostTerm effort;
+  effort.kind = CostTerm::Kind::kAction;
+  effort.index = 0;
+  effort.weight = 0.001;
+  p.cost = Cost({angle, speed, effort});
+  return p;
+}
+
+Eigen::VectorXd AngleObservation(const Eigen::VectorXd& x) {
+  Eigen::VectorXd o(3);
+  o << std::cos(x(0)), std::sin(x(0)), x(1);
+  return o;
+}
+
+// ---- pendulum ----
+
+class Pendulum : public Environment {
+ public:
+  explicit Pendulum(const PendulumParams& params) : params_(params) {}
+  std::string name() const override { return "pendulum"; }
+  double dt() const override { return 0.05; }
+  int episode_steps() const override { return 400; }
+  double u_low() const override { return -4.0; }
+  double u_high() const override { return 4.0; }
+  std::vector<std::string> state_names() const override { return {"theta", "theta_dot"}; }
+  std::vector<std::string> observation_names() const override {
+    return {"cos_th", "sin_th", "thdot"};
+  }
+  EnvDefaults defaults() const override {
+    EnvDefaults d;
+    d.noise = 0.01;
+    d.horizon = 30;
+    d.population = 500;
+    d.library_degree = 2;
+    d.threshold = 0.05;
+    d.refit_every = 10;
+    d.refit_window = 400;
+    d.min_samples = 50;
+    d.offline_transitions = 100;
+    return d;
+  }
+
+  Eigen::VectorXd InitialState(Rng* rng) const override {
+    Eigen::VectorXd x(2);
+    x(0) = rng->Uniform(-0.2, 0.2);
+    x(1) = rng->Uniform(-0.2, 0.2);
+    return x;
+  }
+  Eigen::VectorXd Step(const Eigen::VectorXd& x, double u, double t) const override {
+    const double g = params_.g, b = params_.b;
+    auto f = [&](double, const Eigen::Vector2d& y) {
+      return Eigen::Vector2d(y(1), -b * y(1) - g * std::sin(y(0)) + u);
+    };
+    return Rk4(f, Eigen::Vector2d(x(0), x(1)), t, dt(), kSubsteps);
+  }
+  Eigen::VectorXd Observe(const Eigen::VectorXd& x) const override { return AngleObservation(x); }
+  double StageCost(const Eigen::VectorXd& x, double u, double) const override {
+    const double e = WrapAngle(x(0) - M_PI);
+    return e * e + 0.1 * x(1) * x(1) + 0.001 * u * u;
+  }
+
+  json SessionProblem() const override { return AngleProblem("pendulum", dt(), 4.0, M_PI); }
+  ControlProblem Problem() const override { return AngleControlProblem(dt(), 4.0, M_PI); }
+  ModelPtr TrueModel() const override {
+    return std::make_shared<AngleModel>(-params_.g, params_.b, 1.0);
+  }
+
+  json Metrics(const Trajectory& tr) const override {
+    // Over the states reached after each action, x_1..x_T.
+    const int n = tr.steps();
+    auto upright = [&](int k) { return std::abs(WrapAngle(tr.x[k](0) - M_PI)) < 0.3; };
+    const int tail = std::min(100, n);
+    bool success = n > 0;
+    double tail_max = 0.0;
+    for (int k = n - tail + 1; k <= n; ++k) {
+      success = success && upright(k);
+      tail_max = std::max(tail_max, std::abs(WrapAngle(tr.x[k](0) - M_PI)));
+    }
+    json from = nullptr;
+    if (n > 0 && upright(n)) {
+      int k = n;
+      while (k > 1 && upright(k - 1)) --k;
+      from = k;
+    }
+    return {{"success", success}, {"upright_from_step", from}, {"last100_max_error", tail_max}};
+  }
+
+ private:
+  PendulumParams params_;
+};
+
+// ---- oscillator ----
+
+class Oscillator : public Environment {
+ public:
+  std::string name() const override { return "oscillator"; }
+  double dt() const override { return 0.05; }
+  int episode_steps() const override { return 1000; }
+  double u_low() const override { return -4.0; }
+  double u_high() const override { return 4.0; }
+  std::vector<std::string> state_names() const override { return {"p", "v"}; }
+  std::vector<std::string> observation_names() const override { return {"p", "v"}; }
+  EnvDefaults defaults() const override {
+    EnvDefaults d;
+    d.noise = 0.0;
+    d.horizon = 20;
+    d.population = 500;
+    d.library_degree = 2;
+    d.threshold = 0.05;
+    d.refit_every = 10;
+    d.refit_window = 100;
+    d.min_samples = 10;
+    d.offline_transitions = 100;
+    return d;
+  }
+
+  Eigen::VectorXd InitialState(Rng* rng) const override {
+    Eigen::VectorXd x(2);
+    x(0) = rng->Uniform(-0.1, 0.1);
+    x(1) = 0.0;
+    return x;
+  }
+  Eigen::VectorXd Step(const Eigen::VectorXd& x, double u, double t) const override {
+    auto f = [&](double s, const Eigen::Vector2d& y) {
+      return Eigen::Vector2d(y(1), -OscillatorOmega2(s) * y(0) - OscillatorGamma(s) * y(1) + u);
+    };
+    return Rk4(f, Eigen::Vector2d(x(0), x(1)), t, dt(), kSubsteps);
+  }
+  Eigen::VectorXd Observe(const Eigen::VectorXd& x) const override { return x; }
+  double StageCost(const Eigen::VectorXd& x, double u, double t) const override {
+    const double e = x(0) - OscillatorReference(t);
+    return e * e + 0.01 * u * u;
+  }
+  std::vector<std::string> extra_columns() const override { return {"p_ref", "omega2", "gamma"}; }
+  std::vector<std::optional<double>> Extras(const Eigen::VectorXd&, std::optional<double>,
+                                            double t) const override {
+    return {OscillatorReference(t), OscillatorOmega2(t), OscillatorGamma(t)};
+  }
+
+  json SessionProblem() const override {
+    return {
+        {"name", "oscillator"},
+        {"state_names", {"p", "v"}},
+        {"action_names", {"u"}},
+        {"dt", dt()},
+        {"action_bounds", Bounds(-4.0, 4.0)},
+        {"cost",
+         {{"terms",
+           {{{"state", "p"},
+             {"reference",
+              {{"sine", {{"amplitude", 1.0}, {"period", 10.0}, {"phase", 0.0}, {"offset", 0.0}}}}},
+             {"weight", 1.0}},
+            {{"action", "u"}, {"weight", 0.01}}}}}},
+    };
+  }
+  ControlProblem Problem() const override {
+    ControlProblem p;
+    p.dt = dt();
+    p.u_low = Eigen::VectorXd::Constant(1, -4.0);
+    p.u_high = Eigen::VectorXd::Constant(1, 4.0);
+    CostTerm track;
+    track.kind = CostTerm::Kind::kStateReference;
+    track.index = 0;
+    track.reference.amplitude = 1.0;
+    track.reference.period = 10.0;
+    track.weight = 1.0;
+    CostTerm effort;
+    effort.kind = CostTerm::Kind::kAction;
+    effort.index = 0;
+    effort.weight = 0.01;
+    p.cost = Cost({track, effort});
+    return p;
+  }
+  ModelPtr TrueModel() const override { return std::make_shared<OscillatorModel>(); }
+
+  json Metrics(const Trajectory& tr) const override {
+    const int n = tr.steps();
+    double sum = 0.0;
+    for (int k = 1; k <= n; ++k) {
+      const double e = tr.x[k](0) - OscillatorReference(tr.t[k]);
+      sum += e * e;
+    }
+    return {{"tracking_mse", n > 0 ? json(sum / n) : json(nullptr)}};
+  }
+};
+
+// ---- gym-pendulum (Gymnasium Pendulum-v1) ----
+
+class GymPendulum : public Environment {
+ public:
+  static constexpr double kG = 10.0, kM = 1.0, kL = 1.0, kMaxSpeed = 8.0, kMaxTorque = 2.0;
+
+  std::string name() const override { return "gym-pendulum"; }
+  double dt() const override { return 0.05; }
+  int episode_steps() const override { return 200; }
+  double u_low() const override { return -kMaxTorque; }
+  double u_high() const override { return kMaxTorque; }
+  std::vector<std::string> state_names() const override { return {"theta", "theta_dot"}; }
+  std::vector<std::string> observation_names() const override {
+    return {"cos_th", "sin_th", "thdot"};
+  }
+  EnvDefaults defaults() const override {
+    EnvDefaults d;
+    d.noise = 0.0;
+    d.horizon = 30;
+    d.population = 500;
+    d.library_degree = 2;
+    d.threshold = 0.05;
+    d.refit_every = 10;
+    d.refit_window = 400;
+    d.min_samples = 50;
+    d.offline_transitions = 100;
+    return d;
+  }
+
+  Eigen::VectorXd InitialState(Rng* rng) const override {
+    Eigen::VectorXd x(2);
+    x(0) = rng->Uniform(-M_PI, M_PI);
+    x(1) = rng->Uniform(-1.0, 1.0);
+    return x;
+  }
+  // Gymnasium's semi-implicit Euler step (no RK4): speed first, clipped, then the angle.
+  Eigen::VectorXd Step(const Eigen::VectorXd& x, double u, double) const override {
+    const double th = x(0), thdot = x(1), h = dt();
+    double next_thdot =
+        thdot + (3.0 * kG / (2.0 * kL) * std::sin(th) + 3.0 / (kM * kL * kL) * u) * h;
+    next_thdot = std::clamp(next_thdot, -kMaxSpeed, kMaxSpeed);
+    Eigen::VectorXd next(2);
+    next << th + next_thdot * h, next_thdot;
+    return next;
+  }
+  Eigen::VectorXd Observe(const Eigen::VectorXd& x) const override { return AngleObservation(x); }
+  double StageCost(const Eigen::VectorXd& x, double u, double) const override {
+    const double a = GymNormalize(x(0));
+    return a * a + 0.1 * x(1) * x(1) + 0.001 * u * u;
+  }
+  std::vector<std::string> extra_columns() const override { return {"reward"}; }
+  std::vector<std::optional<double>> Extras(const Eigen::VectorXd& x, std::optional<double> u,
+                                            double t) const override {
+    if (!u) return {std::nullopt};
+    return {-StageCost(x, *u, t)};
+  }
+
+  json SessionProblem() const override {
+    return AngleProblem("gym-pendulum", dt(), kMaxTorque, 0.0);
+  }
+  ControlProblem Problem() const override { return AngleControlProblem(dt(), kMaxTorque, 0.0); }
+  ModelPtr TrueModel() const override {
+    return std::make_shared<AngleModel>(3.0 * kG / (2.0 * kL), 0.0, 3.0 / (kM * kL * kL));
+  }
+
+  json Metrics(const Trajectory& tr) const override {
+    double ret = 0.0;
+    for (int k = 0; k < tr.steps(); ++k) ret -= StageCost(tr.x[k], tr.u[k], tr.t[k]);
+    return {{"return", ret}};
+  }
+};
+
+}  // namespace
+
+double Environment::Clip(double u) const { return std::clamp(u, u_low(), u_high()); }
+
+Eigen::VectorXd Environment::ObserveNoisy(const Eigen::VectorXd& x, double sigma, Rng* rng) const {
+  Eigen::VectorXd o = Observe(x);
+  if (sigma > 0.0) {
+    for (Eigen::Index i = 0; i < o.size(); ++i) o(i) += sigma * rng->Normal();
+  }
+  return o;
+}
+
+double Smoothstep(double x) {
+  x = std::clamp(x, 0.0, 1.0);
+  return x * x * (3.0 - 2.0 * x);
+}
+
+double OscillatorOmega2(double t) {
+  if (t < 15.0) return 1.0 + 3.0 * Smoothstep(t / 15.0);
+  if (t < 30.0) return 4.0 - 2.0 * Smoothstep((t - 15.0) / 15.0);
+  return 2.0;
+}
+
+double OscillatorGamma(double t) {
+  if (t < 15.0) return 0.5 - 0.4 * Smoothstep(t / 15.0);
+  if (t < 30.0) return 0.1 + 0.2 * Smoothstep((t - 15.0) / 15.0);
+  return 0.3;
+}
+
+double OscillatorReference(double t) { return std::sin(2.0 * M_PI * t / 10.0); }
+
+double GymNormalize(double a) {
+  const double m = 2.0 * M_PI;
+  double r = std::fmod(a + M_PI, m);
+  if (r != 0.0 && r < 0.0) r += m;  // Python's % takes the divisor's sign
+  return r - M_PI;
+}
+
+std::unique_ptr<Environment> MakePendulum(const PendulumParams& params) {
+  return std::make_unique<Pendulum>(params);
+}
+
+std::unique_ptr<Environment> MakeEnvironment(const std::string& name) {
+  if (name == "pendulum") return std::make_unique<Pendulum>(PendulumParams{});
+  if (name == "oscillator") return std::make_unique<Oscillator>();
+  if (name == "gym-pendulum") return std::make_unique<GymPendulum>();
+  throw std::invalid_argument("unknown environment '" + name +
+                              "'; expected one of: pendulum, oscillator, gym-pendulum");
+}
+
+const std::vector<std::string>& EnvironmentNames() {
+  static const std::vector<std::string> names = {"pendulum", "oscillator", "gym-pendulum"};
+  return names;
+}
+
+}  // namespace sindyrl

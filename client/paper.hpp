@@ -1,0 +1,38 @@
+#pragma once
+// `sindyrl paper`: every experiment of the study over N seeds, J runs at a time, each its own
+// session. Writes results.json (every number), one directory per run (trajectory CSV, summary,
+// model history), report.md and the PNG figures (gnuplot).
+
+#include <optional>
+#include <ostream>
+#include <string>
+#include <vector>
+
+namespace sindyrl {
+
+struct Experiment {
+  std::string id;  // "oscillator-sindy"
+  std::string env;
+  std::string agent;
+  double noise = 0.0;  // observation σ
+  std::string title;   // for the report
+  bool enabled = true;
+  std::string pending;  // why a disabled experiment does not run yet
+};
+
+const std::vector<Experiment>& Experiments();
+
+struct PaperOptions {
+  int seeds = 5;  // seeds 0..N-1
+  std::string out = "results";
+  std::string server;  // base URL of the daemon (the CLI starts one when not given)
+  std::string server_label = "embedded";
+  int jobs = 0;              // runs at a time; 0: number of cores
+  std::optional<int> steps;  // shorter episodes (smoke tests); default the spec's
+  bool live_progress = false;
+};
+
+// Returns the number of failed runs (0: all succeeded). Prints the report's path to `out`.
+int RunPaper(const PaperOptions& options, std::ostream& out);
+
+}  // namespace sindyrl

@@ -1,0 +1,210 @@
+// Closed-loop episodes through a real sindyrld on loopback, the embedded daemon's lifecycle,
+// and a one-seed, short-episode `paper`.
+
+#include <signal.h>
+
+#include <catch2/catch.hpp>
+#include <cerrno>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "daemon.hpp"
+#include "http_client.hpp"
+#include "process.hpp"
+#include "runner.hpp"
+
+using namespace sindyrl;
+using nlohmann::json;
+using sindyrl::test::ReadText;
+using sindyrl::test::RunClient;
+using sindyrl::test::TempDir;
+
+namespace {
+
+// One daemon for the in-process tests of this file.
+EmbeddedDaemon& Daemon() {
+  static std::unique_ptr<EmbeddedDaemon> daemon = EmbeddedDaemon::Start(SINDYRLD_PATH);
+  return *daemon;
+}
+
+int CountLines(const std::string& text) {
+  return static_cast<int>(std::count(text.begin(), text.end(), '\n'));
+}
+
+}  // namespace
+
+TEST_CASE("embedded daemon starts on an ephemeral port and stops on SIGTERM", "[closed_loop]") {
+  auto daemon = EmbeddedDaemon::Start(SINDYRLD_PATH);
+  const pid_t pid = daemon->pid();
+  CHECK(daemon->port() > 0);
+  HttpClient http(daemon->url());
+  CHECK(http.Get("/healthz")["status"] == "ok");
+  CHECK(::kill(pid, 0) == 0);
+  const int status = daemon->Stop();
+  CHECK(WIFEXITED(status));
+  CHECK(::kill(pid, 0) == -1);
+  CHECK(errno == ESRCH);
+  CHECK_THROWS_AS(http.Get("/healthz"), ApiError);
+
+  CHECK_THROWS_WITH(EmbeddedDaemon::Start("/bin/false"),
+                    Catch::Contains("before it wrote its port file"));
+}
+
+TEST_CASE("online SINDy-RL closes the loop on the oscillator", "[closed_loop]") {
+  RunOptions o;
+  o.env = "oscillator";
+  o.agent = "sindy";
+  o.seed = 3;
+  o.steps = 80;
+  o.server = Daemon().url();
+  o.record_models = true;
+  int last_progress = 0;
+  o.progress = [&](int done, int total) {
+    CHECK(total == 80);
+    last_progress = done;
+  };
+  const RunResult r = RunEpisode(o);
+  CHECK(last_progress == 80);
+  REQUIRE(r.rows.size() == 81);
+  const auto& s = r.summary;
+  CHECK(s["env"] == "oscillator");
+  CHECK(s["agent"] == "sindy");
+  CHECK(s["seed"] == 3);
+  CHECK(s["steps"] == 80);
+  CHECK(s["tracking_mse"].is_number());
+  CHECK(s["model_version"].get<int>() >= 5);  // refits every 10 steps once 10 are stored
+  REQUIRE(s["final_equations"].size() == 2);
+  CHECK_THAT(s["final_equations"][1].get<std::string>(), Catch::StartsWith("(v)' = "));
+  CHECK(r.models.size() == s["model_version"].get<size_t>());
+  CHECK(r.model_history["models"].is_array());
+  // Once planning, every action is within bounds and the true states follow the simulator.
+  for (const RunRow& row : r.rows) {
+    if (row.u) CHECK(std::abs(*row.u) <= 4.0);
+  }
+  CHECK(r.rows[0].model_version == 0);
+  CHECK(r.rows[79].model_version > 0);
+
+  // The same seed gives the same episode, bit for bit.
+  o.progress = nullptr;
+  const RunResult again = RunEpisode(o);
+  CHECK(TrajectoryCsv(again) == TrajectoryCsv(r));
+}
+
+TEST_CASE("the pendulum agent sees noisy observations of the true state", "[closed_loop]") {
+  RunOptions o;
+  o.env = "pendulum";
+  o.agent = "sindy";
+  o.seed = 1;
+  o.steps = 60;
+  o.server = Daemon().url();
+  const RunResult r = RunEpisode(o);
+  CHECK(r.summary["noise"] == 0.01);
+  CHECK(r.summary.contains("success"));
+  CHECK(r.summary.contains("upright_from_step"));
+  double sum = 0;
+  int n = 0;
+  for (const RunRow& row : r.rows) {
+    const double e = row.obs(2) - row.x(1);
+    sum += e * e;
+    ++n;
+  }
+  CHECK(std::sqrt(sum / n) == Approx(0.01).epsilon(0.3));
+  CHECK(r.observation_names == std::vector<std::string>{"cos_th", "sin_th", "thdot"});
+}
+
+TEST_CASE("oracle and zero agents run client side, offline SINDy fits once", "[closed_loop]") {
+  RunOptions o;
+  o.env = "oscillator";
+  o.steps = 200;
+  o.agent = "zero";
+  const double zero = RunEpisode(o).summary["tracking_mse"].get<double>();
+  o.agent = "oracle";
+  const double oracle = RunEpisode(o).summary["tracking_mse"].get<double>();
+  CHECK(oracle < 0.2 * zero);  // the true model tracks; doing nothing does not
+
+  RunOptions off;
+  off.env = "pendulum";
+  off.agent = "sindy-offline";
+  off.noise = 0.0;
+  off.steps = 40;
+  off.server = Daemon().url();
+  const RunResult r = RunEpisode(off);
+  CHECK(r.summary["model_version"] == 1);  // refit.every = 0: the one offline fit
+  CHECK(r.summary["final_equations"].size() == 3);
+  for (const RunRow& row : r.rows) CHECK(row.model_version == 1);
+}
+
+TEST_CASE("a daemon's refusal surfaces with its field, and no session is left", "[closed_loop]") {
+  RunOptions o;
+  o.env = "oscillator";
+  o.agent = "sindy";
+  o.steps = 5;
+  o.server = Daemon().url();
+  o.overrides = {{"refit.window", "many"}};
+  CHECK_THROWS_WITH(RunEpisode(o), Catch::Contains("refit.window"));
+  HttpClient http(Daemon().url());
+  const json before = http.Get("/v1/sessions");
+  o.overrides.clear();
+  RunEpisode(o);
+  CHECK(http.Get("/v1/sessions")["sessions"].size() == before["sessions"].size());
+
+  o.server = "http://127.0.0.1:1";
+  CHECK_THROWS_WITH(RunEpisode(o), Catch::Contains("cannot connect"));
+}
+
+TEST_CASE("sindyrl run with the embedded daemon writes its files and a JSON line",
+          "[closed_loop][cli]") {
+  TempDir dir;
+  const auto out = dir.path() / "run";
+  auto r = RunClient("run oscillator --agent sindy --steps 40 --seed 2 --json --out '" +
+                     out.string() + "'");
+  REQUIRE(r.code == 0);
+  const std::string last = r.out.substr(r.out.rfind('\n', r.out.size() - 2) + 1);
+  const json s = json::parse(last);
+  CHECK(s["env"] == "oscillator");
+  CHECK(s["steps"] == 40);
+  CHECK(s["wall_seconds"].get<double>() > 0);
+  const std::string csv = ReadText(out / "trajectory.csv");
+  CHECK(csv.rfind("t,p,v,obs_p,obs_v,u,cost,model_version\n", 0) == 0);
+  CHECK(CountLines(csv) == 42);
+  CHECK(json::parse(ReadText(out / "model_history.json"))["models"].size() >= 1);
+  CHECK(json::parse(ReadText(out / "summary.json")) == s);
+
+  // An error from the daemon: exit 1, the field named; the embedded daemon is stopped.
+  auto bad = RunClient("run oscillator --agent sindy --steps 5 --set model.kind='\"tree\"'");
+  CHECK(bad.code == 1);
+  CHECK_THAT(bad.err, Catch::Contains("model.kind"));
+}
+
+TEST_CASE("sindyrl paper --quick writes results, report and figures", "[closed_loop][cli]") {
+  TempDir dir;
+  const auto out = dir.path() / "results";
+  auto r = RunClient("paper --quick --steps 40 --jobs 2 --out '" + out.string() + "'");
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  CHECK_THAT(r.out, Catch::Contains("report: " + (out / "report.md").string()));
+  const json results = json::parse(ReadText(out / "results.json"));
+  CHECK(results["seeds"] == 1);
+  CHECK(results["steps"] == 40);
+  int enabled = 0;
+  for (const json& e : results["experiments"]) {
+    if (!e["enabled"].get<bool>()) {
+      CHECK(e["runs"].empty());
+      continue;
+    }
+    ++enabled;
+    REQUIRE(e["runs"].size() == 1);
+    CHECK_FALSE(e["runs"][0].contains("error"));
+    CHECK(std::filesystem::exists(out / e["runs"][0]["dir"].get<std::string>() / "trajectory.csv"));
+  }
+  CHECK(enabled == 6);
+  const std::string report = ReadText(out / "report.md");
+  CHECK_THAT(report, Catch::Contains("Table 1") && Catch::Contains("0.18") &&
+                         Catch::Contains("11.15") && Catch::Contains("Pendulum swing-up"));
+  for (const char* fig : {"fig3_parameters.png", "fig5_pendulum_online.png",
+                          "fig6_pendulum_offline.png", "fig7_oscillator_tracking.png"}) {
+    CAPTURE(fig);
+    CHECK(std::filesystem::file_size(out / "figures" / fig) > 1000);
+    CHECK_THAT(report, Catch::Contains(std::string("figures/") + fig));
+  }
+}
