@@ -1,0 +1,740 @@
+openapi: 3.0.3
+info:
+  title: sindyrld
+  version: 0.1.0
+  description: |
+    The sindyrld planning service, API v1: per-session replay buffers and sparse (SINDy)
+    dynamics models, fitted with STLSQ (PySINDy's semantics), and the next action planned by
+    rolling candidate action sequences through the model (random shooting or CEM).
+
+    This file agrees with the contract shared/spec/api-v1.md; it adds to it (response fields,
+    the history object, transport errors) and renames or drops nothing.
+
+    General rules:
+    - Bodies are JSON. Any Content-Type is accepted when the body parses as JSON (curl -d
+      sends application/x-www-form-urlencoded). A body must be sent with a Content-Length: a
+      chunked body is refused with 411 `length_required`, one with a Content-Encoding other
+      than identity (gzip, br, ...) with 415 `unsupported_media_type`, both before the body is
+      read (a compressed or chunked body could otherwise grow past the size limit). A body
+      over the daemon's `--max-body-bytes` (default 16 MiB) is 413 `payload_too_large`. A
+      POST without Content-Length has an empty body.
+    - Numbers must be finite: NaN, Infinity and literals beyond double range (1e400) are 400
+      `invalid_argument` naming the field. Integers must be integral (3.0 is accepted as 3,
+      3.7 is refused). Unknown fields are refused with their JSON path
+      (`model.optimizer.treshold is not a known field`). A field given as null counts as
+      absent (its default applies, or it is reported as required).
+    - Every status >= 400 carries `{"error": {"code", "message"}}`; the message is one
+      sentence naming the offending field. A failing request changes nothing: a batch of
+      transitions is stored whole or not at all.
+    - Responses contain only finite numbers; a value that is not finite (a diverged
+      rollout, for example) is null.
+    - A known path with a method it does not serve is 405 `method_not_allowed` with an Allow
+      header; OPTIONS on a known path answers 204 with Allow. HEAD is served wherever GET is.
+    - Limits beyond the core's own ranges, so that one request cannot exhaust the daemon: at
+      most 64 state and 64 action names, 1000 library features, buffer.capacity 10^7,
+      planner.population × planner.horizon 10^7, planner.population × features 2·10^7,
+      history_limit 1000, 100000 predict steps, JSON nesting 64 levels.
+servers:
+  - url: http://127.0.0.1:8080
+paths:
+  /healthz:
+    get:
+      operationId: health
+      summary: Liveness
+      responses:
+        "200":
+          description: The daemon is serving.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [status]
+                properties:
+                  status: {type: string, enum: [ok]}
+  /v1/version:
+    get:
+      operationId: version
+      summary: Name and version of the daemon and of the API
+      responses:
+        "200":
+          description: Version.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [name, version, api]
+                properties:
+                  name: {type: string, enum: [sindyrld]}
+                  version: {type: string, example: 0.1.0}
+                  api: {type: string, enum: [v1]}
+  /v1/sessions:
+    post:
+      operationId: createSession
+      summary: Create a session
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/SessionConfig"}
+      responses:
+        "201":
+          description: The session object, every default filled in.
+          headers:
+            Location:
+              description: /v1/sessions/{id}
+              schema: {type: string}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Session"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+    get:
+      operationId: listSessions
+      summary: All sessions, in creation order
+      responses:
+        "200":
+          description: Session summaries.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [sessions]
+                properties:
+                  sessions:
+                    type: array
+                    items: {$ref: "#/components/schemas/SessionSummary"}
+  /v1/sessions/{id}:
+    parameters:
+      - {$ref: "#/components/parameters/SessionId"}
+    get:
+      operationId: getSession
+      summary: The session object
+      responses:
+        "200":
+          description: Its full configuration with defaults filled in, and its state.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Session"}
+        "404": {$ref: "#/components/responses/NotFound"}
+    delete:
+      operationId: deleteSession
+      summary: Delete a session (requests already running on it finish)
+      responses:
+        "204": {description: Deleted.}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /v1/sessions/{id}/transitions:
+    parameters:
+      - {$ref: "#/components/parameters/SessionId"}
+    post:
+      operationId: addTransitions
+      summary: Store transitions; may trigger an automatic refit
+      description: |
+        The batch is validated whole first and stored whole or not at all. When refit.every
+        > 0, at least `every` transitions arrived since the last fit and min_samples are
+        stored, the session refits on the most recent refit.window transitions before
+        answering (`refit: true`).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [transitions]
+              additionalProperties: false
+              properties:
+                transitions:
+                  type: array
+                  minItems: 1
+                  items: {$ref: "#/components/schemas/Transition"}
+      responses:
+        "200":
+          description: Stored.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/PushResult"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "411": {$ref: "#/components/responses/LengthRequired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+  /v1/sessions/{id}/refit:
+    parameters:
+      - {$ref: "#/components/parameters/SessionId"}
+    post:
+      operationId: refit
+      summary: Fit the model now
+      requestBody:
+        description: "`{}` or an empty body: the configured refit.window."
+        required: false
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              properties:
+                window:
+                  type: integer
+                  minimum: 0
+                  maximum: 10000000
+                  description: Fit on the most recent this many transitions; 0 the whole buffer.
+      responses:
+        "200":
+          description: The new current model.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [model]
+                properties:
+                  model: {$ref: "#/components/schemas/Model"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409":
+          description: not_ready, the window holds fewer transitions than the library has features.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Error"}
+  /v1/sessions/{id}/model:
+    parameters:
+      - {$ref: "#/components/parameters/SessionId"}
+    get:
+      operationId: getModel
+      summary: The current model
+      responses:
+        "200":
+          description: Ξ, feature names, equations, fit statistics.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Model"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/NotReady"}
+  /v1/sessions/{id}/model/history:
+    parameters:
+      - {$ref: "#/components/parameters/SessionId"}
+    get:
+      operationId: getModelHistory
+      summary: The last history_limit fitted models, oldest first
+      description: The last entry is the current model; empty before the first fit.
+      responses:
+        "200":
+          description: The history.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [models, limit]
+                properties:
+                  models:
+                    type: array
+                    items: {$ref: "#/components/schemas/Model"}
+                  limit:
+                    type: integer
+                    description: The session's history_limit.
+        "404": {$ref: "#/components/responses/NotFound"}
+  /v1/sessions/{id}/act:
+    parameters:
+      - {$ref: "#/components/parameters/SessionId"}
+    post:
+      operationId: act
+      summary: The next action for a state
+      description: |
+        Before the first fit (or with `explore: true`) the action is drawn uniformly within
+        the bounds from the session's seeded exploration stream (`source: exploration`,
+        expected_cost null). After it, the planner rolls candidate sequences through the
+        current model from x at time t (`source: planner`). The same seed and the same
+        requests give the same actions.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/ActRequest"}
+      responses:
+        "200":
+          description: The action.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/ActResult"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /v1/sessions/{id}/predict:
+    parameters:
+      - {$ref: "#/components/parameters/SessionId"}
+    post:
+      operationId: predict
+      summary: Roll the current model forward under given actions
+      description: |
+        Euler steps x + dt·f(x, u) of the current model, angle pairs put back on the unit
+        circle after every step: the planner's rollout.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [x, u]
+              additionalProperties: false
+              properties:
+                x: {$ref: "#/components/schemas/State"}
+                u:
+                  type: array
+                  minItems: 1
+                  maxItems: 100000
+                  items: {$ref: "#/components/schemas/Action"}
+                t: {type: number, default: 0, description: Time of x.}
+      responses:
+        "200":
+          description: len(u) + 1 states, the first being x.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [states]
+                properties:
+                  states:
+                    type: array
+                    items:
+                      type: array
+                      items: {type: number, nullable: true}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/NotReady"}
+  /v1/sessions/{id}/step:
+    parameters:
+      - {$ref: "#/components/parameters/SessionId"}
+    post:
+      operationId: step
+      summary: Store one transition and get the next action, in one round trip
+      description: |
+        Exactly what `transitions` with that one transition followed by `act` at x_next and
+        time t would answer; an automatic refit, when due, happens before the action is
+        planned. The whole body is validated first: if anything is invalid nothing is stored
+        and no action is returned.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [transition]
+              additionalProperties: false
+              properties:
+                transition: {$ref: "#/components/schemas/Transition"}
+                t:
+                  type: number
+                  description: |
+                    Time of x_next, for the action. Default transition.t + dt; required when
+                    transition.t is not given.
+                return_plan: {type: boolean, default: false}
+                explore: {type: boolean, default: false}
+                greedy:
+                  type: boolean
+                  default: false
+                  description: For a DQN agent (later); accepted and ignored by the model-based agent.
+      responses:
+        "200":
+          description: The push result and the action.
+          content:
+            application/json:
+              schema:
+                allOf:
+                  - {$ref: "#/components/schemas/PushResult"}
+                  - {$ref: "#/components/schemas/ActResult"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
+components:
+  parameters:
+    SessionId:
+      name: id
+      in: path
+      required: true
+      description: The session id (16 lowercase hex digits, random).
+      schema: {type: string, pattern: "^[0-9a-f]{16}$"}
+  responses:
+    BadRequest:
+      description: invalid_json (the body is not JSON, is empty where an object is needed, or nests deeper than 64 levels) or invalid_argument (a field is missing, of the wrong type or shape, out of range, unknown, or not finite).
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+          examples:
+            shape:
+              value: {error: {code: invalid_argument, message: "transitions[3].x has 2 values; this session's state has 3"}}
+            unknown:
+              value: {error: {code: invalid_argument, message: model.optimizer.treshold is not a known field}}
+            json:
+              value: {error: {code: invalid_json, message: "the body is not valid JSON: parse error at line 1, column 2: ..."}}
+    NotFound:
+      description: not_found, no such session (or route).
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    NotReady:
+      description: not_ready, the session has no fitted model yet.
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    LengthRequired:
+      description: length_required, a chunked (Transfer-Encoding) request body.
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    PayloadTooLarge:
+      description: payload_too_large, the body is over --max-body-bytes.
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    UnsupportedMediaType:
+      description: unsupported_media_type, a Content-Encoding request body or multipart/form-data.
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+  schemas:
+    Error:
+      type: object
+      required: [error]
+      properties:
+        error:
+          type: object
+          required: [code, message]
+          properties:
+            code:
+              type: string
+              enum: [invalid_json, invalid_argument, unauthorized, not_found, method_not_allowed,
+                     not_ready, length_required, payload_too_large, unsupported_media_type,
+                     resource_exhausted, internal]
+              description: |
+                invalid_json 400, invalid_argument 400, unauthorized 401, not_found 404,
+                method_not_allowed 405, not_ready 409, length_required 411,
+                payload_too_large 413, unsupported_media_type 415, resource_exhausted 429,
+                internal 500 (a bug: the daemon logs it, keeps serving, and the message says
+                nothing more).
+            message:
+              type: string
+              description: One sentence naming the offending field.
+    Name:
+      type: string
+      pattern: "^[A-Za-z_][A-Za-z0-9_]*$"
+      maxLength: 64
+      description: A state or action component name; unique across states and actions.
+    State:
+      type: array
+      items: {type: number}
+      description: One finite number per state name.
+    Action:
+      type: array
+      items: {type: number}
+      description: One finite number per action name.
+    Transition:
+      type: object
+      required: [x, u, x_next]
+      additionalProperties: false
+      properties:
+        x: {$ref: "#/components/schemas/State"}
+        u: {$ref: "#/components/schemas/Action"}
+        x_next: {$ref: "#/components/schemas/State"}
+        t:
+          type: number
+          description: Time of x. Default the previous transition's t + dt (0 for the first).
+    AnglePair:
+      type: object
+      required: [cos, sin]
+      additionalProperties: false
+      properties:
+        cos: {$ref: "#/components/schemas/Name"}
+        sin: {$ref: "#/components/schemas/Name"}
+      description: Two different state names that embed one angle as (cos, sin).
+    Library:
+      type: object
+      additionalProperties: false
+      description: |
+        All monomials of the state and action variables up to polynomial_degree (PySINDy's
+        PolynomialLibrary order and names), then the explicit terms. Without either,
+        polynomial_degree 2. At most 1000 features.
+      properties:
+        polynomial_degree:
+          type: integer
+          minimum: 0
+          maximum: 6
+          nullable: true
+          description: Null (in responses) when the library has explicit terms only.
+        include_bias: {type: boolean, default: true}
+        terms:
+          type: array
+          default: []
+          items: {type: string}
+          description: |
+            Explicit terms: `1`, or factors joined by `*`, a factor being a name with an
+            optional integer power (`thdot^2`, 1 to 10) or `sin(name)` / `cos(name)`.
+            Duplicates (also of polynomial terms) are refused.
+          example: ["sin_th*thdot", "cos(thdot)"]
+    SindyOptimizer:
+      type: object
+      additionalProperties: false
+      description: STLSQ with PySINDy's semantics (model.kind sindy).
+      properties:
+        threshold: {type: number, minimum: 0, default: 0.1}
+        alpha: {type: number, minimum: 0, default: 0.05, description: Ridge penalty, not scaled by n.}
+        max_iter: {type: integer, minimum: 1, maximum: 1000, default: 20}
+        normalize_columns: {type: boolean, default: false}
+        unbias: {type: boolean, default: true}
+    LsOptimizer:
+      type: object
+      additionalProperties: false
+      description: Ridge least squares on the whole library (model.kind ls).
+      properties:
+        alpha: {type: number, minimum: 0, default: 0.0001}
+    ModelOptions:
+      type: object
+      additionalProperties: false
+      properties:
+        kind:
+          type: string
+          enum: [sindy, ls]
+          default: sindy
+          description: "`nn` is part of the contract but not supported yet (400 invalid_argument)."
+        library: {$ref: "#/components/schemas/Library"}
+        optimizer:
+          description: The fields of the chosen kind only.
+          oneOf:
+            - {$ref: "#/components/schemas/SindyOptimizer"}
+            - {$ref: "#/components/schemas/LsOptimizer"}
+    PlannerOptions:
+      type: object
+      additionalProperties: false
+      description: |
+        random_shooting: `population` sequences of i.i.d. uniform actions within bounds over
+        `horizon` steps; the first action of the cheapest is returned. cem adds iterations,
+        elites, alpha, init_std, min_std (refused for random_shooting) and warm-starts from
+        the previous plan.
+      properties:
+        kind: {type: string, enum: [random_shooting, cem], default: random_shooting}
+        horizon: {type: integer, minimum: 1, maximum: 1000, default: 30}
+        population: {type: integer, minimum: 1, maximum: 1000000, default: 500}
+        seed: {type: integer, minimum: 0, maximum: 18446744073709551615, default: 1}
+        iterations: {type: integer, minimum: 1, maximum: 100, default: 5}
+        elites: {type: integer, minimum: 0, default: 0, description: "0: max(2, population / 10); at most population."}
+        alpha: {type: number, minimum: 0, exclusiveMaximum: true, maximum: 1, default: 0.1, description: "Smoothing: new = alpha·old + (1 − alpha)·elite statistic."}
+        init_std: {type: number, exclusiveMinimum: true, minimum: 0, default: 0.5, description: Initial std as a fraction of (high − low).}
+        min_std: {type: number, minimum: 0, default: 0, description: Floor on the std, in action units.}
+    CostTerm:
+      description: |
+        Exactly one of state, angle, action. ℓ(x, u, t) is the sum of the terms:
+        state: weight·(x − target)²; state with reference: weight·(x − r(t))²,
+        r(t) = offset + amplitude·sin(2π·t/period + phase); angle:
+        weight·wrap(atan2(sin, cos) − target)², wrap to (−π, π]; action: weight·u².
+      oneOf:
+        - type: object
+          required: [state]
+          additionalProperties: false
+          properties:
+            state: {$ref: "#/components/schemas/Name"}
+            target: {type: number, default: 0}
+            reference:
+              type: object
+              required: [sine]
+              additionalProperties: false
+              properties:
+                sine:
+                  type: object
+                  additionalProperties: false
+                  properties:
+                    amplitude: {type: number, default: 1}
+                    period: {type: number, exclusiveMinimum: true, minimum: 0, default: 1}
+                    phase: {type: number, default: 0}
+                    offset: {type: number, default: 0}
+            weight: {type: number, minimum: 0, default: 1}
+        - type: object
+          required: [angle]
+          additionalProperties: false
+          properties:
+            angle: {$ref: "#/components/schemas/AnglePair"}
+            target: {type: number, default: 0}
+            weight: {type: number, minimum: 0, default: 1}
+        - type: object
+          required: [action]
+          additionalProperties: false
+          properties:
+            action: {$ref: "#/components/schemas/Name"}
+            weight: {type: number, minimum: 0, default: 1}
+    SessionConfig:
+      type: object
+      required: [state_names, action_names, dt, action_bounds, cost]
+      additionalProperties: false
+      properties:
+        name: {type: string, maxLength: 256, default: ""}
+        state_names:
+          type: array
+          minItems: 1
+          maxItems: 64
+          items: {$ref: "#/components/schemas/Name"}
+        action_names:
+          type: array
+          minItems: 1
+          maxItems: 64
+          items: {$ref: "#/components/schemas/Name"}
+        dt: {type: number, exclusiveMinimum: true, minimum: 0, description: Control step in seconds.}
+        action_bounds:
+          type: object
+          required: [low, high]
+          additionalProperties: false
+          description: One value per action; low < high element by element.
+          properties:
+            low: {$ref: "#/components/schemas/Action"}
+            high: {$ref: "#/components/schemas/Action"}
+        angles:
+          type: array
+          default: []
+          items: {$ref: "#/components/schemas/AnglePair"}
+          description: |
+            Rollouts put each pair back on the unit circle after every step. A state belongs
+            to at most one pair.
+        model: {$ref: "#/components/schemas/ModelOptions"}
+        buffer:
+          type: object
+          additionalProperties: false
+          properties:
+            capacity: {type: integer, minimum: 1, maximum: 10000000, default: 100000}
+        refit:
+          type: object
+          additionalProperties: false
+          properties:
+            every: {type: integer, minimum: 0, default: 25, description: "Refit automatically after this many new transitions; 0: only on POST .../refit."}
+            window: {type: integer, minimum: 0, maximum: 10000000, default: 400, description: "Fit on the most recent this many transitions; 0: the whole buffer."}
+            min_samples: {type: integer, minimum: 0, maximum: 10000000, default: 100, description: No automatic refit below this buffer size.}
+        planner: {$ref: "#/components/schemas/PlannerOptions"}
+        cost:
+          type: object
+          required: [terms]
+          additionalProperties: false
+          properties:
+            terms:
+              type: array
+              minItems: 1
+              maxItems: 256
+              items: {$ref: "#/components/schemas/CostTerm"}
+        agent:
+          type: object
+          additionalProperties: false
+          properties:
+            kind:
+              type: string
+              enum: [mbrl]
+              default: mbrl
+              description: "`dqn` is part of the contract but not supported yet (400 invalid_argument)."
+        history_limit: {type: integer, minimum: 1, maximum: 1000, default: 50, description: Models kept in the model history.}
+      example:
+        name: pendulum-online
+        state_names: [cos_th, sin_th, thdot]
+        action_names: [u]
+        dt: 0.05
+        action_bounds: {low: [-4], high: [4]}
+        angles: [{cos: cos_th, sin: sin_th}]
+        model:
+          kind: sindy
+          library: {polynomial_degree: 2}
+          optimizer: {threshold: 0.05, alpha: 0.0001, max_iter: 20, normalize_columns: false, unbias: true}
+        buffer: {capacity: 100000}
+        refit: {every: 25, window: 400, min_samples: 100}
+        planner: {kind: random_shooting, horizon: 30, population: 500, seed: 1}
+        cost:
+          terms:
+            - {angle: {cos: cos_th, sin: sin_th}, target: 3.141592653589793, weight: 1.0}
+            - {state: thdot, target: 0.0, weight: 0.1}
+            - {action: u, weight: 0.001}
+    Session:
+      description: |
+        The configuration with every default filled in (posting it back without the four
+        state fields creates an identical session), plus the session's state.
+      allOf:
+        - {$ref: "#/components/schemas/SessionConfig"}
+        - type: object
+          required: [id, buffer_size, model_version, created_at, name, angles, model, buffer,
+                     refit, planner, agent, history_limit]
+          properties:
+            id: {type: string, pattern: "^[0-9a-f]{16}$"}
+            buffer_size: {type: integer, description: Transitions stored.}
+            model_version: {type: integer, description: 0 before the first fit.}
+            created_at: {type: string, format: date-time, example: "2024-05-01T12:34:56.789Z", description: ISO 8601 UTC.}
+    SessionSummary:
+      type: object
+      required: [id, name, kind, buffer_size, model_version, created_at]
+      properties:
+        id: {type: string}
+        name: {type: string}
+        kind: {type: string, enum: [sindy, ls], description: model.kind}
+        buffer_size: {type: integer}
+        model_version: {type: integer}
+        created_at: {type: string, format: date-time}
+    Model:
+      type: object
+      required: [version, kind, state_names, action_names, features, coefficients, equations, fit]
+      properties:
+        version: {type: integer, minimum: 1}
+        kind: {type: string, enum: [sindy, ls]}
+        state_names: {type: array, items: {type: string}}
+        action_names: {type: array, items: {type: string}}
+        features:
+          type: array
+          items: {type: string}
+          description: PySINDy-style names ("1", "cos_th", "cos_th sin_th", "thdot^2", ...).
+          example: ["1", "cos_th", "sin_th", "thdot", "u", "cos_th^2", "cos_th sin_th"]
+        coefficients:
+          type: array
+          description: Ξ; coefficients[i][j] multiplies features[j] in the derivative of state i (PySINDy's coefficients() layout).
+          items:
+            type: array
+            items: {type: number, nullable: true}
+        equations:
+          type: array
+          items: {type: string}
+          description: PySINDy's print() line per state at precision 3, character for character.
+          example: ["(thdot)' = -9.751 sin_th + -0.103 thdot +  0.994 u"]
+        fit:
+          type: object
+          required: [samples, at_transition, rmse, nonzero, seconds, iterations]
+          properties:
+            samples: {type: integer, description: Transitions in the fit window.}
+            at_transition: {type: integer, description: Transitions ever pushed when the window was taken.}
+            rmse:
+              type: array
+              items: {type: number, nullable: true}
+              description: Per state, of the model's derivative against the forward differences (x_next − x)/dt.
+            nonzero: {type: integer}
+            seconds: {type: number, description: Wall time of the fit.}
+            iterations: {type: integer, description: STLSQ thresholding passes (0 for ls).}
+    PushResult:
+      type: object
+      required: [accepted, buffer_size, model_version, refit]
+      properties:
+        accepted: {type: integer}
+        buffer_size: {type: integer}
+        model_version: {type: integer}
+        refit: {type: boolean, description: Whether this request triggered a fit.}
+      example: {accepted: 1, buffer_size: 101, model_version: 4, refit: true}
+    ActRequest:
+      type: object
+      required: [x]
+      additionalProperties: false
+      properties:
+        x: {$ref: "#/components/schemas/State"}
+        t: {type: number, default: 0, description: Time of x (time-varying cost terms use it).}
+        return_plan: {type: boolean, default: false}
+        explore: {type: boolean, default: false, description: An exploration action even after a fit.}
+        greedy: {type: boolean, default: false, description: For a DQN agent (later); accepted and ignored by the model-based agent.}
+    ActResult:
+      type: object
+      required: [u, source, model_version, expected_cost]
+      properties:
+        u: {$ref: "#/components/schemas/Action"}
+        source: {type: string, enum: [planner, exploration]}
+        model_version: {type: integer, description: The model the action was planned with (0 before a fit).}
+        expected_cost:
+          type: number
+          nullable: true
+          description: The plan's predicted cost; null for exploration or when every rollout diverged.
+        plan:
+          type: array
+          description: With return_plan and a planned action, horizon actions, the first being u.
+          items: {$ref: "#/components/schemas/Action"}
+      example: {u: [1.7], source: planner, model_version: 4, expected_cost: 3.2}
