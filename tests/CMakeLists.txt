@@ -5,7 +5,7 @@ add_executable(unit_tests ${UNIT_SOURCES})
 target_link_libraries(unit_tests PRIVATE sindyrl_core Catch2::Catch2WithMain nlohmann_json::nlohmann_json)
 target_compile_definitions(unit_tests PRIVATE
   SINDYRL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/reference")
-catch_discover_tests(unit_tests TEST_PREFIX "unit: ")
+catch_discover_tests(unit_tests TEST_PREFIX "unit/")
 
 file(GLOB CLIENT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/client/*.cpp)
 if(CLIENT_TEST_SOURCES AND TARGET sindyrl_client_lib AND TARGET sindyrld)
@@ -15,7 +15,7 @@ if(CLIENT_TEST_SOURCES AND TARGET sindyrl_client_lib AND TARGET sindyrld)
     SINDYRL_CLIENT_PATH="$<TARGET_FILE:sindyrl>"
     SINDYRLD_PATH="$<TARGET_FILE:sindyrld>")
   add_dependencies(client_tests sindyrl sindyrld)
-  catch_discover_tests(client_tests TEST_PREFIX "client: ")
+  catch_discover_tests(client_tests TEST_PREFIX "client/")
 endif()
 
 file(GLOB INTEGRATION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/integration/*.cpp)
@@ -27,7 +27,7 @@ if(INTEGRATION_SOURCES AND TARGET sindyrld)
     SINDYRLD_PATH="$<TARGET_FILE:sindyrld>"
     SINDYRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(integration_tests sindyrld)
-  catch_discover_tests(integration_tests TEST_PREFIX "integration: ")
+  catch_discover_tests(integration_tests TEST_PREFIX "integration/")
 endif()
 
 # The STLSQ fixtures must be what tests/reference/make_fixtures.py writes (it exits 77, a skip,
@@ -38,9 +38,9 @@ else()
   find_program(SINDYRL_REFERENCE_PYTHON python3)
 endif()
 if(SINDYRL_REFERENCE_PYTHON)
-  add_test(NAME "reference: fixtures match make_fixtures.py"
+  add_test(NAME "reference/fixtures match make_fixtures.py"
     COMMAND ${SINDYRL_REFERENCE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/reference/make_fixtures.py --check)
-  set_tests_properties("reference: fixtures match make_fixtures.py" PROPERTIES
+  set_tests_properties("reference/fixtures match make_fixtures.py" PROPERTIES
     SKIP_RETURN_CODE 77 TIMEOUT 60)
 else()
   message(STATUS "no python3: the fixture drift check is not registered")
