@@ -1,0 +1,173 @@
+#!/usr/bin/env python3
+"""An independent implementation of shared/spec/benchmarks.md's simulators (plain Python), and a
+check that `sindyrl simulate` matches it to 1e-9 for all three environments, clipping included.
+
+    benchmarks_reference.py --check PATH/TO/sindyrl
+
+Written from the spec alone (plus docs/environments.md for how a seed maps to the initial draw),
+not from the client's code, so the two can only agree by both following the spec.
+"""
+
+import math
+import os
+import random
+import subprocess
+import sys
+import tempfile
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from sindyrl_rng import Rng  # noqa: E402
+
+DT = 0.05
+
+
+def smooth(x):
+    return 3 * x * x - 2 * x * x * x
+
+
+def schedule(t):
+    if t < 15:
+        s = smooth(t / 15)
+        return 1 + 3 * s, 0.5 - 0.4 * s
+    if t < 30:
+        s = smooth((t - 15) / 15)
+        return 4 - 2 * s, 0.1 + 0.2 * s
+    return 2.0, 0.3
+
+
+def rk4(f, t, x, u, dt, substeps=4):
+    h = dt / substeps
+    for i in range(substeps):
+        ts = t + i * h
+        k1 = f(ts, x, u)
+        k2 = f(ts + h / 2, [a + h / 2 * b for a, b in zip(x, k1)], u)
+        k3 = f(ts + h / 2, [a + h / 2 * b for a, b in zip(x, k2)], u)
+        k4 = f(ts + h, [a + h * b for a, b in zip(x, k3)], u)
+        x = [a + h / 6 * (p + 2 * q + 2 * r + s) for a, p, q, r, s in zip(x, k1, k2, k3, k4)]
+    return x
+
+
+def pendulum_rhs(_t, x, u):
+    th, w = x
+    return [w, -0.1 * w - 9.81 * math.sin(th) + u]
+
+
+def oscillator_rhs(t, x, u):
+    p, v = x
+    w2, g = schedule(t)
+    return [v, -w2 * p - g * v + u]
+
+
+def clip(a, lo, hi):
+    return min(max(a, lo), hi)
+
+
+def gym_normalize(a):
+    return ((a + math.pi) % (2 * math.pi)) - math.pi
+
+
+def simulate(env, actions, init=None, seed=0):
+    rows = []
+    if env == "pendulum":
+        x = list(init) if init else None
+        if x is None:
+            r = Rng(seed)
+            x = [r.uniform(-0.2, 0.2), r.uniform(-0.2, 0.2)]
+        for k, a in enumerate(actions):
+            t = k * DT
+            u = clip(a, -4, 4)
+            rows.append([t, x[0], x[1], u])
+            x = rk4(pendulum_rhs, t, x, u, DT)
+        rows.append([len(actions) * DT, x[0], x[1], None])
+    elif env == "oscillator":
+        x = list(init) if init else None
+        if x is None:
+            r = Rng(seed)
+            x = [r.uniform(-0.1, 0.1), 0.0]
+        for k, a in enumerate(actions):
+            t = k * DT
+            u = clip(a, -4, 4)
+            w2, g = schedule(t)
+            rows.append([t, x[0], x[1], u, math.sin(2 * math.pi * t / 10), w2, g])
+            x = rk4(oscillator_rhs, t, x, u, DT)
+        t = len(actions) * DT
+        w2, g = schedule(t)
+        rows.append([t, x[0], x[1], None, math.sin(2 * math.pi * t / 10), w2, g])
+    elif env == "gym-pendulum":
+        x = list(init) if init else None
+        if x is None:
+            r = Rng(seed)
+            x = [r.uniform(-math.pi, math.pi), r.uniform(-1, 1)]
+        for k, a in enumerate(actions):
+            t = k * DT
+            th, w = x
+            u = clip(a, -2, 2)
+            reward = -(gym_normalize(th) ** 2 + 0.1 * w * w + 0.001 * u * u)
+            rows.append([t, th, w, u, reward])
+            w2 = clip(w + (3 * 10.0 / 2 * math.sin(th) + 3.0 * u) * DT, -8, 8)
+            x = [th + w2 * DT, w2]
+        rows.append([len(actions) * DT, x[0], x[1], None, None])
+    else:
+        raise ValueError(env)
+    return rows
+
+
+def parse_csv(text):
+    lines = text.strip().split("\n")
+    return lines[0], [[None if c == "" else float(c) for c in line.split(",")] for line in lines[1:]]
+
+
+HEADERS = {
+    "pendulum": "t,theta,theta_dot,u",
+    "oscillator": "t,p,v,u,p_ref,omega2,gamma",
+    "gym-pendulum": "t,theta,theta_dot,u,reward",
+}
+
+
+def check(binary):
+    rng = random.Random(20261214)
+    cases = []
+    for env, n, bound in (("pendulum", 400, 4), ("oscillator", 1000, 4), ("gym-pendulum", 200, 2)):
+        # Actions reach 1.5× the bounds, so clipping is exercised on about a third of the steps.
+        actions = [rng.uniform(-1.5 * bound, 1.5 * bound) for _ in range(n)]
+        cases.append((env, actions, None, 0))
+        cases.append((env, actions, None, 7))
+        init = (3.0, -0.5) if env != "oscillator" else (0.05, 0.2)
+        cases.append((env, actions, init, 0))
+    worst = 0.0
+    with tempfile.TemporaryDirectory() as tmp:
+        for env, actions, init, seed in cases:
+            path = os.path.join(tmp, "actions.txt")
+            with open(path, "w") as f:
+                f.write("\n".join(repr(a) for a in actions) + "\n")
+            cmd = [binary, "simulate", env, "--actions", path, "--seed", str(seed)]
+            if init:
+                cmd += ["--init", "%r,%r" % init]
+            out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+            header, got = parse_csv(out)
+            want = simulate(env, actions, init, seed)
+            label = "%s seed %d init %s" % (env, seed, init)
+            if header != HEADERS[env]:
+                sys.exit("%s: header %r, want %r" % (label, header, HEADERS[env]))
+            if len(got) != len(want):
+                sys.exit("%s: %d rows, want %d" % (label, len(got), len(want)))
+            for i, (g, w) in enumerate(zip(got, want)):
+                if len(g) != len(w):
+                    sys.exit("%s row %d: %d columns, want %d" % (label, i, len(g), len(w)))
+                for j, (a, b) in enumerate(zip(g, w)):
+                    if (a is None) != (b is None):
+                        sys.exit("%s row %d col %d: %r, want %r" % (label, i, j, a, b))
+                    if a is not None:
+                        err = abs(a - b)
+                        worst = max(worst, err)
+                        if err > 1e-9:
+                            sys.exit("%s row %d col %d: %r, want %r" % (label, i, j, a, b))
+    print("simulate matches the independent implementation in %d cases; max |diff| %.2e"
+          % (len(cases), worst))
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 3 and sys.argv[1] == "--check":
+        check(sys.argv[2])
+    else:
+        sys.exit(__doc__)
