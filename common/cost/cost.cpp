@@ -12,9 +12,31 @@ double SineReference::Rate(double t) const {
   return amplitude * (2.0 * M_PI / period) * std::cos(2.0 * M_PI * t / period + phase);
 }
 
+namespace {
+
+// std::remainder(a, 2π) without the libm call for |a| ≤ 2·2π (the cost's range: an atan2
+// minus a target), same bits: with P = 2π and H = P/2 (both exact), |a| ≤ H has quotient
+// n = 0 (a tie rounds to the even 0); for H < |a| ≤ 2P, a ∓ P is exact (Sterbenz) and n = ±1
+// while it stays inside (−H, H). Everything else, ties included, goes to libm.
+// (Checked bit for bit against std::remainder in tests/unit/test_fast_paths.cpp.)
+double Remainder2Pi(double a) {
+  constexpr double kP = 2.0 * M_PI, kH = M_PI;
+  if (std::abs(a) <= kH) return a;
+  if (a > kH && a <= 2.0 * kP) {
+    const double r = a - kP;
+    if (r < kH) return r;
+  } else if (a < -kH && a >= -2.0 * kP) {
+    const double r = a + kP;
+    if (r > -kH) return r == 0.0 ? -0.0 : r;  // a zero remainder keeps the sign of a
+  }
+  return std::remainder(a, kP);
+}
+
+}  // namespace
+
 double WrapAngle(double a) {
   // (−π, π]: remainder gives [−π, π]; map −π to π.
-  double w = std::remainder(a, 2.0 * M_PI);
+  double w = Remainder2Pi(a);
   if (w <= -M_PI) w += 2.0 * M_PI;
   return w;
 }

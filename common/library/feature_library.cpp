@@ -222,18 +222,29 @@ void EvaluateInto(const std::vector<Term>& terms, Eigen::Index n, const Column& 
   theta->resize(n, static_cast<Eigen::Index>(terms.size()));
   for (size_t j = 0; j < terms.size(); ++j) {
     auto out = theta->col(static_cast<Eigen::Index>(j));
-    out.setOnes();
+    if (terms[j].factors.empty()) out.setOnes();
+    // The first factor is assigned instead of multiplied into ones: 1·x = x exactly, so the
+    // bits are the same with one pass fewer per term (the planner evaluates this every step).
+    bool first = true;
+    const auto multiply = [&](const auto& values) {
+      if (first) {
+        out = values.matrix();
+      } else {
+        out.array() *= values;
+      }
+      first = false;
+    };
     for (const Factor& f : terms[j].factors) {
       const auto c = column(f.var);
       switch (f.kind) {
         case Factor::Kind::kPower:
-          for (int k = 0; k < f.power; ++k) out.array() *= c.array();
+          for (int k = 0; k < f.power; ++k) multiply(c.array());
           break;
         case Factor::Kind::kSin:
-          out.array() *= c.array().sin();
+          multiply(c.array().sin());
           break;
         case Factor::Kind::kCos:
-          out.array() *= c.array().cos();
+          multiply(c.array().cos());
           break;
       }
     }

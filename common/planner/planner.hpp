@@ -56,11 +56,24 @@ struct PlanResult {
   Eigen::MatrixXd plan;        // horizon × nu, the chosen sequence
 };
 
+struct RolloutSplit;  // rollout.cpp: the second thread's half
+
 // Per-planner scratch for batched rollouts.
 struct RolloutWorkspace {
   Eigen::MatrixXd x, xdot;
   ModelScratch model;
+  std::shared_ptr<RolloutSplit> split;  // created on the first two-thread evaluation
+  double last_seconds = 0.0;            // the latest one-thread evaluation's wall time
 };
+
+// Large populations are evaluated in two halves on two threads, with results bit-identical to
+// one thread (rows are independent and every step is computed row by row the same way).
+// threads 0 (the default): two when the machine has two cores and a one-thread evaluation on
+// the workspace took at least 1 ms (~30 thread starts), so small plans never pay for it, and
+// back to one for a while when two were not faster (the other core busy); 1: always one;
+// 2: two whenever the population has at least 128 rows (for tests).
+void SetRolloutThreads(int threads);
+int RolloutThreads();
 
 // Puts each (cos, sin) pair of every row back on the unit circle.
 void ProjectAngles(const std::vector<AnglePair>& angles, Eigen::MatrixXd* x);

@@ -55,6 +55,8 @@ Session::Session(std::string id, SessionConfig config, double created_at)
   }
   if (config_.model.sparse()) {
     library_ = FeatureLibrary(config_.model.library, config_.variable_names());
+    stats_ = std::make_unique<WindowStats>(&library_, config_.state_dim(), config_.dt,
+                                           config_.refit.window, config_.buffer_capacity);
   } else {
     nn_trainer_ =
         std::make_unique<NnTrainer>(config_.state_dim(), config_.action_dim(), config_.model.nn);
@@ -104,7 +106,10 @@ PushResult Session::AddTransitions(const std::vector<Transition>& batch,
     r.buffer_size = buffer_.size();
     return r;
   }
+  const auto pushed = static_cast<int64_t>(timed.size());
+  if (stats_) stats_->Retire(buffer_, pushed);
   for (const Transition& tr : timed) buffer_.Push(tr);
+  if (stats_) stats_->Admit(buffer_, pushed);
   since_refit_ += static_cast<int64_t>(batch.size());
   const RefitOptions& rf = config_.refit;
   if (rf.every > 0 && since_refit_ >= rf.every && buffer_.size() >= rf.min_samples) {
@@ -127,10 +132,10 @@ SnapshotPtr Session::Refit(std::optional<int64_t> window) {
 }
 
 SnapshotPtr Session::FitLocked(int64_t window) {
-  const TransitionBatch data = buffer_.Recent(window);
-  if (data.rows() < min_fit_samples()) {
+  const int64_t rows = window > 0 ? std::min(window, buffer_.size()) : buffer_.size();
+  if (rows < min_fit_samples()) {
     throw Error(ErrorCode::kNotReady,
-                "the fit window holds " + std::to_string(data.rows()) +
+                "the fit window holds " + std::to_string(rows) +
                     " transitions; this session's model needs at least " +
                     std::to_string(min_fit_samples()) +
                     (config_.model.sparse() ? " (one per library feature)" : ""));
@@ -139,18 +144,31 @@ SnapshotPtr Session::FitLocked(int64_t window) {
   snapshot->kind = config_.model.kind;
   snapshot->at_transition = buffer_.total_pushed();
   if (config_.model.sparse()) {
-    Eigen::MatrixXd theta;
-    library_.Evaluate(data.x, data.u, &theta);
-    const Eigen::MatrixXd xdot = (data.x_next - data.x) / config_.dt;
-    FitResult fit = config_.model.kind == "ls" ? FitRidge(theta, xdot, config_.model.ridge)
-                                               : FitStlsq(theta, xdot, config_.model.stlsq);
+    const bool ls = config_.model.kind == "ls";
+    // The statistics' window when it is the one asked for and the Gram rule allows it (see
+    // optimizer/gram_stlsq.hpp); else the exact fit on the window's data.
+    std::optional<FitResult> fit;
+    const int64_t effective =
+        window > 0 ? std::min(window, buffer_.capacity()) : buffer_.capacity();
+    if (effective == stats_->window()) {
+      fit = ls ? TryFitRidgeGram(stats_->stats(), config_.model.ridge, stats_->drift())
+               : TryFitStlsqGram(stats_->stats(), config_.model.stlsq, stats_->drift());
+    }
+    if (!fit) {
+      const TransitionBatch data = buffer_.Recent(window);
+      Eigen::MatrixXd theta;
+      library_.Evaluate(data.x, data.u, &theta);
+      const Eigen::MatrixXd xdot = (data.x_next - data.x) / config_.dt;
+      fit = ls ? FitRidge(theta, xdot, config_.model.ridge)
+               : FitStlsq(theta, xdot, config_.model.stlsq);
+    }
     snapshot->features = library_.names();
     snapshot->equations =
-        FormatEquations(fit.coefficients, snapshot->features, config_.state_names);
+        FormatEquations(fit->coefficients, snapshot->features, config_.state_names);
     snapshot->model = std::make_shared<SparseModel>(
-        config_.model.kind, library_, config_.state_dim(), config_.action_dim(), std::move(fit));
+        config_.model.kind, library_, config_.state_dim(), config_.action_dim(), std::move(*fit));
   } else {
-    snapshot->nn = nn_trainer_->Fit(data, config_.dt);
+    snapshot->nn = nn_trainer_->Fit(buffer_.Recent(window), config_.dt);
   }
   since_refit_ = 0;
   std::lock_guard model_lock(model_mu_);

@@ -23,6 +23,7 @@
 #include "optimizer/stlsq.hpp"
 #include "planner/planner.hpp"
 #include "replay/replay_buffer.hpp"
+#include "replay/window_stats.hpp"
 
 namespace sindyrl {
 
@@ -151,6 +152,9 @@ class Session {
 
   mutable std::mutex data_mu_;  // buffer_, since_refit_, fits (serialised)
   ReplayBuffer buffer_;
+  // sindy, ls: ΘᵀΘ, ΘᵀẊ of the configured refit window, kept as transitions arrive, so a
+  // refit of that window solves p × p instead of re-reading it (when the Gram rule allows).
+  std::unique_ptr<WindowStats> stats_;
   int64_t since_refit_ = 0;
   std::unique_ptr<NnTrainer> nn_trainer_;  // kind nn: the mutable network and Adam state
 

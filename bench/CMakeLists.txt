@@ -1,0 +1,18 @@
+# Benchmarks (Google Benchmark): built with the tree, run by scripts/bench.sh, never by ctest.
+add_library(sindyrl_bench_problems STATIC bench_problems.cpp)
+target_include_directories(sindyrl_bench_problems PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(sindyrl_bench_problems PUBLIC sindyrl_core)
+
+add_executable(sindyrl_bench bench_core.cpp)
+target_link_libraries(sindyrl_bench PRIVATE sindyrl_bench_problems benchmark::benchmark
+  nlohmann_json::nlohmann_json)
+
+# Against a real daemon on loopback; only bench_transport.cpp includes httplib.h.
+if(TARGET sindyrld AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_http.cpp)
+  add_executable(sindyrl_bench_http bench_http.cpp bench_transport.cpp)
+  # sindyrld_lib for ParseSessionConfig: the in-process comparison uses the same JSON.
+  target_link_libraries(sindyrl_bench_http PRIVATE sindyrl_bench_problems sindyrld_lib
+    nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads)
+  target_compile_definitions(sindyrl_bench_http PRIVATE SINDYRLD_PATH="$<TARGET_FILE:sindyrld>")
+  add_dependencies(sindyrl_bench_http sindyrld)
+endif()

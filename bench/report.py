@@ -1,0 +1,389 @@
+#!/usr/bin/python3
+"""Writes docs/performance.md from one run of scripts/bench.sh: the core benchmarks (Google
+Benchmark JSON), the NumPy peers' timings on the same data, the HTTP benchmarks, and the prose
+in bench/performance_template.md ({{NAME}} placeholders are filled from this file's tables).
+Prints the ratios to stdout as well.
+
+  report.py --results DIR --template FILE --out FILE --commit TEXT --flags TEXT
+"""
+
+import argparse
+import datetime
+import json
+import os
+import re
+import sys
+
+
+def load(path):
+    with open(path) as f:
+        return json.load(f)
+
+
+# ---- the core benchmarks --------------------------------------------------------------------
+
+UNIT = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}
+
+
+def core_results(path):
+    """name (without Google Benchmark's suffixes) → dict with seconds and the counters."""
+    out = {}
+    for b in load(path)["benchmarks"]:
+        if b.get("run_type", "iteration") != "iteration":
+            continue
+        wall = b["name"].endswith("/real_time")
+        name = re.sub(r"(/iterations:\d+)?(/real_time)?$", "", b["name"])
+        entry = dict(b)
+        # CPU time of the measuring thread for single-threaded runs (robust on a shared
+        # machine), wall time for the ones marked real_time (two threads, the clock probe).
+        entry["seconds"] = (b["real_time"] if wall else b["cpu_time"]) * UNIT[b["time_unit"]]
+        entry["wall"] = wall
+        out[name] = entry
+    return out
+
+
+def fmt_time(seconds):
+    if seconds is None:
+        return "–"
+    if seconds >= 1.0:
+        return f"{seconds:.2f} s"
+    if seconds >= 1e-3:
+        return f"{seconds * 1e3:.3g} ms"
+    return f"{seconds * 1e6:.3g} µs"
+
+
+def fmt_ms(ms):
+    return "–" if ms is None else f"{ms:.3f} ms"
+
+
+def ratio(peer, ours):
+    return None if not peer or not ours else peer / ours
+
+
+def fmt_ratio(r):
+    return "–" if r is None else f"{r:.1f}×" if r >= 10 else f"{r:.2f}×"
+
+
+def table(header, rows):
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+class Report:
+    def __init__(self, results_dir, commit, flags):
+        self.core = core_results(os.path.join(results_dir, "core.json"))
+        self.context = load(os.path.join(results_dir, "core.json"))["context"]
+        self.peers = load(os.path.join(results_dir, "peers.json"))
+        self.manifest = load(os.path.join(results_dir, "data", "manifest.json"))
+        http_path = os.path.join(results_dir, "http.json")
+        self.http = load(http_path)["results"] if os.path.exists(http_path) else {}
+        self.commit, self.flags = commit, flags
+        self.ghz = self.core.get("clock/probe", {}).get("GHz", 0)  # the counter is in GHz
+        self.cpu = self.cpuinfo()
+        self.targets = []  # (what, ours, reference, target, met)
+
+    def cpuinfo(self):
+        model, flags = "unknown", set()
+        try:
+            with open("/proc/cpuinfo") as f:
+                for line in f:
+                    if line.startswith("model name") and model == "unknown":
+                        model = line.split(":", 1)[1].strip()
+                    if line.startswith("flags") and not flags:
+                        flags = set(line.split(":", 1)[1].split())
+        except OSError:
+            pass
+        return {"model": model, "flags": flags, "cores": os.cpu_count()}
+
+    def run_date(self):
+        """When the core benchmarks started (Google Benchmark's context), in UTC."""
+        try:
+            d = datetime.datetime.fromisoformat(self.context["date"])
+            return d.astimezone(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+        except (KeyError, ValueError):
+            return datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+
+    def t(self, name):
+        return self.core.get(name, {}).get("seconds")
+
+    def counter(self, name, key):
+        return self.core.get(name, {}).get(key)
+
+    # ---- peaks ----
+
+    def peaks(self):
+        """Flop/cycle of the code as compiled (baseline x86-64: SSE2, 2 doubles, separate
+        multiply and add) and of the ISA the core has."""
+        f = self.cpu["flags"]
+        compiled = 8  # 2 mulpd + 2 addpd per cycle on Zen's four FP pipes, 2 lanes each
+        if "avx512f" in f and "fma" in f:
+            isa, isa_name = 32, "AVX-512 FMA: 2 pipes × 8 lanes × 2"
+        elif "avx2" in f and "fma" in f:
+            isa, isa_name = 16, "AVX2 FMA: 2 pipes × 4 lanes × 2"
+        else:
+            isa, isa_name = compiled, "SSE2"
+        return compiled, isa, isa_name
+
+    def gflops_cells(self, name):
+        g = self.counter(name, "GFLOP/s")
+        if not g or not self.ghz:
+            return ["–", "–"]
+        compiled, isa, _ = self.peaks()
+        return [f"{g:.2f}", f"{100 * g / (compiled * self.ghz):.0f}% / {100 * g / (isa * self.ghz):.0f}%"]
+
+    # ---- sections ----
+
+    def machine(self):
+        compiled, isa, isa_name = self.peaks()
+        f = self.cpu["flags"]
+        has = ", ".join(x for x in ("sse4_2", "avx", "avx2", "fma", "avx512f") if x in f)
+        return "\n".join([
+            f"- Run: {self.run_date()}; commit `{self.commit}`.",
+            f"- CPU: {self.cpu['model']}, {self.cpu['cores']} cores; flags include {has}. "
+            f"Measured clock (a chain of dependent adds): {self.ghz:.2f} GHz.",
+            f"- Compiler flags: `{self.flags}` (no `-march`: baseline x86-64, SSE2, no FMA).",
+            f"- Peak assumed per core: {compiled} DP flop/cycle for the code as compiled (SSE2: two "
+            f"multiply and two add pipes, 2 doubles each) = {compiled * self.ghz:.1f} GFLOP/s; "
+            f"{isa} flop/cycle for the ISA ({isa_name}) = {isa * self.ghz:.1f} GFLOP/s.",
+            f"- NumPy {self.peers['numpy']} on Python {self.peers['python']}, BLAS: "
+            f"{', '.join(sorted(set(self.peers.get('blas', [])))) or 'unknown'} (Debian's reference "
+            f"BLAS/LAPACK, single-threaded), `/usr/bin/python3`.",
+            f"- Load average at the start of the core run: "
+            f"{', '.join(f'{x:.2f}' for x in self.context.get('load_avg', []))} (the machine is shared).",
+        ])
+
+    def fit_table(self):
+        rows = []
+        peers = {p["name"]: p for p in self.peers["fits"]}
+        for case in self.manifest["fits"]:
+            n = case["name"]
+            p = peers.get(n, {})
+            exact, gram, solve = self.t(f"fit/exact/{n}"), self.t(f"fit/gram_from_data/{n}"), self.t(f"fit/gram_solve/{n}")
+            path = "Gram" if self.counter(f"fit/gram_from_data/{n}", "gram_path") else "exact"
+            rows.append([
+                n.replace("x", " × "), fmt_time(exact), fmt_time(gram) + f" ({path})", fmt_time(solve),
+                fmt_time(p.get("seconds")), fmt_ratio(ratio(p.get("seconds"), exact)),
+                fmt_ratio(ratio(p.get("seconds"), gram)),
+                f"{case['condition']:.3g}",
+                f"{p.get('diff_exact', float('nan')):.1e} / " + (f"{p['diff_gram']:.1e}" if p.get("diff_gram") is not None else "–"),
+                f"{p.get('threshold_margin', float('nan')):.3g}",
+            ])
+            if n == "200000x20":
+                diff = max(p.get("diff_exact", 1), p.get("diff_gram") or 0)
+                r = ratio(p.get("seconds"), gram)
+                self.targets.append(("fit 200,000 × 20 vs NumPy STLSQ, Ξ equal to 1e-9",
+                                     f"{fmt_time(gram)} ({path} path), max scaled ΔΞ {diff:.1e}",
+                                     f"NumPy {fmt_time(p.get('seconds'))}", fmt_ratio(r), "≥ 10×, ΔΞ ≤ 1e-9",
+                                     r is not None and r >= 10 and diff <= 1e-9))
+        header = ["rows × features", "exact (QR/COD)", "statistics + solve", "solve only",
+                  "NumPy peer", "peer / exact", "peer / ours", "κ(Ĝ)", "ΔΞ exact / Gram", "threshold margin"]
+        return table(header, rows)
+
+    def plan_table(self):
+        rows = []
+        peer = {(p["population"], p["horizon"]): p["seconds"] for p in self.peers["plans"]}
+        for model in ("pendulum", "oscillator", "pendulum-nn"):
+            sizes = [(500, 20), (1000, 30), (4000, 30)] if model != "pendulum-nn" else [(500, 20)]
+            for n, h in sizes:
+                key = f"{model}/{n}x{h}"
+                rs, cem = self.t(f"plan/rs/{key}"), self.t(f"plan/cem/{key}")
+                ps = peer.get((n, h)) if model == "pendulum" else None
+                r = ratio(ps, rs)
+                rows.append([model, f"{n} × {h}", fmt_time(rs), fmt_time(cem), fmt_time(ps), fmt_ratio(r),
+                             fmt_time(self.t(f"rollout/{key}")), *self.gflops_cells(f"rollout/{key}")])
+                if model == "pendulum" and (n, h) == (1000, 30):
+                    self.targets.append(("plan, random shooting 1,000 × 30, pendulum, vs NumPy peer",
+                                         fmt_time(rs), f"NumPy {fmt_time(ps)}", fmt_ratio(r), "≥ 20×",
+                                         r is not None and r >= 20))
+        header = ["model", "population × horizon", "random shooting", "CEM (5 iterations)",
+                  "NumPy peer (RS)", "peer / ours", "rollout kernel", "kernel GFLOP/s",
+                  "of peak (compiled / ISA)"]
+        return table(header, rows)
+
+    def model_table(self):
+        rows = []
+        for model in ("pendulum", "oscillator", "pendulum-nn"):
+            name = f"model/{model}/1000"
+            rows.append([model, fmt_time(self.t(name)), *self.gflops_cells(name)])
+        return table(["model", "1,000-row evaluation Θ·Ξᵀ (or the network)", "GFLOP/s", "of peak (compiled / ISA)"], rows)
+
+    def two_thread_table(self):
+        rows = []
+        for key in ("rs/pendulum/500x20", "rs/pendulum/1000x30", "rs/pendulum/4000x30",
+                    "cem/pendulum/500x20", "cem/pendulum/1000x30", "cem/pendulum/4000x30",
+                    "rs/pendulum-nn/500x20"):
+            one = self.core.get(f"plan/{key}", {})
+            two = self.core.get(f"plan2t/{key}", {})
+            if not one or not two:
+                continue
+            one_wall = one["real_time"] * UNIT[one["time_unit"]]
+            rows.append([key.replace("/", " ", 1).replace("x", " × "), fmt_time(one_wall), fmt_time(two["seconds"]),
+                         fmt_ratio(ratio(one_wall, two["seconds"]))])
+        return table(["planner, model, population × horizon", "one thread (wall)", "default: two threads from 1 ms (wall)",
+                      "speed-up"], rows)
+
+    def libm_line(self):
+        ops = self.peers.get("ops_1000", {})
+        ours = {k: self.t(f"libm/{k}/1000") for k in ("atan2", "hypot", "multiply")}
+        theirs = {"atan2": ops.get("arctan2"), "hypot": ops.get("hypot"), "multiply": ops.get("multiply")}
+        cells = []
+        for k in ("atan2", "hypot", "multiply"):
+            a, b = ours[k], theirs[k]
+            cells.append(f"{k}: ours {a * 1e6:.2f} µs, NumPy {b * 1e6:.2f} µs" if a and b else f"{k}: –")
+        return "Per 1,000-element call (values in [−1, 1]): " + "; ".join(cells) + "."
+
+    def plan_check(self):
+        c = self.peers.get("plan_check", {})
+        return (f"The peer evaluated our {c.get('population')} × {c.get('horizon')} sequences to costs within "
+                f"{c.get('max_rel_cost_diff', float('nan')):.1e} (relative) of ours and picked the same sequence: "
+                f"{'yes' if c.get('same_argmin') else 'NO'}.")
+
+    def http_tables(self):
+        h = self.http
+        if not h:
+            return "(the HTTP benchmarks were not run)"
+        parts = []
+        rows = []
+        for key in ("act_1client_500x20", "act_1client_100x10", "act_1client_1000x30"):
+            r = h.get(key)
+            if not r:
+                continue
+            rows.append([f"{r['population']} × {r['horizon']}", fmt_ms(r["http"]["p50_ms"]), fmt_ms(r["http"]["p99_ms"]),
+                         fmt_ms(r["in_process"]["p50_ms"]), fmt_ms(r["in_process"]["p99_ms"]),
+                         fmt_ms(r["overhead_p50_ms"]), fmt_ms(r["healthz"]["p50_ms"])])
+            if key != "act_1client_1000x30":
+                o = r["overhead_p50_ms"]
+                self.targets.append((f"act over HTTP p50 − in-process plan p50, {r['population']} × {r['horizon']}",
+                                     fmt_ms(o), f"in process {fmt_ms(r['in_process']['p50_ms'])}", "–", "≤ 0.1 ms", o <= 0.1))
+        parts.append("Act, one client:\n\n" + table(["population × horizon", "HTTP p50", "HTTP p99", "in-process p50", "in-process p99",
+                            "p50 overhead", "GET /healthz p50"], rows))
+        rows = []
+        for key in ("act_8clients_100x10", "act_8clients_500x20"):
+            r = h.get(key)
+            if not r:
+                continue
+            lat = r["latency"]
+            rows.append([f"{r['population']} × {r['horizon']}", f"{r['acts_per_second']:.0f}", fmt_ms(lat["p50_ms"]),
+                         fmt_ms(lat["p99_ms"]), fmt_ms(lat["max_ms"]), lat["over_20ms"], lat["count"]])
+            if key == "act_8clients_100x10":
+                ok = r["acts_per_second"] >= 5000 and lat["max_ms"] <= 20
+                self.targets.append(("8 concurrent clients, 100 × 10, on 2 cores",
+                                     f"{r['acts_per_second']:.0f} act/s, max {lat['max_ms']:.2f} ms", "–", "–",
+                                     "≥ 5,000 act/s, none over 20 ms", ok))
+        parts.append("Act, eight concurrent clients (3 s):\n\n" + table(["population × horizon", "act/s (8 clients)", "p50", "p99", "max", "over 20 ms", "requests"], rows))
+        rows = []
+        for key in ("ingest_batch1", "ingest_batch1000"):
+            r = h.get(key)
+            if not r:
+                continue
+            rows.append([r["batch"], f"{r['transitions_per_second']:.0f}", fmt_ms(r["request"]["p50_ms"]),
+                         fmt_ms(r["request"]["p99_ms"]), r["refits"], r["transitions"], r["body_bytes"]])
+            if r["batch"] == 1000:
+                self.targets.append(("ingest, batches of 1,000", f"{r['transitions_per_second']:.0f} transitions/s",
+                                     "–", "–", "≥ 200,000/s", r["transitions_per_second"] >= 200000))
+        parts.append("Ingest, one client, one session (refit every 25 on a window of 400):\n\n" + table(["batch", "transitions/s", "request p50", "request p99", "refits triggered",
+                            "transitions", "body bytes"], rows))
+        r = h.get("refit_200k")
+        if r:
+            parts.append("Refit of the whole buffer:\n\n" + table(["transitions", "features", "refit round trip p50", "p99", "fit itself (server's fit.seconds)"],
+                               [[r["transitions"], r["features"], fmt_ms(r["round_trip"]["p50_ms"]),
+                                 fmt_ms(r["round_trip"]["p99_ms"]), fmt_time(r["fit_seconds"])]]))
+        r = h.get("memory")
+        if r:
+            parts.append("Memory of a fresh daemon:\n\n" + table(["sessions", "transitions each", "resident (VmRSS)", "peak (VmHWM)", "at start",
+                                "bytes per transition", "bytes per session", "fill time"],
+                               [[r["sessions"], r["transitions_per_session"], f"{r['rss_mib']:.0f} MiB",
+                                 f"{r['hwm_mib']:.0f} MiB", f"{r['rss_start_mib']:.0f} MiB",
+                                 f"{r['bytes_per_transition']:.0f}", f"{r['bytes_per_session']:.0f}",
+                                 f"{r['seconds']:.1f} s"]]))
+            if r["sessions"] >= 1000:
+                self.targets.append(("memory, 1,000 sessions × 10,000 transitions", f"{r['rss_mib']:.0f} MiB resident",
+                                     "–", "–", "< 1,024 MiB", r["rss_mib"] < 1024))
+        return "\n\n".join(parts)
+
+    def scaling_tables(self):
+        parts = []
+        rows = [[n, fmt_time(self.t(f"scale/population/pendulum/{n}x30")),
+                 fmt_time((self.t(f"scale/population/pendulum/{n}x30") or 0) / (n * 29) if self.t(f"scale/population/pendulum/{n}x30") else None)]
+                for n in (100, 250, 500, 1000, 2000, 4000, 8000)]
+        parts.append("Population (pendulum, random shooting, horizon 30):\n\n" + table(["population", "act (plan)", "per row-step"], rows))
+        rows = [[h, fmt_time(self.t(f"scale/horizon/pendulum/1000x{h}")),
+                 fmt_time((self.t(f"scale/horizon/pendulum/1000x{h}") or 0) / (1000 * max(h - 1, 1)) if self.t(f"scale/horizon/pendulum/1000x{h}") else None)]
+                for h in (5, 10, 20, 30, 60, 120)]
+        parts.append("Horizon (pendulum, random shooting, population 1,000):\n\n" + table(["horizon", "act (plan)", "per row-step"], rows))
+        rows = []
+        for d in (1, 2, 3, 4):
+            name = f"scale/features/pendulum/degree{d}"
+            rows.append([d, int(self.counter(name, "features") or 0), fmt_time(self.t(name))])
+        parts.append("Features (pendulum, random shooting 1,000 × 30, polynomial degree d of 4 variables):\n\n" +
+                     table(["degree", "features", "act (plan)"], rows))
+        rows = []
+        for w in (400, 2000, 20000, 200000):
+            rows.append([w, fmt_time(self.t(f"scale/refit_exact/{w}")), fmt_time(self.t(f"scale/refit_stats/{w}")),
+                         f"{100 * (self.counter(f'scale/refit_stats/{w}', 'gram_fraction') or 0):.0f}%",
+                         f"{self.counter(f'scale/refit_stats/{w}', 'rebuilds/iter') or 0:.3f}"])
+        parts.append("Window (pendulum data, σ = 0.01, degree 2: 15 features; a refit after 25 new transitions):\n\n" +
+                     table(["window", "exact refit (re-reads the window)", "statistics: 25 rows in and out + solve",
+                            "refits the rule sent to the Gram path", "rebuilds per refit"], rows))
+        rows = [[b, fmt_time(self.t(f"ingest/stats/batch{b}")),
+                 f"{self.counter(f'ingest/stats/batch{b}', 'transitions/s') or 0:.3g}"] for b in (1, 25, 1000)]
+        parts.append("Keeping the statistics while ingesting (window 400, in process):\n\n" +
+                     table(["batch", "time per batch", "transitions/s"], rows))
+        return "\n\n".join(parts)
+
+    def target_table(self):
+        rows = [[w, o, ref, r, t, "met" if ok else "**missed**"] for w, o, ref, r, t, ok in self.targets]
+        return table(["target", "ours", "reference", "ratio", "wanted", ""], rows)
+
+    def lead_figures(self):
+        fit = self.t("fit/exact/2000x15")
+        gram = self.t("fit/gram_from_data/2000x15")
+        act = self.http.get("act_1client_1000x30", {})
+        return (f"fit of 2,000 transitions × 15 features: {fmt_time(fit)} exact, {fmt_time(gram)} through the "
+                f"statistics; act at 1,000 × 30: {fmt_time(self.t('plan/rs/pendulum/1000x30'))} in process (planner), "
+                f"{fmt_ms(act.get('http', {}).get('p50_ms'))} p50 over HTTP.")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--results", required=True)
+    parser.add_argument("--template", required=True)
+    parser.add_argument("--out", required=True)
+    parser.add_argument("--commit", default="unknown")
+    parser.add_argument("--flags", default="")
+    args = parser.parse_args()
+    r = Report(args.results, args.commit, args.flags)
+    sections = {
+        "MACHINE": r.machine(),
+        "FIT_TABLE": r.fit_table(),
+        "PLAN_TABLE": r.plan_table(),
+        "PLAN_CHECK": r.plan_check(),
+        "TWO_THREAD_TABLE": r.two_thread_table(),
+        "LIBM_LINE": r.libm_line(),
+        "MODEL_TABLE": r.model_table(),
+        "HTTP_TABLES": r.http_tables(),
+        "SCALING_TABLES": r.scaling_tables(),
+        "LEAD_FIGURES": r.lead_figures(),
+    }
+    sections["TARGET_TABLE"] = r.target_table()  # after the others: they collect the targets
+    with open(args.template) as f:
+        text = f.read()
+    missing = set(re.findall(r"\{\{([A-Z_]+)\}\}", text)) - set(sections)
+    if missing:
+        sys.exit(f"report.py: unknown placeholders {sorted(missing)}")
+    for key, value in sections.items():
+        text = text.replace("{{" + key + "}}", value)
+    with open(args.out, "w") as f:
+        f.write(text)
+    print(sections["TARGET_TABLE"])
+    print()
+    print(sections["FIT_TABLE"])
+    print()
+    print(sections["PLAN_TABLE"])
+    print(f"\nwrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,186 @@
+#include "optimizer/gram_stlsq.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "core/error.hpp"
+
+namespace sindyrl {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using BoolMatrix = Eigen::Matrix<bool, Eigen::Dynamic, Eigen::Dynamic>;
+using Index = Eigen::Index;
+
+// Solves the normal equations a·w = b (a = XᵀX [+ αI]) by Cholesky, as sklearn's ridge and,
+// for full-rank X, lstsq do. A singular a (only when the rule was not checked) gets the
+// minimum-norm solution a⁺b, which is also the minimum-norm least-squares one.
+Eigen::MatrixXd SolveNormal(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  Eigen::LLT<Eigen::MatrixXd> llt(a);
+  if (llt.info() == Eigen::Success) return llt.solve(b);
+  return a.completeOrthogonalDecomposition().solve(b);
+}
+
+// The normal equations of the columns `cols` only, plus alpha on the diagonal.
+Eigen::VectorXd SolveOn(const Eigen::MatrixXd& gram, const Eigen::MatrixXd& cross, Index target,
+                        const std::vector<Index>& cols, double alpha) {
+  Eigen::MatrixXd a = gram(cols, cols);
+  a.diagonal().array() += alpha;
+  return SolveNormal(a, cross(cols, target));
+}
+
+std::vector<Index> SupportOf(const BoolMatrix& ind, Index row) {
+  std::vector<Index> cols;
+  for (Index j = 0; j < ind.cols(); ++j) {
+    if (ind(row, j)) cols.push_back(j);
+  }
+  return cols;
+}
+
+void CheckStats(const GramStats& s) {
+  const Index p = s.gram.rows();
+  if (p < 1 || s.gram.cols() != p || s.cross.rows() != p || s.cross.cols() < 1 ||
+      s.yy.size() != s.cross.cols() || s.samples < 1) {
+    throw Error(ErrorCode::kInternal, "Gram fit: inconsistent statistics or no samples");
+  }
+}
+
+// Support, counts and rmse from the statistics: rss = Σy² − 2·cᵀΘᵀy + cᵀΘᵀΘc.
+void Finish(const GramStats& s, Clock::time_point start, FitResult* r) {
+  r->support = r->coefficients.array() != 0.0;
+  r->nonzero = static_cast<int>(r->support.count());
+  r->samples = static_cast<int>(s.samples);
+  r->rmse.resize(s.targets());
+  for (Index i = 0; i < s.targets(); ++i) {
+    const Eigen::VectorXd c = r->coefficients.row(i).transpose();
+    const double rss = s.yy(i) - 2.0 * c.dot(s.cross.col(i)) + c.dot(s.gram * c);
+    r->rmse(i) = std::sqrt(std::max(rss, 0.0) / static_cast<double>(s.samples));
+  }
+  r->seconds = std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+}  // namespace
+
+GramStats GramStats::FromData(const Eigen::MatrixXd& theta, const Eigen::MatrixXd& y) {
+  if (theta.rows() != y.rows()) {
+    throw Error(ErrorCode::kInternal, "GramStats: theta and y must have the same row count");
+  }
+  GramStats s;
+  s.gram.setZero(theta.cols(), theta.cols());
+  s.gram.selfadjointView<Eigen::Lower>().rankUpdate(theta.transpose());
+  s.gram.triangularView<Eigen::StrictlyUpper>() = s.gram.transpose();
+  s.cross.noalias() = theta.transpose() * y;
+  s.yy = y.colwise().squaredNorm().transpose();
+  s.samples = theta.rows();
+  return s;
+}
+
+double ScaledCondition(const Eigen::MatrixXd& gram, double ridge) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const Index p = gram.rows();
+  if (p < 1 || gram.cols() != p || !gram.allFinite()) return kInf;
+  Eigen::VectorXd d = gram.diagonal().array() + ridge;
+  if (!(d.array() > 0.0).all()) return kInf;
+  d = d.array().rsqrt();
+  Eigen::MatrixXd scaled = d.asDiagonal() * gram * d.asDiagonal();
+  scaled.diagonal().array() += ridge * d.array().square();
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(scaled, Eigen::EigenvaluesOnly);
+  if (eig.info() != Eigen::Success) return kInf;
+  const double lo = eig.eigenvalues().minCoeff(), hi = eig.eigenvalues().maxCoeff();
+  return lo > 0.0 ? hi / lo : kInf;
+}
+
+bool GramPathApplies(const GramStats& stats, double ridge, double drift) {
+  if (stats.samples < stats.features() || stats.features() < 1) return false;
+  if (!(drift >= 1.0) || !std::isfinite(drift)) return false;
+  return ScaledCondition(stats.gram, ridge) * drift <= kMaxGramCondition;
+}
+
+FitResult FitStlsqGram(const GramStats& s, const StlsqOptions& options) {
+  const auto start = Clock::now();
+  CheckStats(s);
+  const Index p = s.features(), targets = s.targets();
+
+  // Column scaling: ‖column j‖ = √G_jj; a zero column keeps scale 1, as in FitStlsq.
+  Eigen::VectorXd reg = Eigen::VectorXd::Ones(p);
+  if (options.normalize_columns) {
+    for (Index j = 0; j < p; ++j) {
+      if (s.gram(j, j) > 0) reg(j) = 1.0 / std::sqrt(s.gram(j, j));
+    }
+  }
+  const Eigen::MatrixXd gn = reg.asDiagonal() * s.gram * reg.asDiagonal();
+  const Eigen::MatrixXd bn = reg.asDiagonal() * s.cross;
+
+  // From here on, FitStlsq line for line with the normal equations in place of the data.
+  Eigen::MatrixXd coef = SolveNormal(gn, bn).transpose();  // lstsq: history[0]
+  BoolMatrix ind = BoolMatrix::Constant(targets, p, true);
+  const Index initial_selected = ind.count();
+  BoolMatrix previous_pattern = coef.array() != 0.0;
+
+  FitResult result;
+  for (int k = 0; k < options.max_iter; ++k) {
+    if (ind.count() == 0) {
+      coef.setZero();
+      break;
+    }
+    coef.setZero();
+    ++result.iterations;
+    for (Index i = 0; i < targets; ++i) {
+      const std::vector<Index> cols = SupportOf(ind, i);
+      if (cols.empty()) continue;
+      const Eigen::VectorXd w = SolveOn(gn, bn, i, cols, options.alpha);
+      for (size_t j = 0; j < cols.size(); ++j) coef(i, cols[j]) = w(static_cast<Index>(j));
+      for (Index j = 0; j < p; ++j) {
+        ind(i, j) = std::abs(coef(i, j)) >= options.threshold;
+        if (!ind(i, j)) coef(i, j) = 0.0;
+      }
+    }
+    const BoolMatrix pattern = coef.array() != 0.0;
+    if (ind.count() == initial_selected || pattern == previous_pattern) break;
+    previous_pattern = pattern;
+  }
+
+  ind = coef.array().abs() > 1e-14;
+  coef = coef * reg.asDiagonal();
+  if (options.unbias) {
+    for (Index i = 0; i < targets; ++i) {
+      const std::vector<Index> cols = SupportOf(ind, i);
+      if (cols.empty()) continue;
+      const Eigen::VectorXd w = SolveOn(s.gram, s.cross, i, cols, 0.0);
+      for (size_t j = 0; j < cols.size(); ++j) coef(i, cols[j]) = w(static_cast<Index>(j));
+    }
+  }
+  result.coefficients = std::move(coef);
+  Finish(s, start, &result);
+  return result;
+}
+
+FitResult FitRidgeGram(const GramStats& s, const RidgeOptions& options) {
+  const auto start = Clock::now();
+  CheckStats(s);
+  Eigen::MatrixXd a = s.gram;
+  a.diagonal().array() += options.alpha;
+  FitResult result;
+  result.coefficients.resize(s.targets(), s.features());
+  for (Index i = 0; i < s.targets(); ++i) {
+    result.coefficients.row(i) = SolveNormal(a, s.cross.col(i)).transpose();
+  }
+  Finish(s, start, &result);
+  return result;
+}
+
+std::optional<FitResult> TryFitStlsqGram(const GramStats& stats, const StlsqOptions& options,
+                                         double drift) {
+  if (!GramPathApplies(stats, 0.0, drift)) return std::nullopt;
+  return FitStlsqGram(stats, options);
+}
+
+std::optional<FitResult> TryFitRidgeGram(const GramStats& stats, const RidgeOptions& options,
+                                         double drift) {
+  if (!GramPathApplies(stats, options.alpha, drift)) return std::nullopt;
+  return FitRidgeGram(stats, options);
+}
+
+}  // namespace sindyrl

@@ -1,0 +1,108 @@
+#include "replay/window_stats.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "core/error.hpp"
+
+namespace sindyrl {
+
+WindowStats::WindowStats(const FeatureLibrary* library, int state_dim, double dt, int64_t window,
+                         int64_t capacity)
+    : library_(library),
+      nx_(state_dim),
+      dt_(dt),
+      window_(window > 0 ? std::min(window, capacity) : capacity) {
+  if (!library_ || window_ < 1 || state_dim < 1 || !(dt > 0)) {
+    throw Error(ErrorCode::kInternal, "WindowStats: bad arguments");
+  }
+  const Eigen::Index p = library_->size();
+  stats_.gram.setZero(p, p);
+  stats_.cross.setZero(p, nx_);
+  stats_.yy.setZero(nx_);
+  mass_.setZero(p);
+}
+
+void WindowStats::Rows(const TransitionBatch& batch, Eigen::MatrixXd* theta,
+                       Eigen::MatrixXd* y) const {
+  library_->Evaluate(batch.x, batch.u, theta);
+  *y = (batch.x_next - batch.x) / dt_;  // the session's targets, same expression
+}
+
+void WindowStats::Update(const TransitionBatch& batch, double sign) {
+  if (batch.rows() == 0) return;
+  Eigen::MatrixXd theta, y;
+  Rows(batch, &theta, &y);
+  stats_.gram.selfadjointView<Eigen::Lower>().rankUpdate(theta.transpose(), sign);
+  stats_.gram.triangularView<Eigen::StrictlyUpper>() = stats_.gram.transpose();
+  stats_.cross.noalias() += sign * (theta.transpose() * y);
+  stats_.yy += sign * y.colwise().squaredNorm().transpose();
+  stats_.samples += sign > 0 ? batch.rows() : -batch.rows();
+  mass_ += theta.colwise().squaredNorm().transpose();
+  ++updates_;
+}
+
+void WindowStats::Retire(const ReplayBuffer& buffer, int64_t incoming) {
+  const int64_t held = std::min(window_, buffer.size());
+  if (held != stats_.samples) {
+    throw Error(ErrorCode::kInternal, "WindowStats: out of step with the buffer");
+  }
+  if (incoming >= window_) {  // the whole window is replaced: rebuild instead
+    stale_ = true;
+    return;
+  }
+  const int64_t leaving = std::max<int64_t>(0, held + incoming - window_);
+  if (leaving == 0) return;
+  TransitionBatch out;
+  const int nu = library_->num_variables() - nx_;
+  out.x.resize(leaving, nx_);
+  out.u.resize(leaving, nu);
+  out.x_next.resize(leaving, nx_);
+  out.t.resize(leaving);
+  const int64_t first = buffer.size() - held;  // oldest row of the window
+  for (int64_t k = 0; k < leaving; ++k) {
+    const Transition tr = buffer.At(first + k);
+    out.x.row(k) = tr.x.transpose();
+    out.u.row(k) = tr.u.transpose();
+    out.x_next.row(k) = tr.x_next.transpose();
+    out.t(k) = tr.t;
+  }
+  Update(out, -1.0);
+}
+
+void WindowStats::Admit(const ReplayBuffer& buffer, int64_t pushed) {
+  if (stale_) {
+    Rebuild(buffer);
+    return;
+  }
+  Update(buffer.Recent(std::min(pushed, window_)), 1.0);
+  if (drift() > kMaxDrift) Rebuild(buffer);
+}
+
+void WindowStats::Rebuild(const ReplayBuffer& buffer) {
+  const TransitionBatch window = buffer.Recent(window_);
+  Eigen::MatrixXd theta, y;
+  Rows(window, &theta, &y);
+  stats_ = GramStats::FromData(theta, y);
+  mass_ = stats_.gram.diagonal();
+  updates_ = 0;
+  stale_ = false;
+  ++rebuilds_;
+}
+
+double WindowStats::drift() const {
+  if (stats_.samples <= 0) return 1.0;
+  double ratio = 1.0;
+  for (Eigen::Index j = 0; j < mass_.size(); ++j) {
+    const double g = stats_.gram(j, j);
+    if (g > 0) {
+      ratio = std::max(ratio, mass_(j) / g);
+    } else if (mass_(j) > 0) {
+      return std::numeric_limits<double>::infinity();  // cancelled to nothing: rebuild
+    }
+  }
+  return ratio + std::sqrt(static_cast<double>(updates_) / static_cast<double>(stats_.samples));
+}
+
+}  // namespace sindyrl

@@ -1,0 +1,68 @@
+#pragma once
+// Running sufficient statistics (ΘᵀΘ, ΘᵀẊ, Σẋ², n) of a replay buffer's fit window, the most
+// recent `window` transitions, so a sliding-window refit solves from them (optimizer/
+// gram_stlsq.hpp) instead of re-reading the window. Rows entering are added and rows leaving
+// subtracted, one rank-k update per batch; cost per transition: two library evaluations and
+// two rank-1 updates' worth of flops (p² + p·nx).
+//
+// Subtracting accumulates rounding error that a fresh build would not have: against the
+// window's own Σθ_j² it grows with the mass of all rows added and removed since the last
+// build, and with the number of updates. drift() estimates that ratio,
+//     drift = max_j (mass_j / G_jj) + sqrt(updates / n),
+// 1 for a fresh build; Admit rebuilds from the window once it passes kMaxDrift, which under
+// steady data is about every 3.5 window lengths of new transitions (an amortised extra pass).
+// The Gram rule multiplies the condition number by it.
+//
+// Not thread-safe: the session serialises writers, as for the buffer.
+
+#include <Eigen/Dense>
+#include <cstdint>
+
+#include "library/feature_library.hpp"
+#include "optimizer/gram_stlsq.hpp"
+#include "replay/replay_buffer.hpp"
+
+namespace sindyrl {
+
+class WindowStats {
+ public:
+  static constexpr double kMaxDrift = 8.0;
+
+  // Θ from `library` (which must outlive this object) over (x, u), targets (x_next − x)/dt,
+  // over the most recent `window` transitions of a buffer of `capacity` (window 0: all).
+  WindowStats(const FeatureLibrary* library, int state_dim, double dt, int64_t window,
+              int64_t capacity);
+
+  // Call before pushing `incoming` transitions: subtracts the rows that will leave the
+  // window (they may be overwritten by the push).
+  void Retire(const ReplayBuffer& buffer, int64_t incoming);
+  // Call after pushing them: adds the rows that entered, and rebuilds from the window when
+  // drift() has passed kMaxDrift (or everything was replaced).
+  void Admit(const ReplayBuffer& buffer, int64_t pushed);
+  // Recomputes the statistics from the buffer's current window.
+  void Rebuild(const ReplayBuffer& buffer);
+
+  const GramStats& stats() const { return stats_; }
+  int64_t window() const { return window_; }  // effective: ≤ capacity
+  int64_t samples() const { return stats_.samples; }
+  double drift() const;
+  int64_t rebuilds() const { return rebuilds_; }  // fresh builds so far, for tests and benches
+
+ private:
+  // Θ and ẋ of a batch of transitions.
+  void Rows(const TransitionBatch& batch, Eigen::MatrixXd* theta, Eigen::MatrixXd* y) const;
+  void Update(const TransitionBatch& batch, double sign);
+
+  const FeatureLibrary* library_;
+  int nx_;
+  double dt_;
+  int64_t window_;
+  GramStats stats_;
+  Eigen::VectorXd mass_;  // Σθ_j² over every row added or removed since the last build
+  int64_t updates_ = 0;
+  int64_t rebuilds_ = 0;
+  bool stale_ = false;  // Retire found that everything leaves: Admit rebuilds
+  // No scratch is kept between calls: a thousand idle sessions would each hold a batch's Θ.
+};
+
+}  // namespace sindyrl

@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# The whole performance comparison in one command: builds the benchmarks, runs ours and, right
+# after, the NumPy peers on the same data, then the HTTP benchmarks against a real daemon on
+# loopback, and writes docs/performance.md (the tables, the ratios, date and commit).
+#
+#   scripts/bench.sh            full run (a few minutes), rewrites docs/performance.md
+#   scripts/bench.sh --quick    smoke run; writes $BUILD_DIR/bench-results/performance.md only
+#
+# BUILD_DIR (default build) is configured as RelWithDebInfo if needed. The machine should be
+# otherwise idle: figures are single runs on shared cores.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROOT=$(pwd)
+BUILD_DIR=${BUILD_DIR:-build}
+QUICK=0
+if [[ "${1:-}" == "--quick" ]]; then QUICK=1; fi
+
+./scripts/install-deps.sh  # only what is missing (libbenchmark-dev, python3-numpy, ...)
+
+PY=/usr/bin/python3
+if ! "$PY" -c 'import numpy' 2>/dev/null; then
+  echo "bench.sh: $PY has no NumPy (apt-get install python3-numpy)" >&2
+  exit 1
+fi
+
+if [[ ! -f "$BUILD_DIR/CMakeCache.txt" ]]; then
+  cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+fi
+cmake --build "$BUILD_DIR" -j "$(nproc)" --target sindyrl_bench sindyrl_bench_http sindyrld
+if [[ ! -x "$BUILD_DIR/bench/sindyrl_bench" ]]; then
+  echo "bench.sh: no benchmarks were built (is libbenchmark-dev installed?)" >&2
+  exit 1
+fi
+
+OUT="$BUILD_DIR/bench-results"
+rm -rf "$OUT"
+mkdir -p "$OUT"
+if [[ $QUICK == 1 ]]; then
+  MIN_TIME=0.05; PEER_TIME=0.2; HTTP_FLAGS=(--quick); DOC="$OUT/performance.md"
+else
+  MIN_TIME=0.5; PEER_TIME=1.0; HTTP_FLAGS=(); DOC="$ROOT/docs/performance.md"
+fi
+
+echo "== ours: fits, planners, scaling (single-threaded)"
+"$BUILD_DIR/bench/sindyrl_bench" --export "$OUT/data" --benchmark_min_time="$MIN_TIME" \
+  --benchmark_out="$OUT/core.json" --benchmark_out_format=json
+echo "== NumPy peers on the same data"
+"$PY" bench/peers/numpy_peers.py "$OUT/data" --out "$OUT/peers.json" --min-time "$PEER_TIME"
+echo "== HTTP against a real daemon"
+"$BUILD_DIR/bench/sindyrl_bench_http" --daemon "$BUILD_DIR/server/sindyrld" --out "$OUT/http.json" \
+  "${HTTP_FLAGS[@]}"
+
+COMMIT=$(git rev-parse --short HEAD 2>/dev/null || echo unknown)
+if [[ -n "$(git status --porcelain 2>/dev/null)" ]]; then COMMIT="$COMMIT + uncommitted changes"; fi
+FLAGS=$(sed -n 's/^CMAKE_CXX_FLAGS_RELWITHDEBINFO:STRING=//p' "$BUILD_DIR/CMakeCache.txt")
+BUILD_TYPE=$(sed -n 's/^CMAKE_BUILD_TYPE:STRING=//p' "$BUILD_DIR/CMakeCache.txt")
+echo "== report"
+"$PY" bench/report.py --results "$OUT" --template bench/performance_template.md --out "$DOC" \
+  --commit "$COMMIT" --flags "$BUILD_TYPE: $FLAGS -std=c++20"
