@@ -7,6 +7,10 @@ info:
     dynamics models, fitted with STLSQ (PySINDy's semantics), and the next action planned by
     rolling candidate action sequences through the model (random shooting or CEM).
 
+    Two baselines share the interface: `model.kind: nn`, a feed-forward network dynamics
+    model inside the same planner, and `agent.kind: dqn`, a model-free DQN that learns from
+    the transitions' costs and chooses actions itself (docs/baselines.md).
+
     This file agrees with the contract shared/spec/api-v1.md; it adds to it (response fields,
     the history object, transport errors) and renames or drops nothing.
 
@@ -33,7 +37,12 @@ info:
     - Limits beyond the core's own ranges, so that one request cannot exhaust the daemon: at
       most 64 state and 64 action names, 1000 library features, buffer.capacity 10^7,
       planner.population × planner.horizon 10^7, planner.population × features 2·10^7,
-      history_limit 1000, 100000 predict steps, JSON nesting 64 levels.
+      history_limit 1000, 100000 predict steps, JSON nesting 64 levels. Networks (nn, dqn):
+      10^6 parameters each; nn parameters × history_limit 2·10^7; max(model.nn.first_steps,
+      model.nn.steps) × model.nn.batch_size × parameters 2·10^10 (one fit);
+      planner.population × planner.horizon × nn parameters 10^10 (one plan);
+      agent.batch_size × parameters 10^8 (one gradient step per transition);
+      agent.buffer_capacity × observation size 2·10^7.
 servers:
   - url: http://127.0.0.1:8080
 paths:
@@ -165,6 +174,10 @@ paths:
     post:
       operationId: refit
       summary: Fit the model now
+      description: |
+        sindy, ls: STLSQ or ridge on the window. nn: `first_steps` Adam steps from seeded
+        weights on the first fit, then `steps` more from the current weights (docs/baselines.md).
+        A dqn session has no dynamics model: 400 invalid_argument naming agent.kind.
       requestBody:
         description: "`{}` or an empty body: the configured refit.window."
         required: false
@@ -192,7 +205,7 @@ paths:
         "400": {$ref: "#/components/responses/BadRequest"}
         "404": {$ref: "#/components/responses/NotFound"}
         "409":
-          description: not_ready, the window holds fewer transitions than the library has features.
+          description: not_ready, the window holds fewer transitions than the library has features (nn; fewer than 2).
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Error"}
@@ -202,12 +215,20 @@ paths:
     get:
       operationId: getModel
       summary: The current model
+      description: |
+        sindy, ls: Ξ, feature names, equations, fit statistics. nn: no Ξ (features,
+        coefficients and equations are null and `note` says why), the network's architecture
+        and the fit's training loss and sample count. A dqn session answers 200 from the start
+        with its Q-network and training state (DqnReport): it has no fitted model.
       responses:
         "200":
-          description: Ξ, feature names, equations, fit statistics.
+          description: The current model, or a dqn session's agent.
           content:
             application/json:
-              schema: {$ref: "#/components/schemas/Model"}
+              schema:
+                oneOf:
+                  - {$ref: "#/components/schemas/Model"}
+                  - {$ref: "#/components/schemas/DqnReport"}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/NotReady"}
   /v1/sessions/{id}/model/history:
@@ -216,7 +237,7 @@ paths:
     get:
       operationId: getModelHistory
       summary: The last history_limit fitted models, oldest first
-      description: The last entry is the current model; empty before the first fit.
+      description: The last entry is the current model; empty before the first fit, and always for a dqn session.
       responses:
         "200":
           description: The history.
@@ -245,6 +266,11 @@ paths:
         expected_cost null). After it, the planner rolls candidate sequences through the
         current model from x at time t (`source: planner`). The same seed and the same
         requests give the same actions.
+
+        agent.kind dqn: the ε-greedy action on the agent's grid (`source: exploration` or
+        `policy`; model_version 0, expected_cost null, no plan). `greedy: true` gives the
+        greedy action without a random draw. ε decays per observed transition, not per act.
+        `explore` is refused (400) for dqn.
       requestBody:
         required: true
         content:
@@ -265,8 +291,9 @@ paths:
       operationId: predict
       summary: Roll the current model forward under given actions
       description: |
-        Euler steps x + dt·f(x, u) of the current model, angle pairs put back on the unit
-        circle after every step: the planner's rollout.
+        Euler steps x + dt·f(x, u) of the current model (sparse or nn), angle pairs put back
+        on the unit circle after every step: the planner's rollout. A dqn session has no model:
+        400 invalid_argument naming agent.kind.
       requestBody:
         required: true
         content:
@@ -331,7 +358,7 @@ paths:
                 greedy:
                   type: boolean
                   default: false
-                  description: For a DQN agent (later); accepted and ignored by the model-based agent.
+                  description: agent.kind dqn, the greedy action; accepted and ignored by the model-based agent.
       responses:
         "200":
           description: The push result and the action.
@@ -484,21 +511,84 @@ components:
       description: Ridge least squares on the whole library (model.kind ls).
       properties:
         alpha: {type: number, minimum: 0, default: 0.0001}
+    NnOptions:
+      type: object
+      additionalProperties: false
+      description: |
+        model.kind nn: a feed-forward network (ReLU hidden layers, linear output) from (x, u)
+        to ẋ, trained with Adam on the refit window, inputs and targets standardised by the
+        window's statistics. Each is checked (`model.nn.lr must be a number in (0, 1]`).
+      properties:
+        hidden:
+          type: array
+          minItems: 1
+          maxItems: 8
+          items: {type: integer, minimum: 1, maximum: 1024}
+          default: [64, 64]
+          description: Hidden layer sizes.
+        lr: {type: number, exclusiveMinimum: true, minimum: 0, maximum: 1, default: 0.001, description: Adam learning rate.}
+        batch_size: {type: integer, minimum: 1, maximum: 65536, default: 64, description: Minibatch, drawn from the refit window (a smaller window is used whole).}
+        steps: {type: integer, minimum: 0, maximum: 1000000, default: 200, description: Gradient steps of each later fit, continuing from the current weights and Adam state.}
+        first_steps: {type: integer, minimum: 1, maximum: 1000000, default: 1000, description: Gradient steps of the first fit, from seeded weights.}
+        init: {type: string, enum: [he_uniform, he_normal, xavier_uniform, lecun_uniform], default: he_uniform}
+        seed: {type: integer, minimum: 0, maximum: 18446744073709551615, default: 1, description: Initial weights and minibatch order.}
     ModelOptions:
       type: object
       additionalProperties: false
+      description: |
+        sindy and ls take library and optimizer; nn takes nn and refuses library and
+        optimizer (400, `model.library does not apply to model.kind nn ...`); nn is refused
+        for sindy and ls. The session object echoes the fields of its kind only.
       properties:
         kind:
           type: string
-          enum: [sindy, ls]
+          enum: [sindy, ls, nn]
           default: sindy
-          description: "`nn` is part of the contract but not supported yet (400 invalid_argument)."
         library: {$ref: "#/components/schemas/Library"}
         optimizer:
           description: The fields of the chosen kind only.
           oneOf:
             - {$ref: "#/components/schemas/SindyOptimizer"}
             - {$ref: "#/components/schemas/LsOptimizer"}
+        nn: {$ref: "#/components/schemas/NnOptions"}
+    AgentOptions:
+      type: object
+      additionalProperties: false
+      description: |
+        Who chooses the actions. `mbrl` (the default): the planner with the learned model;
+        it takes no other field. `dqn`: the model-free DQN baseline (docs/baselines.md),
+        exactly one action, actions on a uniform grid of `actions` values from low to high.
+        Its reward is −ℓ(x_next, u, t + dt) of the session's cost; every observed transition
+        is stored and followed by one minibatch gradient step once the replay buffer holds a
+        minibatch. A dqn session does not use model, refit or planner: they are still checked
+        and echoed as given (so the session object round-trips), and refit / predict are
+        refused. The session object echoes every dqn field with its default.
+      properties:
+        kind: {type: string, enum: [mbrl, dqn], default: mbrl}
+        hidden:
+          type: array
+          minItems: 1
+          maxItems: 8
+          items: {type: integer, minimum: 1, maximum: 1024}
+          default: [64, 64]
+          description: Q-network hidden layer sizes (ReLU; linear output, one value per action).
+        actions: {type: integer, minimum: 2, maximum: 1001, default: 11, description: Discrete actions, ends included.}
+        epsilon_start: {type: number, minimum: 0, maximum: 1, default: 1.0}
+        epsilon_decay: {type: number, exclusiveMinimum: true, minimum: 0, maximum: 1, default: 0.995, description: "ε ← max(epsilon_min, ε·epsilon_decay) after each observed transition."}
+        epsilon_min: {type: number, minimum: 0, default: 0.05, description: At most epsilon_start.}
+        buffer_capacity: {type: integer, minimum: 1, maximum: 1000000, default: 2000, description: Replay ring.}
+        gamma: {type: number, minimum: 0, exclusiveMaximum: true, maximum: 1, default: 0.95}
+        lr: {type: number, exclusiveMinimum: true, minimum: 0, maximum: 1, default: 0.001, description: Adam learning rate.}
+        batch_size: {type: integer, minimum: 1, maximum: 4096, default: 32, description: "Minibatch, uniform with replacement; at most buffer_capacity."}
+        target_sync: {type: integer, minimum: 1, maximum: 1000000, default: 100, description: Gradient steps between copies into the target network.}
+        loss: {type: string, enum: [huber, squared], default: huber, description: "On the TD error; huber with δ = 1."}
+        observation:
+          type: string
+          enum: [state, state+reference]
+          default: state
+          description: "state+reference appends r(t) and dr/dt of each sine-reference cost term (refused when the cost has none)."
+        init: {type: string, enum: [he_uniform, he_normal, xavier_uniform, lecun_uniform], default: he_uniform}
+        seed: {type: integer, minimum: 0, maximum: 18446744073709551615, default: 1, description: Initial weights, exploration and minibatch draws (three streams).}
     PlannerOptions:
       type: object
       additionalProperties: false
@@ -613,15 +703,7 @@ components:
               minItems: 1
               maxItems: 256
               items: {$ref: "#/components/schemas/CostTerm"}
-        agent:
-          type: object
-          additionalProperties: false
-          properties:
-            kind:
-              type: string
-              enum: [mbrl]
-              default: mbrl
-              description: "`dqn` is part of the contract but not supported yet (400 invalid_argument)."
+        agent: {$ref: "#/components/schemas/AgentOptions"}
         history_limit: {type: integer, minimum: 1, maximum: 1000, default: 50, description: Models kept in the model history.}
       example:
         name: pendulum-online
@@ -658,41 +740,62 @@ components:
             created_at: {type: string, format: date-time, example: "2024-05-01T12:34:56.789Z", description: ISO 8601 UTC.}
     SessionSummary:
       type: object
-      required: [id, name, kind, buffer_size, model_version, created_at]
+      required: [id, name, kind, agent, buffer_size, model_version, created_at]
       properties:
         id: {type: string}
         name: {type: string}
-        kind: {type: string, enum: [sindy, ls], description: model.kind}
+        kind: {type: string, enum: [sindy, ls, nn], description: "model.kind (not used by a dqn agent)"}
+        agent: {type: string, enum: [mbrl, dqn], description: agent.kind}
         buffer_size: {type: integer}
         model_version: {type: integer}
         created_at: {type: string, format: date-time}
     Model:
       type: object
+      description: |
+        One fitted model. sindy, ls: Ξ, features, equations. nn: a network has no Ξ, so
+        features, coefficients and equations are null, `note` says so and `network`
+        describes it; fit carries the training (steps, loss) instead of nonzero and iterations.
       required: [version, kind, state_names, action_names, features, coefficients, equations, fit]
       properties:
         version: {type: integer, minimum: 1}
-        kind: {type: string, enum: [sindy, ls]}
+        kind: {type: string, enum: [sindy, ls, nn]}
         state_names: {type: array, items: {type: string}}
         action_names: {type: array, items: {type: string}}
         features:
           type: array
+          nullable: true
           items: {type: string}
-          description: PySINDy-style names ("1", "cos_th", "cos_th sin_th", "thdot^2", ...).
+          description: PySINDy-style names ("1", "cos_th", "cos_th sin_th", "thdot^2", ...); null for nn.
           example: ["1", "cos_th", "sin_th", "thdot", "u", "cos_th^2", "cos_th sin_th"]
         coefficients:
           type: array
-          description: Ξ; coefficients[i][j] multiplies features[j] in the derivative of state i (PySINDy's coefficients() layout).
+          nullable: true
+          description: Ξ; coefficients[i][j] multiplies features[j] in the derivative of state i (PySINDy's coefficients() layout). null for nn.
           items:
             type: array
             items: {type: number, nullable: true}
         equations:
           type: array
+          nullable: true
           items: {type: string}
-          description: PySINDy's print() line per state at precision 3, character for character.
+          description: PySINDy's print() line per state at precision 3, character for character; null for nn.
           example: ["(thdot)' = -9.751 sin_th + -0.103 thdot +  0.994 u"]
+        note:
+          type: string
+          description: "nn only: why features, coefficients and equations are null."
+        network:
+          type: object
+          description: nn only.
+          required: [architecture, layers, parameters, init]
+          properties:
+            architecture: {type: string, example: "3-64-64-2 relu, linear output"}
+            layers: {type: array, items: {type: integer}, description: "Input (states + actions), hidden..., output (states)."}
+            parameters: {type: integer, description: Weights and biases.}
+            init: {type: string}
         fit:
           type: object
-          required: [samples, at_transition, rmse, nonzero, seconds, iterations]
+          required: [samples, at_transition, rmse, seconds]
+          description: "sindy, ls: also nonzero, iterations. nn: also steps, total_steps, fit_index, initial_loss, loss."
           properties:
             samples: {type: integer, description: Transitions in the fit window.}
             at_transition: {type: integer, description: Transitions ever pushed when the window was taken.}
@@ -700,9 +803,67 @@ components:
               type: array
               items: {type: number, nullable: true}
               description: Per state, of the model's derivative against the forward differences (x_next − x)/dt.
-            nonzero: {type: integer}
+            nonzero: {type: integer, description: sindy, ls.}
             seconds: {type: number, description: Wall time of the fit.}
-            iterations: {type: integer, description: STLSQ thresholding passes (0 for ls).}
+            iterations: {type: integer, description: "STLSQ thresholding passes (0 for ls); sindy, ls."}
+            steps: {type: integer, description: "nn: gradient steps of this fit (first_steps, then steps)."}
+            total_steps: {type: integer, description: "nn: gradient steps since the session was created."}
+            fit_index: {type: integer, description: "nn: 1 for the first fit."}
+            initial_loss: {type: number, nullable: true, description: "nn: mean squared error in standardised units on the window before this fit's steps."}
+            loss: {type: number, nullable: true, description: "nn: the same after them (the training loss)."}
+      example:
+        version: 3
+        kind: nn
+        state_names: [p, v]
+        action_names: [u]
+        features: null
+        coefficients: null
+        equations: null
+        note: "model.kind nn is a neural network: it has no feature library, coefficients (Ξ) or equations; network and fit describe it"
+        network: {architecture: "3-64-64-2 relu, linear output", layers: [3, 64, 64, 2], parameters: 4546, init: he_uniform}
+        fit: {at_transition: 30, samples: 30, rmse: [0.004, 0.05], seconds: 0.03, steps: 200, total_steps: 1400, fit_index: 3, initial_loss: 0.02, loss: 0.001}
+    DqnReport:
+      type: object
+      description: |
+        GET .../model of an agent.kind dqn session: no dynamics model (features,
+        coefficients and equations null, with a note), and the agent's Q-network and
+        training state. Available from creation on.
+      required: [kind, state_names, action_names, features, coefficients, equations, note, agent]
+      properties:
+        kind: {type: string, enum: [dqn]}
+        state_names: {type: array, items: {type: string}}
+        action_names: {type: array, items: {type: string}}
+        features: {type: array, nullable: true, items: {type: string}, description: Always null.}
+        coefficients: {type: array, nullable: true, items: {type: array, items: {type: number}}, description: Always null.}
+        equations: {type: array, nullable: true, items: {type: string}, description: Always null.}
+        note: {type: string}
+        agent:
+          type: object
+          required: [kind, architecture, layers, parameters, observation, action_grid, epsilon,
+                     transitions, buffer_size, gradient_steps, target_syncs, loss_function, loss]
+          properties:
+            kind: {type: string, enum: [dqn]}
+            architecture: {type: string, example: "4-64-64-11 relu, linear output"}
+            layers: {type: array, items: {type: integer}, description: "Observation size, hidden..., actions."}
+            parameters: {type: integer}
+            observation: {type: string, enum: [state, state+reference]}
+            action_grid: {type: array, items: {type: number}, description: The discrete actions, low to high.}
+            epsilon: {type: number, description: The current ε.}
+            transitions: {type: integer, description: Transitions observed in total.}
+            buffer_size: {type: integer, description: Transitions in the replay ring.}
+            gradient_steps: {type: integer}
+            target_syncs: {type: integer}
+            loss_function: {type: string, enum: [huber, squared]}
+            loss: {type: number, nullable: true, description: "Moving average (weight 0.01) of the minibatch TD loss; null before the first gradient step."}
+      example:
+        kind: dqn
+        state_names: [p, v]
+        action_names: [u]
+        features: null
+        coefficients: null
+        equations: null
+        note: "agent.kind dqn learns no dynamics model: it has no Ξ, refit and predict are refused, and agent describes its Q-network"
+        agent: {kind: dqn, architecture: "4-64-64-11 relu, linear output", layers: [4, 64, 64, 11], parameters: 5195, observation: state+reference, action_grid: [-4, -3.2, -2.4, -1.6, -0.8, 0, 0.8, 1.6, 2.4, 3.2, 4], epsilon: 0.05, transitions: 1000, buffer_size: 1000, gradient_steps: 969, target_syncs: 9, loss_function: huber, loss: 0.02}
     PushResult:
       type: object
       required: [accepted, buffer_size, model_version, refit]
@@ -720,14 +881,14 @@ components:
         x: {$ref: "#/components/schemas/State"}
         t: {type: number, default: 0, description: Time of x (time-varying cost terms use it).}
         return_plan: {type: boolean, default: false}
-        explore: {type: boolean, default: false, description: An exploration action even after a fit.}
-        greedy: {type: boolean, default: false, description: For a DQN agent (later); accepted and ignored by the model-based agent.}
+        explore: {type: boolean, default: false, description: "An exploration action even after a fit; refused for agent.kind dqn (it explores ε-greedily)."}
+        greedy: {type: boolean, default: false, description: "agent.kind dqn: the greedy (evaluation) action, no exploration; accepted and ignored by the model-based agent."}
     ActResult:
       type: object
       required: [u, source, model_version, expected_cost]
       properties:
         u: {$ref: "#/components/schemas/Action"}
-        source: {type: string, enum: [planner, exploration]}
+        source: {type: string, enum: [planner, exploration, policy], description: "policy: a dqn agent's greedy choice."}
         model_version: {type: integer, description: The model the action was planned with (0 before a fit).}
         expected_cost:
           type: number

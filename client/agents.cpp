@@ -37,6 +37,29 @@ json OnlineRefit(const Environment& env) {
   return {{"every", d.refit_every}, {"window", d.refit_window}, {"min_samples", d.min_samples}};
 }
 
+// Episodes dqn-ref-trained learns from before the scored one. The one-off check in
+// docs/baselines.md reached its plateau (≈ 0.03) from the fourth online episode on.
+constexpr int kDqnTrainingEpisodes = 5;
+
+// model.kind nn: the core's network and optimiser (the study's 2 × 64 ReLU layers, Adam 1e-3),
+// 400 gradient steps per refit, and the run's seed for its weights and minibatches. With a
+// refit every 5 transitions that is 80 steps per new transition: a network has no structure
+// to carry over, so it needs more training per new sample than STLSQ. Chosen on seeds
+// 100–104 (docs/experiments.md).
+json NnModel(uint64_t seed) { return {{"kind", "nn"}, {"nn", {{"steps", 400}, {"seed", seed}}}}; }
+
+// SINDy-RL's window and exploration (the oscillator's drift sets the window either way), with
+// refits twice as often.
+json NnRefit(const Environment& env) {
+  const EnvDefaults d = env.defaults();
+  return {{"every", 5}, {"window", d.refit_window}, {"min_samples", d.min_samples}};
+}
+
+// agent.kind dqn with the study's settings (the core's defaults) and the run's seed.
+json Dqn(const std::string& observation, uint64_t seed) {
+  return {{"kind", "dqn"}, {"observation", observation}, {"seed", seed}};
+}
+
 std::vector<Agent> BuildAgents() {
   std::vector<Agent> agents;
 
@@ -68,17 +91,34 @@ std::vector<Agent> BuildAgents() {
              {"planner", Planner(env, seed)}};
        }});
 
-  // Baselines whose daemon side another feature provides; their settings are filled in there.
-  agents.push_back({"nn", "feed-forward network model (daemon model.kind nn)",
+  // The study's neural-network model in the same loop as SINDy-RL: the daemon trains it on
+  // the sliding window and plans through it (settings and their reasons: docs/experiments.md).
+  agents.push_back({"nn", "feed-forward network dynamics model (model.kind nn) in the planner",
                     Agent::Driver::kSession, [](const Environment& env, uint64_t seed) {
-                      return json{{"model", {{"kind", "nn"}}},
-                                  {"refit", OnlineRefit(env)},
+                      return json{{"model", NnModel(seed)},
+                                  {"refit", NnRefit(env)},
                                   {"planner", Planner(env, seed)}};
                     }});
-  agents.push_back({"dqn", "model-free DQN (daemon agent.kind dqn)", Agent::Driver::kSession,
-                    [](const Environment&, uint64_t) {
-                      return json{{"agent", {{"kind", "dqn"}}}};
+
+  // The study's model-free baseline, learning online in the episode it is scored on.
+  agents.push_back({"dqn", "model-free DQN on the state (agent.kind dqn), online",
+                    Agent::Driver::kSession, [](const Environment&, uint64_t seed) {
+                      return json{{"agent", Dqn("state", seed)}};
                     }});
+  // The tracking task is not Markov in the state alone: the reference is part of it.
+  agents.push_back({"dqn-ref", "DQN observing the state and the cost's reference, online",
+                    Agent::Driver::kSession, [](const Environment&, uint64_t seed) {
+                      return json{{"agent", Dqn("state+reference", seed)}};
+                    }});
+  Agent trained{"dqn-ref-trained",
+                "dqn-ref after " + std::to_string(kDqnTrainingEpisodes) +
+                    " training episodes in the same session; scored greedily",
+                Agent::Driver::kSession, [](const Environment&, uint64_t seed) {
+                  return json{{"agent", Dqn("state+reference", seed)}};
+                }};
+  trained.act_options = {{"greedy", true}};
+  trained.training_episodes = kDqnTrainingEpisodes;
+  agents.push_back(trained);
 
   agents.push_back({"oracle", "the true dynamics inside the core's planner, client side",
                     Agent::Driver::kOracle, nullptr});

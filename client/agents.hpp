@@ -27,8 +27,12 @@ struct Agent {
   // Before the episode: collect env.defaults().offline_transitions noise-free transitions under
   // uniform random actions from the initial-state distribution, push them, refit once.
   bool offline = false;
-  // Merged into every act and step body (e.g. {"greedy": true}).
+  // Merged into every act and step body of the scored episode (e.g. {"greedy": true}).
   nlohmann::json act_options = nlohmann::json::object();
+  // Before the scored episode: this many whole episodes through the same session, from their
+  // own initial states (a stream apart from the episode's), without act_options. DQN trained
+  // for longer than the study's one episode.
+  int training_episodes = 0;
 };
 
 const std::vector<Agent>& Agents();

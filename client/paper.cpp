@@ -14,6 +14,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "agents.hpp"
 #include "envs.hpp"
 #include "http_client.hpp"
 #include "progress.hpp"
@@ -28,8 +29,10 @@ using nlohmann::ordered_json;
 
 namespace {
 
-// The study's table 1 (tracking MSE on its version of the oscillator).
-const std::map<std::string, double> kStudyMse = {{"sindy", 0.18}, {"nn", 0.17}, {"dqn", 11.15}};
+// The study's table 1 (tracking MSE on its version of the oscillator), by agent. Its DQN
+// learned online for one episode, as our dqn and dqn-ref do.
+const std::map<std::string, double> kStudyMse = {
+    {"sindy", 0.18}, {"nn", 0.17}, {"dqn", 11.15}, {"dqn-ref", 11.15}};
 
 struct Job {
   int experiment = 0;
@@ -110,7 +113,11 @@ std::vector<std::array<double, 3>> ParameterEstimates(const RunResult& r, double
   std::vector<std::array<double, 3>> out;
   for (const json& m : r.models) {
     const json& model = m["model"];
-    if (!model.contains("features") || !model.contains("coefficients")) continue;
+    // nn models have null features and coefficients.
+    if (!model.contains("features") || !model["features"].is_array() ||
+        !model.contains("coefficients") || !model["coefficients"].is_array()) {
+      continue;
+    }
     const auto features = model["features"].get<std::vector<std::string>>();
     const auto states = model["state_names"].get<std::vector<std::string>>();
     const auto fp = std::find(features.begin(), features.end(), "p");
@@ -188,27 +195,39 @@ std::vector<Figure> MakeFigures(const fs::path& out, const std::vector<Job>& job
   pendulum("pendulum-sindy-offline", "fig6_pendulum_offline",
            "Pendulum swing-up, SINDy fitted once offline (noise-free)");
 
-  // Fig 7: oscillator tracking, first seed of every agent.
+  // Fig 7: oscillator tracking, first seed of every agent: the planning agents above, the
+  // DQN baselines below (their swings would flatten the others' curves on one axis).
   {
-    std::ostringstream plot;
-    int n = 0;
-    for (const char* id : {"oscillator-sindy", "oscillator-ls", "oscillator-oracle",
-                           "oscillator-zero", "oscillator-nn", "oscillator-dqn"}) {
-      const auto runs = ok_runs(id);
-      if (runs.empty()) continue;
-      const Experiment& e = Experiments()[ExperimentIndex(id)];
-      plot << ", \\\n     " << GpQuote(runs[0]->dir + "/trajectory.csv")
-           << " every ::1 using 1:2 with lines lw 1.2 title " << GpQuote(e.agent);
-      ++n;
+    const std::vector<std::vector<const char*>> panels = {
+        {"oscillator-sindy", "oscillator-nn", "oscillator-ls", "oscillator-oracle",
+         "oscillator-zero"},
+        {"oscillator-dqn", "oscillator-dqn-ref", "oscillator-dqn-ref-trained"}};
+    std::vector<std::string> plots;
+    for (const auto& ids : panels) {
+      std::ostringstream plot;
+      for (const char* id : ids) {
+        const auto runs = ok_runs(id);
+        if (runs.empty()) continue;
+        const Experiment& e = Experiments()[ExperimentIndex(id)];
+        plot << ", \\\n     " << GpQuote(runs[0]->dir + "/trajectory.csv")
+             << " every ::1 using 1:2 with lines lw 1.2 title " << GpQuote(e.agent);
+      }
+      if (!plot.str().empty()) plots.push_back(plot.str());
     }
-    if (n > 0) {
+    if (!plots.empty()) {
       std::ostringstream gp;
       const std::string caption = "Oscillator tracking (first seed): p(t) against p_ref(t)";
-      gp << GpHeader("figures/fig7_oscillator_tracking.png", 1100, 500) << "set title "
-         << GpQuote(caption) << " noenhanced\n"
-         << "set xlabel 't (s)'\nset ylabel 'p'\nset samples 2000\n"
-         << "plot sin(2*pi*x/10) with lines lw 2 lc 'black' dt 2 title 'p_{ref}'" << plot.str()
-         << "\n";
+      gp << GpHeader("figures/fig7_oscillator_tracking.png", 1100, plots.size() > 1 ? 850 : 500)
+         << "set multiplot layout " << plots.size() << ",1 title " << GpQuote(caption)
+         << " noenhanced\n"
+         << "set ylabel 'p'\nset samples 2000\n"
+         << "set lmargin at screen 0.07\nset rmargin at screen 0.84\n";  // panels aligned
+      for (size_t i = 0; i < plots.size(); ++i) {
+        if (i + 1 == plots.size()) gp << "set xlabel 't (s)'\n";
+        gp << "plot sin(2*pi*x/10) with lines lw 2 lc 'black' dt 2 title 'p_{ref}'" << plots[i]
+           << "\n";
+      }
+      gp << "unset multiplot\n";
       scripts.push_back({"fig7_oscillator_tracking", gp.str(), caption});
     }
   }
@@ -291,6 +310,104 @@ std::string PerSeedCell(const Job* j, const std::string& key, int digits) {
   return Fixed(s[key].get<double>(), digits);
 }
 
+// Thousands separated by commas, as the report's prose writes them.
+std::string Count(int64_t n) {
+  std::string digits = std::to_string(n), out;
+  for (size_t i = 0; i < digits.size(); ++i) {
+    if (i && (digits.size() - i) % 3 == 0) out += ',';
+    out += digits[i];
+  }
+  return out;
+}
+
+// Three significant digits (losses span orders of magnitude).
+std::string Significant(double v) {
+  if (!std::isfinite(v)) return "—";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
+
+// Environment steps a session agent learned from: its training episodes and the scored one.
+std::string TrainedOn(const Experiment& e, const std::vector<const Job*>& runs) {
+  const Agent& agent = FindAgent(e.agent);
+  if (agent.driver != Agent::Driver::kSession) return "—";
+  for (const Job* j : runs) {
+    if (!j->result) continue;
+    const int64_t steps = j->result->summary["steps"].get<int64_t>();
+    const int64_t before = steps * agent.training_episodes;
+    if (before == 0) return Count(steps);
+    return Count(before + steps) + " (" + Count(before) + " before the scored episode)";
+  }
+  return "—";
+}
+
+// What each baseline's learner did over the episode, per seed: the nn model's fits, the DQN's
+// replay and gradient steps (from the daemon's final GET .../model).
+void BaselineDetails(const std::vector<Job>& jobs, std::ostringstream& md) {
+  const auto& ex = Experiments();
+  bool any = false;
+  for (size_t i = 0; i < ex.size(); ++i) {
+    const Experiment& e = ex[i];
+    const bool nn = e.agent == "nn";
+    const bool dqn = e.agent.rfind("dqn", 0) == 0;
+    if (!e.enabled || (!nn && !dqn)) continue;
+    if (!any) {
+      md << "\n## Baselines: what the learners did (per seed)\n\n";
+      any = true;
+    }
+    md << "`" << e.id << "`:\n\n";
+    if (nn) {
+      md << "| seed | fits | gradient steps | total fit time (s) | final loss (standardised MSE) | "
+            "architecture |\n|---|---|---|---|---|---|\n";
+    } else {
+      md << "| seed | transitions | gradient steps | target syncs | final ε | TD loss (moving "
+            "average) | architecture |\n|---|---|---|---|---|---|---|\n";
+    }
+    for (const Job* j : JobsOf(jobs, static_cast<int>(i))) {
+      md << "| " << j->seed << " | ";
+      if (!j->result) {
+        md << "failed |\n";
+        continue;
+      }
+      if (nn) {
+        double seconds = 0;
+        json last = nullptr;
+        for (const json& m : j->result->models) {
+          const json& model = m["model"];
+          if (!model.contains("fit")) continue;
+          seconds += model["fit"].value("seconds", 0.0);
+          last = model;
+        }
+        if (last.is_null()) {
+          md << "0 | — | — | — | — |\n";
+          continue;
+        }
+        md << last["version"].get<int64_t>() << " | "
+           << Count(last["fit"]["total_steps"].get<int64_t>()) << " | " << Fixed(seconds, 2)
+           << " | "
+           << (last["fit"]["loss"].is_number() ? Significant(last["fit"]["loss"].get<double>())
+                                               : "—")
+           << " | " << last["network"].value("architecture", "?") << " |\n";
+      } else {
+        const auto& s = j->result->summary;
+        if (!s.contains("agent_report")) {
+          md << "— | — | — | — | — | — |\n";
+          continue;
+        }
+        const auto& a = s["agent_report"];
+        md << Count(a["transitions"].get<int64_t>()) << " | "
+           << Count(a["gradient_steps"].get<int64_t>()) << " | " << a["target_syncs"].get<int64_t>()
+           << " | " << Fixed(a["epsilon"].get<double>(), 3) << " | "
+           << (a["loss"].is_number() ? Significant(a["loss"].get<double>()) : "—") << " | "
+           << a["architecture"].get<std::string>() << ", " << a["observation"].get<std::string>()
+           << " |\n";
+      }
+    }
+    md << "\n";
+  }
+}
+
 std::string Report(const PaperOptions& options, const std::vector<Job>& jobs,
                    const std::vector<Figure>& figures, const json& daemon,
                    const std::vector<std::string>& warnings, double seconds) {
@@ -318,7 +435,10 @@ std::string Report(const PaperOptions& options, const std::vector<Job>& jobs,
   md << "## Table 1: oscillator tracking MSE\n\n"
      << "Mean ± sample standard deviation over seeds of (1/T)·Σ_{k=1..T} (p_k − p_ref(t_k))² on "
         "the true states. The study's numbers are on its own version of the oscillator.\n\n"
-     << "| agent | experiment | tracking MSE (ours) | seeds | study |\n|---|---|---|---|---|\n";
+     << "\"Trained on\": the environment steps the agent learned from up to the end of the scored "
+        "episode (the study's agents: one episode of 1,000); — for agents that learn nothing.\n\n"
+     << "| agent | experiment | tracking MSE (ours) | seeds | trained on | study |\n"
+        "|---|---|---|---|---|---|\n";
   for (size_t i = 0; i < ex.size(); ++i) {
     const Experiment& e = ex[i];
     if (e.env != "oscillator") continue;
@@ -340,6 +460,7 @@ std::string Report(const PaperOptions& options, const std::vector<Job>& jobs,
     if (failed) ours += " (" + std::to_string(failed) + " failed)";
     const auto study = kStudyMse.find(e.agent);
     md << "| " << e.title << " | `" << e.id << "` | " << ours << " | " << st.n << " | "
+       << TrainedOn(e, JobsOf(jobs, static_cast<int>(i))) << " | "
        << (study != kStudyMse.end() ? Fixed(study->second, 2) : "—") << " |\n";
   }
   md << "\nPer seed:\n\n| experiment |";
@@ -355,6 +476,8 @@ std::string Report(const PaperOptions& options, const std::vector<Job>& jobs,
     }
     md << "\n";
   }
+
+  BaselineDetails(jobs, md);
 
   // Pendulum.
   md << "\n## Pendulum swing-up\n\n"
@@ -493,8 +616,12 @@ const std::vector<Experiment>& Experiments() {
       {"pendulum-sindy", "pendulum", "sindy", 0.01, "SINDy-RL online", true, ""},
       {"pendulum-sindy-offline", "pendulum", "sindy-offline", 0.0, "SINDy offline", true, ""},
       {"oscillator-sindy", "oscillator", "sindy", 0.0, "SINDy-RL online", true, ""},
-      {"oscillator-nn", "oscillator", "nn", 0.0, "NN model", false, "the nn baseline is pending"},
-      {"oscillator-dqn", "oscillator", "dqn", 0.0, "DQN", false, "the dqn baseline is pending"},
+      {"oscillator-nn", "oscillator", "nn", 0.0, "NN model", true, ""},
+      {"oscillator-dqn", "oscillator", "dqn", 0.0, "DQN (state), online", true, ""},
+      {"oscillator-dqn-ref", "oscillator", "dqn-ref", 0.0, "DQN (state + reference), online", true,
+       ""},
+      {"oscillator-dqn-ref-trained", "oscillator", "dqn-ref-trained", 0.0,
+       "DQN (state + reference), trained 5 episodes first, scored greedy", true, ""},
       {"oscillator-ls", "oscillator", "ls", 0.0, "LS (ridge α = 1e-4)", true, ""},
       {"oscillator-oracle", "oscillator", "oracle", 0.0, "oracle (true model; spec ≈ 0.010)", true,
        ""},

@@ -86,6 +86,10 @@ void ApplyOverride(json* body, const std::string& path, const json& value) {
 
 uint64_t ExplorationSeed(uint64_t seed) { return seed ^ 0xd1b54a32d192ed03ULL; }
 
+uint64_t TrainingSeed(uint64_t seed, int episode) {
+  return (seed ^ 0x8cb92ba72f3d8dd7ULL) + 0x9e3779b97f4a7c15ULL * static_cast<uint64_t>(episode);
+}
+
 RunResult RunEpisode(const RunOptions& options) {
   const auto env = MakeEnvironment(options.env);
   const Agent& agent = FindAgent(options.agent);
@@ -161,6 +165,29 @@ RunResult RunEpisode(const RunOptions& options) {
     record_model(0);
   }
 
+  // agent.training_episodes: whole episodes through the session before the scored one, each
+  // from its own stream, so the scored episode sees the same start and noise as every agent.
+  for (int e = 1; e <= agent.training_episodes; ++e) {
+    Rng train(TrainingSeed(options.seed, e));
+    Eigen::VectorXd xs = env->InitialState(&train);
+    Eigen::VectorXd os = env->ObserveNoisy(xs, sigma, &train);
+    double us = ActionOf(http->Post(base + "/act", {{"x", Vec(os)}, {"t", 0.0}}), "training act");
+    for (int k = 0; k < steps; ++k) {
+      const double u = env->Clip(us);
+      const Eigen::VectorXd xn = env->Step(xs, u, k * dt);
+      const Eigen::VectorXd on = env->ObserveNoisy(xn, sigma, &train);
+      const json transition = {{"x", Vec(os)}, {"u", {u}}, {"x_next", Vec(on)}, {"t", k * dt}};
+      if (k + 1 < steps) {
+        us = ActionOf(http->Post(base + "/step", {{"transition", transition}, {"t", (k + 1) * dt}}),
+                      "training step");
+      } else {
+        http->Post(base + "/transitions", {{"transitions", {transition}}});
+      }
+      xs = xn;
+      os = on;
+    }
+  }
+
   // The episode's own stream: initial state, then observation noise (envs.hpp).
   Rng rng(options.seed);
   std::unique_ptr<Planner> planner;
@@ -226,10 +253,14 @@ RunResult RunEpisode(const RunOptions& options) {
   tr.x.push_back(x);
 
   json equations = json::array();
+  json agent_report = nullptr;
   if (http) {
     try {
       const json model = http->Get(base + "/model");
-      if (model.contains("equations")) equations = model["equations"];
+      if (model.contains("equations") && model["equations"].is_array()) {
+        equations = model["equations"];  // null for nn and dqn, which have none
+      }
+      if (model.contains("agent")) agent_report = model["agent"];  // dqn: its training state
     } catch (const ApiError& e) {
       if (e.code() != "not_ready") throw;  // never fitted: no equations
     }
@@ -246,6 +277,8 @@ RunResult RunEpisode(const RunOptions& options) {
   for (const auto& [k, v] : metrics.items()) s[k] = v;
   s["final_equations"] = equations;
   s["model_version"] = version;
+  if (agent.training_episodes > 0) s["training_episodes"] = agent.training_episodes;
+  if (!agent_report.is_null()) s["agent_report"] = agent_report;
   s["wall_seconds"] =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   return result;

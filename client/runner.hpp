@@ -62,5 +62,7 @@ std::string TrajectoryCsv(const RunResult& result);
 // The seed of the exploration stream (sindy-offline's dataset), kept apart from the episode's
 // stream so the episode sees the same initial state and noise as every other agent.
 uint64_t ExplorationSeed(uint64_t seed);
+// The stream of training episode e (1, 2, ...) of an agent with training_episodes.
+uint64_t TrainingSeed(uint64_t seed, int episode);
 
 }  // namespace sindyrl

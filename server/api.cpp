@@ -62,6 +62,10 @@ ApiResponse Api::Refit(const std::string& id, const json& body) {
 
 ApiResponse Api::GetModel(const std::string& id) const {
   auto session = Get(id);
+  // A dqn session has no fitted model, but its Q-network is what a client inspects instead.
+  if (const std::optional<DqnStats> stats = session->agent_stats()) {
+    return Ok(DqnReportToJson(session->config(), *stats));
+  }
   const SnapshotPtr snapshot = session->current_model();
   if (!snapshot) {
     throw Error(ErrorCode::kNotReady,

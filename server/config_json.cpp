@@ -222,18 +222,90 @@ double PolynomialTermCount(int variables, int degree, bool include_bias) {
   return count;
 }
 
+// Sizes of a network's layers: input, hidden..., output.
+std::vector<int> LayerSizes(int input, const std::vector<int>& hidden, int output) {
+  std::vector<int> sizes{input};
+  sizes.insert(sizes.end(), hidden.begin(), hidden.end());
+  sizes.push_back(output);
+  return sizes;
+}
+
+// Weights and biases of a dense network with these layer sizes.
+int64_t ParameterCount(const std::vector<int>& sizes) {
+  int64_t n = 0;
+  for (size_t l = 0; l + 1 < sizes.size(); ++l) {
+    n += (static_cast<int64_t>(sizes[l]) + 1) * sizes[l + 1];
+  }
+  return n;
+}
+
+std::string Architecture(const std::vector<int>& sizes) {
+  std::string s;
+  for (size_t i = 0; i < sizes.size(); ++i) s += (i ? "-" : "") + std::to_string(sizes[i]);
+  return s + " relu, linear output";
+}
+
+std::vector<int> HiddenSizes(const json& v, const std::string& field) {
+  Array(v, field);
+  // The core allows at most 8; reading a huge list first would only waste time.
+  if (v.size() > 64) ThrowInvalid(field + " must list 1 to 8 hidden layer sizes");
+  std::vector<int> out;
+  for (size_t i = 0; i < v.size(); ++i) out.push_back(IntegerInt(v[i], At(field, i)));
+  return out;
+}
+
+WeightInit ParseInit(const json& v, const std::string& field) {
+  const std::string name = String(v, field);
+  const std::optional<WeightInit> init = ParseWeightInit(name);
+  if (!init) {
+    ThrowInvalid(field + " must be he_uniform, he_normal, xavier_uniform or lecun_uniform, got " +
+                 Shown(v));
+  }
+  return *init;
+}
+
+void ParseNnOptions(const json& v, NnOptions* nn) {
+  Fields f(v, "model.nn", {"hidden", "lr", "batch_size", "steps", "first_steps", "init", "seed"});
+  if (const json* x = f.Find("hidden")) nn->hidden = HiddenSizes(*x, f.Path("hidden"));
+  if (const json* x = f.Find("lr")) nn->lr = Number(*x, f.Path("lr"));
+  if (const json* x = f.Find("batch_size")) nn->batch_size = IntegerInt(*x, f.Path("batch_size"));
+  if (const json* x = f.Find("steps")) nn->steps = IntegerInt(*x, f.Path("steps"));
+  if (const json* x = f.Find("first_steps")) {
+    nn->first_steps = IntegerInt(*x, f.Path("first_steps"));
+  }
+  if (const json* x = f.Find("init")) nn->init = ParseInit(*x, f.Path("init"));
+  if (const json* x = f.Find("seed")) nn->seed = Unsigned(*x, f.Path("seed"));
+  CheckValid(nn->Validate());
+}
+
 void ParseModel(const json* v, SessionConfig* c) {
   ModelOptions& m = c->model;
   if (!v) return;
-  Fields f(*v, "model", {"kind", "library", "optimizer"});
+  Fields f(*v, "model", {"kind", "library", "optimizer", "nn"});
   if (const json* k = f.Find("kind")) {
     const std::string kind = String(*k, "model.kind");
-    if (kind == "nn") ThrowInvalid("model.kind nn is not supported yet; use sindy or ls");
-    if (kind != "sindy" && kind != "ls") {
-      ThrowInvalid("model.kind must be sindy or ls, got " + Shown(*k));
+    if (kind != "sindy" && kind != "ls" && kind != "nn") {
+      ThrowInvalid("model.kind must be sindy, ls or nn, got " + Shown(*k));
     }
     m.kind = kind;
   }
+  if (m.kind == "nn") {
+    // A network has no feature library and is trained, not solved for.
+    if (f.Has("library")) {
+      ThrowInvalid(
+          "model.library does not apply to model.kind nn (a network has no feature "
+          "library); remove it");
+    }
+    if (f.Has("optimizer")) {
+      ThrowInvalid(
+          "model.optimizer does not apply to model.kind nn; its training options are "
+          "model.nn (hidden, lr, batch_size, steps, first_steps, init, seed)");
+    }
+    if (const json* n = f.Find("nn")) ParseNnOptions(*n, &m.nn);
+    CheckValid(m.nn.Validate());
+    return;
+  }
+  if (f.Has("nn")) ThrowInvalid("model.nn applies to model.kind nn only, not " + m.kind);
   if (const json* lib = f.Find("library")) {
     Fields l(*lib, "model.library", {"polynomial_degree", "include_bias", "terms"});
     if (const json* d = l.Find("polynomial_degree")) {
@@ -330,12 +402,143 @@ void CheckPlanBudget(const SessionConfig& c, int features) {
     ThrowInvalid("planner.population × planner.horizon is " + std::to_string(work) + "; at most " +
                  std::to_string(kMaxPlanWork) + " are supported");
   }
+  if (!c.model.sparse()) return;
   const int64_t feature_work = population * features;
   if (feature_work > kMaxPlanFeatureWork) {
     ThrowInvalid("planner.population × the library's " + std::to_string(features) +
                  " features is " + std::to_string(feature_work) + "; at most " +
                  std::to_string(kMaxPlanFeatureWork) + " are supported");
   }
+}
+
+// Memory and CPU of one network, of the model history and of one fit or plan.
+void CheckNnBudget(const SessionConfig& c) {
+  const NnOptions& nn = c.model.nn;
+  const int64_t params =
+      ParameterCount(LayerSizes(c.state_dim() + c.action_dim(), nn.hidden, c.state_dim()));
+  const std::string what =
+      "model.nn.hidden gives a network of " + std::to_string(params) + " parameters";
+  if (params > kMaxNetworkParameters) {
+    ThrowInvalid(what + "; at most " + std::to_string(kMaxNetworkParameters) + " are supported");
+  }
+  if (params * c.history_limit > kMaxHistoryParameters) {
+    ThrowInvalid(what + ", and history_limit " + std::to_string(c.history_limit) +
+                 " keeps that many copies; at most " + std::to_string(kMaxHistoryParameters) +
+                 " parameters in all are supported (lower history_limit)");
+  }
+  const bool first = nn.first_steps >= nn.steps;
+  const int64_t fit = static_cast<int64_t>(first ? nn.first_steps : nn.steps) * nn.batch_size;
+  if (fit > kMaxNnFitWork / params) {
+    ThrowInvalid(std::string(first ? "model.nn.first_steps" : "model.nn.steps") +
+                 " × model.nn.batch_size × the network's " + std::to_string(params) +
+                 " parameters is over " + std::to_string(kMaxNnFitWork) +
+                 ", the most one fit may cost");
+  }
+  const int64_t plan = static_cast<int64_t>(c.planner.population) * c.planner.horizon;
+  if (plan > kMaxPlanNnWork / params) {
+    ThrowInvalid("planner.population × planner.horizon × the network's " + std::to_string(params) +
+                 " parameters is over " + std::to_string(kMaxPlanNnWork) +
+                 ", the most one plan may cost");
+  }
+}
+
+// Observation size of a dqn agent: the state, then r(t) and dr/dt per sine reference term.
+int DqnObservationSize(const SessionConfig& c) {
+  int n = c.state_dim();
+  if (c.agent.dqn.observation == DqnObservation::kStateReference) {
+    for (const CostTerm& t : c.cost.terms()) {
+      if (t.kind == CostTerm::Kind::kStateReference) n += 2;
+    }
+  }
+  return n;
+}
+
+std::vector<int> DqnLayers(const SessionConfig& c) {
+  return LayerSizes(DqnObservationSize(c), c.agent.dqn.hidden, c.agent.dqn.actions);
+}
+
+// What DqnAgent's constructor would refuse, said in terms of the request, and the budget.
+void CheckDqn(const SessionConfig& c) {
+  const DqnOptions& d = c.agent.dqn;
+  if (c.action_dim() != 1) {
+    ThrowInvalid("agent.kind dqn supports exactly one action; action_names has " +
+                 std::to_string(c.action_dim()));
+  }
+  if (d.observation == DqnObservation::kStateReference && DqnObservationSize(c) == c.state_dim()) {
+    ThrowInvalid(
+        "agent.observation state+reference needs a cost term with a sine reference; cost.terms "
+        "has none");
+  }
+  const int64_t params = ParameterCount(DqnLayers(c));
+  if (params > kMaxNetworkParameters) {
+    ThrowInvalid("agent.hidden gives a Q-network of " + std::to_string(params) +
+                 " parameters; at most " + std::to_string(kMaxNetworkParameters) +
+                 " are supported");
+  }
+  if (params * d.batch_size > kMaxDqnStepWork) {
+    ThrowInvalid("agent.batch_size × the Q-network's " + std::to_string(params) +
+                 " parameters is " + std::to_string(params * d.batch_size) + "; at most " +
+                 std::to_string(kMaxDqnStepWork) + " (one gradient step per transition)");
+  }
+  const int64_t replay = d.buffer_capacity * DqnObservationSize(c);
+  if (replay > kMaxDqnReplayValues) {
+    ThrowInvalid("agent.buffer_capacity × the observation's " +
+                 std::to_string(DqnObservationSize(c)) + " values is " + std::to_string(replay) +
+                 "; at most " + std::to_string(kMaxDqnReplayValues) + " are supported");
+  }
+}
+
+// The agent's own fields; `kind` decides which are allowed.
+void ParseAgent(const json& v, SessionConfig* c) {
+  if (!v.is_object()) ThrowInvalid("agent must be an object, not " + std::string(TypeName(v)));
+  std::string kind = "mbrl";
+  if (const auto k = v.find("kind"); k != v.end() && !k->is_null()) {
+    kind = String(*k, "agent.kind");
+    if (kind != "mbrl" && kind != "dqn") {
+      ThrowInvalid("agent.kind must be mbrl or dqn, got " + Shown(*k));
+    }
+  }
+  if (kind == "mbrl") {
+    Fields(v, "agent", {"kind"}, " for agent.kind mbrl (only dqn takes options)");
+    return;
+  }
+  c->agent.kind = kind;
+  Fields f(v, "agent",
+           {"kind", "hidden", "actions", "epsilon_start", "epsilon_decay", "epsilon_min",
+            "buffer_capacity", "gamma", "lr", "batch_size", "target_sync", "loss", "observation",
+            "init", "seed"});
+  DqnOptions& d = c->agent.dqn;
+  if (const json* x = f.Find("hidden")) d.hidden = HiddenSizes(*x, f.Path("hidden"));
+  if (const json* x = f.Find("actions")) d.actions = IntegerInt(*x, f.Path("actions"));
+  if (const json* x = f.Find("epsilon_start")) {
+    d.epsilon_start = Number(*x, f.Path("epsilon_start"));
+  }
+  if (const json* x = f.Find("epsilon_decay")) {
+    d.epsilon_decay = Number(*x, f.Path("epsilon_decay"));
+  }
+  if (const json* x = f.Find("epsilon_min")) d.epsilon_min = Number(*x, f.Path("epsilon_min"));
+  if (const json* x = f.Find("buffer_capacity")) {
+    d.buffer_capacity = Integer(*x, f.Path("buffer_capacity"), 1, 1000000);
+  }
+  if (const json* x = f.Find("gamma")) d.gamma = Number(*x, f.Path("gamma"));
+  if (const json* x = f.Find("lr")) d.lr = Number(*x, f.Path("lr"));
+  if (const json* x = f.Find("batch_size")) d.batch_size = IntegerInt(*x, f.Path("batch_size"));
+  if (const json* x = f.Find("target_sync")) {
+    d.target_sync = IntegerInt(*x, f.Path("target_sync"));
+  }
+  if (const json* x = f.Find("loss")) {
+    const std::optional<DqnLoss> loss = ParseDqnLoss(String(*x, f.Path("loss")));
+    if (!loss) ThrowInvalid("agent.loss must be huber or squared, got " + Shown(*x));
+    d.loss = *loss;
+  }
+  if (const json* x = f.Find("observation")) {
+    const std::optional<DqnObservation> o = ParseDqnObservation(String(*x, f.Path("observation")));
+    if (!o) ThrowInvalid("agent.observation must be state or state+reference, got " + Shown(*x));
+    d.observation = *o;
+  }
+  if (const json* x = f.Find("init")) d.init = ParseInit(*x, f.Path("init"));
+  if (const json* x = f.Find("seed")) d.seed = Unsigned(*x, f.Path("seed"));
+  CheckValid(d.Validate());
 }
 
 CostTerm ParseCostTerm(const json& v, const std::string& path, const SessionConfig& c) {
@@ -455,10 +658,15 @@ void ParseOneTransition(const json& v, const std::string& path, const SessionCon
   out->has_t.push_back(t != nullptr);
 }
 
-void ParseActOptions(const Fields& f, ActOptions* options, bool* greedy) {
+void ParseActOptions(const Fields& f, const SessionConfig& c, ActOptions* options) {
   if (const json* x = f.Find("return_plan")) options->return_plan = Bool(*x, f.Path("return_plan"));
   if (const json* x = f.Find("explore")) options->explore = Bool(*x, f.Path("explore"));
-  if (const json* x = f.Find("greedy")) *greedy = Bool(*x, f.Path("greedy"));
+  if (const json* x = f.Find("greedy")) options->greedy = Bool(*x, f.Path("greedy"));
+  if (options->explore && c.agent.dqn_agent()) {
+    ThrowInvalid(f.Path("explore") +
+                 " applies to agent.kind mbrl only; a dqn agent explores ε-greedily on its own "
+                 "(greedy: true asks for its policy's action)");
+  }
 }
 
 void AddActResult(const ActResult& r, json* out) {
@@ -467,6 +675,76 @@ void AddActResult(const ActResult& r, json* out) {
   (*out)["model_version"] = r.model_version;
   (*out)["expected_cost"] = r.expected_cost ? FiniteOrNull(*r.expected_cost) : json(nullptr);
   if (r.plan.rows() > 0) (*out)["plan"] = MatrixToJson(r.plan);
+}
+
+json ModelOptionsToJson(const ModelOptions& m) {
+  if (m.kind == "nn") {
+    const NnOptions& nn = m.nn;
+    return {{"kind", "nn"},
+            {"nn",
+             {{"hidden", nn.hidden},
+              {"lr", nn.lr},
+              {"batch_size", nn.batch_size},
+              {"steps", nn.steps},
+              {"first_steps", nn.first_steps},
+              {"init", WeightInitName(nn.init)},
+              {"seed", nn.seed}}}};
+  }
+  const LibraryOptions& lib = m.library;
+  json degree = nullptr;
+  if (lib.polynomial_degree) {
+    degree = *lib.polynomial_degree;
+  } else if (lib.terms.empty()) {
+    degree = 2;  // the default MakeLibrary applies
+  }
+  json optimizer;
+  if (m.kind == "ls") {
+    optimizer = {{"alpha", m.ridge.alpha}};
+  } else {
+    const StlsqOptions& s = m.stlsq;
+    optimizer = {{"threshold", s.threshold},
+                 {"alpha", s.alpha},
+                 {"max_iter", s.max_iter},
+                 {"normalize_columns", s.normalize_columns},
+                 {"unbias", s.unbias}};
+  }
+  return {
+      {"kind", m.kind},
+      {"library",
+       {{"polynomial_degree", degree}, {"include_bias", lib.include_bias}, {"terms", lib.terms}}},
+      {"optimizer", optimizer}};
+}
+
+json AgentOptionsToJson(const AgentOptions& a) {
+  if (!a.dqn_agent()) return {{"kind", "mbrl"}};
+  const DqnOptions& d = a.dqn;
+  return {{"kind", "dqn"},
+          {"hidden", d.hidden},
+          {"actions", d.actions},
+          {"epsilon_start", d.epsilon_start},
+          {"epsilon_decay", d.epsilon_decay},
+          {"epsilon_min", d.epsilon_min},
+          {"buffer_capacity", d.buffer_capacity},
+          {"gamma", d.gamma},
+          {"lr", d.lr},
+          {"batch_size", d.batch_size},
+          {"target_sync", d.target_sync},
+          {"loss", DqnLossName(d.loss)},
+          {"observation", DqnObservationName(d.observation)},
+          {"init", WeightInitName(d.init)},
+          {"seed", d.seed}};
+}
+
+// The fields every model report has; a network has no library, Ξ or equations.
+json ModelHeader(const std::string& kind, const SessionConfig& c) {
+  return {{"kind", kind}, {"state_names", c.state_names}, {"action_names", c.action_names}};
+}
+
+void NoCoefficients(const std::string& why, json* out) {
+  (*out)["features"] = nullptr;
+  (*out)["coefficients"] = nullptr;
+  (*out)["equations"] = nullptr;
+  (*out)["note"] = why;
 }
 
 }  // namespace
@@ -478,18 +756,8 @@ SessionConfig ParseSessionConfig(const json& body) {
            {"name", "state_names", "action_names", "dt", "action_bounds", "angles", "model",
             "buffer", "refit", "planner", "cost", "agent", "history_limit"});
   SessionConfig c;
-  if (const json* a = f.Find("agent")) {
-    // The agent decides which other fields apply, so it is read first.
-    if (!a->is_object()) ThrowInvalid("agent must be an object, not " + std::string(TypeName(*a)));
-    const auto k = a->find("kind");
-    if (k != a->end() && *k == "dqn") ThrowInvalid("agent.kind dqn is not supported yet; use mbrl");
-    Fields af(*a, "agent", {"kind"});
-    if (const json* kind = af.Find("kind")) {
-      if (String(*kind, "agent.kind") != "mbrl") {
-        ThrowInvalid("agent.kind must be mbrl, got " + Shown(*kind));
-      }
-    }
-  }
+  // The agent decides which other fields are used, so it is read first.
+  if (const json* a = f.Find("agent")) ParseAgent(*a, &c);
   if (const json* n = f.Find("name")) {
     c.name = String(*n, "name");
     if (c.name.size() > 256) ThrowInvalid("name is longer than 256 characters");
@@ -564,8 +832,15 @@ SessionConfig ParseSessionConfig(const json& body) {
     c.history_limit = static_cast<int>(Integer(*h, "history_limit", 1, kMaxHistoryLimit));
   }
   c.cost = ParseCost(f.Need("cost"), c);
-  const int features = CheckLibrary(c);
-  CheckPlanBudget(c, features);
+  // A dqn session does not use model, refit or planner, but keeps and echoes them as given,
+  // so they are checked the same way.
+  if (c.model.sparse()) {
+    CheckPlanBudget(c, CheckLibrary(c));
+  } else {
+    CheckPlanBudget(c, 0);
+    CheckNnBudget(c);
+  }
+  if (c.agent.dqn_agent()) CheckDqn(c);
   return c;
 }
 
@@ -581,29 +856,7 @@ json SessionConfigToJson(const SessionConfig& c) {
     out["angles"].push_back(
         {{"cos", c.state_names[p.cos_index]}, {"sin", c.state_names[p.sin_index]}});
   }
-  const LibraryOptions& lib = c.model.library;
-  json degree = nullptr;
-  if (lib.polynomial_degree) {
-    degree = *lib.polynomial_degree;
-  } else if (lib.terms.empty()) {
-    degree = 2;  // the default MakeLibrary applies
-  }
-  json optimizer;
-  if (c.model.kind == "ls") {
-    optimizer = {{"alpha", c.model.ridge.alpha}};
-  } else {
-    const StlsqOptions& s = c.model.stlsq;
-    optimizer = {{"threshold", s.threshold},
-                 {"alpha", s.alpha},
-                 {"max_iter", s.max_iter},
-                 {"normalize_columns", s.normalize_columns},
-                 {"unbias", s.unbias}};
-  }
-  out["model"] = {
-      {"kind", c.model.kind},
-      {"library",
-       {{"polynomial_degree", degree}, {"include_bias", lib.include_bias}, {"terms", lib.terms}}},
-      {"optimizer", optimizer}};
+  out["model"] = ModelOptionsToJson(c.model);
   out["buffer"] = {{"capacity", c.buffer_capacity}};
   out["refit"] = {
       {"every", c.refit.every}, {"window", c.refit.window}, {"min_samples", c.refit.min_samples}};
@@ -623,7 +876,7 @@ json SessionConfigToJson(const SessionConfig& c) {
   json terms = json::array();
   for (const CostTerm& t : c.cost.terms()) terms.push_back(CostTermToJson(t, c));
   out["cost"] = {{"terms", terms}};
-  out["agent"] = {{"kind", "mbrl"}};
+  out["agent"] = AgentOptionsToJson(c.agent);
   out["history_limit"] = c.history_limit;
   return out;
 }
@@ -658,32 +911,71 @@ json SessionSummaryToJson(const Session& s) {
   return {{"id", s.id()},
           {"name", s.config().name},
           {"kind", s.config().model.kind},
+          {"agent", s.config().agent.kind},
           {"buffer_size", s.buffer_size()},
           {"model_version", s.model_version()},
           {"created_at", FormatTimestamp(s.created_at())}};
 }
 
 json ModelSnapshotToJson(const ModelSnapshot& m, const SessionConfig& c) {
-  json out;
+  json out = ModelHeader(m.model ? m.model->kind() : m.kind, c);
   out["version"] = m.version;
-  out["kind"] = m.model ? m.model->kind() : c.model.kind;
-  out["state_names"] = c.state_names;
-  out["action_names"] = c.action_names;
-  out["features"] = m.features;
-  out["equations"] = m.equations;
   json fit = {{"at_transition", m.at_transition}};
   if (m.model) {
+    out["features"] = m.features;
+    out["coefficients"] = MatrixToJson(m.model->fit().coefficients);
+    out["equations"] = m.equations;
     const FitResult& r = m.model->fit();
-    out["coefficients"] = MatrixToJson(r.coefficients);
     fit["samples"] = r.samples;
     fit["rmse"] = VectorToJson(r.rmse);
     fit["nonzero"] = r.nonzero;
     fit["seconds"] = FiniteOrNull(r.seconds);
     fit["iterations"] = r.iterations;
-  } else {
-    out["coefficients"] = json::array();
+  } else if (m.nn) {
+    NoCoefficients(
+        "model.kind nn is a neural network: it has no feature library, coefficients (Ξ) or "
+        "equations; network and fit describe it",
+        &out);
+    const NnFitReport& r = m.nn->report();
+    out["network"] = {{"architecture", r.architecture},
+                      {"layers", r.layers},
+                      {"parameters", r.parameters},
+                      {"init", WeightInitName(c.model.nn.init)}};
+    fit["samples"] = r.samples;
+    fit["rmse"] = VectorToJson(r.rmse);
+    fit["seconds"] = FiniteOrNull(r.seconds);
+    fit["steps"] = r.steps;
+    fit["total_steps"] = r.total_steps;
+    fit["fit_index"] = r.fit_index;
+    fit["initial_loss"] = FiniteOrNull(r.initial_loss);
+    fit["loss"] = FiniteOrNull(r.loss);
   }
   out["fit"] = fit;
+  return out;
+}
+
+json DqnReportToJson(const SessionConfig& c, const DqnStats& stats) {
+  json out = ModelHeader("dqn", c);
+  NoCoefficients(
+      "agent.kind dqn learns no dynamics model: it has no Ξ, refit and predict are refused, and "
+      "agent describes its Q-network",
+      &out);
+  const DqnOptions& d = c.agent.dqn;
+  const std::vector<int> layers = DqnLayers(c);
+  const Eigen::VectorXd grid = Eigen::VectorXd::LinSpaced(d.actions, c.u_low(0), c.u_high(0));
+  out["agent"] = {{"kind", "dqn"},
+                  {"architecture", Architecture(layers)},
+                  {"layers", layers},
+                  {"parameters", ParameterCount(layers)},
+                  {"observation", DqnObservationName(d.observation)},
+                  {"action_grid", VectorToJson(grid)},
+                  {"epsilon", FiniteOrNull(stats.epsilon)},
+                  {"transitions", stats.transitions},
+                  {"buffer_size", stats.buffer_size},
+                  {"gradient_steps", stats.gradient_steps},
+                  {"target_syncs", stats.target_syncs},
+                  {"loss_function", DqnLossName(d.loss)},
+                  {"loss", stats.loss ? FiniteOrNull(*stats.loss) : json(nullptr)}};
   return out;
 }
 
@@ -716,7 +1008,7 @@ ActRequest ParseActRequest(const json& body, const SessionConfig& c) {
   ActRequest r;
   r.x = Vector(f.Need("x"), "x", c.state_dim(), "state");
   if (const json* t = f.Find("t")) r.t = Number(*t, "t");
-  ParseActOptions(f, &r.options, &r.greedy);
+  ParseActOptions(f, c, &r.options);
   return r;
 }
 
@@ -758,7 +1050,7 @@ StepRequest ParseStepRequest(const json& body, const SessionConfig& c) {
   } else {
     ThrowInvalid("t is required when transition.t is not given");
   }
-  ParseActOptions(f, &r.options, &r.greedy);
+  ParseActOptions(f, c, &r.options);
   return r;
 }
 

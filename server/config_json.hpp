@@ -23,6 +23,13 @@ inline constexpr int64_t kMaxPlanWork = 10000000;         // planner.population 
 inline constexpr int64_t kMaxPlanFeatureWork = 20000000;  // planner.population × features
 inline constexpr int kMaxHistoryLimit = 1000;
 inline constexpr int64_t kMaxPredictSteps = 100000;
+// Networks (model.kind nn, agent.kind dqn).
+inline constexpr int64_t kMaxNetworkParameters = 1000000;   // weights and biases of one network
+inline constexpr int64_t kMaxHistoryParameters = 20000000;  // nn parameters × history_limit
+inline constexpr int64_t kMaxNnFitWork = 20000000000;       // steps × batch_size × parameters
+inline constexpr int64_t kMaxPlanNnWork = 10000000000;      // population × horizon × parameters
+inline constexpr int64_t kMaxDqnStepWork = 100000000;       // agent.batch_size × parameters
+inline constexpr int64_t kMaxDqnReplayValues = 20000000;    // agent.buffer_capacity × observation
 
 // A full session configuration. Required: state_names, action_names, dt, action_bounds, cost.
 SessionConfig ParseSessionConfig(const nlohmann::json& body);
@@ -36,12 +43,19 @@ std::string FormatTimestamp(double seconds_since_epoch);
 // The session object of the contract: id, the configuration, buffer_size, model_version,
 // created_at.
 nlohmann::json SessionToJson(const Session& session);
-// The list entry: id, name, kind, buffer_size, model_version, created_at.
+// The list entry: id, name, kind (model.kind), agent (agent.kind), buffer_size, model_version,
+// created_at.
 nlohmann::json SessionSummaryToJson(const Session& session);
 
-// version, kind, state_names, action_names, features, coefficients, equations,
-// fit{samples, at_transition, rmse, nonzero, seconds, iterations}.
+// version, kind, state_names, action_names, features, coefficients, equations, fit{...}.
+// sindy, ls: fit{samples, at_transition, rmse, nonzero, seconds, iterations}. nn: features,
+// coefficients and equations are null (a network has no Ξ), a "note" says so, "network"
+// describes it and fit{samples, at_transition, rmse, seconds, steps, total_steps, fit_index,
+// initial_loss, loss}.
 nlohmann::json ModelSnapshotToJson(const ModelSnapshot& snapshot, const SessionConfig& config);
+// GET .../model of a dqn session: kind "dqn", no Ξ (null, with a note), and "agent": the
+// Q-network and its training state.
+nlohmann::json DqnReportToJson(const SessionConfig& config, const DqnStats& stats);
 
 // POST .../transitions: {"transitions": [{x, u, x_next, t?}, ...]}.
 struct TransitionsRequest {
@@ -55,11 +69,11 @@ nlohmann::json PushResultToJson(const PushResult& result);
 std::optional<int64_t> ParseRefitRequest(const nlohmann::json& body);
 
 // POST .../act: {"x", "t"?, "return_plan"?, "explore"?, "greedy"?}; t defaults to 0.
+// greedy is for a dqn agent (accepted and ignored by mbrl); explore is refused for dqn.
 struct ActRequest {
   Eigen::VectorXd x;
   double t = 0.0;
   ActOptions options;
-  bool greedy = false;  // DQN only; accepted and ignored by the model-based agent
 };
 ActRequest ParseActRequest(const nlohmann::json& body, const SessionConfig& config);
 nlohmann::json ActResultToJson(const ActResult& result);
@@ -79,7 +93,6 @@ struct StepRequest {
   TransitionsRequest transition;  // exactly one
   double t = 0.0;
   ActOptions options;
-  bool greedy = false;
 };
 StepRequest ParseStepRequest(const nlohmann::json& body, const SessionConfig& config);
 // The step answer: the push result's fields and the act result's, in one object.

@@ -197,10 +197,18 @@ TEST_CASE("sindyrl paper --quick writes results, report and figures", "[closed_l
     CHECK_FALSE(e["runs"][0].contains("error"));
     CHECK(std::filesystem::exists(out / e["runs"][0]["dir"].get<std::string>() / "trajectory.csv"));
   }
-  CHECK(enabled == 6);
+  CHECK(enabled == 10);
   const std::string report = ReadText(out / "report.md");
   CHECK_THAT(report, Catch::Contains("Table 1") && Catch::Contains("0.18") &&
-                         Catch::Contains("11.15") && Catch::Contains("Pendulum swing-up"));
+                         Catch::Contains("0.17") && Catch::Contains("11.15") &&
+                         Catch::Contains("Pendulum swing-up"));
+  // The baselines: trained-on column, and what their learners did.
+  CHECK_THAT(report, Catch::Contains("`oscillator-nn`") &&
+                         Catch::Contains("`oscillator-dqn-ref-trained`") &&
+                         Catch::Contains("240 (200 before the scored episode)") &&
+                         Catch::Contains("Baselines: what the learners did") &&
+                         Catch::Contains("3-64-64-2 relu, linear output") &&
+                         Catch::Contains("4-64-64-11 relu, linear output"));
   for (const char* fig : {"fig3_parameters.png", "fig5_pendulum_online.png",
                           "fig6_pendulum_offline.png", "fig7_oscillator_tracking.png"}) {
     CAPTURE(fig);

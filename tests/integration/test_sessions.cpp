@@ -159,7 +159,8 @@ TEST_CASE("list and get and delete", "[sessions]") {
   CHECK(first["buffer_size"] == 0);
   CHECK(first["model_version"] == 0);
   CHECK(first["created_at"].is_string());
-  CHECK(first.size() == 6);
+  CHECK(first["agent"] == "mbrl");
+  CHECK(first.size() == 7);
   CHECK(list.body["sessions"][1]["kind"] == "ls");
 
   const Reply got = d.Get("/v1/sessions/" + id_b);
@@ -204,10 +205,11 @@ TEST_CASE("a bad configuration is 400 invalid_argument naming the field and crea
        "model.optimizer.treshold is not a known field"},
       {R"({"model": {"kind": "ls", "optimizer": {"threshold": 0.1}}})",
        "model.optimizer.threshold is not a known field for model.kind ls"},
-      {R"({"model": {"kind": "nn"}})", "model.kind nn is not supported yet"},
-      {R"({"model": {"kind": "gp"}})", "model.kind must be sindy or ls"},
-      {R"({"agent": {"kind": "dqn", "gamma": 0.9}})", "agent.kind dqn is not supported yet"},
-      {R"({"agent": {"kind": "ppo"}})", "agent.kind must be mbrl"},
+      {R"({"model": {"kind": "nn", "optimizer": {"alpha": 1}}})",
+       "model.optimizer does not apply to model.kind nn"},
+      {R"({"model": {"kind": "gp"}})", "model.kind must be sindy, ls or nn"},
+      {R"({"agent": {"kind": "dqn", "gamma": 1}})", "agent.gamma must be in [0, 1)"},
+      {R"({"agent": {"kind": "ppo"}})", "agent.kind must be mbrl or dqn"},
       {R"({"action_bounds": {"low": [-1, -2]}})",
        "action_bounds.low has 2 values; this session's action has 1"},
       {R"({"action_bounds": {"low": [1]}})",
