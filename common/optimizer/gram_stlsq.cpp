@@ -6,12 +6,12 @@
 #include <vector>
 
 #include "core/error.hpp"
+#include "optimizer/stlsq_loop.hpp"
 
 namespace sindyrl {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-using BoolMatrix = Eigen::Matrix<bool, Eigen::Dynamic, Eigen::Dynamic>;
 using Index = Eigen::Index;
 
 // Solves the normal equations a·w = b (a = XᵀX [+ αI]) by Cholesky, as sklearn's ridge and,
@@ -29,14 +29,6 @@ Eigen::VectorXd SolveOn(const Eigen::MatrixXd& gram, const Eigen::MatrixXd& cros
   Eigen::MatrixXd a = gram(cols, cols);
   a.diagonal().array() += alpha;
   return SolveNormal(a, cross(cols, target));
-}
-
-std::vector<Index> SupportOf(const BoolMatrix& ind, Index row) {
-  std::vector<Index> cols;
-  for (Index j = 0; j < ind.cols(); ++j) {
-    if (ind(row, j)) cols.push_back(j);
-  }
-  return cols;
 }
 
 void CheckStats(const GramStats& s) {
@@ -101,7 +93,7 @@ bool GramPathApplies(const GramStats& stats, double ridge, double drift) {
 FitResult FitStlsqGram(const GramStats& s, const StlsqOptions& options) {
   const auto start = Clock::now();
   CheckStats(s);
-  const Index p = s.features(), targets = s.targets();
+  const Index p = s.features();
 
   // Column scaling: ‖column j‖ = √G_jj; a zero column keeps scale 1, as in FitStlsq.
   Eigen::VectorXd reg = Eigen::VectorXd::Ones(p);
@@ -113,46 +105,17 @@ FitResult FitStlsqGram(const GramStats& s, const StlsqOptions& options) {
   const Eigen::MatrixXd gn = reg.asDiagonal() * s.gram * reg.asDiagonal();
   const Eigen::MatrixXd bn = reg.asDiagonal() * s.cross;
 
-  // From here on, FitStlsq line for line with the normal equations in place of the data.
-  Eigen::MatrixXd coef = SolveNormal(gn, bn).transpose();  // lstsq: history[0]
-  BoolMatrix ind = BoolMatrix::Constant(targets, p, true);
-  const Index initial_selected = ind.count();
-  BoolMatrix previous_pattern = coef.array() != 0.0;
-
+  // FitStlsq's thresholding loop, with the normal equations in place of the data.
   FitResult result;
-  for (int k = 0; k < options.max_iter; ++k) {
-    if (ind.count() == 0) {
-      coef.setZero();
-      break;
-    }
-    coef.setZero();
-    ++result.iterations;
-    for (Index i = 0; i < targets; ++i) {
-      const std::vector<Index> cols = SupportOf(ind, i);
-      if (cols.empty()) continue;
-      const Eigen::VectorXd w = SolveOn(gn, bn, i, cols, options.alpha);
-      for (size_t j = 0; j < cols.size(); ++j) coef(i, cols[j]) = w(static_cast<Index>(j));
-      for (Index j = 0; j < p; ++j) {
-        ind(i, j) = std::abs(coef(i, j)) >= options.threshold;
-        if (!ind(i, j)) coef(i, j) = 0.0;
-      }
-    }
-    const BoolMatrix pattern = coef.array() != 0.0;
-    if (ind.count() == initial_selected || pattern == previous_pattern) break;
-    previous_pattern = pattern;
-  }
-
-  ind = coef.array().abs() > 1e-14;
-  coef = coef * reg.asDiagonal();
-  if (options.unbias) {
-    for (Index i = 0; i < targets; ++i) {
-      const std::vector<Index> cols = SupportOf(ind, i);
-      if (cols.empty()) continue;
-      const Eigen::VectorXd w = SolveOn(s.gram, s.cross, i, cols, 0.0);
-      for (size_t j = 0; j < cols.size(); ++j) coef(i, cols[j]) = w(static_cast<Index>(j));
-    }
-  }
-  result.coefficients = std::move(coef);
+  result.coefficients = stlsq_internal::ThresholdLoop(
+      SolveNormal(gn, bn).transpose(), reg, options,
+      [&](Index i, const std::vector<Index>& cols) {
+        return SolveOn(gn, bn, i, cols, options.alpha);
+      },
+      [&](Index i, const std::vector<Index>& cols) {
+        return SolveOn(s.gram, s.cross, i, cols, 0.0);
+      },
+      &result.iterations);
   Finish(s, start, &result);
   return result;
 }

@@ -5,12 +5,12 @@
 #include <cstdio>
 
 #include "core/error.hpp"
+#include "optimizer/stlsq_loop.hpp"
 
 namespace sindyrl {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-using BoolMatrix = Eigen::Matrix<bool, Eigen::Dynamic, Eigen::Dynamic>;
 
 // Minimum-norm least squares (NumPy's lstsq / SciPy's gelsd give the same solution).
 Eigen::MatrixXd LeastSquares(const Eigen::MatrixXd& x, const Eigen::MatrixXd& y) {
@@ -46,14 +46,6 @@ Eigen::MatrixXd Columns(const Eigen::MatrixXd& x, const std::vector<Eigen::Index
   Eigen::MatrixXd out(x.rows(), static_cast<Eigen::Index>(cols.size()));
   for (size_t j = 0; j < cols.size(); ++j) out.col(static_cast<Eigen::Index>(j)) = x.col(cols[j]);
   return out;
-}
-
-std::vector<Eigen::Index> SupportOf(const BoolMatrix& ind, Eigen::Index row) {
-  std::vector<Eigen::Index> cols;
-  for (Eigen::Index j = 0; j < ind.cols(); ++j) {
-    if (ind(row, j)) cols.push_back(j);
-  }
-  return cols;
 }
 
 void Finish(const Eigen::MatrixXd& theta, const Eigen::MatrixXd& y, Clock::time_point start,
@@ -94,7 +86,7 @@ FitResult FitStlsq(const Eigen::MatrixXd& theta, const Eigen::MatrixXd& y,
                    const StlsqOptions& options) {
   const auto start = Clock::now();
   CheckShapes(theta, y);
-  const Eigen::Index p = theta.cols(), targets = y.cols();
+  const Eigen::Index p = theta.cols();
 
   // Column scaling; a zero column keeps scale 1 (PySINDy would divide by zero).
   Eigen::VectorXd reg = Eigen::VectorXd::Ones(p);
@@ -107,45 +99,16 @@ FitResult FitStlsq(const Eigen::MatrixXd& theta, const Eigen::MatrixXd& y,
     xn = theta * reg.asDiagonal();
   }
 
-  Eigen::MatrixXd coef = LeastSquares(xn, y).transpose();  // history[0]
-  BoolMatrix ind = BoolMatrix::Constant(targets, p, true);
-  const Eigen::Index initial_selected = ind.count();
-  BoolMatrix previous_pattern = coef.array() != 0.0;
-
   FitResult result;
-  for (int k = 0; k < options.max_iter; ++k) {
-    if (ind.count() == 0) {
-      coef.setZero();
-      break;
-    }
-    coef.setZero();
-    ++result.iterations;
-    for (Eigen::Index i = 0; i < targets; ++i) {
-      const std::vector<Eigen::Index> cols = SupportOf(ind, i);
-      if (cols.empty()) continue;
-      const Eigen::VectorXd w = Ridge(Columns(xn, cols), y.col(i), options.alpha);
-      for (size_t j = 0; j < cols.size(); ++j) coef(i, cols[j]) = w(static_cast<Eigen::Index>(j));
-      for (Eigen::Index j = 0; j < p; ++j) {
-        ind(i, j) = std::abs(coef(i, j)) >= options.threshold;
-        if (!ind(i, j)) coef(i, j) = 0.0;
-      }
-    }
-    const BoolMatrix pattern = coef.array() != 0.0;
-    if (ind.count() == initial_selected || pattern == previous_pattern) break;
-    previous_pattern = pattern;
-  }
-
-  ind = coef.array().abs() > 1e-14;
-  coef = coef * reg.asDiagonal();
-  if (options.unbias) {
-    for (Eigen::Index i = 0; i < targets; ++i) {
-      const std::vector<Eigen::Index> cols = SupportOf(ind, i);
-      if (cols.empty()) continue;
-      const Eigen::VectorXd w = LeastSquares(Columns(theta, cols), y.col(i));
-      for (size_t j = 0; j < cols.size(); ++j) coef(i, cols[j]) = w(static_cast<Eigen::Index>(j));
-    }
-  }
-  result.coefficients = std::move(coef);
+  result.coefficients = stlsq_internal::ThresholdLoop(
+      LeastSquares(xn, y).transpose(), reg, options,
+      [&](Eigen::Index i, const std::vector<Eigen::Index>& cols) {
+        return Ridge(Columns(xn, cols), y.col(i), options.alpha);
+      },
+      [&](Eigen::Index i, const std::vector<Eigen::Index>& cols) {
+        return LeastSquares(Columns(theta, cols), y.col(i));
+      },
+      &result.iterations);
   Finish(theta, y, start, &result);
   return result;
 }
