@@ -99,6 +99,22 @@ Eigen::VectorXd AngleObservation(const Eigen::VectorXd& x) {
   return o;
 }
 
+// The pendulum and gym-pendulum share their experiment settings (docs/experiments.md); only
+// the default observation noise differs.
+EnvDefaults AngleEnvDefaults(double noise) {
+  EnvDefaults d;
+  d.noise = noise;
+  d.horizon = 30;
+  d.population = 500;
+  d.library_degree = 2;
+  d.threshold = 0.05;
+  d.refit_every = 10;
+  d.refit_window = 400;
+  d.min_samples = 50;
+  d.offline_transitions = 100;
+  return d;
+}
+
 // ---- pendulum ----
 
 class Pendulum : public Environment {
@@ -113,19 +129,7 @@ class Pendulum : public Environment {
   std::vector<std::string> observation_names() const override {
     return {"cos_th", "sin_th", "thdot"};
   }
-  EnvDefaults defaults() const override {
-    EnvDefaults d;
-    d.noise = 0.01;
-    d.horizon = 30;
-    d.population = 500;
-    d.library_degree = 2;
-    d.threshold = 0.05;
-    d.refit_every = 10;
-    d.refit_window = 400;
-    d.min_samples = 50;
-    d.offline_transitions = 100;
-    return d;
-  }
+  EnvDefaults defaults() const override { return AngleEnvDefaults(0.01); }
 
   Eigen::VectorXd InitialState(Rng* rng) const override {
     Eigen::VectorXd x(2);
@@ -286,19 +290,7 @@ class GymPendulum : public Environment {
   std::vector<std::string> observation_names() const override {
     return {"cos_th", "sin_th", "thdot"};
   }
-  EnvDefaults defaults() const override {
-    EnvDefaults d;
-    d.noise = 0.0;
-    d.horizon = 30;
-    d.population = 500;
-    d.library_degree = 2;
-    d.threshold = 0.05;
-    d.refit_every = 10;
-    d.refit_window = 400;
-    d.min_samples = 50;
-    d.offline_transitions = 100;
-    return d;
-  }
+  EnvDefaults defaults() const override { return AngleEnvDefaults(0.0); }
 
   Eigen::VectorXd InitialState(Rng* rng) const override {
     Eigen::VectorXd x(2);

@@ -111,6 +111,11 @@ void ProgressBoard::End(int slot, const std::string& outcome) {
   const std::string line =
       "done   " + it->second.label + " in " + Duration(elapsed) + ": " + outcome;
   slots_.erase(it);
+  PrintLocked(line);
+}
+
+// Prints a permanent line: above the live lines on a terminal (erased and redrawn below it).
+void ProgressBoard::PrintLocked(const std::string& line) {
   if (live_) {
     for (int i = 0; i < drawn_; ++i) std::fputs("\x1b[1A\x1b[2K", out_);
     drawn_ = 0;
@@ -124,15 +129,7 @@ void ProgressBoard::End(int slot, const std::string& outcome) {
 
 void ProgressBoard::Log(const std::string& line) {
   std::lock_guard<std::mutex> lock(mu_);
-  if (live_) {
-    for (int i = 0; i < drawn_; ++i) std::fputs("\x1b[1A\x1b[2K", out_);
-    drawn_ = 0;
-    std::fprintf(out_, "%s\n", line.c_str());
-    RedrawLocked();
-  } else {
-    std::fprintf(out_, "%s\n", line.c_str());
-    std::fflush(out_);
-  }
+  PrintLocked(line);
 }
 
 }  // namespace sindyrl

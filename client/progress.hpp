@@ -37,6 +37,7 @@ class ProgressBoard {
   };
   std::string Line(const Slot& s) const;
   void RedrawLocked();
+  void PrintLocked(const std::string& line);  // requires mu_
   void Ticker();
 
   std::FILE* out_;
