@@ -25,6 +25,7 @@
 #include "core/random.hpp"
 #include "library/feature_library.hpp"
 #include "model/sparse_model.hpp"
+#include "nn/dense_kernel.hpp"
 #include "optimizer/gram_stlsq.hpp"
 #include "optimizer/stlsq.hpp"
 #include "planner/planner.hpp"
@@ -56,9 +57,10 @@ const PlanCase& CachedPlan(const std::string& name) {
   static std::map<std::string, PlanCase> cache;
   auto it = cache.find(name);
   if (it == cache.end()) {
-    PlanCase c = name == "pendulum"     ? PendulumCase()
-                 : name == "oscillator" ? OscillatorCase()
-                                        : PendulumNnCase();
+    PlanCase c = name == "pendulum"        ? PendulumCase()
+                 : name == "oscillator"    ? OscillatorCase()
+                 : name == "oscillator-nn" ? OscillatorNnCase()
+                                           : PendulumNnCase();
     it = cache.emplace(name, std::move(c)).first;
   }
   return it->second;
@@ -178,6 +180,29 @@ void ModelEval(benchmark::State& state, const std::string& model, int population
     benchmark::DoNotOptimize(xdot.data());
   }
   SetPlanCounters(state, c, population);
+}
+
+// The same on a given NN kernel path (the active one restored after).
+void ModelEvalOn(benchmark::State& state, const std::string& model, int population,
+                 nn::KernelIsa isa) {
+  const nn::KernelIsa saved = nn::ActiveKernelIsa();
+  if (!nn::SetActiveKernelIsa(isa)) {
+    state.SkipWithError("kernel path not available");
+    return;
+  }
+  ModelEval(state, model, population);
+  nn::SetActiveKernelIsa(saved);
+}
+
+void PlanOn(benchmark::State& state, const std::string& model, PlannerOptions::Kind kind,
+            int population, int horizon, nn::KernelIsa isa) {
+  const nn::KernelIsa saved = nn::ActiveKernelIsa();
+  if (!nn::SetActiveKernelIsa(isa)) {
+    state.SkipWithError("kernel path not available");
+    return;
+  }
+  Plan(state, model, kind, population, horizon);
+  nn::SetActiveKernelIsa(saved);
 }
 
 // ---- scaling -------------------------------------------------------------------------------
@@ -394,6 +419,22 @@ void RegisterAll() {
       ->Unit(benchmark::kMillisecond);
   RegisterBenchmark("model/pendulum-nn/1000", ModelEval, "pendulum-nn", 1000)
       ->Unit(benchmark::kMicrosecond);
+  // The NN on the oscillator, against plan/rs/oscillator/500x20 (a SINDy model without libm
+  // calls in its rollout: the hardest comparison for the NN).
+  RegisterBenchmark("plan/rs/oscillator-nn/500x20", Plan, "oscillator-nn", Kind::kRandomShooting,
+                    500, 20)
+      ->Unit(benchmark::kMillisecond);
+  RegisterBenchmark("plan2t/rs/oscillator-nn/500x20", PlanTwoThreads, "oscillator-nn",
+                    Kind::kRandomShooting, 500, 20)
+      ->UseRealTime()
+      ->Unit(benchmark::kMillisecond);
+  // The NN model's float32 kernel on the baseline x86-64 path (what a CPU without AVX2 runs).
+  RegisterBenchmark("model/pendulum-nn/1000/baseline", ModelEvalOn, "pendulum-nn", 1000,
+                    nn::KernelIsa::kBaseline)
+      ->Unit(benchmark::kMicrosecond);
+  RegisterBenchmark("plan/rs/pendulum-nn/500x20/baseline", PlanOn, "pendulum-nn",
+                    Kind::kRandomShooting, 500, 20, nn::KernelIsa::kBaseline)
+      ->Unit(benchmark::kMillisecond);
 
   for (int n : {100, 250, 500, 1000, 2000, 4000, 8000}) {
     RegisterBenchmark(("scale/population/pendulum/" + Size(n, 30)).c_str(), Plan, "pendulum",

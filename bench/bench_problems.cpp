@@ -112,6 +112,13 @@ PlanCase OscillatorCase() {
   return c;
 }
 
+double NnFlops(const NnModel& model) {
+  double flops = 0;
+  const std::vector<int> sizes = model.network().sizes();
+  for (size_t l = 1; l < sizes.size(); ++l) flops += 2.0 * sizes[l - 1] * sizes[l];
+  return flops;
+}
+
 PlanCase PendulumNnCase() {
   const std::vector<Transition> data = PendulumTransitions(2000, 0.01, 7);
   TransitionBatch window;
@@ -131,12 +138,32 @@ PlanCase PendulumNnCase() {
   std::shared_ptr<const NnModel> model = trainer.Fit(window, kDt);
   PlanCase c;
   c.name = "pendulum-nn";
-  c.flops_per_eval = 0;
-  const std::vector<int> sizes = model->network().sizes();
-  for (size_t l = 1; l < sizes.size(); ++l) c.flops_per_eval += 2.0 * sizes[l - 1] * sizes[l];
+  c.flops_per_eval = NnFlops(*model);
   c.model = std::move(model);
   c.problem = PendulumProblem();
   c.x0 = Eigen::Vector3d(std::cos(0.1), std::sin(0.1), 0.05);
+  return c;
+}
+
+PlanCase OscillatorNnCase() {
+  Rng rng(8);
+  const int n = 2000;
+  Eigen::MatrixXd x(n, 2), u(n, 1), xdot(n, 2);
+  for (int i = 0; i < n; ++i) {
+    x(i, 0) = rng.Uniform(-1.5, 1.5);
+    x(i, 1) = rng.Uniform(-1.5, 1.5);
+    u(i, 0) = rng.Uniform(-4.0, 4.0);
+    xdot(i, 0) = x(i, 1);
+    xdot(i, 1) = -2.0 * x(i, 0) - 0.3 * x(i, 1) + u(i, 0);
+  }
+  NnOptions options;
+  options.first_steps = 300;
+  NnTrainer trainer(2, 1, options);
+  std::shared_ptr<const NnModel> model = trainer.Fit(x, u, xdot);
+  PlanCase c = OscillatorCase();  // its problem and x0
+  c.name = "oscillator-nn";
+  c.flops_per_eval = NnFlops(*model);
+  c.model = std::move(model);
   return c;
 }
 

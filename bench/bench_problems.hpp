@@ -34,6 +34,9 @@ PlanCase PendulumCase();
 PlanCase OscillatorCase();
 // model.kind "nn" (default 4-64-64-3 network) trained briefly on pendulum transitions.
 PlanCase PendulumNnCase();
+// The oscillator's problem with a model.kind "nn" model (default 3-64-64-2) trained briefly on
+// the steady phase's dynamics at random states and actions.
+PlanCase OscillatorNnCase();
 
 // Pendulum transitions under uniform random actions (RK4, 4 substeps; observation noise σ),
 // episodes of 400 steps from θ ~ U(−π, π).

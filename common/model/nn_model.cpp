@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 
 #include "core/error.hpp"
 
@@ -12,9 +13,17 @@ namespace {
 constexpr int kMaxHiddenLayers = 8;
 constexpr int kMaxUnits = 1024;
 constexpr Eigen::Index kEvalChunk = 1024;
-// Eigen's GEMM keeps its packing blocks on the stack up to 128 KiB (16384 doubles); a pass
-// of r rows through a layer of width w packs about r·w of them.
-constexpr Eigen::Index kStackDoubles = 16384;
+// Rows per pass of Derivative through all layers: 64 × 64 floats of activations are 16 KiB,
+// so a layer's input and output stay in L1 next to a 64 × 64 weight matrix.
+constexpr long kInferenceChunk = 96;
+
+// n floats in a caller-owned double buffer (grown, never shrunk), 64-byte aligned.
+float* FloatScratch(Eigen::MatrixXd* m, size_t n) {
+  const Eigen::Index doubles = static_cast<Eigen::Index>((n + 1) / 2 + 8);
+  if (m->size() < doubles) m->resize(doubles, 1);
+  const auto p = (reinterpret_cast<std::uintptr_t>(m->data()) + 63) & ~std::uintptr_t{63};
+  return reinterpret_cast<float*>(p);
+}
 
 // Column means and standard deviations (population, as sklearn's StandardScaler); a column
 // with no spread keeps scale 1 so it passes through unchanged.
@@ -61,7 +70,7 @@ NnModel::NnModel(Mlp network, int state_dim, int action_dim, NnFitReport report)
   if (net_.num_layers() < 1 || net_.input_dim() != nx_ + nu_ || net_.output_dim() != nx_) {
     ThrowInvalid("an nn model's network must map state and action to the state's derivative");
   }
-  chunk_rows_ = std::clamp<Eigen::Index>(kStackDoubles / net_.max_width(), 16, 256);
+  fast_ = MlpF32(net_);
 }
 
 void NnModel::Derivative(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, double /*t*/,
@@ -72,17 +81,27 @@ void NnModel::Derivative(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, dou
                  std::to_string(nu_));
   }
   xdot->resize(n, nx_);
-  const size_t layers = static_cast<size_t>(net_.num_layers());
-  if (scratch->buffers.size() < layers + 1) scratch->buffers.resize(layers + 1);
-  Eigen::MatrixXd& z = scratch->buffers[0];
-  const Eigen::Index chunk = std::min(n, chunk_rows_);
-  if (z.rows() < chunk || z.cols() != nx_ + nu_) z.resize(std::max(chunk, z.rows()), nx_ + nu_);
-  const std::span<Eigen::MatrixXd> activations(scratch->buffers.data() + 1, layers);
-  for (Eigen::Index r = 0; r < n; r += chunk_rows_) {
-    const Eigen::Index c = std::min(chunk_rows_, n - r);
-    z.topLeftCorner(c, nx_) = x.middleRows(r, c);
-    z.block(0, nx_, c, nu_) = u.middleRows(r, c);
-    xdot->middleRows(r, c) = net_.Forward(z.topRows(c), activations);
+  if (n == 0) return;
+  const long in = nx_ + nu_, out_p = fast_.padded_output_dim();
+  const long chunk = std::min<long>(n, kInferenceChunk);
+  const size_t z_floats = static_cast<size_t>((chunk * in + 15) / 16 * 16);
+  const size_t y_floats = static_cast<size_t>((chunk * out_p + 15) / 16 * 16);
+  if (scratch->buffers.empty()) scratch->buffers.resize(1);
+  float* z = FloatScratch(&scratch->buffers[0], z_floats + y_floats + fast_.ScratchFloats(chunk));
+  float* y = z + z_floats;
+  float* work = y + y_floats;
+  for (long r = 0; r < n; r += chunk) {
+    const long c = std::min(chunk, n - r);
+    for (long j = 0; j < nx_; ++j) {
+      for (long i = 0; i < c; ++i) z[i * in + j] = static_cast<float>(x(r + i, j));
+    }
+    for (long j = 0; j < nu_; ++j) {
+      for (long i = 0; i < c; ++i) z[i * in + nx_ + j] = static_cast<float>(u(r + i, j));
+    }
+    fast_.Forward(z, in, c, y, out_p, work);
+    for (long j = 0; j < nx_; ++j) {
+      for (long i = 0; i < c; ++i) (*xdot)(r + i, j) = y[i * out_p + j];
+    }
   }
 }
 
@@ -180,7 +199,7 @@ std::shared_ptr<const NnModel> NnTrainer::Fit(const Eigen::MatrixXd& x, const Ei
   report.parameters = net_.num_parameters();
   report.samples = n;
   report.steps = steps;
-  report.total_steps = adam_.steps();
+  report.total_steps = total_steps();
   report.fit_index = fits_;
   report.initial_loss = initial_loss;
   report.loss = sse.sum() / count;
@@ -245,6 +264,24 @@ Mlp NnTrainer::InDataUnits() const {
   for (Eigen::Index j = 0; j < last.w.cols(); ++j) last.w.col(j) *= out_scale_(j);
   last.b = (last.b.array() * out_scale_.array() + out_mean_.array()).matrix();
   return raw;
+}
+
+void NnTrainer::Resume(const NnModel& last) {
+  const Mlp& net = last.network();
+  if (net.input_dim() != nx_ + nu_ || net.output_dim() != nx_) {
+    ThrowInvalid("NnTrainer::Resume: the network does not fit this trainer's dimensions");
+  }
+  net_ = net;  // in data units: identity standardisation below
+  AdamOptions adam;
+  adam.lr = options_.lr;
+  adam_ = Adam(net_, adam);
+  in_mean_ = Eigen::RowVectorXd::Zero(nx_ + nu_);
+  in_scale_ = Eigen::RowVectorXd::Ones(nx_ + nu_);
+  out_mean_ = Eigen::RowVectorXd::Zero(nx_);
+  out_scale_ = Eigen::RowVectorXd::Ones(nx_);
+  fits_ = std::max<int64_t>(1, last.report().fit_index);
+  resumed_steps_ = last.report().total_steps;
+  rng_.Seed(options_.seed ^ (0x9e3779b97f4a7c15ULL * static_cast<uint64_t>(fits_)));
 }
 
 }  // namespace sindyrl

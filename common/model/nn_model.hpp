@@ -15,6 +15,7 @@
 #include "core/random.hpp"
 #include "model/dynamics_model.hpp"
 #include "nn/mlp.hpp"
+#include "nn/mlp_f32.hpp"
 #include "replay/replay_buffer.hpp"
 
 namespace sindyrl {
@@ -55,8 +56,10 @@ class NnModel final : public DynamicsModel {
   std::string kind() const override { return "nn"; }
   int state_dim() const override { return nx_; }
   int action_dim() const override { return nu_; }
-  // Autonomous (ignores t). Uses scratch->buffers[0 .. layers]; allocation-free once warm
-  // for layers of up to 128 units.
+  // Autonomous (ignores t). Evaluates the float32 copy of the network (inputs rounded to
+  // float, outputs widened back; relative error ~1e-6 against network()), on the best kernel
+  // path of the CPU: the same bits on every path. Uses scratch->buffers[0]; allocation-free
+  // once warm.
   void Derivative(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, double t,
                   Eigen::MatrixXd* xdot, ModelScratch* scratch) const override;
 
@@ -67,7 +70,7 @@ class NnModel final : public DynamicsModel {
   Mlp net_;
   int nx_, nu_;
   NnFitReport report_;
-  Eigen::Index chunk_rows_;  // rows per pass, so Eigen's GEMM blocks stay on the stack
+  MlpF32 fast_;  // what Derivative evaluates
 };
 
 // Not thread-safe: the session serialises fits. Snapshots it returned stay valid and
@@ -88,7 +91,13 @@ class NnTrainer {
 
   const NnOptions& options() const { return options_; }
   int64_t fits() const { return fits_; }
-  int64_t total_steps() const { return adam_.steps(); }
+  int64_t total_steps() const { return resumed_steps_ + adam_.steps(); }
+
+  // A restarted daemon's trainer: continues from `last`'s network (in data units, so the
+  // next fit restandardises it like any other) with its fit and step counts, fresh Adam
+  // moments and a generator reseeded from (seed, fits). Not bitwise the trainer that published
+  // `last`: the next fit is a continuing fit from the same weights.
+  void Resume(const NnModel& last);
 
  private:
   // Moves to the statistics of the new window without changing the function in data units.
@@ -105,6 +114,7 @@ class NnTrainer {
   Adam adam_;
   Eigen::RowVectorXd in_mean_, in_scale_, out_mean_, out_scale_;
   int64_t fits_ = 0;
+  int64_t resumed_steps_ = 0;  // Adam steps before Resume
 
   MlpWorkspace ws_;
   MlpParameters grads_;

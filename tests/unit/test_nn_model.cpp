@@ -36,6 +36,14 @@ Eigen::MatrixXd Predict(const DynamicsModel& m, const Data& d) {
   return xdot;
 }
 
+// The double network itself (what the trainer's exactness claims are about).
+Eigen::MatrixXd PredictDouble(const NnModel& m, const Data& d) {
+  Eigen::MatrixXd z(d.x.rows(), d.x.cols() + d.u.cols());
+  z << d.x, d.u;
+  MlpWorkspace ws;
+  return m.network().Forward(z, &ws);
+}
+
 double R2(const Eigen::VectorXd& pred, const Eigen::VectorXd& truth) {
   return 1.0 - (pred - truth).squaredNorm() / (truth.array() - truth.mean()).square().sum();
 }
@@ -103,7 +111,7 @@ TEST_CASE("nn refits re-standardise without changing the function", "[nn]") {
   b.xdot = (b.xdot.array() * 5.0 - 2.0).matrix();
   const auto m2 = trainer.Fit(b.x, b.u, b.xdot);
   const Data probe = Oscillator(100, 9);
-  CHECK(test::MaxScaledDiff(Predict(*m2, probe), Predict(*m1, probe)) < 1e-10);
+  CHECK(test::MaxScaledDiff(PredictDouble(*m2, probe), PredictDouble(*m1, probe)) < 1e-10);
   CHECK(m2->report().steps == 0);
 }
 
@@ -130,8 +138,8 @@ TEST_CASE("nn fits a transition window by forward differences", "[nn]") {
   w.t = Eigen::VectorXd::Zero(100);
   NnTrainer a(2, 1, o), b(2, 1, o);
   const Data probe = Oscillator(20, 13);
-  CHECK(test::MaxScaledDiff(Predict(*a.Fit(w, 0.05), probe),
-                            Predict(*b.Fit(d.x, d.u, d.xdot), probe)) < 1e-9);
+  CHECK(test::MaxScaledDiff(PredictDouble(*a.Fit(w, 0.05), probe),
+                            PredictDouble(*b.Fit(d.x, d.u, d.xdot), probe)) < 1e-9);
 }
 
 TEST_CASE("nn model evaluates a population in chunks without reallocating", "[nn]") {
@@ -153,20 +161,23 @@ TEST_CASE("nn model evaluates a population in chunks without reallocating", "[nn
   for (int rep = 0; rep < 3; ++rep) model->Derivative(pop.x, pop.u, 1.0, &xdot, &scratch);
   for (size_t i = 0; i < data.size(); ++i) CHECK(scratch.buffers[i].data() == data[i]);
   CHECK(xdot.data() == out);
-  // Row by row (each a batch of one) gives the same numbers.
+  // Row by row (each a batch of one) gives the same bits.
   ModelScratch one;
   for (Eigen::Index i = 0; i < 1000; i += 37) {
     Eigen::MatrixXd xi = pop.x.row(i), ui = pop.u.row(i), yi;
     model->Derivative(xi, ui, 0.0, &yi, &one);
-    CHECK((yi - xdot.row(i)).cwiseAbs().maxCoeff() < 1e-12);
+    CHECK(yi == xdot.row(i));
   }
-  // And a hand evaluation of the published network.
+  // And a hand evaluation of the published (double) network, to float accuracy: the planner
+  // evaluates a float32 copy (tests/unit/test_nn_kernel.cpp bounds its rounding).
   const auto& L = model->network().layers();
   Eigen::MatrixXd z(1, 3);
   z << pop.x.row(5), pop.u.row(5);
   const Eigen::MatrixXd h1 = ((z * L[0].w) + L[0].b).cwiseMax(0.0);
   const Eigen::MatrixXd h2 = ((h1 * L[1].w) + L[1].b).cwiseMax(0.0);
-  CHECK(((h2 * L[2].w + L[2].b) - xdot.row(5)).cwiseAbs().maxCoeff() < 1e-12);
+  const Eigen::MatrixXd hand = h2 * L[2].w + L[2].b;
+  CHECK(test::MaxScaledDiff(xdot.row(5), hand) < 1e-5);
+  CHECK(test::MaxScaledDiff(xdot.row(5), hand) > 0.0);  // it is the float path
 }
 
 TEST_CASE("nn options and inputs are validated with the field named", "[nn]") {
