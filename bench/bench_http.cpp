@@ -1,11 +1,13 @@
 // Benchmarks against a real sindyrld on loopback, keep-alive with TCP_NODELAY: act round trips
-// (p50/p99) for one client, against the same session's in-process plan time, and for 8
-// concurrent clients; ingest rates in batches of 1 and 1,000; a refit round trip at 200,000
-// transitions; the daemon's resident memory with 1,000 sessions of 10,000 transitions.
+// (p50/p99) for one client, against the same session's in-process plan time (SINDy, and the
+// NN model at 500 × 20), and for 8 concurrent clients; ingest rates in batches of 1 and 1,000; a
+// refit round trip at 200,000 transitions; the daemon's resident memory with 1,000 sessions of
+// 10,000 transitions.
 //
 //   sindyrl_bench_http [--daemon PATH] [--threads N] [--out FILE] [--quick]
-//                      [--only act,concurrent,ingest,refit,memory] [--port P]
+//                      [--only act,act_nn,concurrent,ingest,refit,memory] [--port P]
 //
+// act runs every one-client act scenario; act_nn only the two the NN / SINDy ratio needs.
 // --port P uses a daemon already listening on 127.0.0.1:P (to run it under a profiler); the
 // memory scenario always starts its own.
 //
@@ -102,6 +104,7 @@ struct SessionSpec {
   int population = 500, horizon = 20;
   int64_t capacity = 100000;
   int64_t every = 25, window = 400;
+  bool nn = false;  // model.kind nn with its defaults (4-64-64-3) instead of SINDy
 };
 
 // The API's pendulum example (SINDy, degree 2, random shooting) with the given sizes.
@@ -124,6 +127,7 @@ json PendulumSession(const SessionSpec& s) {
                    {"seed", 1}}},
                  {"buffer", {{"capacity", s.capacity}}},
                  {"refit", {{"every", s.every}, {"window", s.window}, {"min_samples", 100}}}});
+  if (s.nn) config["model"] = {{"kind", "nn"}};
   return config;
 }
 
@@ -215,14 +219,16 @@ struct Options {
 // ---- scenarios -------------------------------------------------------------------------------
 
 // One client: HTTP act round trips, then the same session config planning in process.
-json ActSingle(const Options& o, int port, int population, int horizon) {
+json ActSingle(const Options& o, int port, int population, int horizon, bool nn = false) {
   SessionSpec spec;
   spec.population = population;
   spec.horizon = horizon;
+  spec.nn = nn;
   const json config = PendulumSession(spec);
   const std::vector<Transition> data = PendulumTransitions(400, 0.01, 21);
   const std::string body = TransitionsBody(data, 0, data.size());
-  const int n = o.quick ? 200 : (population * horizon >= 10000 ? 3000 : 10000);
+  // The NN plan costs several SINDy plans: fewer acts keep the scenario to seconds.
+  const int n = o.quick ? 200 : (nn || population * horizon >= 10000 ? 3000 : 10000);
 
   BenchClient c("127.0.0.1", port);
   const std::string id = CreateSession(c, config);
@@ -261,8 +267,13 @@ json ActSingle(const Options& o, int port, int population, int horizon) {
     if (i >= 0) local.push_back(Ms(t1 - t0));
   }
   const Percentiles h = Summarise(http), l = Summarise(local), g = Summarise(health);
-  return {{"population", population}, {"horizon", horizon},   {"http", ToJson(h)},
-          {"in_process", ToJson(l)},  {"healthz", ToJson(g)}, {"overhead_p50_ms", h.p50 - l.p50}};
+  return {{"model", nn ? "nn" : "sindy"},
+          {"population", population},
+          {"horizon", horizon},
+          {"http", ToJson(h)},
+          {"in_process", ToJson(l)},
+          {"healthz", ToJson(g)},
+          {"overhead_p50_ms", h.p50 - l.p50}};
 }
 
 // `clients` threads, one connection and one session each, acting as fast as they can.
@@ -449,7 +460,7 @@ int Main(int argc, char** argv) {
       for (std::string s; std::getline(ss, s, ',');) o.only.insert(s);
     } else {
       std::cerr << "usage: sindyrl_bench_http [--daemon PATH] [--threads N] [--out FILE] [--quick] "
-                   "[--only act,concurrent,ingest,refit,memory] [--port P]\n";
+                   "[--only act,act_nn,concurrent,ingest,refit,memory] [--port P]\n";
       return 2;
     }
   }
@@ -465,14 +476,21 @@ int Main(int argc, char** argv) {
       int p;
       int port() const { return p; }
     } d{own ? own->port() : o.port};
-    if (o.Run("act")) {
-      for (auto [n, h] : {std::pair{500, 20}, std::pair{100, 10}, std::pair{1000, 30}}) {
-        const std::string key = "act_1client_" + std::to_string(n) + "x" + std::to_string(h);
-        r[key] = ActSingle(o, d.port(), n, h);
-        std::cout << key << ": http p50 " << r[key]["http"]["p50_ms"] << " ms, p99 "
-                  << r[key]["http"]["p99_ms"] << " ms; in process p50 "
-                  << r[key]["in_process"]["p50_ms"] << " ms" << std::endl;
-      }
+    struct ActCase {
+      int n, h;
+      bool nn;
+    };
+    // The NN right after the SINDy session of the same size: the ratio from adjacent runs.
+    for (const ActCase& a : {ActCase{500, 20, false}, ActCase{500, 20, true},
+                             ActCase{100, 10, false}, ActCase{1000, 30, false}}) {
+      const bool for_ratio = a.n == 500 && a.h == 20;
+      if (!o.Run("act") && !(for_ratio && o.Run("act_nn"))) continue;
+      const std::string key =
+          "act_1client_" + std::to_string(a.n) + "x" + std::to_string(a.h) + (a.nn ? "_nn" : "");
+      r[key] = ActSingle(o, d.port(), a.n, a.h, a.nn);
+      std::cout << key << ": http p50 " << r[key]["http"]["p50_ms"] << " ms, p99 "
+                << r[key]["http"]["p99_ms"] << " ms; in process p50 "
+                << r[key]["in_process"]["p50_ms"] << " ms" << std::endl;
     }
     if (o.Run("concurrent")) {
       for (auto [n, h] : {std::pair{100, 10}, std::pair{500, 20}}) {

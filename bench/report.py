@@ -29,8 +29,8 @@ def core_results(path):
     """name (without Google Benchmark's suffixes) → dict with seconds and the counters."""
     out = {}
     for b in load(path)["benchmarks"]:
-        if b.get("run_type", "iteration") != "iteration":
-            continue
+        if b.get("run_type", "iteration") != "iteration" or b.get("error_occurred"):
+            continue  # aggregates; skipped runs (e.g. an NN kernel path this CPU lacks)
         wall = b["name"].endswith("/real_time")
         name = re.sub(r"(/iterations:\d+)?(/real_time)?$", "", b["name"])
         entry = dict(b)
@@ -125,11 +125,30 @@ class Report:
             isa, isa_name = compiled, "SSE2"
         return compiled, isa, isa_name
 
-    def gflops_cells(self, name):
+    def nn_kernel_path(self):
+        """The NN layer kernel's path, chosen as common/nn/dense_kernel.cpp does (SINDYRL_NN_KERNEL
+        if this CPU has it, else the best it has), from this machine's flags: the benchmark does
+        not record it."""
+        f = self.cpu["flags"]
+        has = {"baseline": True, "avx2": "avx2" in f, "avx512": "avx512f" in f and "avx2" in f}
+        env = os.environ.get("SINDYRL_NN_KERNEL", "")
+        if has.get(env):
+            return env
+        return "avx512" if has["avx512"] else "avx2" if has["avx2"] else "baseline"
+
+    def float_peaks(self, path):
+        """Float32 flop/cycle of an NN kernel path (two multiply and two add pipes × its float
+        lanes, no FMA: the kernel keeps them separate) and of the ISA (twice its double lanes)."""
+        lanes = {"baseline": 4, "avx2": 8, "avx512": 16}[path]
+        return 4 * lanes, 2 * self.peaks()[1]
+
+    def gflops_cells(self, name, nn_path=None):
+        """GFLOP/s and "of peak": double SSE2 as compiled / the ISA's double FMA peak; for the NN
+        (nn_path: the kernel path the benchmark ran) the float32 peaks of float_peaks."""
         g = self.counter(name, "GFLOP/s")
         if not g or not self.ghz:
             return ["–", "–"]
-        compiled, isa, _ = self.peaks()
+        compiled, isa = self.float_peaks(nn_path) if nn_path else self.peaks()[:2]
         return [f"{g:.2f}", f"{100 * g / (compiled * self.ghz):.0f}% / {100 * g / (isa * self.ghz):.0f}%"]
 
     # ---- sections ----
@@ -146,12 +165,24 @@ class Report:
             f"- Peak assumed per core: {compiled} DP flop/cycle for the code as compiled (SSE2: two "
             f"multiply and two add pipes, 2 doubles each) = {compiled * self.ghz:.1f} GFLOP/s; "
             f"{isa} flop/cycle for the ISA ({isa_name}) = {isa * self.ghz:.1f} GFLOP/s.",
+            self.nn_peak_line(),
             f"- NumPy {self.peers['numpy']} on Python {self.peers['python']}, BLAS: "
             f"{', '.join(sorted(set(self.peers.get('blas', [])))) or 'unknown'} (Debian's reference "
             f"BLAS/LAPACK, single-threaded), `/usr/bin/python3`.",
             f"- Load average at the start of the core run: "
             f"{', '.join(f'{x:.2f}' for x in self.context.get('load_avg', []))} (the machine is shared).",
         ])
+
+    def nn_peak_line(self):
+        path = self.nn_kernel_path()
+        kernel, isa = self.float_peaks(path)
+        lanes = kernel // 4
+        return (f"- NN model (‡ rows): a float32 layer kernel, path `{path}` on this CPU (as "
+                f"`dense_kernel.cpp` picks it; inferred from the CPU flags and SINDYRL_NN_KERNEL). "
+                f"Peak assumed: {kernel} float flop/cycle for that path (two multiply and two add "
+                f"pipes, {lanes} floats each, no FMA) = {kernel * self.ghz:.1f} GFLOP/s; {isa} for "
+                f"the ISA with FMA (twice the double lanes) = {isa * self.ghz:.1f} GFLOP/s; the "
+                f"baseline path: 16 (SSE2, 4 floats).")
 
     def fit_table(self):
         rows = []
@@ -183,15 +214,18 @@ class Report:
     def plan_table(self):
         rows = []
         peer = {(p["population"], p["horizon"]): p["seconds"] for p in self.peers["plans"]}
-        for model in ("pendulum", "oscillator", "pendulum-nn"):
-            sizes = [(500, 20), (1000, 30), (4000, 30)] if model != "pendulum-nn" else [(500, 20)]
+        nn_path = self.nn_kernel_path()
+        for model in ("pendulum", "oscillator", "pendulum-nn", "oscillator-nn"):
+            nn = model.endswith("-nn")
+            sizes = [(500, 20)] if nn else [(500, 20), (1000, 30), (4000, 30)]
             for n, h in sizes:
                 key = f"{model}/{n}x{h}"
                 rs, cem = self.t(f"plan/rs/{key}"), self.t(f"plan/cem/{key}")
                 ps = peer.get((n, h)) if model == "pendulum" else None
                 r = ratio(ps, rs)
-                rows.append([model, f"{n} × {h}", fmt_time(rs), fmt_time(cem), fmt_time(ps), fmt_ratio(r),
-                             fmt_time(self.t(f"rollout/{key}")), *self.gflops_cells(f"rollout/{key}")])
+                rows.append([model + (" ‡" if nn else ""), f"{n} × {h}", fmt_time(rs), fmt_time(cem),
+                             fmt_time(ps), fmt_ratio(r), fmt_time(self.t(f"rollout/{key}")),
+                             *self.gflops_cells(f"rollout/{key}", nn_path if nn else None)])
                 if model == "pendulum" and (n, h) == (1000, 30):
                     self.targets.append(("plan, random shooting 1,000 × 30, pendulum, vs NumPy peer",
                                          fmt_time(rs), f"NumPy {fmt_time(ps)}", fmt_ratio(r), "≥ 20×",
@@ -203,16 +237,20 @@ class Report:
 
     def model_table(self):
         rows = []
-        for model in ("pendulum", "oscillator", "pendulum-nn"):
-            name = f"model/{model}/1000"
-            rows.append([model, fmt_time(self.t(name)), *self.gflops_cells(name)])
+        nn_path = self.nn_kernel_path()
+        for model, name, path in (("pendulum", "model/pendulum/1000", None),
+                                  ("oscillator", "model/oscillator/1000", None),
+                                  ("pendulum-nn ‡", "model/pendulum-nn/1000", nn_path),
+                                  ("pendulum-nn ‡, baseline path", "model/pendulum-nn/1000/baseline",
+                                   "baseline")):
+            rows.append([model, fmt_time(self.t(name)), *self.gflops_cells(name, path)])
         return table(["model", "1,000-row evaluation Θ·Ξᵀ (or the network)", "GFLOP/s", "of peak (compiled / ISA)"], rows)
 
     def two_thread_table(self):
         rows = []
         for key in ("rs/pendulum/500x20", "rs/pendulum/1000x30", "rs/pendulum/4000x30",
                     "cem/pendulum/500x20", "cem/pendulum/1000x30", "cem/pendulum/4000x30",
-                    "rs/pendulum-nn/500x20"):
+                    "rs/pendulum-nn/500x20", "rs/oscillator-nn/500x20"):
             one = self.core.get(f"plan/{key}", {})
             two = self.core.get(f"plan2t/{key}", {})
             if not one or not two:
@@ -222,6 +260,51 @@ class Report:
                          fmt_ratio(ratio(one_wall, two["seconds"]))])
         return table(["planner, model, population × horizon", "one thread (wall)", "default: two threads from 1 ms (wall)",
                       "speed-up"], rows)
+
+    def nn_plan_table(self):
+        """Planning with the NN against SINDy on the same problem, and the ≤ 10× target."""
+        rows = []
+        for label, sindy, nn, target in (
+                ("pendulum", "plan/rs/pendulum/500x20", "plan/rs/pendulum-nn/500x20", True),
+                ("oscillator", "plan/rs/oscillator/500x20", "plan/rs/oscillator-nn/500x20", True),
+                ("pendulum, NN on the baseline x86-64 path", "plan/rs/pendulum/500x20",
+                 "plan/rs/pendulum-nn/500x20/baseline", False)):
+            s, n = self.t(sindy), self.t(nn)
+            r = ratio(n, s)
+            rows.append([f"{label} (`{sindy}` vs `{nn}`)", fmt_time(s), fmt_time(n), fmt_ratio(r)])
+            if target:
+                self.targets.append((f"NN planning vs SINDy, random shooting 500 × 20, {label}",
+                                     fmt_time(n), f"SINDy {fmt_time(s)}", fmt_ratio(r), "≤ 10×",
+                                     r is not None and r <= 10))
+        return table(["planning, random shooting 500 × 20 (one thread, CPU time)", "SINDy", "NN",
+                      "NN / SINDy"], rows)
+
+    def nn_act_table(self):
+        s, n = self.http.get("act_1client_500x20"), self.http.get("act_1client_500x20_nn")
+        if not s or not n:
+            return "(the NN act scenario was not run)"
+        rows = []
+        for label, part in (("act over HTTP, p50", "http"), ("in process (`Session::Act`), p50", "in_process")):
+            a, b = s[part]["p50_ms"], n[part]["p50_ms"]
+            rows.append([label, fmt_ms(a), fmt_ms(b), fmt_ratio(ratio(b, a))])
+        rows.append(["HTTP p50 − in-process p50", fmt_ms(s["overhead_p50_ms"]),
+                     fmt_ms(n["overhead_p50_ms"]), "–"])
+        return table([f"pendulum session, {s['population']} × {s['horizon']}, one client (wall)",
+                      "SINDy", "NN", "NN / SINDy"], rows)
+
+    def nn_kernel_line(self):
+        name = "model/pendulum-nn/1000"
+        t, g = self.t(name), self.counter(name, "GFLOP/s")
+        tb = self.t(name + "/baseline")
+        if not t or not g or not self.ghz:
+            return "(the NN model benchmark was not run)"
+        path = self.nn_kernel_path()
+        per_cycle = g / 2 / self.ghz  # multiply-adds per cycle
+        peak = self.float_peaks(path)[0] / 2
+        return (f"A 1,000-row evaluation of the 4-64-64-3 network takes {fmt_time(t)} on the "
+                f"`{path}` path ({fmt_time(tb)} on the baseline path): {g / 2:.0f} G multiply-adds/s, "
+                f"about {per_cycle:.0f} per cycle at the measured clock, against {peak:.0f} per cycle "
+                f"for the path without FMA.")
 
     def libm_line(self):
         ops = self.peers.get("ops_1000", {})
@@ -245,14 +328,16 @@ class Report:
             return "(the HTTP benchmarks were not run)"
         parts = []
         rows = []
-        for key in ("act_1client_500x20", "act_1client_100x10", "act_1client_1000x30"):
+        for key in ("act_1client_500x20", "act_1client_500x20_nn", "act_1client_100x10",
+                    "act_1client_1000x30"):
             r = h.get(key)
             if not r:
                 continue
-            rows.append([f"{r['population']} × {r['horizon']}", fmt_ms(r["http"]["p50_ms"]), fmt_ms(r["http"]["p99_ms"]),
+            nn = r.get("model") == "nn"
+            rows.append([f"{r['population']} × {r['horizon']}" + (", NN" if nn else ""), fmt_ms(r["http"]["p50_ms"]), fmt_ms(r["http"]["p99_ms"]),
                          fmt_ms(r["in_process"]["p50_ms"]), fmt_ms(r["in_process"]["p99_ms"]),
                          fmt_ms(r["overhead_p50_ms"]), fmt_ms(r["healthz"]["p50_ms"])])
-            if key != "act_1client_1000x30":
+            if key in ("act_1client_500x20", "act_1client_100x10"):
                 o = r["overhead_p50_ms"]
                 self.targets.append((f"act over HTTP p50 − in-process plan p50, {r['population']} × {r['horizon']}",
                                      fmt_ms(o), f"in process {fmt_ms(r['in_process']['p50_ms'])}", "–", "≤ 0.1 ms", o <= 0.1))
@@ -359,10 +444,13 @@ def main():
         "FIT_TABLE": r.fit_table(),
         "PLAN_TABLE": r.plan_table(),
         "PLAN_CHECK": r.plan_check(),
+        "NN_PLAN_TABLE": r.nn_plan_table(),
+        "NN_KERNEL_LINE": r.nn_kernel_line(),
         "TWO_THREAD_TABLE": r.two_thread_table(),
         "LIBM_LINE": r.libm_line(),
         "MODEL_TABLE": r.model_table(),
         "HTTP_TABLES": r.http_tables(),
+        "NN_ACT_TABLE": r.nn_act_table(),
         "SCALING_TABLES": r.scaling_tables(),
         "LEAD_FIGURES": r.lead_figures(),
     }
