@@ -65,4 +65,37 @@ TransitionBatch ReplayBuffer::Recent(int64_t n) const {
   return b;
 }
 
+void ReplayBuffer::CopyRows(int64_t first, int64_t count, std::vector<double>* out) const {
+  if (first < 0 || count < 0 || first + count > size_) {
+    throw Error(ErrorCode::kInternal, "ReplayBuffer::CopyRows: out of range");
+  }
+  out->reserve(out->size() + static_cast<size_t>(count * stride_));
+  for (int64_t i = first; i < first + count; ++i) {
+    const int64_t slot = (head_ - size_ + i + capacity_ * 2) % capacity_;
+    const double* p = data_.data() + slot * stride_;
+    out->insert(out->end(), p, p + stride_);
+  }
+}
+
+void ReplayBuffer::Restore(std::vector<double>&& rows, int64_t total_pushed) {
+  if (rows.size() % static_cast<size_t>(stride_) != 0) {
+    throw Error(ErrorCode::kInternal, "ReplayBuffer::Restore: a partial row");
+  }
+  const auto n = static_cast<int64_t>(rows.size() / static_cast<size_t>(stride_));
+  const int64_t kept = std::min(n, capacity_);
+  if (total_pushed < kept) {
+    throw Error(ErrorCode::kInternal, "ReplayBuffer::Restore: fewer pushed than held");
+  }
+  rows.erase(rows.begin(), rows.begin() + static_cast<std::ptrdiff_t>((n - kept) * stride_));
+  data_ = std::move(rows);
+  if (data_.capacity() > data_.size() + data_.size() / 4) data_.shrink_to_fit();
+  size_ = kept;
+  head_ = kept % capacity_;
+  total_ = total_pushed;
+}
+
+void ReplayBuffer::Restore(std::span<const double> rows, int64_t total_pushed) {
+  Restore(std::vector<double>(rows.begin(), rows.end()), total_pushed);
+}
+
 }  // namespace sindyrl

@@ -4,6 +4,7 @@
 
 #include <Eigen/Dense>
 #include <cstdint>
+#include <span>
 #include <vector>
 
 namespace sindyrl {
@@ -38,6 +39,16 @@ class ReplayBuffer {
   TransitionBatch Recent(int64_t n) const;
   // Transition i, 0 = oldest stored.
   Transition At(int64_t i) const;
+
+  // Flat rows (x, u, x_next, t: stride() doubles each), the layout the store writes.
+  static int Stride(int state_dim, int action_dim) { return 2 * state_dim + action_dim + 1; }
+  int stride() const { return stride_; }
+  // Appends to `out` the rows of stored transitions [first, first + count), oldest first.
+  void CopyRows(int64_t first, int64_t count, std::vector<double>* out) const;
+  // Replaces the contents with the last min(capacity, rows) of `rows` (oldest first) and sets
+  // total_pushed() (≥ the rows kept): a restored buffer.
+  void Restore(std::span<const double> rows, int64_t total_pushed);
+  void Restore(std::vector<double>&& rows, int64_t total_pushed);  // takes the storage
 
  private:
   int nx_, nu_;

@@ -98,14 +98,24 @@ PushResult Session::AddTransitions(const std::vector<Transition>& batch,
   PushResult r;
   r.accepted = static_cast<int>(batch.size());
   if (dqn_) {
+    // What the agent would refuse is refused before it is journaled: a restore replays the
+    // journal into a fresh agent, which must accept all of it.
+    for (size_t i = 0; i < timed.size(); ++i) {
+      const std::string f = "transitions[" + std::to_string(i) + "]";
+      if (!std::isfinite(timed[i].t)) ThrowInvalid(f + ".t must be a finite number");
+      if (!std::isfinite(dqn_->Reward(timed[i]))) ThrowInvalid(f + " gives a non-finite cost");
+    }
+    if (journal_) journal_->Transitions(timed);
     {
       std::lock_guard agent_lock(plan_mu_);
       dqn_->Observe(std::span<const Transition>(timed));
     }
     for (const Transition& tr : timed) buffer_.Push(tr);
     r.buffer_size = buffer_.size();
+    MaybeSnapshotLocked();
     return r;
   }
+  if (journal_) journal_->Transitions(timed);
   const auto pushed = static_cast<int64_t>(timed.size());
   if (stats_) stats_->Retire(buffer_, pushed);
   for (const Transition& tr : timed) buffer_.Push(tr);
@@ -115,23 +125,27 @@ PushResult Session::AddTransitions(const std::vector<Transition>& batch,
   if (rf.every > 0 && since_refit_ >= rf.every && buffer_.size() >= rf.min_samples) {
     const int64_t window = rf.window;
     const int64_t available = window > 0 ? std::min(window, buffer_.size()) : buffer_.size();
-    if (available >= min_fit_samples()) {
-      FitLocked(window);
-      r.refit = true;
-    }
+    if (available >= min_fit_samples()) r.refit = FitLocked(window, true) != nullptr;
   }
   r.buffer_size = buffer_.size();
   r.model_version = model_version();
+  MaybeSnapshotLocked();
   return r;
 }
 
 SnapshotPtr Session::Refit(std::optional<int64_t> window) {
   RequireModelAgent("model to refit");
   std::lock_guard lock(data_mu_);
-  return FitLocked(window.value_or(config_.refit.window));
+  SnapshotPtr snapshot = FitLocked(window.value_or(config_.refit.window), false);
+  MaybeSnapshotLocked();
+  return snapshot;
 }
 
-SnapshotPtr Session::FitLocked(int64_t window) {
+void Session::MaybeSnapshotLocked() {
+  if (journal_ && journal_->WantsSnapshot()) journal_->Snapshot(buffer_, history());
+}
+
+SnapshotPtr Session::FitLocked(int64_t window, bool automatic) {
   const int64_t rows = window > 0 ? std::min(window, buffer_.size()) : buffer_.size();
   if (rows < min_fit_samples()) {
     throw Error(ErrorCode::kNotReady,
@@ -170,9 +184,20 @@ SnapshotPtr Session::FitLocked(int64_t window) {
   } else {
     snapshot->nn = nn_trainer_->Fit(buffer_.Recent(window), config_.dt);
   }
+  // Only fits change current_, and they are serialised by data_mu_: the version is known now.
+  snapshot->version = model_version() + 1;
+  if (journal_) {
+    try {
+      journal_->Model(*snapshot);
+    } catch (...) {
+      // An automatic refit's push is already stored: it succeeds without the new model, and
+      // the next push tries the refit again (since_refit_ is kept).
+      if (!automatic) throw;
+      return nullptr;
+    }
+  }
   since_refit_ = 0;
   std::lock_guard model_lock(model_mu_);
-  snapshot->version = (current_ ? current_->version : 0) + 1;
   current_ = snapshot;
   history_.push_back(snapshot);
   while (static_cast<int>(history_.size()) > config_.history_limit) history_.pop_front();
@@ -253,6 +278,53 @@ std::optional<DqnStats> Session::agent_stats() const {
   if (!dqn_) return std::nullopt;
   std::lock_guard lock(plan_mu_);
   return dqn_->stats();
+}
+
+}  // namespace sindyrl
+
+namespace sindyrl {
+
+TransitionPage Session::ReadTransitions(int64_t start, int64_t limit) const {
+  std::lock_guard lock(data_mu_);
+  TransitionPage page;
+  page.start = start;
+  page.buffer_size = buffer_.size();
+  page.total_pushed = buffer_.total_pushed();
+  const int64_t end = std::min(buffer_.size(), start + std::max<int64_t>(limit, 0));
+  for (int64_t i = std::max<int64_t>(start, 0); i < end; ++i) {
+    page.transitions.push_back(buffer_.At(i));
+  }
+  return page;
+}
+
+int64_t Session::total_pushed() const {
+  std::lock_guard lock(data_mu_);
+  return buffer_.total_pushed();
+}
+
+void Session::set_journal(std::shared_ptr<SessionJournal> journal) {
+  std::lock_guard lock(data_mu_);
+  journal_ = std::move(journal);
+}
+
+void Session::Restore(SessionRestore state) {
+  std::lock_guard lock(data_mu_);
+  buffer_.Restore(std::move(state.rows), state.total_pushed);
+  if (dqn_) {
+    // Observe is deterministic given the transitions (its minibatch draws have their own
+    // stream), so the networks come back as they were when nothing was evicted.
+    std::lock_guard agent_lock(plan_mu_);
+    for (int64_t i = 0; i < buffer_.size(); ++i) dqn_->Observe(buffer_.At(i));
+  }
+  if (stats_ && !buffer_.empty()) stats_->Rebuild(buffer_);
+  {
+    std::lock_guard model_lock(model_mu_);
+    history_.assign(state.history.begin(), state.history.end());
+    while (static_cast<int>(history_.size()) > config_.history_limit) history_.pop_front();
+    current_ = history_.empty() ? nullptr : history_.back();
+    since_refit_ = buffer_.total_pushed() - (current_ ? current_->at_transition : 0);
+  }
+  if (nn_trainer_ && current_ && current_->nn) nn_trainer_->Resume(*current_->nn);
 }
 
 }  // namespace sindyrl

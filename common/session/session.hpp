@@ -12,6 +12,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -85,6 +86,40 @@ struct ModelSnapshot {
 };
 using SnapshotPtr = std::shared_ptr<const ModelSnapshot>;
 
+// Durable storage of one session's changes (server/persistence.cpp keeps it in files; the core
+// does no I/O). Transitions and Model are called under the session's data lock BEFORE the
+// change reaches memory: when one throws, the request fails and nothing changes. Calls for
+// one session never overlap.
+class SessionJournal {
+ public:
+  virtual ~SessionJournal() = default;
+  // The batch as it will be stored (t filled in).
+  virtual void Transitions(std::span<const Transition> batch) = 0;
+  // A fit about to be published (version and at_transition set).
+  virtual void Model(const ModelSnapshot& snapshot) = 0;
+  // Asked after a change was applied; true: call Snapshot now.
+  virtual bool WantsSnapshot() const = 0;
+  // The whole state after the changes so far (buffer contents and counters, model history
+  // oldest first). A failure is the journal's to report: the changes are already in its log.
+  virtual void Snapshot(const ReplayBuffer& buffer,
+                        const std::vector<SnapshotPtr>& history) noexcept = 0;
+};
+
+// A stored session's state, for Session::Restore.
+struct SessionRestore {
+  std::vector<double> rows;          // transitions oldest first, ReplayBuffer::Stride doubles each
+  int64_t total_pushed = 0;          // ≥ the rows (older ones were evicted from the buffer)
+  std::vector<SnapshotPtr> history;  // oldest first; the last one is the current model
+};
+
+// GET .../transitions: stored transitions [start, start + n), oldest first.
+struct TransitionPage {
+  std::vector<Transition> transitions;
+  int64_t start = 0;
+  int64_t buffer_size = 0;
+  int64_t total_pushed = 0;
+};
+
 struct PushResult {
   int accepted = 0;
   int64_t buffer_size = 0;
@@ -140,8 +175,22 @@ class Session {
   // dqn sessions only (nullopt otherwise).
   std::optional<DqnStats> agent_stats() const;
 
+  // Stored transitions from position `start` (0: the oldest held), at most `limit`.
+  TransitionPage ReadTransitions(int64_t start, int64_t limit) const;
+  int64_t total_pushed() const;
+
+  // Persistence. Set the journal before the session is shared; null: in memory only.
+  void set_journal(std::shared_ptr<SessionJournal> journal);
+  // Loads a stored state into a fresh session (before it is shared; no journal calls): the
+  // buffer and counters as stored, the model history as stored (no refit), the window
+  // statistics rebuilt from the buffer, an nn trainer resumed from the current network, a
+  // dqn agent rebuilt by observing the stored transitions in order.
+  void Restore(SessionRestore state);
+
  private:
-  SnapshotPtr FitLocked(int64_t window);  // requires data_mu_
+  // Requires data_mu_. Null only when `automatic` and the journal refused the model.
+  SnapshotPtr FitLocked(int64_t window, bool automatic);
+  void MaybeSnapshotLocked();  // requires data_mu_
   void RequireModelAgent(const char* what) const;
 
   std::string id_;
@@ -156,7 +205,8 @@ class Session {
   // refit of that window solves p × p instead of re-reading it (when the Gram rule allows).
   std::unique_ptr<WindowStats> stats_;
   int64_t since_refit_ = 0;
-  std::unique_ptr<NnTrainer> nn_trainer_;  // kind nn: the mutable network and Adam state
+  std::unique_ptr<NnTrainer> nn_trainer_;    // kind nn: the mutable network and Adam state
+  std::shared_ptr<SessionJournal> journal_;  // null: in memory only
 
   mutable std::mutex model_mu_;  // current_, history_ (held only to copy or swap pointers)
   SnapshotPtr current_;
