@@ -43,13 +43,38 @@ info:
       planner.population × planner.horizon × nn parameters 10^10 (one plan);
       agent.batch_size × parameters 10^8 (one gradient step per transition);
       agent.buffer_capacity × observation size 2·10^7.
+    - Tenants: a daemon started with `--tokens FILE` (lines `TOKEN TENANT`) requires
+      `Authorization: Bearer TOKEN` on every request but `GET /healthz`, /metrics included;
+      without one, or with one that matches no tenant, the answer is 401 `unauthorized` with
+      `WWW-Authenticate: Bearer realm="sindyrld"` (plus `error="invalid_token"` when a token
+      was sent), before anything else is checked. A session belongs to the tenant that created
+      it: to any other tenant it is 404 `not_found` on every route, exactly as an id nobody
+      holds, and it is never listed. Without `--tokens` there is one anonymous tenant and no
+      authentication (the daemon says so in its start-up log).
+    - Operator limits, each a daemon flag with a default (docs/operations.md): sessions in all
+      (`--max-sessions`, 10000) and per tenant (`--max-sessions-per-tenant`, 1000);
+      buffer.capacity and agent.buffer_capacity (`--max-buffer-capacity`, 10^6);
+      planner.population × planner.horizon × planner.iterations (iterations only for cem;
+      `--max-plan-budget`, 10^7); history_limit (`--max-history`, 100). A valid configuration
+      past one is 429 `resource_exhausted`, the message naming the field and the flag; the
+      fixed limits above stay 400 `invalid_argument`.
+    - Connections: a request (line, headers, body) must arrive whole within `--read-timeout`
+      seconds (default 10) of its first byte, else 408 `request_timeout` and the connection
+      closes; an idle keep-alive connection closes after `--keep-alive-timeout` seconds
+      (default 5), sooner when the daemon is near `--max-connections` (default 256); past that
+      many open connections a new one is answered 503 `unavailable` with Retry-After at once.
+      A GET, HEAD or OPTIONS request that carries a body is answered and the connection closed.
 servers:
   - url: http://127.0.0.1:8080
+# Enforced only when the daemon runs with --tokens (see Tenants above).
+security:
+  - bearer: []
 paths:
   /healthz:
     get:
       operationId: health
       summary: Liveness
+      security: []
       responses:
         "200":
           description: The daemon is serving.
@@ -60,6 +85,32 @@ paths:
                 required: [status]
                 properties:
                   status: {type: string, enum: [ok]}
+  /metrics:
+    get:
+      operationId: metrics
+      summary: Counters and gauges in the Prometheus text format (version 0.0.4)
+      description: |
+        Needs a bearer token like any other route when the daemon has --tokens (Prometheus:
+        `authorization: {credentials_file: ...}` in the scrape config); the figures are the
+        daemon's totals and name no tenant or session. Families: sindyrld_build_info,
+        sindyrld_start_time_seconds, sindyrld_requests_total{route,method,status} (route is
+        the pattern, e.g. /v1/sessions/{id}/act, or "unmatched"),
+        sindyrld_request_duration_seconds{route} (histogram), sindyrld_auth_failures_total{reason},
+        sindyrld_sessions, sindyrld_transitions_stored, sindyrld_transitions_accepted_total,
+        sindyrld_refits_total, sindyrld_fit_seconds_total, sindyrld_connections_open,
+        sindyrld_connections_accepted_total, sindyrld_connections_refused_total and
+        sindyrld_connections_closed_total{reason} (docs/operations.md says what each counts).
+      responses:
+        "200":
+          description: The exposition.
+          content:
+            text/plain:
+              schema: {type: string}
+              example: |
+                # HELP sindyrld_refits_total Model fits: automatic ones triggered by new transitions and POST .../refit.
+                # TYPE sindyrld_refits_total counter
+                sindyrld_refits_total 12
+        "401": {$ref: "#/components/responses/Unauthorized"}
   /v1/version:
     get:
       operationId: version
@@ -76,6 +127,7 @@ paths:
                   name: {type: string, enum: [sindyrld]}
                   version: {type: string, example: 0.1.0}
                   api: {type: string, enum: [v1]}
+        "401": {$ref: "#/components/responses/Unauthorized"}
   /v1/sessions:
     post:
       operationId: createSession
@@ -99,6 +151,8 @@ paths:
         "411": {$ref: "#/components/responses/LengthRequired"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "429": {$ref: "#/components/responses/ResourceExhausted"}
     get:
       operationId: listSessions
       summary: All sessions, in creation order
@@ -114,6 +168,7 @@ paths:
                   sessions:
                     type: array
                     items: {$ref: "#/components/schemas/SessionSummary"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
   /v1/sessions/{id}:
     parameters:
       - {$ref: "#/components/parameters/SessionId"}
@@ -127,15 +182,59 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Session"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
     delete:
       operationId: deleteSession
       summary: Delete a session (requests already running on it finish)
       responses:
         "204": {description: Deleted.}
         "404": {$ref: "#/components/responses/NotFound"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
   /v1/sessions/{id}/transitions:
     parameters:
       - {$ref: "#/components/parameters/SessionId"}
+    get:
+      operationId: getTransitions
+      summary: Read the stored transitions back, oldest first
+      description: |
+        The replay buffer's transitions from position `start` (0: the oldest still held; the
+        buffer keeps the most recent buffer.capacity), at most `limit` of them, each with the
+        t it was stored with. `start` at or past buffer_size gives an empty list. Page with
+        start += the number returned; total_pushed − buffer_size transitions were evicted.
+        Unknown, repeated or malformed query parameters: 400 invalid_argument naming them.
+      parameters:
+        - name: start
+          in: query
+          required: false
+          schema: {type: integer, minimum: 0, maximum: 10000000, default: 0}
+        - name: limit
+          in: query
+          required: false
+          schema: {type: integer, minimum: 1, maximum: 10000, default: 1000}
+      responses:
+        "200":
+          description: A page of stored transitions.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [transitions, start, buffer_size, total_pushed]
+                properties:
+                  transitions:
+                    type: array
+                    items: {$ref: "#/components/schemas/Transition"}
+                  start: {type: integer}
+                  buffer_size: {type: integer, description: Transitions held now.}
+                  total_pushed: {type: integer, description: Transitions ever stored.}
+              example:
+                transitions:
+                  - {x: [0.1, 0.2], u: [0.3], x_next: [0.12, 0.23], t: 0.0}
+                start: 0
+                buffer_size: 1
+                total_pushed: 1
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
     post:
       operationId: addTransitions
       summary: Store transitions; may trigger an automatic refit
@@ -168,6 +267,7 @@ paths:
         "411": {$ref: "#/components/responses/LengthRequired"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
   /v1/sessions/{id}/refit:
     parameters:
       - {$ref: "#/components/parameters/SessionId"}
@@ -209,6 +309,7 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Error"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
   /v1/sessions/{id}/model:
     parameters:
       - {$ref: "#/components/parameters/SessionId"}
@@ -231,6 +332,7 @@ paths:
                   - {$ref: "#/components/schemas/DqnReport"}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/NotReady"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
   /v1/sessions/{id}/model/history:
     parameters:
       - {$ref: "#/components/parameters/SessionId"}
@@ -254,6 +356,7 @@ paths:
                     type: integer
                     description: The session's history_limit.
         "404": {$ref: "#/components/responses/NotFound"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
   /v1/sessions/{id}/act:
     parameters:
       - {$ref: "#/components/parameters/SessionId"}
@@ -284,6 +387,7 @@ paths:
               schema: {$ref: "#/components/schemas/ActResult"}
         "400": {$ref: "#/components/responses/BadRequest"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
   /v1/sessions/{id}/predict:
     parameters:
       - {$ref: "#/components/parameters/SessionId"}
@@ -327,6 +431,7 @@ paths:
         "400": {$ref: "#/components/responses/BadRequest"}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/NotReady"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
   /v1/sessions/{id}/step:
     parameters:
       - {$ref: "#/components/parameters/SessionId"}
@@ -370,7 +475,13 @@ paths:
                   - {$ref: "#/components/schemas/ActResult"}
         "400": {$ref: "#/components/responses/BadRequest"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
 components:
+  securitySchemes:
+    bearer:
+      type: http
+      scheme: bearer
+      description: A token of the daemon's --tokens file; it names the tenant.
   parameters:
     SessionId:
       name: id
@@ -416,6 +527,28 @@ components:
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
+    Unauthorized:
+      description: unauthorized, the daemon has --tokens and the request carries no bearer token or one that matches no tenant.
+      headers:
+        WWW-Authenticate:
+          description: Bearer realm="sindyrld" (with error="invalid_token" when a token was sent).
+          schema: {type: string}
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+          example: {error: {code: unauthorized, message: "this daemon requires a bearer token: send Authorization: Bearer TOKEN"}}
+    ResourceExhausted:
+      description: resource_exhausted, a configured limit would be passed (sessions in all or per tenant, buffer capacity, planning budget, history length); the message names the field and the daemon flag.
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+          examples:
+            sessions:
+              value: {error: {code: resource_exhausted, message: "this tenant holds 1000 sessions, its limit (--max-sessions-per-tenant); delete one first"}}
+            buffer:
+              value: {error: {code: resource_exhausted, message: "buffer.capacity is 5000000; this daemon allows at most 1000000 (--max-buffer-capacity)"}}
+            budget:
+              value: {error: {code: resource_exhausted, message: "planner.population × planner.horizon × planner.iterations is 20000000; this daemon allows at most 10000000 (--max-plan-budget)"}}
   schemas:
     Error:
       type: object
@@ -428,14 +561,14 @@ components:
             code:
               type: string
               enum: [invalid_json, invalid_argument, unauthorized, not_found, method_not_allowed,
-                     not_ready, length_required, payload_too_large, unsupported_media_type,
-                     resource_exhausted, internal]
+                     request_timeout, not_ready, length_required, payload_too_large,
+                     unsupported_media_type, resource_exhausted, internal, unavailable]
               description: |
                 invalid_json 400, invalid_argument 400, unauthorized 401, not_found 404,
-                method_not_allowed 405, not_ready 409, length_required 411,
+                method_not_allowed 405, request_timeout 408, not_ready 409, length_required 411,
                 payload_too_large 413, unsupported_media_type 415, resource_exhausted 429,
                 internal 500 (a bug: the daemon logs it, keeps serving, and the message says
-                nothing more).
+                nothing more), unavailable 503 (too many open connections: retry).
             message:
               type: string
               description: One sentence naming the offending field.

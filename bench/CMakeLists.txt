@@ -16,3 +16,10 @@ if(TARGET sindyrld AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_http.cpp)
   target_compile_definitions(sindyrl_bench_http PRIVATE SINDYRLD_PATH="$<TARGET_FILE:sindyrld>")
   add_dependencies(sindyrl_bench_http sindyrld)
 endif()
+
+# Start-up time of a daemon on a large --data-dir (writes the directory through the daemon's
+# persistence code, then times the load). Run by hand; see docs/operations.md.
+if(TARGET sindyrld_lib)
+  add_executable(sindyrl_bench_startup bench_startup.cpp)
+  target_link_libraries(sindyrl_bench_startup PRIVATE sindyrld_lib)
+endif()

@@ -1,5 +1,7 @@
 #include "api.hpp"
 
+#include <algorithm>
+
 #include "config_json.hpp"
 #include "core/error.hpp"
 
@@ -8,17 +10,35 @@ namespace {
 
 using nlohmann::json;
 
-ApiResponse Ok(json body, int status = 200) { return ApiResponse{status, std::move(body), {}}; }
+ApiResponse Ok(json body, int status = 200) {
+  ApiResponse r;
+  r.status = status;
+  r.body = std::move(body);
+  return r;
+}
 
 }  // namespace
 
-std::shared_ptr<Session> Api::Get(const std::string& id) const {
-  auto session = registry_->Find(id);
+std::shared_ptr<Session> Api::Get(const std::string& tenant, const std::string& id) const {
+  auto session = registry_->Find(id, tenant);
   if (!session) {
     const std::string shown = id.size() > 64 ? id.substr(0, 61) + "..." : id;
     throw Error(ErrorCode::kNotFound, "no session '" + shown + "'");
   }
   return session;
+}
+
+void Api::CountFit(const ModelSnapshot* m) const {
+  if (!metrics_ || !m) return;
+  metrics_->CountRefit(m->model ? m->model->fit().seconds : m->nn ? m->nn->report().seconds : 0.0);
+}
+
+void Api::CountPush(const PushResult& push, const Session& session) const {
+  if (!metrics_) return;
+  metrics_->CountTransitions(push.accepted);
+  // The fit this push triggered is the current model, unless another request's fit has
+  // already replaced it (then that one's seconds are counted twice and this one's not).
+  if (push.refit) CountFit(session.current_model().get());
 }
 
 ApiResponse Api::Health() const { return Ok({{"status", "ok"}}); }
@@ -27,41 +47,103 @@ ApiResponse Api::Version() const {
   return Ok({{"name", "sindyrld"}, {"version", SINDYRL_VERSION}, {"api", "v1"}});
 }
 
-ApiResponse Api::CreateSession(const json& body) {
-  auto session = registry_->Create(ParseSessionConfig(body));
+ApiResponse Api::CreateSession(const std::string& tenant, const json& body) {
+  auto session = registry_->Create(ParseSessionConfig(body, limits_), tenant);
   ApiResponse r = Ok(SessionToJson(*session), 201);
   r.headers.emplace_back("Location", "/v1/sessions/" + session->id());
   return r;
 }
 
-ApiResponse Api::ListSessions() const {
+ApiResponse Api::ListSessions(const std::string& tenant) const {
   json list = json::array();
-  for (const auto& s : registry_->List()) list.push_back(SessionSummaryToJson(*s));
+  for (const auto& s : registry_->List(tenant)) list.push_back(SessionSummaryToJson(*s));
   return Ok({{"sessions", list}});
 }
 
-ApiResponse Api::GetSession(const std::string& id) const { return Ok(SessionToJson(*Get(id))); }
-
-ApiResponse Api::DeleteSession(const std::string& id) {
-  if (!registry_->Remove(id)) Get(id);  // throws the not_found error
-  return ApiResponse{204, nullptr, {}};
+ApiResponse Api::GetSession(const std::string& tenant, const std::string& id) const {
+  return Ok(SessionToJson(*Get(tenant, id)));
 }
 
-ApiResponse Api::AddTransitions(const std::string& id, const json& body) {
-  auto session = Get(id);
+ApiResponse Api::DeleteSession(const std::string& tenant, const std::string& id) {
+  if (!registry_->Remove(id, tenant)) Get(tenant, id);  // throws the not_found error
+  return Ok(nullptr, 204);
+}
+
+ApiResponse Api::AddTransitions(const std::string& tenant, const std::string& id,
+                                const json& body) {
+  auto session = Get(tenant, id);
   const TransitionsRequest req = ParseTransitionsRequest(body, session->config());
-  return Ok(PushResultToJson(session->AddTransitions(req.batch, req.has_t)));
+  const PushResult push = session->AddTransitions(req.batch, req.has_t);
+  CountPush(push, *session);
+  return Ok(PushResultToJson(push));
 }
 
-ApiResponse Api::Refit(const std::string& id, const json& body) {
-  auto session = Get(id);
+namespace {
+
+constexpr int64_t kDefaultTransitionPage = 1000;
+constexpr int64_t kMaxTransitionPage = 10000;
+
+// A query parameter that must be a decimal integer in [lo, hi]; `fallback` when absent.
+int64_t QueryInteger(const std::multimap<std::string, std::string>& query, const char* name,
+                     int64_t lo, int64_t hi, int64_t fallback) {
+  const auto [first, last] = query.equal_range(name);
+  if (first == last) return fallback;
+  if (std::next(first) != last) ThrowInvalid(std::string(name) + " is given more than once");
+  const std::string& text = first->second;
+  const std::string shown = text.size() > 24 ? text.substr(0, 21) + "..." : text;
+  const std::string range = " from " + std::to_string(lo) + " to " + std::to_string(hi);
+  if (text.empty() || text.size() > 19 ||
+      !std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; })) {
+    ThrowInvalid(std::string(name) + " must be an integer" + range + ", not '" + shown + "'");
+  }
+  const int64_t v = std::stoll(text);
+  if (v < lo || v > hi) {
+    ThrowInvalid(std::string(name) + " must be" + range + ", not " + text);
+  }
+  return v;
+}
+
+json VectorJson(const Eigen::VectorXd& v) {
+  return std::vector<double>(v.data(), v.data() + v.size());
+}
+
+}  // namespace
+
+ApiResponse Api::GetTransitions(const std::string& tenant, const std::string& id,
+                                const std::multimap<std::string, std::string>& query) const {
+  auto session = Get(tenant, id);
+  for (const auto& [key, value] : query) {
+    if (key != "start" && key != "limit") {
+      const std::string shown = key.size() > 24 ? key.substr(0, 21) + "..." : key;
+      ThrowInvalid("'" + shown + "' is not a query parameter of this endpoint (start, limit)");
+    }
+  }
+  const int64_t start = QueryInteger(query, "start", 0, kMaxBufferCapacity, 0);
+  const int64_t limit = QueryInteger(query, "limit", 1, kMaxTransitionPage, kDefaultTransitionPage);
+  const TransitionPage page = session->ReadTransitions(start, limit);
+  json list = json::array();
+  for (const Transition& tr : page.transitions) {
+    list.push_back({{"x", VectorJson(tr.x)},
+                    {"u", VectorJson(tr.u)},
+                    {"x_next", VectorJson(tr.x_next)},
+                    {"t", tr.t}});
+  }
+  return Ok({{"transitions", std::move(list)},
+             {"start", page.start},
+             {"buffer_size", page.buffer_size},
+             {"total_pushed", page.total_pushed}});
+}
+
+ApiResponse Api::Refit(const std::string& tenant, const std::string& id, const json& body) {
+  auto session = Get(tenant, id);
   const std::optional<int64_t> window = ParseRefitRequest(body);
   const SnapshotPtr snapshot = session->Refit(window);
+  CountFit(snapshot.get());
   return Ok({{"model", ModelSnapshotToJson(*snapshot, session->config())}});
 }
 
-ApiResponse Api::GetModel(const std::string& id) const {
-  auto session = Get(id);
+ApiResponse Api::GetModel(const std::string& tenant, const std::string& id) const {
+  auto session = Get(tenant, id);
   // A dqn session has no fitted model, but its Q-network is what a client inspects instead.
   if (const std::optional<DqnStats> stats = session->agent_stats()) {
     return Ok(DqnReportToJson(session->config(), *stats));
@@ -74,8 +156,8 @@ ApiResponse Api::GetModel(const std::string& id) const {
   return Ok(ModelSnapshotToJson(*snapshot, session->config()));
 }
 
-ApiResponse Api::GetModelHistory(const std::string& id) const {
-  auto session = Get(id);
+ApiResponse Api::GetModelHistory(const std::string& tenant, const std::string& id) const {
+  auto session = Get(tenant, id);
   json models = json::array();
   for (const SnapshotPtr& m : session->history()) {
     models.push_back(ModelSnapshotToJson(*m, session->config()));
@@ -83,23 +165,24 @@ ApiResponse Api::GetModelHistory(const std::string& id) const {
   return Ok({{"models", models}, {"limit", session->config().history_limit}});
 }
 
-ApiResponse Api::Act(const std::string& id, const json& body) {
-  auto session = Get(id);
+ApiResponse Api::Act(const std::string& tenant, const std::string& id, const json& body) {
+  auto session = Get(tenant, id);
   const ActRequest req = ParseActRequest(body, session->config());
   return Ok(ActResultToJson(session->Act(req.x, req.t, req.options)));
 }
 
-ApiResponse Api::Predict(const std::string& id, const json& body) const {
-  auto session = Get(id);
+ApiResponse Api::Predict(const std::string& tenant, const std::string& id, const json& body) const {
+  auto session = Get(tenant, id);
   const PredictRequest req = ParsePredictRequest(body, session->config());
   return Ok(StatesToJson(session->Predict(req.x, req.u, req.t)));
 }
 
-ApiResponse Api::Step(const std::string& id, const json& body) {
-  auto session = Get(id);
+ApiResponse Api::Step(const std::string& tenant, const std::string& id, const json& body) {
+  auto session = Get(tenant, id);
   // The whole body is validated before anything is stored.
   const StepRequest req = ParseStepRequest(body, session->config());
   const PushResult push = session->AddTransitions(req.transition.batch, req.transition.has_t);
+  CountPush(push, *session);
   const ActResult act = session->Act(req.transition.batch[0].x_next, req.t, req.options);
   return Ok(StepResultToJson(push, act));
 }

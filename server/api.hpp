@@ -3,11 +3,14 @@
 // the transport (http_server.cpp) stays thin. Failures throw sindyrl::Error; the transport maps
 // them to statuses in one place.
 
+#include <map>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "limits.hpp"
+#include "metrics.hpp"
 #include "session_registry.hpp"
 
 namespace sindyrl {
@@ -16,31 +19,49 @@ struct ApiResponse {
   int status = 200;
   nlohmann::json body;  // not sent when status is 204
   std::vector<std::pair<std::string, std::string>> headers;
+  // When content_type is set, `text` is sent as is instead of `body` (GET /metrics).
+  std::string text;
+  std::string content_type;
 };
 
 class Api {
  public:
-  explicit Api(SessionRegistry* registry) : registry_(registry) {}
+  // `metrics` (may be null) counts transitions and fits; `limits` apply to new sessions.
+  explicit Api(SessionRegistry* registry, Metrics* metrics = nullptr, SessionLimits limits = {})
+      : registry_(registry), metrics_(metrics), limits_(limits) {}
 
   ApiResponse Health() const;
   ApiResponse Version() const;
-  ApiResponse CreateSession(const nlohmann::json& body);
-  ApiResponse ListSessions() const;
-  ApiResponse GetSession(const std::string& id) const;
-  ApiResponse DeleteSession(const std::string& id);
-  ApiResponse AddTransitions(const std::string& id, const nlohmann::json& body);
-  ApiResponse Refit(const std::string& id, const nlohmann::json& body);
-  ApiResponse GetModel(const std::string& id) const;
-  ApiResponse GetModelHistory(const std::string& id) const;
-  ApiResponse Act(const std::string& id, const nlohmann::json& body);
-  ApiResponse Predict(const std::string& id, const nlohmann::json& body) const;
-  ApiResponse Step(const std::string& id, const nlohmann::json& body);
+  // `tenant`: who is asking (the transport authenticates); a session of another tenant is
+  // answered as one that does not exist.
+  ApiResponse CreateSession(const std::string& tenant, const nlohmann::json& body);
+  ApiResponse ListSessions(const std::string& tenant) const;
+  ApiResponse GetSession(const std::string& tenant, const std::string& id) const;
+  ApiResponse DeleteSession(const std::string& tenant, const std::string& id);
+  ApiResponse AddTransitions(const std::string& tenant, const std::string& id,
+                             const nlohmann::json& body);
+  // GET .../transitions?start=S&limit=N: the stored transitions, oldest first.
+  ApiResponse GetTransitions(const std::string& tenant, const std::string& id,
+                             const std::multimap<std::string, std::string>& query) const;
+  ApiResponse Refit(const std::string& tenant, const std::string& id, const nlohmann::json& body);
+  ApiResponse GetModel(const std::string& tenant, const std::string& id) const;
+  ApiResponse GetModelHistory(const std::string& tenant, const std::string& id) const;
+  ApiResponse Act(const std::string& tenant, const std::string& id, const nlohmann::json& body);
+  ApiResponse Predict(const std::string& tenant, const std::string& id,
+                      const nlohmann::json& body) const;
+  ApiResponse Step(const std::string& tenant, const std::string& id, const nlohmann::json& body);
 
  private:
-  // Error(kNotFound) when there is no such session.
-  std::shared_ptr<Session> Get(const std::string& id) const;
+  // Error(kNotFound) when there is no such session of this tenant.
+  std::shared_ptr<Session> Get(const std::string& tenant, const std::string& id) const;
+
+  // Counts a push's transitions and, when it refit, the fit.
+  void CountPush(const PushResult& push, const Session& session) const;
+  void CountFit(const ModelSnapshot* snapshot) const;
 
   SessionRegistry* registry_;
+  Metrics* metrics_;
+  SessionLimits limits_;
 };
 
 }  // namespace sindyrl

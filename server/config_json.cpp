@@ -60,7 +60,8 @@ class Fields {
       ThrowInvalid((path_.empty() ? std::string("the body") : path_) + " must be an object, not " +
                    TypeName(v));
     }
-    for (const auto& [key, value] : v.items()) {
+    for (const auto& item : v.items()) {
+      const std::string& key = item.key();  // not a structured binding: clang 14 cannot capture one
       const bool known =
           std::any_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; });
       if (!known) {
@@ -841,6 +842,12 @@ SessionConfig ParseSessionConfig(const json& body) {
     CheckNnBudget(c);
   }
   if (c.agent.dqn_agent()) CheckDqn(c);
+  return c;
+}
+
+SessionConfig ParseSessionConfig(const json& body, const SessionLimits& limits) {
+  SessionConfig c = ParseSessionConfig(body);
+  CheckSessionLimits(c, limits);
   return c;
 }
 

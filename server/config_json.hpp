@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "limits.hpp"
 #include "session/session.hpp"
 
 namespace sindyrl {
@@ -33,6 +34,9 @@ inline constexpr int64_t kMaxDqnReplayValues = 20000000;    // agent.buffer_capa
 
 // A full session configuration. Required: state_names, action_names, dt, action_bounds, cost.
 SessionConfig ParseSessionConfig(const nlohmann::json& body);
+// The same, then the operator's limits (limits.hpp): a valid configuration past one is
+// Error(kResourceExhausted). For new sessions; a stored one is restored without them.
+SessionConfig ParseSessionConfig(const nlohmann::json& body, const SessionLimits& limits);
 // The full configuration with every default filled in; ParseSessionConfig(SessionConfigToJson(c))
 // gives back c.
 nlohmann::json SessionConfigToJson(const SessionConfig& config);

@@ -5,12 +5,14 @@
 #include <netinet/tcp.h>
 #include <sys/socket.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
 #include <functional>
 #include <regex>
+#include <semaphore>
 #include <stdexcept>
 #include <thread>
 #include <utility>
@@ -19,11 +21,11 @@
 #include "api.hpp"
 #include "core/error.hpp"
 #include "json_body.hpp"
+#include "metrics.hpp"
 #include "session_registry.hpp"
 #include "spdlog/spdlog.h"
 
-#include <httplib.h>
-#undef _res
+#include "http_connections.hpp"  // httplib.h
 
 namespace sindyrl {
 namespace {
@@ -52,10 +54,14 @@ int StatusOf(ErrorCode code) {
 // For errors httplib produces itself (bad request line, 413 from its own length check, ...).
 const char* CodeOfStatus(int status) {
   switch (status) {
+    case 401:
+      return "unauthorized";
     case 404:
       return "not_found";
     case 405:
       return "method_not_allowed";
+    case 408:
+      return "request_timeout";
     case 409:
       return "not_ready";
     case 411:
@@ -66,6 +72,8 @@ const char* CodeOfStatus(int status) {
       return "unsupported_media_type";
     case 429:
       return "resource_exhausted";
+    case 503:
+      return "unavailable";
     default:
       return status >= 500 ? "internal" : "invalid_argument";
   }
@@ -100,21 +108,30 @@ std::string Printable(const std::string& s) {
   return out;
 }
 
-// Start time of the request this worker thread is serving, for the access log.
-struct RequestClock {
+// The request this thread is serving (one thread per connection): set by the pre-routing
+// handler, read by Dispatch, the access log and the metrics.
+struct RequestState {
   bool started = false;
   std::chrono::steady_clock::time_point start;
+  int route = -1;      // index into routes, -1: no route matches the path
+  std::string tenant;  // authenticated (or kAnonymousTenant); empty before authentication
 };
-thread_local RequestClock t_clock;
+thread_local RequestState t_request;
+// The request Dispatch routes on this thread, for the handlers that read its query string.
+thread_local const httplib::Request* t_http_request = nullptr;
 
 // ---------------------------------------------------------------------------------------------
 // Routes.
 
-using RouteHandler = std::function<ApiResponse(const std::smatch&, const std::string& body)>;
+// (tenant, path match, body): the tenant is the authenticated one, never a client's claim.
+using RouteHandler = std::function<ApiResponse(const std::string& tenant, const std::smatch&,
+                                               const std::string& body)>;
 
 struct Route {
-  std::regex pattern;
+  // The pattern as the metrics name it, "{id}" for a session id; the regex is built from it.
+  std::string name;
   std::vector<std::pair<std::string, RouteHandler>> methods;
+  std::regex pattern = std::regex(std::regex_replace(name, std::regex("\\{id\\}"), "([^/]+)"));
 
   const RouteHandler* Find(const std::string& method) const {
     for (const auto& [m, h] : methods) {
@@ -135,17 +152,34 @@ struct Route {
 }  // namespace
 
 struct HttpServer::Impl {
-  explicit Impl(HttpServerOptions o) : options(std::move(o)), api(&registry) {}
+  explicit Impl(HttpServerOptions o)
+      : options(std::move(o)),
+        registry(options.registry),
+        api(&registry, &metrics, options.limits),
+        slots(std::max(1, options.threads)),
+        server(ConnectionOptions{options.max_connections,
+                                 static_cast<double>(options.read_timeout_seconds),
+                                 static_cast<double>(options.keep_alive_timeout_seconds),
+                                 static_cast<double>(options.write_timeout_seconds), 1000},
+               &metrics.connections()) {}
 
   void Configure();
   void AddRoutes();
   void Dispatch(const httplib::Request& req, const std::string& body, httplib::Response& res);
+  // The route whose pattern matches `path`, or -1.
+  int FindRoute(const std::string& path) const;
+  // Authenticates `req` into t_request.tenant; false (and the 401 in res) when it fails.
+  bool Authenticate(const httplib::Request& req, httplib::Response& res);
 
   HttpServerOptions options;
+  Metrics metrics;
   SessionRegistry registry;
   Api api;
   std::vector<Route> routes;
-  httplib::Server server;
+  // Requests handled at once (--threads): connections have threads of their own, so an idle
+  // or slow client holds a connection, not one of these.
+  std::counting_semaphore<> slots;
+  GuardedServer server;
   std::atomic<bool> bound{false};
   std::atomic<bool> listening{false};
   std::atomic<bool> stop_requested{false};
@@ -155,40 +189,94 @@ void HttpServer::Impl::AddRoutes() {
   const auto body = [](const std::string& text, bool empty_is_object = false) {
     return ParseJsonBody(text, empty_is_object);
   };
-  const std::string id = "/v1/sessions/([^/]+)";
   Api* a = &api;
+  Metrics* stats = &metrics;
+  SessionRegistry* reg = &registry;
   routes = {
-      {std::regex("/healthz"), {{"GET", [a](auto&, auto&) { return a->Health(); }}}},
-      {std::regex("/v1/version"), {{"GET", [a](auto&, auto&) { return a->Version(); }}}},
-      {std::regex("/v1/sessions"),
-       {{"GET", [a](auto&, auto&) { return a->ListSessions(); }},
-        {"POST", [a, body](auto&, auto& text) { return a->CreateSession(body(text)); }}}},
-      {std::regex(id),
-       {{"GET", [a](auto& m, auto&) { return a->GetSession(m[1]); }},
-        {"DELETE", [a](auto& m, auto&) { return a->DeleteSession(m[1]); }}}},
-      {std::regex(id + "/transitions"),
-       {{"POST", [a, body](auto& m, auto& text) { return a->AddTransitions(m[1], body(text)); }}}},
-      {std::regex(id + "/refit"),
-       {{"POST", [a, body](auto& m, auto& text) { return a->Refit(m[1], body(text, true)); }}}},
-      {std::regex(id + "/model"), {{"GET", [a](auto& m, auto&) { return a->GetModel(m[1]); }}}},
-      {std::regex(id + "/model/history"),
-       {{"GET", [a](auto& m, auto&) { return a->GetModelHistory(m[1]); }}}},
-      {std::regex(id + "/act"),
-       {{"POST", [a, body](auto& m, auto& text) { return a->Act(m[1], body(text)); }}}},
-      {std::regex(id + "/predict"),
-       {{"POST", [a, body](auto& m, auto& text) { return a->Predict(m[1], body(text)); }}}},
-      {std::regex(id + "/step"),
-       {{"POST", [a, body](auto& m, auto& text) { return a->Step(m[1], body(text)); }}}},
+      {"/healthz", {{"GET", [a](auto&, auto&, auto&) { return a->Health(); }}}},
+      {"/metrics",
+       {{"GET",
+         [stats, reg](auto&, auto&, auto&) {
+           ApiResponse r;
+           r.text = stats->Render(*reg);
+           r.content_type = "text/plain; version=0.0.4; charset=utf-8";
+           return r;
+         }}}},
+      {"/v1/version", {{"GET", [a](auto&, auto&, auto&) { return a->Version(); }}}},
+      {"/v1/sessions",
+       {{"GET", [a](auto& t, auto&, auto&) { return a->ListSessions(t); }},
+        {"POST",
+         [a, body](auto& t, auto&, auto& text) { return a->CreateSession(t, body(text)); }}}},
+      {"/v1/sessions/{id}",
+       {{"GET", [a](auto& t, auto& m, auto&) { return a->GetSession(t, m[1]); }},
+        {"DELETE", [a](auto& t, auto& m, auto&) { return a->DeleteSession(t, m[1]); }}}},
+      {"/v1/sessions/{id}/transitions",
+       {{"GET",
+         [a](auto& t, auto& m, auto&) {
+           const auto& params = t_http_request->params;
+           return a->GetTransitions(
+               t, m[1], std::multimap<std::string, std::string>(params.begin(), params.end()));
+         }},
+        {"POST", [a, body](auto& t, auto& m,
+                           auto& text) { return a->AddTransitions(t, m[1], body(text)); }}}},
+      {"/v1/sessions/{id}/refit",
+       {{"POST",
+         [a, body](auto& t, auto& m, auto& text) { return a->Refit(t, m[1], body(text, true)); }}}},
+      {"/v1/sessions/{id}/model",
+       {{"GET", [a](auto& t, auto& m, auto&) { return a->GetModel(t, m[1]); }}}},
+      {"/v1/sessions/{id}/model/history",
+       {{"GET", [a](auto& t, auto& m, auto&) { return a->GetModelHistory(t, m[1]); }}}},
+      {"/v1/sessions/{id}/act",
+       {{"POST", [a, body](auto& t, auto& m, auto& text) { return a->Act(t, m[1], body(text)); }}}},
+      {"/v1/sessions/{id}/predict",
+       {{"POST",
+         [a, body](auto& t, auto& m, auto& text) { return a->Predict(t, m[1], body(text)); }}}},
+      {"/v1/sessions/{id}/step",
+       {{"POST",
+         [a, body](auto& t, auto& m, auto& text) { return a->Step(t, m[1], body(text)); }}}},
   };
+}
+
+int HttpServer::Impl::FindRoute(const std::string& path) const {
+  for (size_t i = 0; i < routes.size(); ++i) {
+    if (std::regex_match(path, routes[i].pattern)) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+bool HttpServer::Impl::Authenticate(const httplib::Request& req, httplib::Response& res) {
+  if (!options.auth) {
+    t_request.tenant = kAnonymousTenant;
+    return true;
+  }
+  if (req.path == "/healthz") return true;  // tenant stays empty: it touches no session
+  const bool missing = !req.has_header("Authorization");
+  if (!missing) {
+    if (auto tenant = options.auth->Authenticate(req.get_header_value("Authorization"))) {
+      t_request.tenant = std::move(*tenant);
+      return true;
+    }
+  }
+  metrics.CountAuthFailure(missing);
+  // RFC 6750 §3: the scheme, and error="invalid_token" when one was sent.
+  Refuse(res, 401, "unauthorized",
+         missing ? "this daemon requires a bearer token: send Authorization: Bearer TOKEN"
+                 : "the Authorization header does not carry a valid bearer token");
+  res.set_header("WWW-Authenticate", missing
+                                         ? "Bearer realm=\"sindyrld\""
+                                         : "Bearer realm=\"sindyrld\", error=\"invalid_token\"");
+  return false;
 }
 
 void HttpServer::Impl::Dispatch(const httplib::Request& req, const std::string& body,
                                 httplib::Response& res) {
+  t_http_request = &req;
   try {
     const std::string method = req.method == "HEAD" ? "GET" : req.method;
     std::smatch match;
-    for (const Route& route : routes) {
-      if (!std::regex_match(req.path, match, route.pattern)) continue;
+    if (t_request.route >= 0) {
+      const Route& route = routes[static_cast<size_t>(t_request.route)];
+      std::regex_match(req.path, match, route.pattern);
       if (method == "OPTIONS") {
         res.status = 204;
         res.set_header("Allow", route.Allow() + ", OPTIONS");
@@ -202,10 +290,25 @@ void HttpServer::Impl::Dispatch(const httplib::Request& req, const std::string& 
             req.method + " is not allowed on " + Printable(req.path) + "; use " + route.Allow());
         return;
       }
-      ApiResponse r = (*handler)(match, body);
+      ApiResponse r;
+      if (route.name.rfind("/v1/sessions", 0) == 0) {
+        // Session work waits for a request slot; health, version and metrics never do.
+        slots.acquire();
+        struct Release {
+          std::counting_semaphore<>* s;
+          ~Release() { s->release(); }
+        } release{&slots};
+        r = (*handler)(t_request.tenant, match, body);
+      } else {
+        r = (*handler)(t_request.tenant, match, body);
+      }
       res.status = r.status;
       for (const auto& [k, v] : r.headers) res.set_header(k, v);
-      if (r.status != 204) res.set_content(Dump(r.body) + "\n", "application/json");
+      if (!r.content_type.empty()) {
+        res.set_content(r.text, r.content_type.c_str());
+      } else if (r.status != 204) {
+        res.set_content(Dump(r.body) + "\n", "application/json");
+      }
       return;
     }
     SetError(res, 404, "not_found", "no route " + req.method + " " + Printable(req.path));
@@ -229,8 +332,7 @@ void HttpServer::Impl::Dispatch(const httplib::Request& req, const std::string& 
 
 void HttpServer::Impl::Configure() {
   AddRoutes();
-  const int threads = options.threads;
-  server.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
+  // GuardedServer brings its own task queue (a thread per connection, capped) and timeouts.
   server.set_tcp_nodelay(true);
   // SO_REUSEADDR only: httplib's default adds SO_REUSEPORT, with which a second daemon on the
   // same port would bind silently and share the traffic.
@@ -238,10 +340,9 @@ void HttpServer::Impl::Configure() {
     int yes = 1;
     setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
   });
-  server.set_keep_alive_timeout(options.keep_alive_timeout_seconds);
-  server.set_keep_alive_max_count(1000);
-  server.set_read_timeout(5);
-  server.set_write_timeout(5);
+  // httplib's own per-call timeouts only cover what GuardedServer does not replace.
+  server.set_read_timeout(options.read_timeout_seconds);
+  server.set_write_timeout(options.write_timeout_seconds);
   // Backstop only: the pre-routing handler answers oversized bodies first, with a message.
   server.set_payload_max_length(options.max_body_bytes);
 
@@ -250,7 +351,9 @@ void HttpServer::Impl::Configure() {
   // check cannot bound (a chunked or compressed body is inflated past Content-Length).
   server.set_pre_routing_handler([this, max_body](const httplib::Request& req,
                                                   httplib::Response& res) {
-    t_clock = RequestClock{true, std::chrono::steady_clock::now()};
+    t_request = RequestState{true, std::chrono::steady_clock::now(), FindRoute(req.path), {}};
+    // First, so nothing (not even a limit) is told to a client without a valid token.
+    if (!Authenticate(req, res)) return httplib::Server::HandlerResponse::Handled;
     if (req.has_header("Transfer-Encoding")) {
       return Refuse(res, 411, "length_required",
                     "Transfer-Encoding '" + Printable(req.get_header_value("Transfer-Encoding")) +
@@ -282,6 +385,14 @@ void HttpServer::Impl::Configure() {
                       "the body has " + text + " bytes; this daemon accepts at most " +
                           std::to_string(max_body) + " (--max-body-bytes)");
       }
+    }
+    if (req.has_header("Content-Length") && req.get_header_value("Content-Length") != "0" &&
+        (req.method == "GET" || req.method == "HEAD" || req.method == "OPTIONS")) {
+      // httplib does not read a body here: answer, and close rather than read what follows
+      // the headers as the next request.
+      Dispatch(req, std::string(), res);
+      res.set_header("Connection", "close");
+      return httplib::Server::HandlerResponse::Handled;
     }
     if (!req.has_header("Content-Length") &&
         (req.method == "POST" || req.method == "PUT" || req.method == "PATCH")) {
@@ -323,7 +434,15 @@ void HttpServer::Impl::Configure() {
   server.Options(".*", dispatch);
 
   // Errors httplib answers itself (malformed request, its own 413, ...) get the JSON shape.
-  server.set_error_handler([](const httplib::Request&, httplib::Response& res) {
+  server.set_error_handler([this](const httplib::Request&, httplib::Response& res) {
+    if (GuardedServer::RequestTimedOut()) {
+      // What httplib or the body reader answers to a request cut off by its deadline.
+      SetError(res, 408, "request_timeout",
+               "the request did not arrive whole within " +
+                   std::to_string(options.read_timeout_seconds) + " s (--read-timeout)");
+      res.set_header("Connection", "close");
+      return;
+    }
     if (res.body.empty() && res.status >= 400) {
       SetError(res, res.status, CodeOfStatus(res.status),
                "the request could not be handled (HTTP " + std::to_string(res.status) + ")");
@@ -343,16 +462,26 @@ void HttpServer::Impl::Configure() {
                       what);
         SetError(res, 500, "internal", kInternalMessage);
       });
-  server.set_logger([](const httplib::Request& req, const httplib::Response& res) {
+  // Never logs headers: the Authorization header carries a secret.
+  server.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
     long long micros = 0;
-    if (t_clock.started) {
+    const RequestState& r = t_request;
+    if (r.started) {
       micros = std::chrono::duration_cast<std::chrono::microseconds>(
-                   std::chrono::steady_clock::now() - t_clock.start)
+                   std::chrono::steady_clock::now() - r.start)
                    .count();
     }
-    t_clock.started = false;
-    spdlog::info("{} \"{} {}\" {} {}us", req.remote_addr, Printable(req.method),
-                 Printable(req.path), res.status, micros);
+    const std::string route =
+        r.started && r.route >= 0 ? routes[static_cast<size_t>(r.route)].name : "unmatched";
+    metrics.CountRequest(route, req.method, res.status, static_cast<double>(micros) * 1e-6);
+    if (r.tenant.empty() || !options.auth) {
+      spdlog::info("{} \"{} {}\" {} {}us", req.remote_addr, Printable(req.method),
+                   Printable(req.path), res.status, micros);
+    } else {
+      spdlog::info("{} \"{} {}\" {} {}us tenant={}", req.remote_addr, Printable(req.method),
+                   Printable(req.path), res.status, micros, r.tenant);
+    }
+    t_request = RequestState{};
   });
 }
 
@@ -380,6 +509,9 @@ int HttpServer::Bind() {
                              (err ? std::string(": ") + std::strerror(err) : std::string()));
   }
   impl_->bound = true;
+  if (!impl_->server.SetListenBacklog(std::max(128, o.max_connections))) {
+    spdlog::warn("could not raise the listen backlog: {}", std::strerror(errno));
+  }
   return port;
 }
 

@@ -8,16 +8,25 @@
 #include <memory>
 #include <string>
 
-namespace sindyrl {
+#include "auth.hpp"
+#include "limits.hpp"
+#include "session_registry.hpp"
 
-class SessionRegistry;
+namespace sindyrl {
 
 struct HttpServerOptions {
   std::string host = "127.0.0.1";
   int port = 8080;                     // 0: any free port
-  int threads = 8;                     // each keep-alive connection holds one
+  int threads = 8;                     // requests handled at once (the others wait for a slot)
+  int max_connections = 256;           // open at once, each on its own thread; more: 503
   size_t max_body_bytes = 16u << 20;   // larger bodies get 413 payload_too_large
-  int keep_alive_timeout_seconds = 1;  // also bounds how long Stop() waits for idle clients
+  int read_timeout_seconds = 10;       // a whole request (line, headers, body); later: 408
+  int keep_alive_timeout_seconds = 5;  // idle between requests; sooner under pressure
+  int write_timeout_seconds = 10;      // a whole response
+  RegistryOptions registry;            // node id, session limits
+  SessionLimits limits;                // buffer, planning budget, history: 429
+  // Bearer tokens → tenants; null: one anonymous tenant and no authentication.
+  std::shared_ptr<const Authenticator> auth;
 };
 
 class HttpServer {
