@@ -102,6 +102,7 @@ TEST_CASE("api/openapi.yaml documents every route and method the daemon serves",
     }
   }
   const std::set<std::string> contract = {"/healthz",
+                                          "/metrics",
                                           "/v1/version",
                                           "/v1/sessions",
                                           "/v1/sessions/{id}",
