@@ -69,6 +69,9 @@ CliCommand ParseCli(const std::vector<std::string>& args) {
       "study's experiments)",
       "sindyrl"};
   app.set_version_flag("--version", std::string("sindyrl ") + SINDYRL_VERSION);
+  app.footer(
+      "Environment: SINDYRL_TOKEN, when set, is sent as 'Authorization: Bearer ...' to --server "
+      "(daemons started with --tokens).");
   app.require_subcommand(1);
 
   CliCommand cmd;
@@ -110,9 +113,16 @@ CliCommand ParseCli(const std::vector<std::string>& args) {
   paper->add_flag("--quick", quick,
                   "1 seed, 60-step episodes, unless --seeds/--steps say otherwise");
 
+  auto* sessions = app.add_subcommand(
+      "sessions", "list the sessions of every node behind a sindyrl proxy, or of one daemon");
+  sessions->add_option("--server", cmd.sessions.server, "http://HOST:PORT of the proxy or daemon")
+      ->required();
+  sessions->add_flag("--json", cmd.sessions.json, "one JSON document instead of the table");
+
   if (args.size() > 1 && !args[1].empty() && args[1][0] != '-' && args[1] != "simulate" &&
-      args[1] != "run" && args[1] != "paper") {
-    throw UsageError("unknown command '" + args[1] + "'; expected simulate, run or paper");
+      args[1] != "run" && args[1] != "paper" && args[1] != "sessions") {
+    throw UsageError("unknown command '" + args[1] +
+                     "'; expected simulate, run, paper or sessions");
   }
   std::vector<const char*> argv;
   for (const auto& a : args) argv.push_back(a.c_str());
@@ -205,6 +215,9 @@ CliCommand ParseCli(const std::vector<std::string>& args) {
       cmd.paper.server_label = cmd.paper.server;
     }
     if (cmd.paper.out.empty()) throw UsageError("--out: empty directory");
+  } else if (sessions->parsed()) {
+    cmd.kind = CliCommand::Kind::kSessions;
+    CheckServer(cmd.sessions.server);
   }
   return cmd;
 }
@@ -274,6 +287,8 @@ int Execute(CliCommand& cmd) {
       if (daemon) daemon->Stop();
       return failed ? 1 : 0;
     }
+    case CliCommand::Kind::kSessions:
+      return PrintSessions(cmd.sessions, std::cout, std::cerr);
   }
   return 1;
 }

@@ -1,6 +1,6 @@
 #pragma once
-// The command line of `sindyrl`: simulate, run, paper. Parsing is separate from running so the
-// tests can check every usage error without a process.
+// The command line of `sindyrl`: simulate, run, paper, sessions. Parsing is separate from running
+// so the tests can check every usage error without a process.
 
 #include <stdexcept>
 #include <string>
@@ -8,6 +8,7 @@
 
 #include "paper.hpp"
 #include "runner.hpp"
+#include "sessions.hpp"
 #include "simulate.hpp"
 
 namespace sindyrl {
@@ -19,7 +20,7 @@ class UsageError : public std::runtime_error {
 };
 
 struct CliCommand {
-  enum class Kind { kPrint, kSimulate, kRun, kPaper };
+  enum class Kind { kPrint, kSimulate, kRun, kPaper, kSessions };
   Kind kind = Kind::kPrint;
   std::string text;  // kPrint: help or version, for stdout
 
@@ -30,6 +31,8 @@ struct CliCommand {
   bool run_json = false;
 
   PaperOptions paper;
+
+  SessionsOptions sessions;
 };
 
 // args[0] is the program name. Throws UsageError.

@@ -3,6 +3,7 @@
 // httplib.h stays in this one translation unit (its <resolv.h> `_res` macro breaks Eigen).
 #include <httplib.h>
 
+#include <cstdlib>
 #include <regex>
 
 namespace sindyrl {
@@ -52,6 +53,9 @@ HttpClient::HttpClient(const std::string& base_url) {
   base_url_ = base_url;
   if (base_url_.back() == '/') base_url_.pop_back();
   impl_ = std::make_unique<Impl>(base_url_);
+  // A daemon started with --tokens wants a Bearer token; the environment keeps it out of argv
+  // (and so out of ps and shell history).
+  if (const char* token = std::getenv("SINDYRL_TOKEN"); token && *token) token_ = token;
 }
 
 HttpClient::~HttpClient() = default;

@@ -26,7 +26,7 @@ class ApiError : public std::runtime_error {
 class HttpClient {
  public:
   // base_url: "http://host:port" (a trailing slash is fine). Throws std::invalid_argument for
-  // anything else.
+  // anything else. Sends `Authorization: Bearer $SINDYRL_TOKEN` when that variable is set.
   explicit HttpClient(const std::string& base_url);
   ~HttpClient();
   HttpClient(const HttpClient&) = delete;

@@ -8,6 +8,8 @@ packages=(
   libeigen3-dev libcpp-httplib-dev nlohmann-json3-dev libspdlog-dev catch2
   libcli11-dev libbenchmark-dev
   gnuplot-nox python3-numpy curl jq
+  nginx-light  # tests/deploy runs docker/nginx.conf in front of three daemons
+  clang-14 libclang-rt-14-dev  # scripts/fuzz.sh: clang with libFuzzer, ASan, UBSan runtimes
 )
 
 missing=()
