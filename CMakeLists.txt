@@ -13,6 +13,9 @@ endif()
 option(SINDYRL_BUILD_TESTS "Build the test suite" ON)
 option(SINDYRL_BUILD_BENCH "Build the benchmarks" ON)
 option(SINDYRL_WERROR "Treat warnings as errors" OFF)
+# A clang build of only the core, the server's parsers and the libFuzzer target (tests/fuzz,
+# scripts/fuzz.sh): every file instrumented for coverage and checked by ASan and UBSan.
+option(SINDYRL_FUZZ "Build only the API fuzz target (clang, libFuzzer)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(SINDYRL_WERROR)
@@ -28,6 +31,20 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib>=0.11)
 
 set(SINDYRL_VERSION ${PROJECT_VERSION})
+
+if(SINDYRL_FUZZ)
+  # Asserts on (Eigen's and libstdc++'s bounds checks find more); -O1 keeps the build short,
+  # and so does leaving out UBSan's vptr, alignment and object-size checks (they made the
+  # Eigen-heavy files compile 1.6 times as long).
+  set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O1 -g")
+  add_compile_options(-fsanitize=address,undefined,fuzzer-no-link
+    -fno-sanitize=vptr,alignment,object-size -fno-sanitize-recover=all -fno-omit-frame-pointer
+    -D_GLIBCXX_ASSERTIONS)
+  add_link_options(-fsanitize=address,undefined)
+  add_subdirectory(common)
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
 
 add_subdirectory(common)
 add_subdirectory(server)

@@ -30,6 +30,9 @@ if(INTEGRATION_SOURCES AND TARGET sindyrld)
   catch_discover_tests(integration_tests TEST_PREFIX "integration/")
 endif()
 
+# The fuzz corpus and its findings through the fuzz harness (the fuzzer itself: scripts/fuzz.sh).
+add_subdirectory(fuzz)
+
 # The STLSQ fixtures must be what tests/reference/make_fixtures.py writes (it exits 77, a skip,
 # when the interpreter has no NumPy; Debian's /usr/bin/python3 has python3-numpy).
 if(EXISTS /usr/bin/python3)
@@ -53,4 +56,30 @@ if(SINDYRL_REFERENCE_PYTHON AND TARGET sindyrl)
             --check $<TARGET_FILE:sindyrl>)
   set_tests_properties("reference/simulate matches an independent implementation of the spec"
     PROPERTIES TIMEOUT 120)
+endif()
+
+# The deployment of docker/: real nginx (nginx-light) with docker/nginx.conf in front of three
+# daemons started by docker/entrypoint.sh, on loopback (tests/deploy/deploy_test.py). The
+# paper part
+# takes one to a few minutes (label slow).
+if(SINDYRL_REFERENCE_PYTHON AND TARGET sindyrl AND TARGET sindyrld)
+  set(SINDYRL_DEPLOY_TEST ${SINDYRL_REFERENCE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/deploy/deploy_test.py)
+  set(SINDYRL_DEPLOY_ARGS --sindyrld $<TARGET_FILE:sindyrld> --sindyrl $<TARGET_FILE:sindyrl>
+    --source-dir ${PROJECT_SOURCE_DIR})
+  add_test(NAME "deploy/nginx routes each session to its node and isolates a dead node"
+    COMMAND ${SINDYRL_DEPLOY_TEST} routing ${SINDYRL_DEPLOY_ARGS})
+  set_tests_properties("deploy/nginx routes each session to its node and isolates a dead node"
+    PROPERTIES TIMEOUT 120 LABELS deploy)
+  add_test(NAME "deploy/a node restarted on its data dir serves its sessions again"
+    COMMAND ${SINDYRL_DEPLOY_TEST} restart ${SINDYRL_DEPLOY_ARGS})
+  set_tests_properties("deploy/a node restarted on its data dir serves its sessions again"
+    PROPERTIES TIMEOUT 120 LABELS deploy)
+  add_test(NAME "deploy/nginx passes Authorization through to the nodes"
+    COMMAND ${SINDYRL_DEPLOY_TEST} auth ${SINDYRL_DEPLOY_ARGS})
+  set_tests_properties("deploy/nginx passes Authorization through to the nodes"
+    PROPERTIES TIMEOUT 120 LABELS deploy)
+  add_test(NAME "deploy/paper --seeds 2 through nginx gives the numbers of one daemon"
+    COMMAND ${SINDYRL_DEPLOY_TEST} paper --seeds 2 ${SINDYRL_DEPLOY_ARGS})
+  set_tests_properties("deploy/paper --seeds 2 through nginx gives the numbers of one daemon"
+    PROPERTIES TIMEOUT 600 LABELS "deploy;slow")
 endif()

@@ -1,0 +1,28 @@
+# The fuzz harness over the API (harness.cpp). With SINDYRL_FUZZ (clang, see scripts/fuzz.sh):
+# the libFuzzer target fuzz_api, built from the server's sources without the transport and
+# main. In every other build: fuzz_replay, a ctest that runs the seed corpus and the recorded
+# findings through the same harness.
+if(SINDYRL_FUZZ)
+  file(GLOB FUZZ_SERVER_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/server/*.cpp)
+  list(FILTER FUZZ_SERVER_SOURCES EXCLUDE REGEX ".*/(main|http[^/]*)\\.cpp$")
+  add_library(sindyrl_fuzz_server STATIC ${FUZZ_SERVER_SOURCES})
+  target_include_directories(sindyrl_fuzz_server PUBLIC ${PROJECT_SOURCE_DIR}/server)
+  target_link_libraries(sindyrl_fuzz_server PUBLIC sindyrl_core nlohmann_json::nlohmann_json
+    spdlog::spdlog)
+  target_compile_definitions(sindyrl_fuzz_server PUBLIC SINDYRL_VERSION="${SINDYRL_VERSION}")
+  add_library(sindyrl_fuzz_harness STATIC harness.cpp)
+  target_link_libraries(sindyrl_fuzz_harness PUBLIC sindyrl_fuzz_server)
+  add_executable(fuzz_api fuzz_api.cpp)
+  target_link_libraries(fuzz_api PRIVATE sindyrl_fuzz_harness)
+  target_link_options(fuzz_api PRIVATE -fsanitize=fuzzer)
+  # The replay driver under the same sanitizers, to run a finding without libFuzzer.
+  add_executable(fuzz_replay replay.cpp)
+  target_link_libraries(fuzz_replay PRIVATE sindyrl_fuzz_harness)
+elseif(TARGET sindyrld_lib)
+  add_executable(fuzz_replay replay.cpp harness.cpp)
+  target_link_libraries(fuzz_replay PRIVATE sindyrld_lib)
+  add_test(NAME "fuzz/the seed corpus and every recorded finding replay without a finding"
+    COMMAND fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/corpus ${CMAKE_CURRENT_SOURCE_DIR}/regressions)
+  set_tests_properties("fuzz/the seed corpus and every recorded finding replay without a finding"
+    PROPERTIES TIMEOUT 120)
+endif()

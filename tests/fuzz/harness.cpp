@@ -1,0 +1,556 @@
+#include "harness.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <regex>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "api.hpp"
+#include "config_json.hpp"
+#include "core/error.hpp"
+#include "json_body.hpp"
+#include "limits.hpp"
+#include "metrics.hpp"
+#include "planner/planner.hpp"
+#include "session_registry.hpp"
+
+namespace sindyrl_fuzz {
+namespace {
+
+using nlohmann::json;
+using sindyrl::Api;
+using sindyrl::ApiResponse;
+using sindyrl::Error;
+using sindyrl::ErrorCode;
+using sindyrl::InvalidJson;
+using sindyrl::Session;
+using sindyrl::SessionConfig;
+
+constexpr const char* kOtherTenant = "other";
+
+// ---------------------------------------------------------------------------------------------
+// Fixtures: one session of every kind, small enough that a plan or a refit takes microseconds.
+
+enum class Data { kPendulum, kOscillator, kPlanar };
+
+struct Fixture {
+  const char* tenant;
+  const char* config;
+  Data data;
+  int transitions;  // pushed in batches of 20 (automatic refits happen as configured)
+  bool refit;       // then one explicit refit
+};
+
+const std::array<Fixture, 7> kFixtures = {{
+    // 0: the contract's pendulum (sindy, automatic refits), fitted.
+    {sindyrl::kAnonymousTenant, R"json({"name": "pendulum",
+      "state_names": ["cos_th", "sin_th", "thdot"], "action_names": ["u"], "dt": 0.05,
+      "action_bounds": {"low": [-4], "high": [4]}, "angles": [{"cos": "cos_th", "sin": "sin_th"}],
+      "model": {"kind": "sindy", "library": {"polynomial_degree": 2},
+                "optimizer": {"threshold": 0.05, "alpha": 1e-4}},
+      "buffer": {"capacity": 1000}, "refit": {"every": 25, "window": 200, "min_samples": 25},
+      "planner": {"kind": "random_shooting", "horizon": 12, "population": 48, "seed": 1},
+      "cost": {"terms": [
+        {"angle": {"cos": "cos_th", "sin": "sin_th"}, "target": 3.141592653589793, "weight": 1},
+        {"state": "thdot", "weight": 0.1}, {"action": "u", "weight": 0.001}]}})json",
+     Data::kPendulum, 50, false},
+    // 1: the same pendulum with cem and manual refits, too few transitions to fit.
+    {sindyrl::kAnonymousTenant, R"json({"name": "pendulum-unfitted",
+      "state_names": ["cos_th", "sin_th", "thdot"], "action_names": ["u"], "dt": 0.05,
+      "action_bounds": {"low": [-4], "high": [4]}, "angles": [{"cos": "cos_th", "sin": "sin_th"}],
+      "refit": {"every": 0},
+      "planner": {"kind": "cem", "horizon": 8, "population": 16, "iterations": 2, "seed": 4},
+      "cost": {"terms": [{"angle": {"cos": "cos_th", "sin": "sin_th"}, "target": 3.14159}]}})json",
+     Data::kPendulum, 5, false},
+    // 2: an oscillator, ls on a cubic library, cem, a sine reference; fitted by hand.
+    {sindyrl::kAnonymousTenant, R"json({"name": "oscillator-ls",
+      "state_names": ["p", "v"], "action_names": ["u"], "dt": 0.1,
+      "action_bounds": {"low": [-1], "high": [1]},
+      "model": {"kind": "ls", "library": {"polynomial_degree": 3}, "optimizer": {"alpha": 1e-6}},
+      "refit": {"every": 0, "window": 0, "min_samples": 0},
+      "planner": {"kind": "cem", "horizon": 10, "population": 32, "iterations": 3, "elites": 4,
+                  "alpha": 0.2, "init_std": 0.4, "min_std": 0.01, "seed": 7},
+      "cost": {"terms": [
+        {"state": "p", "reference": {"sine": {"amplitude": 0.5, "period": 4}}, "weight": 1},
+        {"action": "u", "weight": 0.01}]}, "history_limit": 3})json",
+     Data::kOscillator, 80, true},
+    // 3: the oscillator with a small network, automatic refits.
+    {sindyrl::kAnonymousTenant, R"json({"name": "oscillator-nn",
+      "state_names": ["p", "v"], "action_names": ["u"], "dt": 0.1,
+      "action_bounds": {"low": [-1], "high": [1]},
+      "model": {"kind": "nn", "nn": {"hidden": [8], "batch_size": 16, "steps": 10,
+                                     "first_steps": 30, "seed": 3}},
+      "refit": {"every": 20, "window": 100, "min_samples": 20},
+      "planner": {"horizon": 8, "population": 16, "seed": 2},
+      "cost": {"terms": [{"state": "p", "target": 0.5}]}, "history_limit": 4})json",
+     Data::kOscillator, 40, false},
+    // 4: a dqn agent on the pendulum observing a sine reference.
+    {sindyrl::kAnonymousTenant, R"json({"name": "pendulum-dqn",
+      "state_names": ["cos_th", "sin_th", "thdot"], "action_names": ["u"], "dt": 0.05,
+      "action_bounds": {"low": [-2], "high": [2]}, "angles": [{"cos": "cos_th", "sin": "sin_th"}],
+      "agent": {"kind": "dqn", "hidden": [8], "actions": 5, "batch_size": 8,
+                "buffer_capacity": 64, "target_sync": 10, "observation": "state+reference",
+                "loss": "squared", "init": "xavier_uniform", "seed": 5},
+      "cost": {"terms": [
+        {"state": "thdot", "reference": {"sine": {"amplitude": 1, "period": 2}}, "weight": 0.1},
+        {"angle": {"cos": "cos_th", "sin": "sin_th"}, "target": 3.14159}]}})json",
+     Data::kPendulum, 30, false},
+    // 5: two actions, explicit terms, normalised columns, a 40-transition ring that wraps.
+    {sindyrl::kAnonymousTenant, R"json({"name": "planar",
+      "state_names": ["x", "y"], "action_names": ["a", "b"], "dt": 0.02,
+      "action_bounds": {"low": [-1, -2], "high": [1, 0.5]},
+      "model": {"kind": "sindy",
+                "library": {"polynomial_degree": 1, "include_bias": false,
+                            "terms": ["1", "sin(x)", "cos(y) * a", "x^3", "x*y*b"]},
+                "optimizer": {"threshold": 0.01, "alpha": 0.05, "max_iter": 5,
+                              "normalize_columns": true, "unbias": false}},
+      "buffer": {"capacity": 40}, "refit": {"every": 5, "window": 0, "min_samples": 10},
+      "planner": {"horizon": 5, "population": 8, "seed": 9},
+      "cost": {"terms": [{"state": "x", "target": 1}, {"state": "y"}, {"action": "a"},
+                         {"action": "b", "weight": 0.5}]}, "history_limit": 2})json",
+     Data::kPlanar, 60, false},
+    // 6: another tenant's session: every other tenant must see "no such session".
+    {kOtherTenant, R"json({"name": "other-tenant",
+      "state_names": ["p", "v"], "action_names": ["u"], "dt": 0.1,
+      "action_bounds": {"low": [-1], "high": [1]},
+      "model": {"kind": "sindy", "library": {"polynomial_degree": 1}},
+      "refit": {"every": 0, "window": 0, "min_samples": 0},
+      "planner": {"horizon": 6, "population": 12, "seed": 3},
+      "cost": {"terms": [{"state": "p", "target": 0.5}]}})json",
+     Data::kOscillator, 30, true},
+}};
+
+// A 64-bit LCG: the same transitions on every standard library.
+class Lcg {
+ public:
+  explicit Lcg(uint64_t seed) : s_(seed * 6364136223846793005ULL + 1442695040888963407ULL) {}
+  double Uniform(double lo, double hi) {
+    s_ = s_ * 6364136223846793005ULL + 1442695040888963407ULL;
+    return lo + (hi - lo) * (static_cast<double>(s_ >> 11) * 0x1.0p-53);
+  }
+
+ private:
+  uint64_t s_;
+};
+
+json MakeTransitions(Data data, int first, int n, double dt) {
+  Lcg rng(static_cast<uint64_t>(first) + 17);
+  json list = json::array();
+  for (int i = first; i < first + n; ++i) {
+    const double t = i * dt;
+    switch (data) {
+      case Data::kPendulum: {
+        const double th = rng.Uniform(-3.1, 3.1), w = rng.Uniform(-2, 2), u = rng.Uniform(-2, 2);
+        const double th2 = th + dt * w, w2 = w + dt * (-0.1 * w - 9.81 * std::sin(th) + u);
+        list.push_back({{"x", {std::cos(th), std::sin(th), w}},
+                        {"u", {u}},
+                        {"x_next", {std::cos(th2), std::sin(th2), w2}},
+                        {"t", t}});
+        break;
+      }
+      case Data::kOscillator: {
+        const double p = rng.Uniform(-1, 1), v = rng.Uniform(-1, 1), u = rng.Uniform(-1, 1);
+        list.push_back(
+            {{"x", {p, v}}, {"u", {u}}, {"x_next", {p + dt * v, v + dt * (u - p)}}, {"t", t}});
+        break;
+      }
+      case Data::kPlanar: {
+        const double x = rng.Uniform(-1, 1), y = rng.Uniform(-1, 1);
+        const double a = rng.Uniform(-1, 1), b = rng.Uniform(-2, 0.5);
+        list.push_back({{"x", {x, y}},
+                        {"u", {a, b}},
+                        {"x_next", {x + dt * (y + a), y + dt * (b - std::sin(x))}},
+                        {"t", t}});
+        break;
+      }
+    }
+  }
+  return {{"transitions", list}};
+}
+
+// ---------------------------------------------------------------------------------------------
+// Findings.
+
+[[noreturn]] void Finding(const std::string& request, const std::string& what) {
+  std::fprintf(stderr, "\n==== sindyrl fuzz finding ====\nrequest: %s\n%s\n", request.c_str(),
+               what.c_str());
+  std::fflush(stderr);
+  std::abort();
+}
+
+// What a failed request must leave as it was.
+struct SessionState {
+  int64_t buffer_size = 0;
+  int64_t model_version = 0;
+  size_t history = 0;
+  int64_t agent_transitions = 0;
+  bool operator==(const SessionState&) const = default;
+  std::string Describe() const {
+    return "buffer_size " + std::to_string(buffer_size) + ", model_version " +
+           std::to_string(model_version) + ", history " + std::to_string(history) +
+           ", agent transitions " + std::to_string(agent_transitions);
+  }
+};
+
+SessionState StateOf(const Session& s) {
+  SessionState st;
+  st.buffer_size = s.buffer_size();
+  st.model_version = s.model_version();
+  st.history = s.history().size();
+  if (const auto stats = s.agent_stats()) st.agent_transitions = stats->transitions;
+  return st;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Work bounds for sessions an input creates: the daemon accepts plans and fits of seconds
+// (config_json.hpp's budgets), which would make the fuzzer crawl. On a session over these
+// bounds the POST routes run their parsers only.
+
+int64_t Dense(const std::vector<int>& sizes) {
+  int64_t n = 0;
+  for (size_t l = 0; l + 1 < sizes.size(); ++l) n += (int64_t{sizes[l]} + 1) * sizes[l + 1];
+  return n;
+}
+
+bool Cheap(const Session& s) {
+  const SessionConfig& c = s.config();
+  const double iterations =
+      c.planner.kind == sindyrl::PlannerOptions::Kind::kCem ? c.planner.iterations : 1;
+  const double plan = double(c.planner.population) * c.planner.horizon * iterations;
+  if (c.agent.dqn_agent()) {
+    int obs = c.state_dim();
+    for (const auto& t : c.cost.terms()) {
+      if (t.kind == sindyrl::CostTerm::Kind::kStateReference) obs += 2;
+    }
+    std::vector<int> sizes{obs};
+    sizes.insert(sizes.end(), c.agent.dqn.hidden.begin(), c.agent.dqn.hidden.end());
+    sizes.push_back(c.agent.dqn.actions);
+    return double(Dense(sizes)) * c.agent.dqn.batch_size <= 5e4;
+  }
+  if (c.model.sparse()) {
+    const double p = s.library().size();
+    return p <= 60 && plan * (p + c.state_dim()) <= 4e5;
+  }
+  std::vector<int> sizes{c.state_dim() + c.action_dim()};
+  sizes.insert(sizes.end(), c.model.nn.hidden.begin(), c.model.nn.hidden.end());
+  sizes.push_back(c.state_dim());
+  const double params = double(Dense(sizes));
+  const double steps = std::max(c.model.nn.steps, c.model.nn.first_steps);
+  return params * steps * c.model.nn.batch_size <= 3e6 && plan * params <= 3e6;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The daemon's routes (http_server.cpp's AddRoutes), with the body flag each passes.
+
+struct Call {
+  std::string tenant;
+  std::string id;  // the path's session id ("" for routes without one)
+  std::multimap<std::string, std::string> query;
+  std::string body;
+  const sindyrl::Metrics* metrics = nullptr;
+  const sindyrl::SessionRegistry* registry = nullptr;
+};
+
+using Handler = std::function<ApiResponse(Api&, const Call&)>;
+
+// "a=1&b=2" as httplib splits it (without its percent-decoding).
+std::multimap<std::string, std::string> Query(const std::string& text) {
+  std::multimap<std::string, std::string> out;
+  size_t pos = 0;
+  while (pos <= text.size()) {
+    size_t amp = text.find('&', pos);
+    if (amp == std::string::npos) amp = text.size();
+    const std::string pair = text.substr(pos, amp - pos);
+    if (!pair.empty()) {
+      const size_t eq = pair.find('=');
+      out.emplace(pair.substr(0, eq), eq == std::string::npos ? "" : pair.substr(eq + 1));
+    }
+    pos = amp + 1;
+  }
+  return out;
+}
+
+struct Route {
+  std::regex pattern;
+  std::vector<std::pair<std::string, Handler>> methods;
+};
+
+json Body(const std::string& text, bool empty_is_object = false) {
+  return sindyrl::ParseJsonBody(text, empty_is_object);
+}
+
+const std::vector<Route>& Routes() {
+  static const std::vector<Route> routes = [] {
+    const std::string id = "/v1/sessions/([^/]+)";
+    std::vector<Route> r;
+    r.push_back(
+        {std::regex("/healthz"), {{"GET", [](Api& a, const Call&) { return a.Health(); }}}});
+    r.push_back({std::regex("/metrics"), {{"GET", [](Api&, const Call& c) {
+                                             ApiResponse m;
+                                             m.text = c.metrics->Render(*c.registry);
+                                             m.content_type = "text/plain";
+                                             return m;
+                                           }}}});
+    r.push_back(
+        {std::regex("/v1/version"), {{"GET", [](Api& a, const Call&) { return a.Version(); }}}});
+    r.push_back({std::regex("/v1/sessions"),
+                 {{"GET", [](Api& a, const Call& c) { return a.ListSessions(c.tenant); }},
+                  {"POST", [](Api& a, const Call& c) {
+                     return a.CreateSession(c.tenant, Body(c.body));
+                   }}}});
+    r.push_back(
+        {std::regex(id),
+         {{"GET", [](Api& a, const Call& c) { return a.GetSession(c.tenant, c.id); }},
+          {"DELETE", [](Api& a, const Call& c) { return a.DeleteSession(c.tenant, c.id); }}}});
+    r.push_back(
+        {std::regex(id + "/transitions"),
+         {{"GET", [](Api& a, const Call& c) { return a.GetTransitions(c.tenant, c.id, c.query); }},
+          {"POST",
+           [](Api& a, const Call& c) { return a.AddTransitions(c.tenant, c.id, Body(c.body)); }}}});
+    r.push_back({std::regex(id + "/refit"), {{"POST", [](Api& a, const Call& c) {
+                                                return a.Refit(c.tenant, c.id, Body(c.body, true));
+                                              }}}});
+    r.push_back({std::regex(id + "/model"),
+                 {{"GET", [](Api& a, const Call& c) { return a.GetModel(c.tenant, c.id); }}}});
+    r.push_back({std::regex(id + "/model/history"), {{"GET", [](Api& a, const Call& c) {
+                                                        return a.GetModelHistory(c.tenant, c.id);
+                                                      }}}});
+    r.push_back({std::regex(id + "/act"), {{"POST", [](Api& a, const Call& c) {
+                                              return a.Act(c.tenant, c.id, Body(c.body));
+                                            }}}});
+    r.push_back({std::regex(id + "/predict"), {{"POST", [](Api& a, const Call& c) {
+                                                  return a.Predict(c.tenant, c.id, Body(c.body));
+                                                }}}});
+    r.push_back({std::regex(id + "/step"), {{"POST", [](Api& a, const Call& c) {
+                                               return a.Step(c.tenant, c.id, Body(c.body));
+                                             }}}});
+    return r;
+  }();
+  return routes;
+}
+
+// The parser alone of a POST route on a session over the work bounds.
+void ParseOnly(const std::string& path, const Call& c, const SessionConfig& config) {
+  const auto ends = [&path](const char* s) {
+    const std::string suffix = s;
+    return path.size() >= suffix.size() &&
+           path.compare(path.size() - suffix.size(), suffix.size(), suffix) == 0;
+  };
+  if (ends("/transitions")) {
+    sindyrl::ParseTransitionsRequest(Body(c.body), config);
+  } else if (ends("/refit")) {
+    sindyrl::ParseRefitRequest(Body(c.body, true));
+  } else if (ends("/act")) {
+    sindyrl::ParseActRequest(Body(c.body), config);
+  } else if (ends("/predict")) {
+    sindyrl::ParsePredictRequest(Body(c.body), config);
+  } else if (ends("/step")) {
+    sindyrl::ParseStepRequest(Body(c.body), config);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The harness state: one registry for the process, fixtures rebuilt when touched.
+
+class Harness {
+ public:
+  Harness() : registry_(Options()), api_(&registry_, &metrics_, sindyrl::SessionLimits{}) {
+    // One rollout thread: the same answers, and coverage that does not depend on timing.
+    sindyrl::SetRolloutThreads(1);
+    ids_.resize(kFixtures.size());
+    dirty_.assign(kFixtures.size(), true);
+  }
+
+  void Run(const std::string& input) {
+    Rebuild();
+    created_.clear();
+    std::string last_created;
+    size_t pos = 0;
+    for (int n = 0; n < kMaxRequests && pos <= input.size(); ++n) {
+      size_t end = input.find("\n%%\n", pos);
+      const size_t next = end == std::string::npos ? input.size() + 1 : end + 4;
+      if (end == std::string::npos) end = input.size();
+      RunRequest(input.substr(pos, end - pos), &last_created);
+      pos = next;
+    }
+    // Sessions this input created go; fixtures it touched are rebuilt before the next.
+    for (const auto& [tenant, id] : created_) registry_.Remove(id, tenant);
+  }
+
+ private:
+  static sindyrl::RegistryOptions Options() {
+    sindyrl::RegistryOptions o;
+    o.node_id = "fuzz";
+    o.max_sessions = kFixtures.size() + 6;  // an input can reach both limits
+    o.max_sessions_per_tenant = kFixtures.size() + 3;
+    return o;
+  }
+
+  void Rebuild() {
+    for (size_t i = 0; i < kFixtures.size(); ++i) {
+      if (!dirty_[i]) continue;
+      const Fixture& f = kFixtures[i];
+      if (!ids_[i].empty()) registry_.Remove(ids_[i], f.tenant);
+      try {
+        const ApiResponse r = api_.CreateSession(f.tenant, Body(f.config));
+        ids_[i] = r.body["id"].get<std::string>();
+        const double dt = r.body["dt"].get<double>();
+        for (int first = 0; first < f.transitions; first += 20) {
+          const int n = std::min(20, f.transitions - first);
+          api_.AddTransitions(f.tenant, ids_[i], MakeTransitions(f.data, first, n, dt));
+        }
+        if (f.refit) api_.Refit(f.tenant, ids_[i], json::object());
+      } catch (const std::exception& e) {
+        Finding("(building fixture " + std::to_string(i) + ")", e.what());
+      }
+      dirty_[i] = false;
+    }
+  }
+
+  // "{N}" → fixture N's id, "{new}" → the session created last in this input.
+  std::string Substitute(std::string path, const std::string& last_created) const {
+    for (size_t at = path.find('{'); at != std::string::npos; at = path.find('{', at + 1)) {
+      const size_t close = path.find('}', at);
+      if (close == std::string::npos) break;
+      const std::string key = path.substr(at + 1, close - at - 1);
+      std::string id;
+      if (key == "new") {
+        id = last_created.empty() ? "none" : last_created;
+      } else if (key.size() == 1 && key[0] >= '0' && key[0] <= '9') {
+        id = ids_[static_cast<size_t>(key[0] - '0') % ids_.size()];
+      } else {
+        continue;
+      }
+      path.replace(at, close - at + 1, id);
+      at += id.empty() ? 0 : id.size() - 1;
+    }
+    return path;
+  }
+
+  int FixtureOf(const std::string& id) const {
+    for (size_t i = 0; i < ids_.size(); ++i) {
+      if (ids_[i] == id) return static_cast<int>(i);
+    }
+    return -1;
+  }
+
+  void RunRequest(const std::string& text, std::string* last_created) {
+    const size_t eol = text.find('\n');
+    const std::string line = text.substr(0, eol);
+    Call call;
+    call.body = eol == std::string::npos ? std::string() : text.substr(eol + 1);
+    call.tenant = sindyrl::kAnonymousTenant;
+    // "METHOD PATH [as=TENANT]"; httplib itself refuses a request line without a path.
+    const size_t sp = line.find(' ');
+    if (sp == std::string::npos || sp == 0) return;
+    const std::string method_given = line.substr(0, sp);
+    std::string path = line.substr(sp + 1);
+    if (const size_t as = path.find(" as="); as != std::string::npos) {
+      call.tenant = path.substr(as + 4);
+      path.resize(as);
+    }
+    path = Substitute(path, *last_created);
+    if (const size_t q = path.find('?'); q != std::string::npos) {
+      call.query = Query(path.substr(q + 1));
+      path.resize(q);
+    }
+    call.metrics = &metrics_;
+    call.registry = &registry_;
+    const std::string method = method_given == "HEAD" ? "GET" : method_given;
+    const std::string shown = method_given + " " + path + " (tenant " + call.tenant + ")";
+
+    std::smatch match;
+    const Route* route = nullptr;
+    for (const Route& r : Routes()) {
+      if (std::regex_match(path, match, r.pattern)) {
+        route = &r;
+        break;
+      }
+    }
+    if (!route || method == "OPTIONS") return;  // 404 / 204: no Api call
+    const Handler* handler = nullptr;
+    for (const auto& [m, h] : route->methods) {
+      if (m == method) handler = &h;
+    }
+    if (!handler) return;  // 405
+    if (match.size() > 1) call.id = match[1];
+
+    // The session this request addresses, if it exists for this tenant.
+    std::shared_ptr<Session> session;
+    if (!call.id.empty()) session = registry_.Find(call.id, call.tenant);
+    const bool post = method != "GET";
+    if (session && post) {
+      const int fixture = FixtureOf(call.id);
+      if (fixture >= 0) dirty_[static_cast<size_t>(fixture)] = true;
+      if (fixture < 0 && method == "POST" && !Cheap(*session)) {
+        Catch(shown, [&] { ParseOnly(path, call, session->config()); });
+        return;
+      }
+    }
+    const std::optional<SessionState> before =
+        session ? std::optional<SessionState>(StateOf(*session)) : std::nullopt;
+    const bool failed = Catch(shown, [&] {
+      const ApiResponse r = (*handler)(api_, call);
+      if (r.status != 200 && r.status != 201 && r.status != 204) {
+        Finding(shown, "unexpected status " + std::to_string(r.status));
+      }
+      // What Dispatch sends; dump(-1) with replace never throws.
+      if (r.status != 204) (void)r.body.dump(-1, ' ', false, json::error_handler_t::replace);
+      if (r.status == 201 && r.body.contains("id")) {
+        *last_created = r.body["id"].get<std::string>();
+        created_.emplace_back(call.tenant, *last_created);
+      }
+    });
+    if (failed && before) {
+      const SessionState after = StateOf(*session);
+      if (!(after == *before)) {
+        Finding(shown, "a failed request changed its session: before " + before->Describe() +
+                           ", after " + after.Describe() + "\nbody: " + call.body.substr(0, 2000));
+      }
+    }
+  }
+
+  // Runs `f` as Dispatch would; true when the request failed with a 4xx. A 500 (Error
+  // kInternal, bad_alloc, any other exception) is a finding.
+  template <typename F>
+  bool Catch(const std::string& shown, F&& f) {
+    try {
+      f();
+      return false;
+    } catch (const InvalidJson&) {
+      return true;
+    } catch (const Error& e) {
+      if (e.code() == ErrorCode::kInternal) Finding(shown, std::string("internal: ") + e.what());
+      return true;
+    } catch (const std::bad_alloc&) {
+      Finding(shown, "std::bad_alloc");
+    } catch (const std::exception& e) {
+      Finding(shown, std::string("exception: ") + e.what());
+    }
+  }
+
+  sindyrl::Metrics metrics_;
+  sindyrl::SessionRegistry registry_;
+  Api api_;
+  std::vector<std::string> ids_;
+  std::vector<bool> dirty_;
+  std::vector<std::pair<std::string, std::string>> created_;  // (tenant, id)
+};
+
+}  // namespace
+
+void RunOne(const uint8_t* data, size_t size) {
+  static Harness* harness = new Harness();  // never destroyed: libFuzzer exits from anywhere
+  harness->Run(std::string(reinterpret_cast<const char*>(data), size));
+}
+
+}  // namespace sindyrl_fuzz

@@ -1,0 +1,175 @@
+#!/usr/bin/env python3
+"""Writes the fuzz seed corpus (tests/fuzz/corpus/): valid requests for every route and every
+fixture session of harness.cpp, session creations of every kind (the contract's example from
+api/examples/ and one of each model and agent), and a few classic bad bodies.
+Run from anywhere: python3 tests/fuzz/make_corpus.py (it rewrites the directory)."""
+
+import json
+import os
+import shutil
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
+OUT = os.path.join(HERE, "corpus")
+
+# harness.cpp's fixtures: (state dim, action dim, kind).
+FIXTURES = [(3, 1, "sindy"), (3, 1, "sindy-unfitted"), (2, 1, "ls"), (2, 1, "nn"), (3, 1, "dqn"),
+            (2, 2, "sindy-terms"), (2, 1, "other-tenant")]
+
+
+def d(obj):
+    return json.dumps(obj, separators=(",", ":"))
+
+
+def req(method, path, body=""):
+    return f"{method} {path}\n{body}"
+
+
+def seq(*requests):
+    return "\n%%\n".join(requests)
+
+
+def vec(n, base):
+    return [round(base + 0.1 * i, 3) for i in range(n)]
+
+
+def transition(nx, nu, k, with_t=True):
+    t = {"x": vec(nx, 0.1 * k), "u": vec(nu, -0.2), "x_next": vec(nx, 0.1 * k + 0.01)}
+    if with_t:
+        t["t"] = round(0.05 * k, 3)
+    return t
+
+
+def main():
+    shutil.rmtree(OUT, ignore_errors=True)
+    os.makedirs(OUT)
+    files = {}
+
+    files["healthz"] = req("GET", "/healthz")
+    files["version"] = req("HEAD", "/v1/version")
+    files["metrics"] = seq(req("POST", "/v1/sessions/{0}/transitions",
+                               d({"transitions": [transition(3, 1, 0)]})), req("GET", "/metrics"))
+    files["list"] = req("GET", "/v1/sessions")
+    files["list_other_tenant"] = req("GET", "/v1/sessions as=other")
+    files["options"] = req("OPTIONS", "/v1/sessions/{0}/act")
+    files["wrong_method"] = req("PUT", "/v1/sessions/{0}", "{}")
+    files["unknown_session"] = req("GET", "/v1/sessions/fuzz-0123456789abcdef/model")
+
+    for i, (nx, nu, kind) in enumerate(FIXTURES):
+        sid = "{%d}" % i
+        tenant = " as=other" if kind == "other-tenant" else ""
+        p = f"/v1/sessions/{sid}"
+        files[f"f{i}_get"] = req("GET", p + tenant)
+        files[f"f{i}_get_wrong_tenant"] = req("GET", p + (" as=anonymous" if tenant else " as=other"))
+        files[f"f{i}_delete_then_get"] = seq(req("DELETE", p + tenant), req("GET", p + tenant))
+        files[f"f{i}_model"] = req("GET", p + "/model" + tenant)
+        files[f"f{i}_history"] = req("GET", p + "/model/history" + tenant)
+        files[f"f{i}_transitions_page"] = req("GET", p + "/transitions?start=2&limit=5" + tenant)
+        batch = {"transitions": [transition(nx, nu, k, k != 1) for k in range(3)]}
+        files[f"f{i}_transitions"] = req("POST", p + "/transitions" + tenant, d(batch))
+        files[f"f{i}_refit_empty"] = req("POST", p + "/refit" + tenant)
+        files[f"f{i}_refit_window"] = req("POST", p + "/refit" + tenant, d({"window": 50}))
+        act = {"x": vec(nx, 0.3), "t": 0.5, "return_plan": True}
+        act["greedy" if kind == "dqn" else "explore"] = kind == "dqn"
+        files[f"f{i}_act"] = req("POST", p + "/act" + tenant, d(act))
+        files[f"f{i}_predict"] = req(
+            "POST", p + "/predict" + tenant, d({"x": vec(nx, 0.2), "u": [vec(nu, 0.1)] * 4, "t": 1}))
+        step = {"transition": transition(nx, nu, 7), "return_plan": kind != "dqn"}
+        files[f"f{i}_step"] = req("POST", p + "/step" + tenant, d(step))
+        files[f"f{i}_step_t"] = req(
+            "POST", p + "/step" + tenant, d({"transition": transition(nx, nu, 8, False), "t": 2.0}))
+        files[f"f{i}_bad_transition"] = req(
+            "POST", p + "/transitions" + tenant,
+            d({"transitions": [transition(nx, nu, 0), {"x": [1], "u": [], "x_next": [2]}]}))
+
+    # Creations: the contract's example, then one session of each kind, each used after.
+    with open(os.path.join(ROOT, "api/examples/pendulum_session.json")) as f:
+        pendulum = json.load(f)
+    with open(os.path.join(ROOT, "api/examples/pendulum_transitions.json")) as f:
+        pendulum_tr = json.load(f)["transitions"][:30]
+    pend_x = pendulum_tr[0]["x"]
+    files["create_example"] = req("POST", "/v1/sessions", d(pendulum))
+    files["create_example_used"] = seq(
+        req("POST", "/v1/sessions", d(pendulum)),
+        req("POST", "/v1/sessions/{new}/transitions", d({"transitions": pendulum_tr})),
+        req("POST", "/v1/sessions/{new}/refit", d({"window": 0})),
+        req("GET", "/v1/sessions/{new}/model"),
+        req("POST", "/v1/sessions/{new}/act", d({"x": pend_x, "return_plan": True})),
+        req("POST", "/v1/sessions/{new}/predict", d({"x": pend_x, "u": [[1], [0.5]]})),
+        req("DELETE", "/v1/sessions/{new}"))
+
+    osc = {"name": "osc", "state_names": ["p", "v"], "action_names": ["u"], "dt": 0.1,
+           "action_bounds": {"low": [-1], "high": [1]},
+           "refit": {"every": 4, "window": 0, "min_samples": 4},
+           "planner": {"horizon": 5, "population": 10, "seed": 2},
+           "cost": {"terms": [{"state": "p", "target": 0.5}, {"action": "u", "weight": 0.1}]}}
+    kinds = {
+        "sindy": {"model": {"kind": "sindy", "library": {"polynomial_degree": 1},
+                            "optimizer": {"threshold": 0.1, "alpha": 0.05, "max_iter": 20,
+                                          "normalize_columns": False, "unbias": True}}},
+        "ls": {"model": {"kind": "ls", "library": {"polynomial_degree": 2, "include_bias": False},
+                         "optimizer": {"alpha": 0.001}}},
+        "terms": {"model": {"kind": "sindy",
+                            "library": {"terms": ["1", "p", "v", "u", "sin(p)", "cos( v )",
+                                                  "p^2 * u", "p*v"]}},
+                  "buffer": {"capacity": 6}, "history_limit": 2},
+        "cem": {"planner": {"kind": "cem", "horizon": 4, "population": 12, "iterations": 2,
+                            "elites": 3, "alpha": 0.1, "init_std": 0.5, "min_std": 0.05,
+                            "seed": 11}},
+        "nn": {"model": {"kind": "nn", "nn": {"hidden": [4, 4], "lr": 0.01, "batch_size": 4,
+                                              "steps": 3, "first_steps": 5,
+                                              "init": "he_normal", "seed": 1}},
+               "refit": {"every": 2, "window": 10, "min_samples": 2}},
+        "dqn": {"agent": {"kind": "dqn", "hidden": [4], "actions": 3, "epsilon_start": 0.5,
+                          "epsilon_decay": 0.9, "epsilon_min": 0.1, "buffer_capacity": 8,
+                          "gamma": 0.9, "lr": 0.01, "batch_size": 2, "target_sync": 2,
+                          "loss": "huber", "observation": "state", "init": "lecun_uniform",
+                          "seed": 3}},
+        "reference": {"cost": {"terms": [
+            {"state": "p", "reference": {"sine": {"amplitude": 0.3, "period": 2.5, "phase": 0.1,
+                                                  "offset": 0.2}}, "weight": 2},
+            {"state": "v"}, {"action": "u", "weight": 0}]}},
+    }
+    tr = {"transitions": [transition(2, 1, k) for k in range(8)]}
+    for name, extra in kinds.items():
+        cfg = dict(osc)
+        cfg.update(extra)
+        files[f"create_{name}"] = seq(
+            req("POST", "/v1/sessions", d(cfg)),
+            req("POST", "/v1/sessions/{new}/transitions", d(tr)),
+            req("POST", "/v1/sessions/{new}/refit"),
+            req("GET", "/v1/sessions/{new}/model/history"),
+            req("POST", "/v1/sessions/{new}/step",
+                d({"transition": transition(2, 1, 9), "return_plan": True})),
+            req("POST", "/v1/sessions/{new}/predict", d({"x": [0.1, 0.2], "u": [[0.3]]})),
+            req("GET", "/v1/sessions"))
+    multi = {"name": "arm", "state_names": ["c1", "s1", "w1", "c2", "s2", "w2"],
+             "action_names": ["t1", "t2"], "dt": 0.02,
+             "action_bounds": {"low": [-1, -1], "high": [1, 1]},
+             "angles": [{"cos": "c1", "sin": "s1"}, {"cos": "c2", "sin": "s2"}],
+             "model": {"library": {"polynomial_degree": 2}}, "buffer": {"capacity": 500},
+             "planner": {"horizon": 3, "population": 4},
+             "cost": {"terms": [{"angle": {"cos": "c1", "sin": "s1"}, "target": 1.0},
+                                {"angle": {"cos": "c2", "sin": "s2"}, "weight": 0.5}]}}
+    files["create_two_angles"] = seq(req("POST", "/v1/sessions", d(multi)),
+                                     req("GET", "/v1/sessions/{new}"))
+    files["create_as_other"] = seq(req("POST", "/v1/sessions as=other", d(osc)),
+                                   req("GET", "/v1/sessions/{new}"),
+                                   req("GET", "/v1/sessions/{new} as=other"))
+
+    # Classic bad bodies (each a 400, none may crash or change anything).
+    files["bad_json"] = req("POST", "/v1/sessions/{0}/act", '{"x": [1, 2,')
+    files["bad_nan"] = req("POST", "/v1/sessions/{0}/act", '{"x": [NaN, 0, 0]}')
+    files["bad_overflow"] = req("POST", "/v1/sessions/{2}/act", '{"x": [1e400, 0]}')
+    files["bad_deep"] = req("POST", "/v1/sessions", "[" * 70 + "]" * 70)
+    files["bad_empty"] = req("POST", "/v1/sessions", "")
+    files["bad_unknown_field"] = req("POST", "/v1/sessions", d(dict(osc, treshold=1)))
+
+    for name, text in files.items():
+        with open(os.path.join(OUT, name), "w") as f:
+            f.write(text)
+    print(f"make_corpus: {len(files)} files in {OUT}")
+
+
+if __name__ == "__main__":
+    main()
