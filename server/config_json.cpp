@@ -1054,6 +1054,8 @@ StepRequest ParseStepRequest(const json& body, const SessionConfig& c) {
     r.t = Number(*t, "t");
   } else if (r.transition.has_t[0]) {
     r.t = r.transition.batch[0].t + c.dt;  // the time of x_next
+    // Found by the fuzzer: checked here, before the transition is stored, not by act after.
+    if (!std::isfinite(r.t)) ThrowInvalid("transition.t + dt is not finite; give t");
   } else {
     ThrowInvalid("t is required when transition.t is not given");
   }

@@ -92,7 +92,14 @@ PushResult Session::AddTransitions(const std::vector<Transition>& batch,
   std::vector<Transition> timed(batch);
   double t = buffer_.empty() ? -config_.dt : buffer_.last_t();
   for (size_t i = 0; i < timed.size(); ++i) {
-    if (!(i < has_t.size() && has_t[i])) timed[i].t = t + config_.dt;
+    if (!(i < has_t.size() && has_t[i])) {
+      timed[i].t = t + config_.dt;
+      // Found by the fuzzer: a huge previous t plus dt overflows, and inf must not be stored.
+      if (!std::isfinite(timed[i].t)) {
+        ThrowInvalid("transitions[" + std::to_string(i) +
+                     "].t is not given and the previous t + dt is not finite; give t");
+      }
+    }
     t = timed[i].t;
   }
   PushResult r;

@@ -120,6 +120,23 @@ TEST_CASE("session: a bad batch is refused whole, naming the field", "[session]"
   batch = Transitions(c, 3, 6);
   batch[0].x_next(2) = INFINITY;
   refused(batch, "transitions[0].x_next");
+
+  // A time that overflows: the previous t + dt is inf for an untimed transition.
+  SessionConfig huge_dt = PendulumConfig(c);
+  huge_dt.dt = 1e308;
+  Session overflowing("o", huge_dt, 0.0);
+  batch = Transitions(c, 3, 5);
+  batch[0].t = 1e308;
+  std::string message;
+  try {
+    overflowing.AddTransitions(batch, {true, false});
+  } catch (const Error& e) {
+    CHECK(e.code() == ErrorCode::kInvalidArgument);
+    message = e.what();
+  }
+  CAPTURE(message);
+  CHECK(message.find("transitions[1].t") != std::string::npos);
+  CHECK(overflowing.buffer_size() == 0);
 }
 
 TEST_CASE("session: automatic refit reproduces PySINDy on the same window", "[session]") {
