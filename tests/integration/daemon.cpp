@@ -250,7 +250,7 @@ json EulerTransitions(int n, double dt, unsigned seed, double t0) {
   return {{"transitions", list}};
 }
 
-std::string RawExchange(int port, const std::string& request, double timeout_s) {
+int ConnectLoopback(int port) {
   const int fd = socket(AF_INET, SOCK_STREAM, 0);
   REQUIRE(fd >= 0);
   sockaddr_in addr{};
@@ -258,22 +258,32 @@ std::string RawExchange(int port, const std::string& request, double timeout_s) 
   addr.sin_port = htons(static_cast<uint16_t>(port));
   addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
   REQUIRE(connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0);
+  return fd;
+}
+
+std::string ReadUntilClosed(int fd, double timeout_s) {
+  std::string received;
+  const auto start = Clock::now();
+  char buf[4096];
+  while (SecondsSince(start) < timeout_s) {
+    pollfd p{fd, POLLIN, 0};
+    if (poll(&p, 1, 20) <= 0) continue;
+    const ssize_t n = recv(fd, buf, sizeof buf, 0);
+    if (n <= 0) break;
+    received.append(buf, static_cast<size_t>(n));
+  }
+  return received;
+}
+
+std::string RawExchange(int port, const std::string& request, double timeout_s) {
+  const int fd = ConnectLoopback(port);
   size_t sent = 0;
   while (sent < request.size()) {
     const ssize_t n = send(fd, request.data() + sent, request.size() - sent, MSG_NOSIGNAL);
     if (n <= 0) break;
     sent += static_cast<size_t>(n);
   }
-  std::string received;
-  const auto start = Clock::now();
-  char buf[4096];
-  while (SecondsSince(start) < timeout_s) {
-    pollfd p{fd, POLLIN, 0};
-    if (poll(&p, 1, 50) <= 0) continue;
-    const ssize_t n = recv(fd, buf, sizeof buf, 0);
-    if (n <= 0) break;
-    received.append(buf, static_cast<size_t>(n));
-  }
+  std::string received = ReadUntilClosed(fd, timeout_s);
   close(fd);
   return received;
 }

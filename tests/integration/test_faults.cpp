@@ -82,13 +82,7 @@ class SplitRequest {
  public:
   SplitRequest(int port, const std::string& request, size_t first_part)
       : request_(request), first_(first_part) {
-    fd_ = socket(AF_INET, SOCK_STREAM, 0);
-    REQUIRE(fd_ >= 0);
-    sockaddr_in addr{};
-    addr.sin_family = AF_INET;
-    addr.sin_port = htons(static_cast<uint16_t>(port));
-    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    REQUIRE(connect(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0);
+    fd_ = ConnectLoopback(port);
     REQUIRE(Send(0, first_));
   }
   ~SplitRequest() { close(fd_); }
@@ -162,6 +156,10 @@ TEST_CASE("SIGTERM during traffic: requests in flight complete and the daemon ex
   for (int i = 0; i < 6; ++i) outcomes.push_back({"act", 0, "", 0, 0});
   outcomes.push_back({"transitions", 0, "", 0, 0});
   outcomes.push_back({"refit", 0, "", 0, 0});
+  // Serialised before the clock starts: on a loaded machine the dump alone can outlast the
+  // 100 ms before SIGTERM, and the request would then meet a closed socket, not a stopping
+  // daemon.
+  const std::string big_body = big_batch.dump();
   const auto start = Clock::now();
   std::vector<std::thread> clients;
   for (size_t i = 0; i < outcomes.size(); ++i) {
@@ -175,7 +173,7 @@ TEST_CASE("SIGTERM during traffic: requests in flight complete and the daemon ex
                            "application/json");
         }
         if (o.what == "transitions") {
-          return cli->Post(S(bulk, "/transitions"), big_batch.dump(), "application/json");
+          return cli->Post(S(bulk, "/transitions"), big_body, "application/json");
         }
         return cli->Post(S(bulk, "/refit"), json({{"window", 0}}).dump(), "application/json");
       }();

@@ -2,11 +2,13 @@
 // and counters that move with the requests, refits and transitions they count.
 
 #include <catch2/catch.hpp>
+#include <chrono>
 #include <cmath>
 #include <fstream>
 #include <map>
 #include <regex>
 #include <set>
+#include <thread>
 
 #include "daemon.hpp"
 
@@ -276,7 +278,16 @@ TEST_CASE("with --tokens metrics need a token and name no tenant", "[metrics]") 
     const httplib::Headers alice = {{"Authorization", "Bearer alice-token-0123456789ab"}};
     REQUIRE(d.Send("POST", "/v1/sessions", LinearConfig().dump(), alice).status == 201);
     const httplib::Headers scraper = {{"Authorization", "Bearer metrics-scraper-token-000"}};
+    // A request is counted after its answer is written, and a 401 closes its connection, so
+    // the scrape (on another connection, another thread) may come first: wait for it.
     Exposition e = Scrape(d, scraper);
+    for (int i = 0; i < 100 && std::isnan(e.Value(
+                                   "sindyrld_requests_total",
+                                   {{"route", "/metrics"}, {"method", "GET"}, {"status", "401"}}));
+         ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      e = Scrape(d, scraper);
+    }
     CHECK(e.Value("sindyrld_auth_failures_total", {{"reason", "missing"}}) == 1);
     CHECK(e.Value("sindyrld_auth_failures_total", {{"reason", "invalid"}}) == 1);
     CHECK(e.Value("sindyrld_sessions") == 1);

@@ -27,32 +27,6 @@ double Since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-int Connect(int port) {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  REQUIRE(fd >= 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_port = htons(static_cast<uint16_t>(port));
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  REQUIRE(connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0);
-  return fd;
-}
-
-// What has arrived on fd within timeout_s, until the peer closes.
-std::string ReadAll(int fd, double timeout_s) {
-  std::string out;
-  const auto start = Clock::now();
-  char buf[4096];
-  while (Since(start) < timeout_s) {
-    pollfd p{fd, POLLIN, 0};
-    if (poll(&p, 1, 20) <= 0) continue;
-    const ssize_t n = recv(fd, buf, sizeof buf, 0);
-    if (n <= 0) break;
-    out.append(buf, static_cast<size_t>(n));
-  }
-  return out;
-}
-
 // Whether the peer closes fd within timeout_s (anything it sends first is read and dropped).
 bool ClosedWithin(int fd, double timeout_s) {
   const auto start = Clock::now();
@@ -75,14 +49,14 @@ bool SendAll(int fd, const std::string& text) {
 class Hogs {
  public:
   Hogs(int port, int idle, int kept, int slow) {
-    for (int i = 0; i < idle; ++i) fds_.push_back(Connect(port));
+    for (int i = 0; i < idle; ++i) fds_.push_back(ConnectLoopback(port));
     for (int i = 0; i < kept; ++i) {
-      const int fd = Connect(port);
+      const int fd = ConnectLoopback(port);
       REQUIRE(SendAll(fd, "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n"));
       fds_.push_back(fd);
     }
     for (int i = 0; i < slow; ++i) {
-      const int fd = Connect(port);
+      const int fd = ConnectLoopback(port);
       slow_fds_.push_back(fd);
       trickles_.emplace_back([this, fd] {
         const std::string head = "POST /v1/sessions HTTP/1.1\r\nHost: x\r\nX-Slow: ";
@@ -189,7 +163,7 @@ TEST_CASE("idle and slow connections do not starve an active client", "[slow_cli
 
   // The slow ones are cut off at --read-timeout (3 s after they connected), with a 408.
   for (int fd : hogs.slow_fds()) {
-    const std::string answer = ReadAll(fd, 4.0);
+    const std::string answer = ReadUntilClosed(fd, 4.0);
     INFO(answer);
     CHECK(answer.rfind("HTTP/1.1 408", 0) == 0);
     CHECK(answer.find("\"request_timeout\"") != std::string::npos);
@@ -236,7 +210,7 @@ TEST_CASE("under pressure idle keep-alive connections are closed to make room", 
   // Five clients served once, below the high-water mark (6 of 8), then idle.
   Hogs kept(d.port(), 0, 5, 0);
   for (int fd : kept.fds()) {
-    const std::string answer = ReadAll(fd, 0.3);
+    const std::string answer = ReadUntilClosed(fd, 0.3);
     INFO(answer);
     CHECK(answer.rfind("HTTP/1.1 200", 0) == 0);
     CHECK(answer.find("Connection: close") == std::string::npos);
@@ -264,10 +238,10 @@ TEST_CASE("under pressure idle keep-alive connections are closed to make room", 
 
 TEST_CASE("an idle keep-alive connection is closed after --keep-alive-timeout", "[slow_clients]") {
   Daemon d({"--keep-alive-timeout", "1"});
-  const int fd = Connect(d.port());
+  const int fd = ConnectLoopback(d.port());
   REQUIRE(SendAll(fd, "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n"));
   const auto start = Clock::now();
-  const std::string answer = ReadAll(fd, 4.0);  // until the daemon closes it
+  const std::string answer = ReadUntilClosed(fd, 4.0);  // until the daemon closes it
   close(fd);
   CHECK(answer.rfind("HTTP/1.1 200", 0) == 0);
   CHECK(answer.find("Keep-Alive: timeout=1") != std::string::npos);
