@@ -162,7 +162,10 @@ void AppendRecord(std::string* out, uint8_t type, std::string_view payload) {
   out->append(payload);
 }
 
-std::string ReadWholeFile(const std::string& path) {
+namespace {
+
+// An open read-only descriptor of path and its size; throws Error(kInternal) naming the path.
+int OpenForReading(const std::string& path, size_t* size) {
   const int fd = open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) ThrowIo("cannot open", path);
   struct stat st {};
@@ -171,7 +174,16 @@ std::string ReadWholeFile(const std::string& path) {
     close(fd);
     ThrowIo("cannot stat", path, err);
   }
-  std::string data(static_cast<size_t>(st.st_size), '\0');
+  *size = static_cast<size_t>(st.st_size);
+  return fd;
+}
+
+}  // namespace
+
+std::string ReadWholeFile(const std::string& path) {
+  size_t size = 0;
+  const int fd = OpenForReading(path, &size);
+  std::string data(size, '\0');
   size_t done = 0;
   while (done < data.size()) {
     const ssize_t n = read(fd, data.data() + done, data.size() - done);
@@ -192,15 +204,8 @@ std::string ReadWholeFile(const std::string& path) {
 ScanResult ScanRecords(const std::string& path, std::string_view magic,
                        const std::function<void(uint8_t, std::string_view)>& visit) {
   // Mapped rather than read: no copy and no zero-filled buffer to fault in first.
-  const int fd = open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) ThrowIo("cannot open", path);
-  struct stat st {};
-  if (fstat(fd, &st) != 0) {
-    const int err = errno;
-    close(fd);
-    ThrowIo("cannot stat", path, err);
-  }
-  const auto size = static_cast<size_t>(st.st_size);
+  size_t size = 0;
+  const int fd = OpenForReading(path, &size);
   void* map = nullptr;
   if (size > 0) {
     map = mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);

@@ -250,6 +250,20 @@ json EulerTransitions(int n, double dt, unsigned seed, double t0) {
   return {{"transitions", list}};
 }
 
+int RunDaemonToExit(const std::vector<std::string>& args, std::string* output) {
+  const std::string dir = MakeTempDir();
+  std::vector<std::string> full = {SINDYRLD_PATH};
+  full.insert(full.end(), args.begin(), args.end());
+  int status = -1;
+  {
+    Process p(full, dir);
+    status = p.Wait(10.0);
+  }
+  *output = ReadFile(dir + "/stderr.log");
+  RemoveDir(dir);
+  return status;
+}
+
 int ConnectLoopback(int port) {
   const int fd = socket(AF_INET, SOCK_STREAM, 0);
   REQUIRE(fd >= 0);

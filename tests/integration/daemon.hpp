@@ -89,6 +89,9 @@ json EulerTransitions(int n, double dt, unsigned seed, double t0 = 0.0);
 // Raw TCP: sends `request` bytes to 127.0.0.1:port, reads until the peer closes (or the
 // timeout), returns everything received.
 std::string RawExchange(int port, const std::string& request, double timeout_s = 3.0);
+// Runs sindyrld with `args` (after the binary) to completion, in a temporary directory;
+// returns its exit status and puts what it printed in *output.
+int RunDaemonToExit(const std::vector<std::string>& args, std::string* output);
 // A blocking TCP socket connected to 127.0.0.1:port (REQUIREs success).
 int ConnectLoopback(int port);
 // What arrives on fd within timeout_s, until the peer closes.

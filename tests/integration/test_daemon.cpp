@@ -15,21 +15,6 @@ double Seconds(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-// Runs sindyrld with `args` to completion; returns the exit status and its output.
-int RunToExit(const std::vector<std::string>& args, std::string* output) {
-  const std::string dir = MakeTempDir();
-  std::vector<std::string> full = {SINDYRLD_PATH};
-  full.insert(full.end(), args.begin(), args.end());
-  int status = -1;
-  {
-    Process p(full, dir);
-    status = p.Wait(10.0);
-  }
-  *output = ReadFile(dir + "/stderr.log");
-  RemoveDir(dir);
-  return status;
-}
-
 // The version the build was configured with, from the project's CMakeLists.txt.
 std::string ProjectVersion() {
   const std::string text = ReadFile(std::string(SINDYRL_SOURCE_DIR) + "/CMakeLists.txt");
@@ -71,7 +56,7 @@ TEST_CASE("a second daemon on the same port fails to bind (no SO_REUSEPORT)", "[
   Daemon first;
   std::string output;
   const int status =
-      RunToExit({"--host", "127.0.0.1", "--port", std::to_string(first.port())}, &output);
+      RunDaemonToExit({"--host", "127.0.0.1", "--port", std::to_string(first.port())}, &output);
   CHECK(status == 1);
   CHECK(output.find("cannot bind 127.0.0.1:" + std::to_string(first.port())) != std::string::npos);
   CHECK(first.Get("/healthz").status == 200);
@@ -79,16 +64,16 @@ TEST_CASE("a second daemon on the same port fails to bind (no SO_REUSEPORT)", "[
 
 TEST_CASE("the help and version flags and bad options exit as they should", "[daemon]") {
   std::string output;
-  CHECK(RunToExit({"--help"}, &output) == 0);
+  CHECK(RunDaemonToExit({"--help"}, &output) == 0);
   for (const char* option : {"--host", "--port", "--threads", "--log-level", "--max-body-bytes",
                              "--port-file", "--version"}) {
     CHECK(output.find(option) != std::string::npos);
   }
-  CHECK(RunToExit({"--version"}, &output) == 0);
+  CHECK(RunDaemonToExit({"--version"}, &output) == 0);
   CHECK(output == std::string("sindyrld ") + ProjectVersion() + "\n");
-  CHECK(RunToExit({"--threads", "0"}, &output) != 0);
-  CHECK(RunToExit({"--log-level", "loud"}, &output) != 0);
-  CHECK(RunToExit({"--port", "70000"}, &output) != 0);
+  CHECK(RunDaemonToExit({"--threads", "0"}, &output) != 0);
+  CHECK(RunDaemonToExit({"--log-level", "loud"}, &output) != 0);
+  CHECK(RunDaemonToExit({"--port", "70000"}, &output) != 0);
 }
 
 TEST_CASE("one access-log line per request with method and path and status and microseconds",

@@ -52,14 +52,9 @@ TEST_CASE("a bad --node-id stops sindyrld at start-up naming the problem", "[dae
                            "de"),
                std::string("a/b"), std::string(33, 'a'));
   CAPTURE(name);
-  const std::string dir = MakeTempDir();
-  int status = -1;
-  {
-    Process p({SINDYRLD_PATH, "--host", "127.0.0.1", "--port", "0", "--node-id", name}, dir);
-    status = p.Wait(10.0);
-  }
-  const std::string output = ReadFile(dir + "/stderr.log");
-  RemoveDir(dir);
+  std::string output;
+  const int status =
+      RunDaemonToExit({"--host", "127.0.0.1", "--port", "0", "--node-id", name}, &output);
   INFO(output);
   CHECK(status > 0);
   CHECK(status != 128 + SIGKILL);

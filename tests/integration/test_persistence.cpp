@@ -93,20 +93,6 @@ json View(Daemon& d, const std::string& id, const std::string& kind) {
   return v;
 }
 
-int RunDaemonToExit(const std::vector<std::string>& extra, std::string* output) {
-  const std::string dir = MakeTempDir();
-  std::vector<std::string> args = {SINDYRLD_PATH, "--port", "0"};
-  args.insert(args.end(), extra.begin(), extra.end());
-  int status = -1;
-  {
-    Process p(args, dir);
-    status = p.Wait(10.0);
-  }
-  *output = ReadFile(dir + "/stderr.log");
-  RemoveDir(dir);
-  return status;
-}
-
 }  // namespace
 
 TEST_CASE("a restarted daemon serves every session as it was", "[persistence]") {
@@ -360,7 +346,9 @@ TEST_CASE("a damaged record in the middle of a log stops the daemon from startin
     f.put('\x7f');
   }
   std::string output;
-  CHECK(RunDaemonToExit(Args(dir), &output) == 1);
+  std::vector<std::string> args = {"--port", "0"};
+  for (const std::string& a : Args(dir)) args.push_back(a);
+  CHECK(RunDaemonToExit(args, &output) == 1);
   CHECK(output.find(log + " is corrupt at byte 8") != std::string::npos);
   CHECK(output.find("truncate -s 8") != std::string::npos);
 }

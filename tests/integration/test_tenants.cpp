@@ -43,21 +43,6 @@ std::string S(const std::string& id, const std::string& rest = "") {
   return "/v1/sessions/" + id + rest;
 }
 
-// Runs sindyrld with `args` to completion; returns the exit status and its output.
-int RunToExit(const std::vector<std::string>& args, std::string* output) {
-  const std::string dir = MakeTempDir();
-  std::vector<std::string> full = {SINDYRLD_PATH};
-  full.insert(full.end(), args.begin(), args.end());
-  int status = -1;
-  {
-    Process p(full, dir);
-    status = p.Wait(10.0);
-  }
-  *output = ReadFile(dir + "/stderr.log");
-  RemoveDir(dir);
-  return status;
-}
-
 // Every route of the contract, with a body each POST accepts in shape.
 struct RouteCase {
   std::string method;
@@ -253,7 +238,7 @@ TEST_CASE("a bad token file stops the daemon at start-up with the line and witho
     CAPTURE(c.text);
     TokenFile tokens(c.text);
     std::string output;
-    CHECK(RunToExit({"--port", "0", "--tokens", tokens.path}, &output) == 1);
+    CHECK(RunDaemonToExit({"--port", "0", "--tokens", tokens.path}, &output) == 1);
     INFO(output);
     CHECK(output.find("--tokens: " + tokens.path) != std::string::npos);
     CHECK(output.find(c.message) != std::string::npos);
@@ -261,7 +246,7 @@ TEST_CASE("a bad token file stops the daemon at start-up with the line and witho
     CHECK(output.find("listening") == std::string::npos);
   }
   std::string output;
-  CHECK(RunToExit({"--port", "0", "--tokens", "/nonexistent/tokens"}, &output) == 1);
+  CHECK(RunDaemonToExit({"--port", "0", "--tokens", "/nonexistent/tokens"}, &output) == 1);
   CHECK(output.find("cannot read the token file /nonexistent/tokens") != std::string::npos);
 }
 
