@@ -36,7 +36,7 @@
 
 #include "bench_problems.hpp"
 #include "bench_transport.hpp"
-#include "config_json.hpp"
+#include "codec/config_json.hpp"
 #include "session/session.hpp"
 
 namespace sindyrl::bench {

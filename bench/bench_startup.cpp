@@ -15,10 +15,10 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "config_json.hpp"
+#include "codec/config_json.hpp"
 #include "core/random.hpp"
-#include "persistence.hpp"
-#include "session_registry.hpp"
+#include "store/persistence.hpp"
+#include "registry/session_registry.hpp"
 
 namespace {
 

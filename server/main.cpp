@@ -12,10 +12,10 @@
 #include <string>
 #include <thread>
 
-#include "auth.hpp"
-#include "config_json.hpp"
-#include "http_server.hpp"
-#include "persistence.hpp"
+#include "auth/auth.hpp"
+#include "codec/config_json.hpp"
+#include "http/http_server.hpp"
+#include "store/persistence.hpp"
 #include "spdlog/sinks/stdout_color_sinks.h"
 #include "spdlog/spdlog.h"
 

@@ -3,8 +3,8 @@
 # main. In every other build: fuzz_replay, a ctest that runs the seed corpus and the recorded
 # findings through the same harness.
 if(SINDYRL_FUZZ)
-  file(GLOB FUZZ_SERVER_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/server/*.cpp)
-  list(FILTER FUZZ_SERVER_SOURCES EXCLUDE REGEX ".*/(main|http[^/]*)\\.cpp$")
+  file(GLOB_RECURSE FUZZ_SERVER_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/server/*.cpp)
+  list(FILTER FUZZ_SERVER_SOURCES EXCLUDE REGEX ".*/server/(main\\.cpp|http/.*)$")
   add_library(sindyrl_fuzz_server STATIC ${FUZZ_SERVER_SOURCES})
   target_include_directories(sindyrl_fuzz_server PUBLIC ${PROJECT_SOURCE_DIR}/server)
   target_link_libraries(sindyrl_fuzz_server PUBLIC sindyrl_core nlohmann_json::nlohmann_json

@@ -14,14 +14,14 @@
 #include <utility>
 #include <vector>
 
-#include "api.hpp"
-#include "config_json.hpp"
+#include "api/api.hpp"
+#include "codec/config_json.hpp"
 #include "core/error.hpp"
-#include "json_body.hpp"
-#include "limits.hpp"
-#include "metrics.hpp"
+#include "codec/json_body.hpp"
+#include "limits/limits.hpp"
+#include "metrics/metrics.hpp"
 #include "planner/planner.hpp"
-#include "session_registry.hpp"
+#include "registry/session_registry.hpp"
 
 namespace sindyrl_fuzz {
 namespace {

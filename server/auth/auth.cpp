@@ -1,4 +1,4 @@
-#include "auth.hpp"
+#include "auth/auth.hpp"
 
 #include <sys/stat.h>
 
@@ -9,7 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "session_registry.hpp"
+#include "registry/session_registry.hpp"
 
 namespace sindyrl {
 namespace {

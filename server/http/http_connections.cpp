@@ -1,4 +1,4 @@
-#include "http_connections.hpp"
+#include "http/http_connections.hpp"
 
 #include <arpa/inet.h>
 #include <netinet/in.h>

@@ -23,7 +23,7 @@
 #include <string>
 #include <thread>
 
-#include "session_registry.hpp"
+#include "registry/session_registry.hpp"
 #include "store/record_log.hpp"
 
 namespace sindyrl {

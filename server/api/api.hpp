@@ -9,9 +9,9 @@
 #include <utility>
 #include <vector>
 
-#include "limits.hpp"
-#include "metrics.hpp"
-#include "session_registry.hpp"
+#include "limits/limits.hpp"
+#include "metrics/metrics.hpp"
+#include "registry/session_registry.hpp"
 
 namespace sindyrl {
 

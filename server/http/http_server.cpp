@@ -1,5 +1,5 @@
 // Eigen (through api.hpp) must come before httplib.h: <resolv.h> defines a macro `_res`.
-#include "http_server.hpp"
+#include "http/http_server.hpp"
 
 #include <netinet/in.h>
 #include <netinet/tcp.h>
@@ -18,14 +18,14 @@
 #include <utility>
 #include <vector>
 
-#include "api.hpp"
+#include "api/api.hpp"
 #include "core/error.hpp"
-#include "json_body.hpp"
-#include "metrics.hpp"
-#include "session_registry.hpp"
+#include "codec/json_body.hpp"
+#include "metrics/metrics.hpp"
+#include "registry/session_registry.hpp"
 #include "spdlog/spdlog.h"
 
-#include "http_connections.hpp"  // httplib.h
+#include "http/http_connections.hpp"  // httplib.h
 
 namespace sindyrl {
 namespace {

@@ -1,11 +1,11 @@
-#include "session_registry.hpp"
+#include "registry/session_registry.hpp"
 
 #include <algorithm>
 #include <cctype>
 #include <chrono>
 
 #include "core/error.hpp"
-#include "persistence.hpp"
+#include "store/persistence.hpp"
 
 namespace sindyrl {
 

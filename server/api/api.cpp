@@ -1,8 +1,8 @@
-#include "api.hpp"
+#include "api/api.hpp"
 
 #include <algorithm>
 
-#include "config_json.hpp"
+#include "codec/config_json.hpp"
 #include "core/error.hpp"
 
 namespace sindyrl {

@@ -1,4 +1,4 @@
-#include "persistence.hpp"
+#include "store/persistence.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -6,7 +6,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "config_json.hpp"
+#include "codec/config_json.hpp"
 #include "core/error.hpp"
 #include "spdlog/spdlog.h"
 

@@ -1,10 +1,10 @@
-#include "metrics.hpp"
+#include "metrics/metrics.hpp"
 
 #include <chrono>
 #include <cmath>
 #include <sstream>
 
-#include "session_registry.hpp"
+#include "registry/session_registry.hpp"
 #include "spdlog/fmt/fmt.h"
 
 namespace sindyrl {

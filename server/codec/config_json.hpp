@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "limits.hpp"
+#include "limits/limits.hpp"
 #include "session/session.hpp"
 
 namespace sindyrl {

@@ -1,4 +1,4 @@
-#include "config_json.hpp"
+#include "codec/config_json.hpp"
 
 #include <algorithm>
 #include <cctype>

@@ -1,4 +1,4 @@
-#include "limits.hpp"
+#include "limits/limits.hpp"
 
 #include <string>
 

@@ -1,4 +1,4 @@
-#include "json_body.hpp"
+#include "codec/json_body.hpp"
 
 #include <algorithm>
 #include <cctype>

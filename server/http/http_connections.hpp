@@ -19,7 +19,7 @@
 
 #include <cstddef>
 
-#include "metrics.hpp"
+#include "metrics/metrics.hpp"
 
 namespace sindyrl {
 

@@ -8,9 +8,9 @@
 #include <memory>
 #include <string>
 
-#include "auth.hpp"
-#include "limits.hpp"
-#include "session_registry.hpp"
+#include "auth/auth.hpp"
+#include "limits/limits.hpp"
+#include "registry/session_registry.hpp"
 
 namespace sindyrl {
 
