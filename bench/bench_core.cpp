@@ -227,7 +227,8 @@ std::shared_ptr<const SparseModel> PendulumOfDegree(int degree) {
   fit.coefficients = coef;
   fit.support = (coef.array() != 0.0).matrix();
   fit.rmse = Eigen::VectorXd::Zero(3);
-  return std::make_shared<const SparseModel>("sindy", std::move(library), 3, 1, std::move(fit));
+  return std::make_shared<const SparseModel>(ModelKind::kSindy, std::move(library), 3, 1,
+                                             std::move(fit));
 }
 
 void PlanFeatures(benchmark::State& state, int degree) {

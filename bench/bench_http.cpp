@@ -36,7 +36,7 @@
 
 #include "bench_problems.hpp"
 #include "bench_transport.hpp"
-#include "codec/config_json.hpp"
+#include "codec/session_config_codec.hpp"
 #include "session/session.hpp"
 
 namespace sindyrl::bench {
@@ -255,7 +255,9 @@ json ActSingle(const Options& o, int port, int population, int horizon, bool nn 
 
   // The same configuration and data in process: the plan itself, without HTTP and JSON.
   // Parsed from the text, as the daemon does (in-memory integers are signed, wire ones not).
-  Session session("local", ParseSessionConfig(json::parse(config.dump())), 0.0);
+  Session session("local",
+                  ParseSessionConfig(json::parse(config.dump()), sindyrl::ConfigSource::kRequest),
+                  0.0);
   session.AddTransitions(data, std::vector<bool>(data.size(), false));
   if (session.model_version() < 1) throw std::runtime_error("act: no local model");
   for (int i = -100; i < n; ++i) {

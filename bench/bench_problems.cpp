@@ -24,7 +24,7 @@ std::shared_ptr<const SparseModel> MakeSparse(const LibraryOptions& lib,
   fit.support = (fit.coefficients.array() != 0.0).matrix();
   fit.nonzero = static_cast<int>(fit.support.count());
   fit.rmse = Eigen::VectorXd::Zero(nx);
-  return std::make_shared<const SparseModel>("sindy", std::move(library), nx,
+  return std::make_shared<const SparseModel>(ModelKind::kSindy, std::move(library), nx,
                                              static_cast<int>(vars.size()) - nx, std::move(fit));
 }
 

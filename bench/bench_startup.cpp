@@ -15,10 +15,10 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "codec/config_json.hpp"
+#include "codec/session_config_codec.hpp"
 #include "core/random.hpp"
-#include "store/persistence.hpp"
 #include "registry/session_registry.hpp"
+#include "store/session_store.hpp"
 
 namespace {
 
@@ -47,7 +47,7 @@ sindyrl::SessionConfig PendulumConfig(int64_t capacity) {
       {"buffer", {{"capacity", capacity}}},
       {"cost",
        {{"terms", {{{"angle", {{"cos", "cos_theta"}, {"sin", "sin_theta"}}}, {"target", M_PI}}}}}}};
-  return sindyrl::ParseSessionConfig(c);
+  return sindyrl::ParseSessionConfig(c, sindyrl::ConfigSource::kRequest);
 }
 
 }  // namespace
@@ -122,7 +122,8 @@ int main(int argc, char** argv) {
   sindyrl::RegistryOptions ro;
   ro.store = store;
   sindyrl::SessionRegistry registry(ro);
-  const sindyrl::LoadReport r = store->LoadAll(&registry);
+  sindyrl::LoadReport r;
+  for (sindyrl::StoredSession& s : store->LoadAll(&r)) registry.Insert(s.session, s.tenant);
   std::printf(
       "start-up: %zu sessions, %lld transitions held, %lld models, %.1f MB read, in %.2f s\n",
       r.sessions, static_cast<long long>(r.transitions), static_cast<long long>(r.models),

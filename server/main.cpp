@@ -13,11 +13,11 @@
 #include <thread>
 
 #include "auth/auth.hpp"
-#include "codec/config_json.hpp"
 #include "http/http_server.hpp"
-#include "store/persistence.hpp"
+#include "limits/budget.hpp"
 #include "spdlog/sinks/stdout_color_sinks.h"
 #include "spdlog/spdlog.h"
+#include "store/session_store.hpp"
 
 namespace {
 
@@ -174,7 +174,12 @@ int main(int argc, char** argv) {
   sindyrl::HttpServer server(options);
   if (store) {
     try {
-      const sindyrl::LoadReport r = store->LoadAll(&server.registry());
+      sindyrl::LoadReport r;
+      for (sindyrl::StoredSession& s : store->LoadAll(&r)) {
+        if (!server.registry().Insert(s.session, s.tenant)) {
+          throw std::runtime_error("session " + s.session->id() + " is stored twice");
+        }
+      }
       spdlog::info(
           "data directory {}: {} sessions restored ({} transitions, {} models, {:.1f} MB read, "
           "{} torn tails dropped) in {:.3f} s; --fsync {}",

@@ -39,31 +39,56 @@ std::optional<DqnLoss> ParseDqnLoss(std::string_view name) {
   return std::nullopt;
 }
 
-std::string DqnOptions::Validate() const {
+Issue DqnOptions::Validate() const {
   if (hidden.empty() || hidden.size() > 8)
-    return "agent.hidden must list 1 to 8 hidden layer sizes";
+    return FieldIssue{"hidden", "must list 1 to 8 hidden layer sizes"};
   for (size_t i = 0; i < hidden.size(); ++i) {
     if (hidden[i] < 1 || hidden[i] > 1024) {
-      return "agent.hidden[" + std::to_string(i) + "] must be from 1 to 1024 units";
+      return FieldIssue{"hidden[" + std::to_string(i) + "]", IntegerRange(1, 1024)};
     }
   }
-  if (actions < 2 || actions > 1001) return "agent.actions must be from 2 to 1001";
-  if (!(epsilon_start >= 0 && epsilon_start <= 1)) return "agent.epsilon_start must be in [0, 1]";
+  if (actions < 2 || actions > 1001) return FieldIssue{"actions", IntegerRange(2, 1001)};
+  if (!(epsilon_start >= 0 && epsilon_start <= 1)) {
+    return FieldIssue{"epsilon_start", "must be in [0, 1]"};
+  }
   if (!(epsilon_min >= 0 && epsilon_min <= epsilon_start)) {
-    return "agent.epsilon_min must be in [0, agent.epsilon_start]";
+    return FieldIssue{"epsilon_min", "must be in [0, epsilon_start]"};
   }
-  if (!(epsilon_decay > 0 && epsilon_decay <= 1)) return "agent.epsilon_decay must be in (0, 1]";
+  if (!(epsilon_decay > 0 && epsilon_decay <= 1)) {
+    return FieldIssue{"epsilon_decay", "must be in (0, 1]"};
+  }
   if (buffer_capacity < 1 || buffer_capacity > 1000000) {
-    return "agent.buffer_capacity must be from 1 to 1000000";
+    return FieldIssue{"buffer_capacity", IntegerRange(1, 1000000)};
   }
-  if (!(gamma >= 0 && gamma < 1)) return "agent.gamma must be in [0, 1)";
-  if (!(lr > 0 && lr <= 1)) return "agent.lr must be a number in (0, 1]";
+  if (!(gamma >= 0 && gamma < 1)) return FieldIssue{"gamma", "must be in [0, 1)"};
+  if (!(lr > 0 && lr <= 1)) return FieldIssue{"lr", "must be a number in (0, 1]"};
   if (batch_size < 1 || batch_size > 4096 || batch_size > buffer_capacity) {
-    return "agent.batch_size must be from 1 to 4096 and at most agent.buffer_capacity";
+    return FieldIssue{"batch_size", IntegerRange(1, 4096) + " and at most buffer_capacity"};
   }
-  if (target_sync < 1 || target_sync > 1000000)
-    return "agent.target_sync must be from 1 to 1000000";
-  return "";
+  if (target_sync < 1 || target_sync > 1000000) {
+    return FieldIssue{"target_sync", IntegerRange(1, 1000000)};
+  }
+  return std::nullopt;
+}
+
+std::vector<SineReference> DqnReferences(const Cost& cost, DqnObservation observation) {
+  std::vector<SineReference> out;
+  if (observation != DqnObservation::kStateReference) return out;
+  for (const CostTerm& term : cost.terms()) {
+    if (term.kind == CostTerm::Kind::kStateReference) out.push_back(term.reference);
+  }
+  return out;
+}
+
+int DqnObservationSize(int state_dim, const Cost& cost, DqnObservation observation) {
+  return state_dim + 2 * static_cast<int>(DqnReferences(cost, observation).size());
+}
+
+std::vector<int> DqnLayerSizes(int observation_size, const DqnOptions& options) {
+  std::vector<int> sizes{observation_size};
+  sizes.insert(sizes.end(), options.hidden.begin(), options.hidden.end());
+  sizes.push_back(options.actions);
+  return sizes;
 }
 
 DqnAgent::DqnAgent(int state_dim, const ControlProblem& problem, const DqnOptions& options)
@@ -74,7 +99,7 @@ DqnAgent::DqnAgent(int state_dim, const ControlProblem& problem, const DqnOption
       explore_rng_(options.seed ^ kExploreSalt),
       sample_rng_(options.seed ^ kSampleSalt),
       epsilon_(options.epsilon_start) {
-  if (const std::string err = options_.Validate(); !err.empty()) ThrowInvalid(err);
+  if (const Issue issue = options_.Validate()) throw FieldError(*issue);
   if (problem.u_low.size() != 1 || problem.u_high.size() != 1) {
     ThrowInvalid("agent.kind \"dqn\" supports exactly one action; this session has " +
                  std::to_string(problem.u_low.size()));
@@ -85,24 +110,19 @@ DqnAgent::DqnAgent(int state_dim, const ControlProblem& problem, const DqnOption
   }
   if (nx_ < 1) ThrowInvalid("agent.kind \"dqn\" needs at least one state");
   if (!(dt_ > 0 && std::isfinite(dt_))) ThrowInvalid("dt must be a finite number > 0");
+  references_ = DqnReferences(cost_, options_.observation);
   if (options_.observation == DqnObservation::kStateReference) {
-    for (const CostTerm& term : cost_.terms()) {
-      if (term.kind == CostTerm::Kind::kStateReference) references_.push_back(term.reference);
-    }
     if (references_.empty()) {
-      ThrowInvalid(
-          "agent.observation \"state+reference\" needs a cost term with a sine reference; this "
-          "cost has none");
+      throw FieldError({"observation",
+                        "state+reference needs a cost term with a sine reference; this cost has "
+                        "none"});
     }
   }
   obs_dim_ = nx_ + 2 * static_cast<int>(references_.size());
   grid_ = Eigen::VectorXd::LinSpaced(options_.actions, lo, hi);
 
-  std::vector<int> sizes{obs_dim_};
-  sizes.insert(sizes.end(), options_.hidden.begin(), options_.hidden.end());
-  sizes.push_back(options_.actions);
   Rng init_rng(options_.seed);
-  online_ = Mlp(sizes, options_.init, &init_rng);
+  online_ = Mlp(DqnLayerSizes(obs_dim_, options_), options_.init, &init_rng);
   target_ = online_;
   AdamOptions adam;
   adam.lr = options_.lr;

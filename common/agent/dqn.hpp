@@ -16,6 +16,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/error.hpp"
 #include "core/random.hpp"
 #include "cost/cost.hpp"
 #include "nn/mlp.hpp"
@@ -51,9 +52,16 @@ struct DqnOptions {
   WeightInit init = WeightInit::kHeUniform;
   uint64_t seed = 1;
 
-  // Empty when valid, else one sentence naming the field ("agent.gamma ...").
-  std::string Validate() const;
+  Issue Validate() const;  // the first field that is wrong ("gamma"), or nothing
 };
+
+// The sine references a "state+reference" observation appends (r(t), dr/dt each), in cost
+// order; none for "state".
+std::vector<SineReference> DqnReferences(const Cost& cost, DqnObservation observation);
+// The observation's size: the state, then two values per reference.
+int DqnObservationSize(int state_dim, const Cost& cost, DqnObservation observation);
+// The Q-network's layer sizes: observation, hidden..., one output per action.
+std::vector<int> DqnLayerSizes(int observation_size, const DqnOptions& options);
 
 struct DqnAction {
   Eigen::VectorXd u;     // one value, on the action grid

@@ -11,8 +11,7 @@
 namespace sindyrl {
 namespace {
 
-constexpr int kMaxDegree = 6;
-constexpr int kMaxPower = 10;
+constexpr int kMaxPower = LibraryOptions::kMaxPower;
 
 std::string Trim(const std::string& s, size_t* offset) {
   size_t b = 0, e = s.size();
@@ -30,8 +29,8 @@ int FindVariable(const std::vector<std::string>& names, const std::string& name)
 [[noreturn]] void TermError(const std::string& field, const std::string& text, size_t pos,
                             const std::string& reason) {
   std::ostringstream os;
-  os << field << " ('" << text << "') at position " << pos << ": " << reason;
-  ThrowInvalid(os.str());
+  os << "('" << text << "') at position " << pos << ": " << reason;
+  throw FieldError({field, os.str()});
 }
 
 // Canonical identity of a term, for duplicate detection: powers per variable plus the
@@ -95,12 +94,29 @@ void Combinations(int n, int degree, std::vector<std::vector<int>>* out) {
 
 }  // namespace
 
-std::string LibraryOptions::Validate() const {
+Issue LibraryOptions::Validate() const {
   if (polynomial_degree && (*polynomial_degree < 0 || *polynomial_degree > kMaxDegree)) {
-    return "model.library.polynomial_degree must be an integer from 0 to " +
-           std::to_string(kMaxDegree);
+    return FieldIssue{"polynomial_degree", IntegerRange(0, kMaxDegree)};
   }
-  return "";
+  return std::nullopt;
+}
+
+std::optional<int> LibraryOptions::degree() const {
+  if (polynomial_degree) return polynomial_degree;
+  if (terms.empty()) return kDefaultDegree;
+  return std::nullopt;
+}
+
+double LibraryOptions::CountFeatures(int variables) const {
+  double count = static_cast<double>(terms.size());
+  if (const std::optional<int> d = degree()) {
+    for (int k = include_bias ? 0 : 1; k <= *d; ++k) {
+      double c = 1.0;  // combinations with replacement of `variables` taken k at a time
+      for (int i = 1; i <= k; ++i) c = c * (variables + i - 1) / i;
+      count += c;
+    }
+  }
+  return count;
 }
 
 Term ParseTerm(const std::string& text, const std::vector<std::string>& variable_names,
@@ -172,11 +188,9 @@ Term ParseTerm(const std::string& text, const std::vector<std::string>& variable
 FeatureLibrary::FeatureLibrary(const LibraryOptions& options,
                                std::vector<std::string> variable_names)
     : variable_names_(std::move(variable_names)) {
-  if (const std::string err = options.Validate(); !err.empty()) ThrowInvalid(err);
+  if (const Issue issue = options.Validate()) throw FieldError(*issue);
   const int n = num_variables();
-  std::optional<int> degree = options.polynomial_degree;
-  if (!degree && options.terms.empty()) degree = 2;
-  if (degree) {
+  if (const std::optional<int> degree = options.degree()) {
     std::vector<std::vector<int>> combos;
     for (int d = options.include_bias ? 0 : 1; d <= *degree; ++d) Combinations(n, d, &combos);
     for (const auto& combo : combos) {
@@ -195,16 +209,16 @@ FeatureLibrary::FeatureLibrary(const LibraryOptions& options,
   std::map<std::string, size_t> keys;
   for (size_t i = 0; i < terms_.size(); ++i) keys.emplace(CanonicalKey(terms_[i]), i);
   for (size_t i = 0; i < options.terms.size(); ++i) {
-    const std::string field = "model.library.terms[" + std::to_string(i) + "]";
+    const std::string field = "terms[" + std::to_string(i) + "]";
     Term term = ParseTerm(options.terms[i], variable_names_, field);
     const auto [it, inserted] = keys.emplace(CanonicalKey(term), terms_.size());
     if (!inserted) {
-      ThrowInvalid(field + " ('" + options.terms[i] + "') duplicates the library term '" +
-                   terms_[it->second].name + "'");
+      throw FieldError({field, "('" + options.terms[i] + "') duplicates the library term '" +
+                                   terms_[it->second].name + "'"});
     }
     terms_.push_back(std::move(term));
   }
-  if (terms_.empty()) ThrowInvalid("model.library has no terms");
+  if (terms_.empty()) throw FieldError({"", "has no terms"});
 }
 
 std::vector<std::string> FeatureLibrary::names() const {

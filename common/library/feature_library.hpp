@@ -18,6 +18,8 @@
 #include <string>
 #include <vector>
 
+#include "core/error.hpp"
+
 namespace sindyrl {
 
 struct LibraryOptions {
@@ -27,8 +29,19 @@ struct LibraryOptions {
   bool include_bias = true;
   std::vector<std::string> terms;
 
-  // Empty when valid, else one sentence naming the field ("library.polynomial_degree ...").
-  std::string Validate() const;
+  static constexpr int kDefaultDegree = 2;
+  static constexpr int kMaxDegree = 6;
+  static constexpr int kMaxPower = 10;
+
+  // The first field that is wrong ("polynomial_degree"), or nothing.
+  Issue Validate() const;
+  // The polynomial degree used: the given one, kDefaultDegree when neither a degree nor terms
+  // are given, else none.
+  std::optional<int> degree() const;
+  // Features the library will have over `variables` inputs (a double, so a huge library is
+  // refused before it is built): C(n + d, d)-style counts of the polynomial part plus the
+  // explicit terms (exact for a valid library, whose terms never duplicate each other).
+  double CountFeatures(int variables) const;
 };
 
 // One factor of a term: variable `var` raised to `power`, or sin/cos of it.
@@ -49,8 +62,8 @@ struct Term {
 class FeatureLibrary {
  public:
   FeatureLibrary() = default;
-  // variable_names: state names then action names. Throws Error(kInvalidArgument) naming
-  // "model.library.terms[i]" with the character position and reason for a bad term.
+  // variable_names: state names then action names. Throws FieldError naming "terms[i]" with
+  // the character position and reason for a bad term (or "" when there are no terms).
   FeatureLibrary(const LibraryOptions& options, std::vector<std::string> variable_names);
 
   int size() const { return static_cast<int>(terms_.size()); }
@@ -71,7 +84,7 @@ class FeatureLibrary {
   std::vector<Term> terms_;
 };
 
-// Parses one explicit term. Throws Error(kInvalidArgument) "<field> ...at position P: reason".
+// Parses one explicit term. Throws FieldError {field, "('text') at position P: reason"}.
 Term ParseTerm(const std::string& text, const std::vector<std::string>& variable_names,
                const std::string& field);
 

@@ -10,8 +10,6 @@
 namespace sindyrl {
 namespace {
 
-constexpr int kMaxHiddenLayers = 8;
-constexpr int kMaxUnits = 1024;
 constexpr Eigen::Index kEvalChunk = 1024;
 // Rows per pass of Derivative through all layers: 64 × 64 floats of activations are 16 KiB,
 // so a layer's input and output stay in L1 next to a 64 × 64 weight matrix.
@@ -43,24 +41,23 @@ std::string Architecture(const std::vector<int>& layers) {
 
 }  // namespace
 
-std::string NnOptions::Validate() const {
+Issue NnOptions::Validate() const {
   if (hidden.empty() || static_cast<int>(hidden.size()) > kMaxHiddenLayers) {
-    return "model.nn.hidden must list 1 to " + std::to_string(kMaxHiddenLayers) +
-           " hidden layer sizes";
+    return FieldIssue{"hidden",
+                      "must list 1 to " + std::to_string(kMaxHiddenLayers) + " hidden layer sizes"};
   }
   for (size_t i = 0; i < hidden.size(); ++i) {
     if (hidden[i] < 1 || hidden[i] > kMaxUnits) {
-      return "model.nn.hidden[" + std::to_string(i) + "] must be from 1 to " +
-             std::to_string(kMaxUnits) + " units";
+      return FieldIssue{"hidden[" + std::to_string(i) + "]", IntegerRange(1, kMaxUnits)};
     }
   }
-  if (!(lr > 0 && lr <= 1)) return "model.nn.lr must be a number in (0, 1]";
-  if (batch_size < 1 || batch_size > 65536) return "model.nn.batch_size must be from 1 to 65536";
-  if (steps < 0 || steps > 1000000) return "model.nn.steps must be from 0 to 1000000";
+  if (!(lr > 0 && lr <= 1)) return FieldIssue{"lr", "must be a number in (0, 1]"};
+  if (batch_size < 1 || batch_size > 65536) return FieldIssue{"batch_size", IntegerRange(1, 65536)};
+  if (steps < 0 || steps > 1000000) return FieldIssue{"steps", IntegerRange(0, 1000000)};
   if (first_steps < 1 || first_steps > 1000000) {
-    return "model.nn.first_steps must be from 1 to 1000000";
+    return FieldIssue{"first_steps", IntegerRange(1, 1000000)};
   }
-  return "";
+  return std::nullopt;
 }
 
 // ---- NnModel ----
@@ -109,7 +106,7 @@ void NnModel::Derivative(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, dou
 
 NnTrainer::NnTrainer(int state_dim, int action_dim, const NnOptions& options)
     : nx_(state_dim), nu_(action_dim), options_(options), rng_(options.seed) {
-  if (const std::string err = options_.Validate(); !err.empty()) ThrowInvalid(err);
+  if (const Issue issue = options_.Validate()) throw FieldError(*issue);
   if (nx_ < 1 || nu_ < 0) ThrowInvalid("an nn model needs at least one state");
 }
 

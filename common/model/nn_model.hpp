@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "core/error.hpp"
 #include "core/random.hpp"
 #include "model/dynamics_model.hpp"
 #include "nn/mlp.hpp"
@@ -29,8 +30,9 @@ struct NnOptions {
   WeightInit init = WeightInit::kHeUniform;
   uint64_t seed = 1;
 
-  // Empty when valid, else one sentence naming the field ("model.nn.hidden ...").
-  std::string Validate() const;
+  static constexpr int kMaxHiddenLayers = 8;
+  static constexpr int kMaxUnits = 1024;
+  Issue Validate() const;  // the first field that is wrong ("hidden[1]"), or nothing
 };
 
 // What one fit did. Losses are mean squared errors in standardised units over the window.
@@ -79,7 +81,7 @@ class NnTrainer {
  public:
   static constexpr int kMinSamples = 2;
 
-  // Throws Error(kInvalidArgument) with options.Validate()'s message.
+  // Throws FieldError with options.Validate()'s issue.
   NnTrainer(int state_dim, int action_dim, const NnOptions& options);
 
   // One sample per row: x n × nx, u n × nu, xdot n × nx (finite). Error(kInvalidArgument)

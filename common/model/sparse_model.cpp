@@ -2,13 +2,15 @@
 
 namespace sindyrl {
 
-SparseModel::SparseModel(std::string kind, FeatureLibrary library, int state_dim, int action_dim,
-                         FitResult fit)
-    : kind_(std::move(kind)),
+SparseModel::SparseModel(ModelKind kind, FeatureLibrary library, int state_dim, int action_dim,
+                         FitResult fit, std::vector<std::string> equations)
+    : kind_(kind),
       library_(std::move(library)),
       state_dim_(state_dim),
       action_dim_(action_dim),
       fit_(std::move(fit)),
+      features_(library_.names()),
+      equations_(std::move(equations)),
       xi_t_(fit_.coefficients.transpose()) {}
 
 void SparseModel::Derivative(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, double /*t*/,

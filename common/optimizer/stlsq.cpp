@@ -66,20 +66,20 @@ void CheckShapes(const Eigen::MatrixXd& theta, const Eigen::MatrixXd& y) {
 
 }  // namespace
 
-std::string StlsqOptions::Validate() const {
+Issue StlsqOptions::Validate() const {
   if (!std::isfinite(threshold) || threshold < 0) {
-    return "model.optimizer.threshold must be a finite number >= 0";
+    return FieldIssue{"threshold", "must be a finite number >= 0"};
   }
   if (!std::isfinite(alpha) || alpha < 0)
-    return "model.optimizer.alpha must be a finite number >= 0";
-  if (max_iter < 1 || max_iter > 1000) return "model.optimizer.max_iter must be from 1 to 1000";
-  return "";
+    return FieldIssue{"alpha", "must be a finite number >= 0"};
+  if (max_iter < 1 || max_iter > 1000) return FieldIssue{"max_iter", IntegerRange(1, 1000)};
+  return std::nullopt;
 }
 
-std::string RidgeOptions::Validate() const {
+Issue RidgeOptions::Validate() const {
   if (!std::isfinite(alpha) || alpha < 0)
-    return "model.optimizer.alpha must be a finite number >= 0";
-  return "";
+    return FieldIssue{"alpha", "must be a finite number >= 0"};
+  return std::nullopt;
 }
 
 FitResult FitStlsq(const Eigen::MatrixXd& theta, const Eigen::MatrixXd& y,

@@ -18,6 +18,8 @@
 #include <string>
 #include <vector>
 
+#include "core/error.hpp"
+
 namespace sindyrl {
 
 struct StlsqOptions {
@@ -27,12 +29,12 @@ struct StlsqOptions {
   bool normalize_columns = false;
   bool unbias = true;
 
-  std::string Validate() const;  // empty when valid; names "model.optimizer.<field>"
+  Issue Validate() const;  // the first field that is wrong ("threshold"), or nothing
 };
 
 struct RidgeOptions {
   double alpha = 1e-4;
-  std::string Validate() const;
+  Issue Validate() const;
 };
 
 struct FitResult {

@@ -151,24 +151,29 @@ const char* PlannerKindName(PlannerOptions::Kind kind) {
   return kind == PlannerOptions::Kind::kCem ? "cem" : "random_shooting";
 }
 
-std::string PlannerOptions::Validate() const {
-  if (horizon < 1 || horizon > 1000) return "planner.horizon must be from 1 to 1000";
-  if (population < 1 || population > 1000000) return "planner.population must be from 1 to 1000000";
-  if (kind == Kind::kCem) {
-    if (iterations < 1 || iterations > 100) return "planner.iterations must be from 1 to 100";
-    if (elites < 0 || elites > population)
-      return "planner.elites must be from 0 to planner.population";
-    if (!(alpha >= 0 && alpha < 1)) return "planner.alpha must be in [0, 1)";
-    if (!(init_std > 0 && std::isfinite(init_std)))
-      return "planner.init_std must be a finite number > 0";
-    if (!(min_std >= 0 && std::isfinite(min_std)))
-      return "planner.min_std must be a finite number >= 0";
+Issue PlannerOptions::Validate() const {
+  if (horizon < 1 || horizon > 1000) return FieldIssue{"horizon", IntegerRange(1, 1000)};
+  if (population < 1 || population > 1000000) {
+    return FieldIssue{"population", IntegerRange(1, 1000000)};
   }
-  return "";
+  if (kind == Kind::kCem) {
+    if (iterations < 1 || iterations > 100) return FieldIssue{"iterations", IntegerRange(1, 100)};
+    if (elites < 0 || elites > population) {
+      return FieldIssue{"elites", "must be an integer from 0 to population"};
+    }
+    if (!(alpha >= 0 && alpha < 1)) return FieldIssue{"alpha", "must be in [0, 1)"};
+    if (!(init_std > 0 && std::isfinite(init_std))) {
+      return FieldIssue{"init_std", "must be a finite number > 0"};
+    }
+    if (!(min_std >= 0 && std::isfinite(min_std))) {
+      return FieldIssue{"min_std", "must be a finite number >= 0"};
+    }
+  }
+  return std::nullopt;
 }
 
 std::unique_ptr<Planner> MakePlanner(const PlannerOptions& options) {
-  if (const std::string err = options.Validate(); !err.empty()) ThrowInvalid(err);
+  if (const Issue issue = options.Validate()) throw FieldError(*issue);
   switch (options.kind) {
     case PlannerOptions::Kind::kRandomShooting:
       return std::make_unique<RandomShooting>(options);

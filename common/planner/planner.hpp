@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "core/error.hpp"
 #include "core/random.hpp"
 #include "cost/cost.hpp"
 #include "model/dynamics_model.hpp"
@@ -45,7 +46,7 @@ struct PlannerOptions {
   double init_std = 0.5;  // initial std as a fraction of (high − low)
   double min_std = 0.0;   // floor on the std (same units as the action)
 
-  std::string Validate() const;  // empty when valid; names "planner.<field>"
+  Issue Validate() const;  // the first field that is wrong ("horizon"), or nothing
 };
 
 const char* PlannerKindName(PlannerOptions::Kind kind);

@@ -13,68 +13,30 @@ namespace {
 // planner's draws (and the other way round).
 constexpr uint64_t kExploreSalt = 0x5eed0fe7c0ffee11ULL;
 
-bool AllFinite(const Eigen::VectorXd& v) { return v.allFinite(); }
-
 void CheckVector(const Eigen::VectorXd& v, Eigen::Index expected, const std::string& field,
                  const char* what) {
   if (v.size() != expected) {
     ThrowInvalid(field + " has " + std::to_string(v.size()) + " values; this session's " + what +
                  " has " + std::to_string(expected));
   }
-  if (!AllFinite(v)) ThrowInvalid(field + " must contain only finite numbers");
+  if (!v.allFinite()) ThrowInvalid(field + " must contain only finite numbers");
 }
 
 }  // namespace
-
-ControlProblem SessionConfig::Problem() const {
-  ControlProblem p;
-  p.dt = dt;
-  p.u_low = u_low;
-  p.u_high = u_high;
-  p.angles = angles;
-  p.cost = cost;
-  return p;
-}
-
-std::vector<std::string> SessionConfig::variable_names() const {
-  std::vector<std::string> names = state_names;
-  names.insert(names.end(), action_names.begin(), action_names.end());
-  return names;
-}
 
 Session::Session(std::string id, SessionConfig config, double created_at)
     : id_(std::move(id)),
       config_(std::move(config)),
       created_at_(created_at),
       problem_(config_.Problem()),
+      learner_(MakeLearner(config_)),
       buffer_(config_.state_dim(), config_.action_dim(), config_.buffer_capacity),
       explore_rng_(config_.planner.seed ^ kExploreSalt) {
-  if (config_.agent.dqn_agent()) {
-    dqn_ = std::make_unique<DqnAgent>(config_.state_dim(), problem_, config_.agent.dqn);
-    return;
-  }
-  if (config_.model.sparse()) {
-    library_ = FeatureLibrary(config_.model.library, config_.variable_names());
-    stats_ = std::make_unique<WindowStats>(&library_, config_.state_dim(), config_.dt,
-                                           config_.refit.window, config_.buffer_capacity);
-  } else {
-    nn_trainer_ =
-        std::make_unique<NnTrainer>(config_.state_dim(), config_.action_dim(), config_.model.nn);
-  }
-  planner_ = MakePlanner(config_.planner);
+  if (learner_->has_model()) planner_ = MakePlanner(config_.planner);
 }
 
-int64_t Session::min_fit_samples() const {
-  return config_.model.sparse() ? library_.size() : NnTrainer::kMinSamples;
-}
-
-void Session::RequireModelAgent(const char* what) const {
-  if (dqn_) {
-    ThrowInvalid(
-        std::string(
-            "this session's agent.kind is dqn, which learns no dynamics model, so it has no ") +
-        what);
-  }
+void Session::RequireModel(const char* what) const {
+  if (!learner_->has_model()) ThrowInvalid(learner_->no_model_reason() + ", so it has no " + what);
 }
 
 PushResult Session::AddTransitions(const std::vector<Transition>& batch,
@@ -102,37 +64,24 @@ PushResult Session::AddTransitions(const std::vector<Transition>& batch,
     }
     t = timed[i].t;
   }
-  PushResult r;
-  r.accepted = static_cast<int>(batch.size());
-  if (dqn_) {
-    // What the agent would refuse is refused before it is journaled: a restore replays the
-    // journal into a fresh agent, which must accept all of it.
-    for (size_t i = 0; i < timed.size(); ++i) {
-      const std::string f = "transitions[" + std::to_string(i) + "]";
-      if (!std::isfinite(timed[i].t)) ThrowInvalid(f + ".t must be a finite number");
-      if (!std::isfinite(dqn_->Reward(timed[i]))) ThrowInvalid(f + " gives a non-finite cost");
-    }
-    if (journal_) journal_->Transitions(timed);
-    {
-      std::lock_guard agent_lock(plan_mu_);
-      dqn_->Observe(std::span<const Transition>(timed));
-    }
-    for (const Transition& tr : timed) buffer_.Push(tr);
-    r.buffer_size = buffer_.size();
-    MaybeSnapshotLocked();
-    return r;
-  }
+  learner_->Check(timed);
   if (journal_) journal_->Transitions(timed);
   const auto pushed = static_cast<int64_t>(timed.size());
-  if (stats_) stats_->Retire(buffer_, pushed);
+  learner_->Retire(buffer_, pushed);
   for (const Transition& tr : timed) buffer_.Push(tr);
-  if (stats_) stats_->Admit(buffer_, pushed);
-  since_refit_ += static_cast<int64_t>(batch.size());
-  const RefitOptions& rf = config_.refit;
-  if (rf.every > 0 && since_refit_ >= rf.every && buffer_.size() >= rf.min_samples) {
-    const int64_t window = rf.window;
-    const int64_t available = window > 0 ? std::min(window, buffer_.size()) : buffer_.size();
-    if (available >= min_fit_samples()) r.refit = FitLocked(window, true) != nullptr;
+  stored_.store(buffer_.size(), std::memory_order_relaxed);
+  learner_->Admit(buffer_, timed);
+
+  PushResult r;
+  r.accepted = static_cast<int>(batch.size());
+  if (learner_->has_model()) {
+    since_refit_ += pushed;
+    const RefitOptions& rf = config_.refit;
+    if (rf.every > 0 && since_refit_ >= rf.every && buffer_.size() >= rf.min_samples) {
+      const int64_t window = rf.window;
+      const int64_t available = window > 0 ? std::min(window, buffer_.size()) : buffer_.size();
+      if (available >= min_fit_samples()) r.refit = FitLocked(window, true) != nullptr;
+    }
   }
   r.buffer_size = buffer_.size();
   r.model_version = model_version();
@@ -141,7 +90,7 @@ PushResult Session::AddTransitions(const std::vector<Transition>& batch,
 }
 
 SnapshotPtr Session::Refit(std::optional<int64_t> window) {
-  RequireModelAgent("model to refit");
+  RequireModel("model to refit");
   std::lock_guard lock(data_mu_);
   SnapshotPtr snapshot = FitLocked(window.value_or(config_.refit.window), false);
   MaybeSnapshotLocked();
@@ -155,42 +104,14 @@ void Session::MaybeSnapshotLocked() {
 SnapshotPtr Session::FitLocked(int64_t window, bool automatic) {
   const int64_t rows = window > 0 ? std::min(window, buffer_.size()) : buffer_.size();
   if (rows < min_fit_samples()) {
-    throw Error(ErrorCode::kNotReady,
-                "the fit window holds " + std::to_string(rows) +
-                    " transitions; this session's model needs at least " +
-                    std::to_string(min_fit_samples()) +
-                    (config_.model.sparse() ? " (one per library feature)" : ""));
+    throw Error(ErrorCode::kNotReady, "the fit window holds " + std::to_string(rows) +
+                                          " transitions; this session's model needs at least " +
+                                          std::to_string(min_fit_samples()) +
+                                          learner_->min_fit_note());
   }
   auto snapshot = std::make_shared<ModelSnapshot>();
-  snapshot->kind = config_.model.kind;
   snapshot->at_transition = buffer_.total_pushed();
-  if (config_.model.sparse()) {
-    const bool ls = config_.model.kind == "ls";
-    // The statistics' window when it is the one asked for and the Gram rule allows it (see
-    // optimizer/gram_stlsq.hpp); else the exact fit on the window's data.
-    std::optional<FitResult> fit;
-    const int64_t effective =
-        window > 0 ? std::min(window, buffer_.capacity()) : buffer_.capacity();
-    if (effective == stats_->window()) {
-      fit = ls ? TryFitRidgeGram(stats_->stats(), config_.model.ridge, stats_->drift())
-               : TryFitStlsqGram(stats_->stats(), config_.model.stlsq, stats_->drift());
-    }
-    if (!fit) {
-      const TransitionBatch data = buffer_.Recent(window);
-      Eigen::MatrixXd theta;
-      library_.Evaluate(data.x, data.u, &theta);
-      const Eigen::MatrixXd xdot = (data.x_next - data.x) / config_.dt;
-      fit = ls ? FitRidge(theta, xdot, config_.model.ridge)
-               : FitStlsq(theta, xdot, config_.model.stlsq);
-    }
-    snapshot->features = library_.names();
-    snapshot->equations =
-        FormatEquations(fit->coefficients, snapshot->features, config_.state_names);
-    snapshot->model = std::make_shared<SparseModel>(
-        config_.model.kind, library_, config_.state_dim(), config_.action_dim(), std::move(*fit));
-  } else {
-    snapshot->nn = nn_trainer_->Fit(buffer_.Recent(window), config_.dt);
-  }
+  snapshot->model = learner_->Fit(buffer_, window);
   // Only fits change current_, and they are serialised by data_mu_: the version is known now.
   snapshot->version = model_version() + 1;
   if (journal_) {
@@ -214,14 +135,8 @@ SnapshotPtr Session::FitLocked(int64_t window, bool automatic) {
 ActResult Session::Act(const Eigen::VectorXd& x, double t, const ActOptions& options) {
   CheckVector(x, config_.state_dim(), "x", "state");
   if (!std::isfinite(t)) ThrowInvalid("t must be a finite number");
+  if (std::optional<ActResult> own = learner_->Act(x, t, options)) return std::move(*own);
   ActResult r;
-  if (dqn_) {
-    std::lock_guard lock(plan_mu_);
-    DqnAction a = dqn_->Act(x, t, options.greedy);
-    r.u = std::move(a.u);
-    r.source = std::move(a.source);
-    return r;
-  }
   const SnapshotPtr snapshot = current_model();
   std::lock_guard lock(plan_mu_);
   if (!snapshot || options.explore) {
@@ -244,7 +159,7 @@ ActResult Session::Act(const Eigen::VectorXd& x, double t, const ActOptions& opt
 
 Eigen::MatrixXd Session::Predict(const Eigen::VectorXd& x, const Eigen::MatrixXd& u,
                                  double t) const {
-  RequireModelAgent("model to predict with");
+  RequireModel("model to predict with");
   CheckVector(x, config_.state_dim(), "x", "state");
   if (u.cols() != config_.action_dim()) {
     ThrowInvalid("u rows must have " + std::to_string(config_.action_dim()) + " values");
@@ -254,7 +169,12 @@ Eigen::MatrixXd Session::Predict(const Eigen::VectorXd& x, const Eigen::MatrixXd
   if (!snapshot)
     throw Error(ErrorCode::kNotReady,
                 "this session has no fitted model yet; push transitions and refit first");
-  return Rollout(*snapshot->dynamics(), problem_, x, t, u);
+  // Clipped to the bounds, as act's answers and the environments' actions are.
+  Eigen::MatrixXd clipped = u;
+  for (Eigen::Index j = 0; j < clipped.cols(); ++j) {
+    clipped.col(j) = clipped.col(j).cwiseMax(config_.u_low(j)).cwiseMin(config_.u_high(j));
+  }
+  return Rollout(*snapshot->dynamics(), problem_, x, t, clipped);
 }
 
 SnapshotPtr Session::current_model() const {
@@ -267,29 +187,10 @@ std::vector<SnapshotPtr> Session::history() const {
   return {history_.begin(), history_.end()};
 }
 
-int64_t Session::buffer_size() const {
-  std::lock_guard lock(data_mu_);
-  return buffer_.size();
-}
-
 int64_t Session::model_version() const {
   std::lock_guard lock(model_mu_);
   return current_ ? current_->version : 0;
 }
-
-}  // namespace sindyrl
-
-namespace sindyrl {
-
-std::optional<DqnStats> Session::agent_stats() const {
-  if (!dqn_) return std::nullopt;
-  std::lock_guard lock(plan_mu_);
-  return dqn_->stats();
-}
-
-}  // namespace sindyrl
-
-namespace sindyrl {
 
 TransitionPage Session::ReadTransitions(int64_t start, int64_t limit) const {
   std::lock_guard lock(data_mu_);
@@ -317,13 +218,7 @@ void Session::set_journal(std::shared_ptr<SessionJournal> journal) {
 void Session::Restore(SessionRestore state) {
   std::lock_guard lock(data_mu_);
   buffer_.Restore(std::move(state.rows), state.total_pushed);
-  if (dqn_) {
-    // Observe is deterministic given the transitions (its minibatch draws have their own
-    // stream), so the networks come back as they were when nothing was evicted.
-    std::lock_guard agent_lock(plan_mu_);
-    for (int64_t i = 0; i < buffer_.size(); ++i) dqn_->Observe(buffer_.At(i));
-  }
-  if (stats_ && !buffer_.empty()) stats_->Rebuild(buffer_);
+  stored_.store(buffer_.size(), std::memory_order_relaxed);
   {
     std::lock_guard model_lock(model_mu_);
     history_.assign(state.history.begin(), state.history.end());
@@ -331,7 +226,7 @@ void Session::Restore(SessionRestore state) {
     current_ = history_.empty() ? nullptr : history_.back();
     since_refit_ = buffer_.total_pushed() - (current_ ? current_->at_transition : 0);
   }
-  if (nn_trainer_ && current_ && current_->nn) nn_trainer_->Resume(*current_->nn);
+  learner_->Restore(buffer_, current_.get());
 }
 
 }  // namespace sindyrl

@@ -2,8 +2,11 @@
 
 #include <algorithm>
 
-#include "codec/config_json.hpp"
+#include "codec/request_codec.hpp"
+#include "codec/session_config_codec.hpp"
+#include "codec/session_json.hpp"
 #include "core/error.hpp"
+#include "limits/budget.hpp"
 
 namespace sindyrl {
 namespace {
@@ -30,7 +33,7 @@ std::shared_ptr<Session> Api::Get(const std::string& tenant, const std::string& 
 
 void Api::CountFit(const ModelSnapshot* m) const {
   if (!metrics_ || !m) return;
-  metrics_->CountRefit(m->model ? m->model->fit().seconds : m->nn ? m->nn->report().seconds : 0.0);
+  metrics_->CountRefit(m->fit_seconds());
 }
 
 void Api::CountPush(const PushResult& push, const Session& session) const {
@@ -48,7 +51,9 @@ ApiResponse Api::Version() const {
 }
 
 ApiResponse Api::CreateSession(const std::string& tenant, const json& body) {
-  auto session = registry_->Create(ParseSessionConfig(body, limits_), tenant);
+  SessionConfig config = ParseSessionConfig(body, ConfigSource::kRequest);
+  CheckSessionLimits(config, limits_);
+  auto session = registry_->Create(std::move(config), tenant);
   ApiResponse r = Ok(SessionToJson(*session), 201);
   r.headers.emplace_back("Location", "/v1/sessions/" + session->id());
   return r;
@@ -103,10 +108,6 @@ int64_t QueryInteger(const std::multimap<std::string, std::string>& query, const
   return v;
 }
 
-json VectorJson(const Eigen::VectorXd& v) {
-  return std::vector<double>(v.data(), v.data() + v.size());
-}
-
 }  // namespace
 
 ApiResponse Api::GetTransitions(const std::string& tenant, const std::string& id,
@@ -120,18 +121,7 @@ ApiResponse Api::GetTransitions(const std::string& tenant, const std::string& id
   }
   const int64_t start = QueryInteger(query, "start", 0, kMaxBufferCapacity, 0);
   const int64_t limit = QueryInteger(query, "limit", 1, kMaxTransitionPage, kDefaultTransitionPage);
-  const TransitionPage page = session->ReadTransitions(start, limit);
-  json list = json::array();
-  for (const Transition& tr : page.transitions) {
-    list.push_back({{"x", VectorJson(tr.x)},
-                    {"u", VectorJson(tr.u)},
-                    {"x_next", VectorJson(tr.x_next)},
-                    {"t", tr.t}});
-  }
-  return Ok({{"transitions", std::move(list)},
-             {"start", page.start},
-             {"buffer_size", page.buffer_size},
-             {"total_pushed", page.total_pushed}});
+  return Ok(TransitionPageToJson(session->ReadTransitions(start, limit)));
 }
 
 ApiResponse Api::Refit(const std::string& tenant, const std::string& id, const json& body) {
@@ -144,10 +134,8 @@ ApiResponse Api::Refit(const std::string& tenant, const std::string& id, const j
 
 ApiResponse Api::GetModel(const std::string& tenant, const std::string& id) const {
   auto session = Get(tenant, id);
-  // A dqn session has no fitted model, but its Q-network is what a client inspects instead.
-  if (const std::optional<DqnStats> stats = session->agent_stats()) {
-    return Ok(DqnReportToJson(session->config(), *stats));
-  }
+  // A learner without a dynamics model (dqn) reports its own state instead.
+  if (std::optional<json> report = LearnerReportToJson(*session)) return Ok(std::move(*report));
   const SnapshotPtr snapshot = session->current_model();
   if (!snapshot) {
     throw Error(ErrorCode::kNotReady,

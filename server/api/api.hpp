@@ -9,7 +9,7 @@
 #include <utility>
 #include <vector>
 
-#include "limits/limits.hpp"
+#include "limits/budget.hpp"
 #include "metrics/metrics.hpp"
 #include "registry/session_registry.hpp"
 

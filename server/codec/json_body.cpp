@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <set>
 #include <vector>
 
 #include "core/error.hpp"
@@ -16,13 +17,19 @@ class PathTracker {
  public:
   bool operator()(int /*depth*/, json::parse_event_t event, json& parsed) {
     switch (event) {
-      case json::parse_event_t::key:
-        frames_.back().key = parsed.get<std::string>();
+      case json::parse_event_t::key: {
+        Frame& f = frames_.back();
+        f.key = parsed.get<std::string>();
+        // The last one would win silently: a client's typo or a smuggled override.
+        if (!f.keys.insert(f.key).second) {
+          ThrowInvalid(Path() + " is given more than once; each key may appear once per object");
+        }
         break;
+      }
       case json::parse_event_t::object_start:
       case json::parse_event_t::array_start:
         CountElement();
-        frames_.push_back(Frame{event == json::parse_event_t::array_start, "", -1});
+        frames_.push_back(Frame{event == json::parse_event_t::array_start, "", -1, {}});
         if (frames_.size() > kMaxJsonDepth) {
           throw InvalidJson("the body nests deeper than " + std::to_string(kMaxJsonDepth) +
                             " levels");
@@ -61,6 +68,7 @@ class PathTracker {
     bool array = false;
     std::string key;
     long index = -1;
+    std::set<std::string> keys;  // of an object, so far
   };
   void CountElement() {
     if (!frames_.empty() && frames_.back().array) ++frames_.back().index;

@@ -19,8 +19,8 @@
 #include <vector>
 
 #include "api/api.hpp"
-#include "core/error.hpp"
 #include "codec/json_body.hpp"
+#include "core/error.hpp"
 #include "metrics/metrics.hpp"
 #include "registry/session_registry.hpp"
 #include "spdlog/spdlog.h"
@@ -45,6 +45,8 @@ int StatusOf(ErrorCode code) {
       return 409;
     case ErrorCode::kResourceExhausted:
       return 429;
+    case ErrorCode::kStorageUnavailable:
+      return 507;
     case ErrorCode::kInternal:
       return 500;
   }

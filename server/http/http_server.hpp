@@ -9,7 +9,7 @@
 #include <string>
 
 #include "auth/auth.hpp"
-#include "limits/limits.hpp"
+#include "limits/budget.hpp"
 #include "registry/session_registry.hpp"
 
 namespace sindyrl {

@@ -5,7 +5,6 @@
 #include <chrono>
 
 #include "core/error.hpp"
-#include "store/persistence.hpp"
 
 namespace sindyrl {
 

@@ -14,11 +14,10 @@
 #include <string>
 #include <vector>
 
+#include "registry/session_persistence.hpp"
 #include "session/session.hpp"
 
 namespace sindyrl {
-
-class SessionStore;  // persistence.hpp
 
 // The tenant of a daemon started without --tokens.
 inline constexpr const char* kAnonymousTenant = "anonymous";
@@ -31,7 +30,7 @@ struct RegistryOptions {
   size_t max_sessions_per_tenant = 1000;  // per tenant; likewise
   // --data-dir: sessions are written there before they are visible and their files deleted
   // with them. Null: in memory only.
-  std::shared_ptr<SessionStore> store;
+  std::shared_ptr<SessionPersistence> store;
 };
 
 inline constexpr size_t kMaxNodeIdLength = 32;

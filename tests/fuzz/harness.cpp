@@ -15,10 +15,11 @@
 #include <vector>
 
 #include "api/api.hpp"
-#include "codec/config_json.hpp"
-#include "core/error.hpp"
 #include "codec/json_body.hpp"
-#include "limits/limits.hpp"
+#include "codec/request_codec.hpp"
+#include "core/error.hpp"
+#include "learner/dqn_learner.hpp"
+#include "limits/budget.hpp"
 #include "metrics/metrics.hpp"
 #include "planner/planner.hpp"
 #include "registry/session_registry.hpp"
@@ -206,44 +207,30 @@ SessionState StateOf(const Session& s) {
   st.buffer_size = s.buffer_size();
   st.model_version = s.model_version();
   st.history = s.history().size();
-  if (const auto stats = s.agent_stats()) st.agent_transitions = stats->transitions;
+  if (const auto* dqn = dynamic_cast<const sindyrl::DqnLearner*>(&s.learner())) {
+    st.agent_transitions = dqn->stats().transitions;
+  }
   return st;
 }
 
 // ---------------------------------------------------------------------------------------------
 // Work bounds for sessions an input creates: the daemon accepts plans and fits of seconds
-// (config_json.hpp's budgets), which would make the fuzzer crawl. On a session over these
-// bounds the POST routes run their parsers only.
-
-int64_t Dense(const std::vector<int>& sizes) {
-  int64_t n = 0;
-  for (size_t l = 0; l + 1 < sizes.size(); ++l) n += (int64_t{sizes[l]} + 1) * sizes[l + 1];
-  return n;
-}
+// (limits/budget.hpp), which would make the fuzzer crawl. On a session over these bounds the
+// POST routes run their parsers only.
 
 bool Cheap(const Session& s) {
   const SessionConfig& c = s.config();
   const double iterations =
       c.planner.kind == sindyrl::PlannerOptions::Kind::kCem ? c.planner.iterations : 1;
   const double plan = double(c.planner.population) * c.planner.horizon * iterations;
-  if (c.agent.dqn_agent()) {
-    int obs = c.state_dim();
-    for (const auto& t : c.cost.terms()) {
-      if (t.kind == sindyrl::CostTerm::Kind::kStateReference) obs += 2;
-    }
-    std::vector<int> sizes{obs};
-    sizes.insert(sizes.end(), c.agent.dqn.hidden.begin(), c.agent.dqn.hidden.end());
-    sizes.push_back(c.agent.dqn.actions);
-    return double(Dense(sizes)) * c.agent.dqn.batch_size <= 5e4;
+  if (c.agent.kind == sindyrl::AgentKind::kDqn) {
+    return double(sindyrl::ParameterCount(c.dqn_layers())) * c.agent.dqn.batch_size <= 5e4;
   }
-  if (c.model.sparse()) {
-    const double p = s.library().size();
+  if (sindyrl::IsSparse(c.model.kind)) {
+    const double p = c.library_features();
     return p <= 60 && plan * (p + c.state_dim()) <= 4e5;
   }
-  std::vector<int> sizes{c.state_dim() + c.action_dim()};
-  sizes.insert(sizes.end(), c.model.nn.hidden.begin(), c.model.nn.hidden.end());
-  sizes.push_back(c.state_dim());
-  const double params = double(Dense(sizes));
+  const double params = double(sindyrl::ParameterCount(c.nn_layers()));
   const double steps = std::max(c.model.nn.steps, c.model.nn.first_steps);
   return params * steps * c.model.nn.batch_size <= 3e6 && plan * params <= 3e6;
 }

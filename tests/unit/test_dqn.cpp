@@ -193,24 +193,24 @@ TEST_CASE("DQN state+reference observation appends the reference and its rate", 
 }
 
 TEST_CASE("DQN refuses bad options, actions and transitions with the field named", "[dqn]") {
-  CHECK(DqnOptions{}.Validate().empty());
+  CHECK_FALSE(DqnOptions{}.Validate());
   auto message = [](auto edit) {
     DqnOptions o;
     edit(&o);
-    return o.Validate();
+    const Issue issue = o.Validate();
+    return issue ? issue->Sentence() : std::string();
   };
-  CHECK(message([](DqnOptions* o) { o->hidden = {}; }).starts_with("agent.hidden "));
-  CHECK(message([](DqnOptions* o) { o->hidden = {0}; }).starts_with("agent.hidden[0] "));
-  CHECK(message([](DqnOptions* o) { o->actions = 1; }).starts_with("agent.actions "));
-  CHECK(message([](DqnOptions* o) { o->epsilon_start = 1.5; }).starts_with("agent.epsilon_start "));
-  CHECK(message([](DqnOptions* o) { o->epsilon_min = 2; }).starts_with("agent.epsilon_min "));
-  CHECK(message([](DqnOptions* o) { o->epsilon_decay = 0; }).starts_with("agent.epsilon_decay "));
-  CHECK(
-      message([](DqnOptions* o) { o->buffer_capacity = 0; }).starts_with("agent.buffer_capacity "));
-  CHECK(message([](DqnOptions* o) { o->gamma = 1.0; }).starts_with("agent.gamma "));
-  CHECK(message([](DqnOptions* o) { o->lr = -1; }).starts_with("agent.lr "));
-  CHECK(message([](DqnOptions* o) { o->batch_size = 5000; }).starts_with("agent.batch_size "));
-  CHECK(message([](DqnOptions* o) { o->target_sync = 0; }).starts_with("agent.target_sync "));
+  CHECK(message([](DqnOptions* o) { o->hidden = {}; }).starts_with("hidden "));
+  CHECK(message([](DqnOptions* o) { o->hidden = {0}; }).starts_with("hidden[0] "));
+  CHECK(message([](DqnOptions* o) { o->actions = 1; }).starts_with("actions "));
+  CHECK(message([](DqnOptions* o) { o->epsilon_start = 1.5; }).starts_with("epsilon_start "));
+  CHECK(message([](DqnOptions* o) { o->epsilon_min = 2; }).starts_with("epsilon_min "));
+  CHECK(message([](DqnOptions* o) { o->epsilon_decay = 0; }).starts_with("epsilon_decay "));
+  CHECK(message([](DqnOptions* o) { o->buffer_capacity = 0; }).starts_with("buffer_capacity "));
+  CHECK(message([](DqnOptions* o) { o->gamma = 1.0; }).starts_with("gamma "));
+  CHECK(message([](DqnOptions* o) { o->lr = -1; }).starts_with("lr "));
+  CHECK(message([](DqnOptions* o) { o->batch_size = 5000; }).starts_with("batch_size "));
+  CHECK(message([](DqnOptions* o) { o->target_sync = 0; }).starts_with("target_sync "));
 
   ControlProblem two = PointProblem();
   two.u_low = Eigen::VectorXd::Constant(2, -1.0);
@@ -220,9 +220,8 @@ TEST_CASE("DQN refuses bad options, actions and transitions with the field named
         }).find("exactly one action; this session has 2") != std::string::npos);
   DqnOptions ref;
   ref.observation = DqnObservation::kStateReference;
-  CHECK(test::InvalidMessage([&] {
-          DqnAgent a(1, PointProblem(), ref);
-        }).starts_with("agent.observation"));
+  CHECK(
+      test::InvalidMessage([&] { DqnAgent a(1, PointProblem(), ref); }).starts_with("observation"));
 
   DqnAgent agent(1, PointProblem(), DqnOptions{});
   Transition tr = PointStep(Eigen::VectorXd::Constant(1, 0.1), 0.5, 0.0, 0.1);

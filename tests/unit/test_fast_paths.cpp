@@ -143,7 +143,7 @@ std::shared_ptr<const SparseModel> Sparse(const LibraryOptions& lib, const Names
   }
   fit.support = (fit.coefficients.array() != 0.0).matrix();
   fit.rmse = Eigen::VectorXd::Zero(nx);
-  return std::make_shared<const SparseModel>("sindy", std::move(library), nx,
+  return std::make_shared<const SparseModel>(ModelKind::kSindy, std::move(library), nx,
                                              static_cast<int>(vars.size()) - nx, std::move(fit));
 }
 

@@ -6,6 +6,8 @@
 #include <cstring>
 
 #include "core/random.hpp"
+#include "learner/dqn_learner.hpp"
+#include "learner/sparse_learner.hpp"
 #include "optimizer/stlsq.hpp"
 #include "session/session.hpp"
 #include "test_util.hpp"
@@ -24,7 +26,7 @@ SessionConfig Config(const std::vector<std::string>& states, int degree, int64_t
   c.dt = 0.05;
   c.u_low = Eigen::VectorXd::Constant(1, -4.0);
   c.u_high = Eigen::VectorXd::Constant(1, 4.0);
-  c.model.kind = kind;
+  c.model.kind = *ParseModelKind(kind);
   c.model.library.polynomial_degree = degree;
   c.model.stlsq.threshold = 0.05;
   c.model.stlsq.alpha = 1e-4;
@@ -82,10 +84,10 @@ FitResult ExactFit(const Session& s, const std::vector<Transition>& pushed, size
     x_next.row(static_cast<Eigen::Index>(i)) = tr.x_next.transpose();
   }
   Eigen::MatrixXd theta;
-  s.library().Evaluate(x, u, &theta);
+  dynamic_cast<const SparseLearner&>(s.learner()).library().Evaluate(x, u, &theta);
   const Eigen::MatrixXd y = (x_next - x) / s.config().dt;
-  return s.config().model.kind == "ls" ? FitRidge(theta, y, s.config().model.ridge)
-                                       : FitStlsq(theta, y, s.config().model.stlsq);
+  return s.config().model.kind == ModelKind::kLs ? FitRidge(theta, y, s.config().model.ridge)
+                                                 : FitStlsq(theta, y, s.config().model.stlsq);
 }
 
 bool SameBits(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
@@ -94,7 +96,7 @@ bool SameBits(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
 }
 
 const Eigen::MatrixXd& Coefficients(const Session& s) {
-  return s.current_model()->model->coefficients();
+  return s.current_model()->sparse()->coefficients();
 }
 
 TEST_CASE("Session refits from the statistics agree with the exact refits", "[gram][session]") {
@@ -116,8 +118,8 @@ TEST_CASE("Session refits from the statistics agree with the exact refits", "[gr
     const FitResult exact = ExactFit(s, pushed, window > 0 ? 400 : 1500);
     CAPTURE(pushed.size(), Str(Coefficients(s)), Str(exact.coefficients));
     CHECK(MaxScaledDiff(Coefficients(s), exact.coefficients) <= 1e-9);
-    CHECK(s.current_model()->model->fit().support == exact.support);
-    CHECK(s.current_model()->model->fit().samples == exact.samples);
+    CHECK(s.current_model()->sparse()->fit().support == exact.support);
+    CHECK(s.current_model()->sparse()->fit().samples == exact.samples);
     if (!SameBits(Coefficients(s), exact.coefficients)) ++differs;
     ++checked;
   }

@@ -182,7 +182,7 @@ TEST_CASE("bad terms: invalid_argument naming the field and the position", "[lib
       FeatureLibrary(Explicit({"y", b.term}), vars);
     });
     CAPTURE(message);
-    CHECK(message.find("model.library.terms[1]") != std::string::npos);
+    CHECK(message.find("terms[1]") != std::string::npos);
     if (!b.term.empty()) CHECK(message.find("position") != std::string::npos);
     if (b.position >= 0) {
       const bool names_position =
@@ -201,13 +201,13 @@ TEST_CASE("duplicate terms are refused", "[library]") {
   // Same canonical product written twice.
   std::string m = InvalidMessage([&] { FeatureLibrary(Explicit({"x*y", "y * x"}), vars); });
   CAPTURE(m);
-  CHECK(m.find("model.library.terms[1]") != std::string::npos);
+  CHECK(m.find("terms[1]") != std::string::npos);
   // An explicit term that the polynomial part already has.
   LibraryOptions options = Polynomial(2);
   options.terms = {"sin(x)", "x^2"};
   m = InvalidMessage([&] { FeatureLibrary(options, vars); });
   CAPTURE(m);
-  CHECK(m.find("model.library.terms[1]") != std::string::npos);
+  CHECK(m.find("terms[1]") != std::string::npos);
   options.terms = {"1"};
   CHECK_FALSE(InvalidMessage([&] { FeatureLibrary(options, vars); }).empty());
   options.terms = {"sin(x)", "sin( x )"};
@@ -215,10 +215,10 @@ TEST_CASE("duplicate terms are refused", "[library]") {
 }
 
 TEST_CASE("LibraryOptions::Validate names the field", "[library]") {
-  CHECK(Polynomial(2).Validate().empty());
-  CHECK(Explicit({"x"}).Validate().empty());
-  const std::string message = Polynomial(-1).Validate();
-  CHECK(message.find("polynomial_degree") != std::string::npos);
+  CHECK_FALSE(Polynomial(2).Validate());
+  CHECK_FALSE(Explicit({"x"}).Validate());
+  REQUIRE(Polynomial(-1).Validate());
+  CHECK(Polynomial(-1).Validate()->field == "polynomial_degree");
   CHECK(InvalidMessage([] { FeatureLibrary(Polynomial(-1), {"x"}); }).find("polynomial_degree") !=
         std::string::npos);
 }

@@ -181,23 +181,24 @@ TEST_CASE("nn model evaluates a population in chunks without reallocating", "[nn
 }
 
 TEST_CASE("nn options and inputs are validated with the field named", "[nn]") {
-  CHECK(NnOptions{}.Validate().empty());
+  CHECK_FALSE(NnOptions{}.Validate());
   auto message = [](auto edit) {
     NnOptions o;
     edit(&o);
-    return o.Validate();
+    const Issue issue = o.Validate();
+    return issue ? issue->Sentence() : std::string();
   };
-  CHECK(message([](NnOptions* o) { o->hidden.clear(); }).starts_with("model.nn.hidden "));
-  CHECK(message([](NnOptions* o) { o->hidden = {64, 0}; }).starts_with("model.nn.hidden[1] "));
-  CHECK(message([](NnOptions* o) { o->lr = 0; }).starts_with("model.nn.lr "));
-  CHECK(message([](NnOptions* o) { o->lr = NAN; }).starts_with("model.nn.lr "));
-  CHECK(message([](NnOptions* o) { o->batch_size = 0; }).starts_with("model.nn.batch_size "));
-  CHECK(message([](NnOptions* o) { o->steps = -1; }).starts_with("model.nn.steps "));
-  CHECK(message([](NnOptions* o) { o->first_steps = 0; }).starts_with("model.nn.first_steps "));
+  CHECK(message([](NnOptions* o) { o->hidden.clear(); }).starts_with("hidden "));
+  CHECK(message([](NnOptions* o) { o->hidden = {64, 0}; }).starts_with("hidden[1] "));
+  CHECK(message([](NnOptions* o) { o->lr = 0; }).starts_with("lr "));
+  CHECK(message([](NnOptions* o) { o->lr = NAN; }).starts_with("lr "));
+  CHECK(message([](NnOptions* o) { o->batch_size = 0; }).starts_with("batch_size "));
+  CHECK(message([](NnOptions* o) { o->steps = -1; }).starts_with("steps "));
+  CHECK(message([](NnOptions* o) { o->first_steps = 0; }).starts_with("first_steps "));
 
   NnOptions bad;
   bad.batch_size = -3;
-  CHECK(test::InvalidMessage([&] { NnTrainer t(2, 1, bad); }).starts_with("model.nn.batch_size"));
+  CHECK(test::InvalidMessage([&] { NnTrainer t(2, 1, bad); }).starts_with("batch_size"));
 
   NnOptions o;
   o.first_steps = 10;

@@ -28,7 +28,7 @@ std::shared_ptr<const SparseModel> MakeModel(const LibraryOptions& lib, const Na
   fit.support = (fit.coefficients.array() != 0.0).matrix();
   fit.nonzero = static_cast<int>(fit.support.count());
   fit.rmse = Eigen::VectorXd::Zero(fit.coefficients.rows());
-  return std::make_shared<const SparseModel>("sindy", std::move(library),
+  return std::make_shared<const SparseModel>(ModelKind::kSindy, std::move(library),
                                              static_cast<int>(states.size()),
                                              static_cast<int>(actions.size()), std::move(fit));
 }
@@ -429,30 +429,30 @@ TEST_CASE("PlannerOptions: defaults, names, validation", "[planner]") {
   CHECK(std::string(PlannerKindName(PlannerOptions::Kind::kRandomShooting)) == "random_shooting");
   CHECK(std::string(PlannerKindName(PlannerOptions::Kind::kCem)) == "cem");
   const PlannerOptions d;
-  CHECK(d.Validate().empty());
+  CHECK_FALSE(d.Validate());
   CHECK(d.horizon == 30);
   CHECK(d.population == 500);
   auto message = [](auto mutate) {
     PlannerOptions o;
     mutate(o);
-    return o.Validate();
+    const Issue issue = o.Validate();
+    return issue ? issue->Sentence() : std::string();
   };
-  CHECK(message([](PlannerOptions& o) { o.horizon = 0; }).find("planner.horizon") !=
-        std::string::npos);
-  CHECK(message([](PlannerOptions& o) { o.population = 0; }).find("planner.population") !=
+  CHECK(message([](PlannerOptions& o) { o.horizon = 0; }).find("horizon") != std::string::npos);
+  CHECK(message([](PlannerOptions& o) { o.population = 0; }).find("population") !=
         std::string::npos);
   CHECK(message([](PlannerOptions& o) {
           o.kind = PlannerOptions::Kind::kCem;
           o.iterations = 0;
-        }).find("planner.iterations") != std::string::npos);
+        }).find("iterations") != std::string::npos);
   CHECK(message([](PlannerOptions& o) {
           o.kind = PlannerOptions::Kind::kCem;
           o.alpha = -0.5;
-        }).find("planner.alpha") != std::string::npos);
+        }).find("alpha") != std::string::npos);
   CHECK(message([](PlannerOptions& o) {
           o.kind = PlannerOptions::Kind::kCem;
           o.init_std = -1.0;
-        }).find("planner.init_std") != std::string::npos);
+        }).find("init_std") != std::string::npos);
 }
 
 }  // namespace

@@ -10,6 +10,8 @@
 #include <fstream>
 #include <vector>
 
+#include "learner/dqn_learner.hpp"
+#include "learner/sparse_learner.hpp"
 #include "session/session.hpp"
 #include "store/record_log.hpp"
 
@@ -230,6 +232,10 @@ class MemoryJournal : public SessionJournal {
   }
 };
 
+DqnStats DqnStatsOf(const Session& s) {
+  return dynamic_cast<const DqnLearner&>(s.learner()).stats();
+}
+
 SessionConfig SmallConfig(const std::string& model, const std::string& agent) {
   SessionConfig c;
   c.state_names = {"p", "v"};
@@ -237,12 +243,12 @@ SessionConfig SmallConfig(const std::string& model, const std::string& agent) {
   c.dt = 0.05;
   c.u_low = Eigen::VectorXd::Constant(1, -1.0);
   c.u_high = Eigen::VectorXd::Constant(1, 1.0);
-  c.model.kind = model;
+  c.model.kind = *ParseModelKind(model);
   c.model.library.polynomial_degree = 2;
   c.model.nn.hidden = {8};
   c.model.nn.first_steps = 30;
   c.model.nn.steps = 10;
-  c.agent.kind = agent;
+  c.agent.kind = *ParseAgentKind(agent);
   c.agent.dqn.hidden = {8};
   c.agent.dqn.batch_size = 8;
   c.buffer_capacity = 150;  // wraps: restore keeps the last 150
@@ -286,7 +292,7 @@ TEST_CASE("a journal that refuses a batch leaves the session unchanged", "[store
   CHECK_THROWS_WITH(s.AddTransitions(Batch(5, 2), {}), "disk full");
   CHECK(s.buffer_size() == 10);
   CHECK(s.total_pushed() == 10);
-  if (std::string(agent) == "dqn") CHECK(s.agent_stats()->transitions == 10);
+  if (std::string(agent) == "dqn") CHECK(DqnStatsOf(s).transitions == 10);
   CHECK(journal->transitions.size() == 10);
 }
 
@@ -335,7 +341,7 @@ TEST_CASE("a session restored from its journal is the same session", "[store][se
   const Eigen::Vector2d x(0.3, -0.2);
   if (agent == "dqn") {
     // 60 were evicted from the buffer: the restored agent observed the 150 kept.
-    CHECK(b.agent_stats()->transitions == 150);
+    CHECK(DqnStatsOf(b).transitions == 150);
     return;
   }
   CHECK(b.model_version() == a.model_version());
@@ -351,13 +357,14 @@ TEST_CASE("a session restored from its journal is the same session", "[store][se
   CHECK(a.model_version() == b.model_version());
   if (kind != "nn") {
     // Same window, same fit (to rounding: b's window statistics are a fresh build).
-    const Eigen::MatrixXd ca = a.current_model()->model->coefficients();
-    const Eigen::MatrixXd cb = b.current_model()->model->coefficients();
+    const Eigen::MatrixXd ca = a.current_model()->sparse()->coefficients();
+    const Eigen::MatrixXd cb = b.current_model()->sparse()->coefficients();
     CHECK((ca - cb).cwiseAbs().maxCoeff() < 1e-9);
   } else {
-    CHECK(b.current_model()->nn->report().fit_index == a.current_model()->nn->report().fit_index);
-    CHECK(b.current_model()->nn->report().total_steps ==
-          a.current_model()->nn->report().total_steps);
+    CHECK(b.current_model()->nn()->report().fit_index ==
+          a.current_model()->nn()->report().fit_index);
+    CHECK(b.current_model()->nn()->report().total_steps ==
+          a.current_model()->nn()->report().total_steps);
   }
 }
 
@@ -371,8 +378,8 @@ TEST_CASE("a dqn agent replayed from all its transitions acts as the original",
   for (int i = 0; i < 4; ++i) a.AddTransitions(Batch(25, i), {});
   Session b("s", config, 1.0);
   b.Restore(journal->State(2, 1));
-  CHECK(b.agent_stats()->gradient_steps == a.agent_stats()->gradient_steps);
-  CHECK(b.agent_stats()->epsilon == a.agent_stats()->epsilon);
+  CHECK(DqnStatsOf(b).gradient_steps == DqnStatsOf(a).gradient_steps);
+  CHECK(DqnStatsOf(b).epsilon == DqnStatsOf(a).epsilon);
   ActOptions greedy;
   greedy.greedy = true;
   for (double p : {-0.8, -0.1, 0.4, 0.9}) {

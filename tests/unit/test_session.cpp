@@ -5,6 +5,8 @@
 #include <cmath>
 #include <functional>
 
+#include "learner/dqn_learner.hpp"
+#include "learner/sparse_learner.hpp"
 #include "session/session.hpp"
 #include "test_util.hpp"
 
@@ -72,7 +74,7 @@ TEST_CASE("session: before the first fit", "[session]") {
   CHECK(session.current_model() == nullptr);
   CHECK(session.model_version() == 0);
   CHECK(session.history().empty());
-  CHECK(session.library().size() == 15);
+  CHECK(dynamic_cast<const SparseLearner&>(session.learner()).library().size() == 15);
 
   const Eigen::Vector3d x(1.0, 0.0, 0.0);
   CHECK(CodeOf([&] { session.Predict(x, Eigen::MatrixXd::Zero(3, 1), 0.0); }) ==
@@ -163,12 +165,12 @@ TEST_CASE("session: automatic refit reproduces PySINDy on the same window", "[se
   REQUIRE(m != nullptr);
   CHECK(m->version == 1);
   CHECK(m->at_transition == 200);
-  CHECK(m->features == expected["features"].get<Names>());
-  CHECK(m->equations == expected["equations"].get<Names>());
-  REQUIRE(m->model != nullptr);
-  CHECK(m->model->kind() == "sindy");
-  CHECK(m->model->fit().samples == 200);
-  CHECK(test::MaxScaledDiff(m->model->coefficients(), test::ToMatrix(expected["coefficients"])) <
+  CHECK(m->sparse()->features() == expected["features"].get<Names>());
+  CHECK(m->sparse()->equations() == expected["equations"].get<Names>());
+  REQUIRE(m->sparse() != nullptr);
+  CHECK(m->sparse()->kind() == "sindy");
+  CHECK(m->sparse()->fit().samples == 200);
+  CHECK(test::MaxScaledDiff(m->sparse()->coefficients(), test::ToMatrix(expected["coefficients"])) <
         1e-9);
 
   // 24 more: not yet due; the 25th triggers the next fit.
@@ -179,7 +181,7 @@ TEST_CASE("session: automatic refit reproduces PySINDy on the same window", "[se
   CHECK(r.refit);
   CHECK(r.model_version == 2);
   CHECK(session.current_model()->at_transition == 225);
-  CHECK(session.current_model()->model->fit().samples == 225);
+  CHECK(session.current_model()->sparse()->fit().samples == 225);
   REQUIRE(session.history().size() == 2);
   CHECK(session.history().front()->version == 1);
   CHECK(session.history().back()->version == 2);
@@ -187,7 +189,7 @@ TEST_CASE("session: automatic refit reproduces PySINDy on the same window", "[se
   // A manual refit on an explicit window.
   const SnapshotPtr w = session.Refit(50);
   CHECK(w->version == 3);
-  CHECK(w->model->fit().samples == 50);
+  CHECK(w->sparse()->fit().samples == 50);
 }
 
 TEST_CASE("session: refit.every = 0 fits only on request", "[session]") {
@@ -237,7 +239,7 @@ TEST_CASE("session: acting and predicting with a model", "[session]") {
   REQUIRE(states.cols() == 3);
   CHECK(states.row(0) == x.transpose());
   const Eigen::MatrixXd same =
-      Rollout(*session.current_model()->model, config.Problem(), x, 0.0, u);
+      Rollout(*session.current_model()->dynamics(), config.Problem(), x, 0.0, u);
   CHECK(states == same);
   for (int k = 1; k < 6; ++k) CHECK(std::hypot(states(k, 0), states(k, 1)) == Approx(1.0));
 }

@@ -88,7 +88,7 @@ TEST_CASE("STLSQ matches PySINDy on every fixture", "[stlsq][reference]") {
       Problem p = FromFixture(c);
       REQUIRE(p.library.names() == expected["features"].get<Names>());
       const StlsqOptions options = OptionsFromFixture(c["optimizer"]);
-      REQUIRE(options.Validate().empty());
+      REQUIRE_FALSE(options.Validate());
 
       const FitResult fit = FitStlsq(p.theta, p.ydot, options);
       const Eigen::MatrixXd want = ToMatrix(expected["coefficients"]);
@@ -327,7 +327,7 @@ TEST_CASE("FitRidge equals the closed-form ridge solution", "[stlsq][ls]") {
     CAPTURE(alpha);
     RidgeOptions options;
     options.alpha = alpha;
-    REQUIRE(options.Validate().empty());
+    REQUIRE_FALSE(options.Validate());
     const FitResult fit = FitRidge(s.theta, s.y, options);
     Eigen::MatrixXd a = s.theta.transpose() * s.theta;
     a.diagonal().array() += alpha;
@@ -350,24 +350,23 @@ TEST_CASE("STLSQ and ridge options: defaults and validation", "[stlsq]") {
   CHECK(d.max_iter == 20);
   CHECK_FALSE(d.normalize_columns);
   CHECK(d.unbias);
-  CHECK(d.Validate().empty());
+  CHECK_FALSE(d.Validate());
 
   auto message = [](auto mutate) {
     StlsqOptions o;
     mutate(o);
-    return o.Validate();
+    const Issue issue = o.Validate();
+    return issue ? issue->Sentence() : std::string();
   };
-  CHECK(message([](StlsqOptions& o) { o.threshold = -0.1; }).find("model.optimizer.threshold") !=
+  CHECK(message([](StlsqOptions& o) { o.threshold = -0.1; }).find("threshold") !=
         std::string::npos);
-  CHECK(message([](StlsqOptions& o) { o.threshold = NAN; }).find("model.optimizer.threshold") !=
-        std::string::npos);
-  CHECK(message([](StlsqOptions& o) { o.alpha = -1.0; }).find("model.optimizer.alpha") !=
-        std::string::npos);
-  CHECK(message([](StlsqOptions& o) { o.max_iter = 0; }).find("model.optimizer.max_iter") !=
-        std::string::npos);
+  CHECK(message([](StlsqOptions& o) { o.threshold = NAN; }).find("threshold") != std::string::npos);
+  CHECK(message([](StlsqOptions& o) { o.alpha = -1.0; }).find("alpha") != std::string::npos);
+  CHECK(message([](StlsqOptions& o) { o.max_iter = 0; }).find("max_iter") != std::string::npos);
   RidgeOptions r;
   r.alpha = -1.0;
-  CHECK(r.Validate().find("alpha") != std::string::npos);
+  REQUIRE(r.Validate());
+  CHECK(r.Validate()->field == "alpha");
 }
 
 }  // namespace

@@ -1,12 +1,6 @@
 #pragma once
-// sindyrld --data-dir DIR: every session in files, so a restarted daemon serves it as it was.
-//
-//   DIR/FORMAT                     "sindyrl-data 1"
-//   DIR/sessions/ID/config.json    {"format", "id", "tenant", "created_at", "config"}, written
-//                                  once, before the session is visible
-//   DIR/sessions/ID/snapshot-G.bin the whole state up to generation G (absent for G = 0)
-//   DIR/sessions/ID/log-G.bin      what happened after that snapshot: transition batches and
-//                                  fitted models, appended per request (store/record_log.hpp)
+// sindyrld --data-dir DIR: every session in files (store_format.hpp), so a restarted daemon
+// serves it as it was.
 //
 // A new session is written as ID.new/ and renamed; a deleted one is renamed to ID.deleted/
 // and removed; either leftover is removed at start-up. A snapshot replaces the log once the
@@ -14,17 +8,16 @@
 // bounds start-up by about twice a full session's state (buffer plus model history).
 // docs/operations.md says what each --fsync mode risks and what is restored for each kind.
 
-#include <condition_variable>
 #include <cstdint>
 #include <map>
 #include <memory>
 #include <mutex>
-#include <set>
 #include <string>
-#include <thread>
+#include <vector>
 
-#include "registry/session_registry.hpp"
-#include "store/record_log.hpp"
+#include "registry/session_persistence.hpp"
+#include "store/file_journal.hpp"
+#include "store/log_flusher.hpp"
 
 namespace sindyrl {
 
@@ -44,58 +37,45 @@ struct LoadReport {
   double seconds = 0.0;
 };
 
-class FileJournal;
-
-// Syncs the logs written since its last pass, every batch_ms (--fsync batch).
-class LogFlusher {
- public:
-  explicit LogFlusher(int period_ms);
-  ~LogFlusher();  // a last pass, then the thread stops
-  void MarkDirty(const std::shared_ptr<RecordLog>& log);
-  void FlushNow();
-
- private:
-  void Run();
-  int period_ms_;
-  std::mutex mu_;
-  std::condition_variable cv_;
-  bool stop_ = false;
-  std::map<const RecordLog*, std::shared_ptr<RecordLog>> dirty_;
-  std::thread thread_;
+// A session read back from the directory, with its tenant.
+struct StoredSession {
+  std::string tenant;
+  std::shared_ptr<Session> session;
 };
 
-class SessionStore {
+class SessionStore final : public SessionPersistence {
  public:
   // Creates DIR (and DIR/sessions) when missing. Error(kInternal) when it cannot, or when
   // DIR holds something that is not a sindyrl data directory of this format.
   explicit SessionStore(StoreOptions options);
-  ~SessionStore();
+  ~SessionStore() override;
   SessionStore(const SessionStore&) = delete;
   SessionStore& operator=(const SessionStore&) = delete;
 
   // Writes a new session's files and attaches its journal: call before it is visible.
   // Error(kInternal) when a file cannot be written (nothing is left behind).
-  void Create(Session* session, const std::string& tenant);
+  void Create(Session* session, const std::string& tenant) override;
   // Deletes a session's files for good before returning (a journal still held by a request
   // refuses its writes from here on). Error(kInternal) when they cannot be removed.
-  void Remove(const std::string& id);
-  // Restores every stored session into `registry`, in creation order, each under its tenant
-  // (a torn last log record is dropped with a warning). Error(kInternal) naming the file when
-  // a session cannot be restored: the daemon refuses to start rather than lose it silently.
-  LoadReport LoadAll(SessionRegistry* registry);
+  void Remove(const std::string& id) override;
+  // Reads every stored session back, in creation order, each with its journal attached (a
+  // torn last log record is dropped with a warning). Error(kInternal) naming the file when a
+  // session cannot be restored: the daemon refuses to start rather than lose it silently.
+  std::vector<StoredSession> LoadAll(LoadReport* report);
 
   const StoreOptions& options() const { return options_; }
   std::string SessionDir(const std::string& id) const;
 
  private:
-  void LoadOne(const std::string& id, LoadReport* report, std::string* tenant,
-               std::shared_ptr<Session>* session);
+  StoredSession LoadOne(const std::string& id, LoadReport* report);
+  void Attach(Session* session, uint64_t generation, std::shared_ptr<RecordLog> log,
+              uint64_t snapshot_bytes);
 
   StoreOptions options_;
   std::string sessions_dir_;
-  std::shared_ptr<LogFlusher> flusher_;  // --fsync batch only
+  std::shared_ptr<store::LogFlusher> flusher_;  // --fsync batch only
   std::mutex mu_;
-  std::map<std::string, std::shared_ptr<FileJournal>> journals_;
+  std::map<std::string, std::shared_ptr<store::FileJournal>> journals_;
 };
 
 }  // namespace sindyrl

@@ -1,0 +1,85 @@
+#pragma once
+// What a session learns from its transitions: one strategy per kind. A sparse regression
+// (model.kind sindy, ls) and a neural network (nn) fit dynamics models that the session's
+// planner plans with; a DQN (agent.kind dqn) learns a policy and chooses actions itself. The
+// session keeps the replay buffer, the locks, the journal and the model history; a learner
+// keeps whatever it fits with (a library and its running statistics, a network and its
+// optimiser, a Q-network and its replay) and decides what a fit produces.
+//
+// Calls are serialised by the session's data lock, except Act, which may run beside them: a
+// learner that acts keeps its own lock.
+//
+// A new kind is a new Learner (and an entry in MakeLearner); Session does not change.
+
+#include <Eigen/Dense>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+
+#include "learner/model_snapshot.hpp"
+#include "replay/replay_buffer.hpp"
+#include "session/session_config.hpp"
+
+namespace sindyrl {
+
+struct ActOptions {
+  bool return_plan = false;
+  bool explore = false;
+  bool greedy = false;  // dqn: the greedy (evaluation) action; ignored by mbrl
+};
+
+struct ActResult {
+  Eigen::VectorXd u;
+  std::string source;  // "planner" | "exploration" | "policy" (dqn)
+  int64_t model_version = 0;
+  std::optional<double> expected_cost;  // planner only; nullopt when not finite
+  Eigen::MatrixXd plan;                 // when return_plan and planned
+};
+
+class Learner {
+ public:
+  virtual ~Learner() = default;
+
+  // Whether this learner fits a dynamics model (refit, model and predict apply). When not,
+  // why not, as the start of a sentence ("this session's agent.kind is dqn, which ...").
+  virtual bool has_model() const = 0;
+  virtual std::string no_model_reason() const { return ""; }
+  // The fewest transitions a fit window needs, and what that count is (" (one per library
+  // feature)"), for the not-ready message.
+  virtual int64_t min_fit_samples() const = 0;
+  virtual std::string min_fit_note() const { return ""; }
+
+  // Refuses a batch it could not learn from (Error(kInvalidArgument) naming
+  // "transitions[i]"), before anything is journaled or stored. Times are filled in.
+  virtual void Check(std::span<const Transition> batch) const { (void)batch; }
+  // Around the buffer's push of a batch: `incoming` transitions are about to enter the
+  // buffer (some may push older ones out); then they have.
+  virtual void Retire(const ReplayBuffer& buffer, int64_t incoming) {
+    (void)buffer, (void)incoming;
+  }
+  virtual void Admit(const ReplayBuffer& buffer, std::span<const Transition> batch) = 0;
+
+  // A fit on the buffer's most recent `window` transitions (0: all of them), which hold at
+  // least min_fit_samples(). Only when has_model().
+  virtual ModelSnapshot::Fitted Fit(const ReplayBuffer& buffer, int64_t window) = 0;
+
+  // After the buffer was restored (Session::Restore): rebuilds what the learner keeps from the
+  // stored transitions and the current model (null before the first fit).
+  virtual void Restore(const ReplayBuffer& buffer, const ModelSnapshot* current) = 0;
+
+  // A learner that chooses actions itself (dqn) answers here; the others return nothing and
+  // the session plans with the current model.
+  virtual std::optional<ActResult> Act(const Eigen::VectorXd& x, double t,
+                                       const ActOptions& options) {
+    (void)x, (void)t, (void)options;
+    return std::nullopt;
+  }
+};
+
+// The learner of a valid configuration: by agent.kind, then model.kind. Throws FieldError
+// (e.g. "model.library.terms[2] ...") for what only building it can find.
+std::unique_ptr<Learner> MakeLearner(const SessionConfig& config);
+
+}  // namespace sindyrl

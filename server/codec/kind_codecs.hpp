@@ -1,0 +1,41 @@
+#pragma once
+// The JSON of each learner kind, one file per kind (sparse_json.cpp: sindy and ls;
+// nn_json.cpp; dqn_json.cpp): its configuration section, read and written, and the model report
+// GET .../model answers. A new kind adds a file here and a case where these are dispatched
+// (session_config_codec.cpp, model_report.cpp).
+
+#include <nlohmann/json.hpp>
+
+#include "codec/json_read.hpp"
+#include "learner/dqn_learner.hpp"
+#include "learner/model_snapshot.hpp"
+#include "session/session_config.hpp"
+
+namespace sindyrl::codec {
+
+// model.kind sindy, ls: `model` holds kind, library and optimizer.
+void ReadSparseModel(const json& model, bool request, ModelOptions* options);
+json SparseModelOptionsToJson(const ModelOptions& options);
+// features, coefficients, equations and fit{samples, rmse, nonzero, seconds, iterations}.
+void AddSparseReport(const SparseModel& model, json* out);
+
+// model.kind nn: `model` holds kind and nn.
+void ReadNnModel(const json& model, bool request, ModelOptions* options);
+json NnModelOptionsToJson(const ModelOptions& options);
+// No Ξ (null, with a note), network{...} and fit{samples, rmse, seconds, steps, ...}.
+void AddNnReport(const NnModel& model, const SessionConfig& config, json* out);
+
+// agent.kind dqn: `agent` holds kind and the DQN's options.
+void ReadDqnAgent(const json& agent, bool request, AgentOptions* options);
+json DqnAgentOptionsToJson(const AgentOptions& options);
+// No Ξ (null, with a note) and agent{...}: the Q-network and its training state.
+void AddDqnReport(const DqnLearner& learner, const SessionConfig& config, json* out);
+
+// Shared by the kinds' readers.
+std::vector<int> HiddenSizes(const json& v, const std::string& field, bool request);
+WeightInit ParseInit(const json& v, const std::string& field);
+std::string Architecture(const std::vector<int>& layers);  // "3-64-64-2 relu, linear output"
+// The fields of a report that has no library, Ξ or equations.
+void NoCoefficients(const std::string& why, json* out);
+
+}  // namespace sindyrl::codec

@@ -1,0 +1,320 @@
+#include "codec/session_config_codec.hpp"
+
+#include <algorithm>
+
+#include "codec/json_read.hpp"
+#include "codec/kind_codecs.hpp"
+#include "limits/budget.hpp"
+
+namespace sindyrl {
+
+using namespace codec;  // NOLINT: the readers of this file's own layer
+
+namespace {
+
+// Reading one configuration: the body (for the values the messages quote) and where it came
+// from (a request's lists are bounded before they are read).
+struct Reader {
+  const json& body;
+  bool request;
+};
+
+std::vector<std::string> Names(const json& v, const std::string& field, const Reader& r) {
+  Array(v, field);
+  if (r.request && v.size() > static_cast<size_t>(kMaxVariables)) {
+    ThrowInvalid("the number of " + field + " is " + std::to_string(v.size()) + "; at most " +
+                 std::to_string(kMaxVariables) + " are supported");
+  }
+  std::vector<std::string> out;
+  for (size_t i = 0; i < v.size(); ++i) out.push_back(String(v[i], At(field, i)));
+  return out;
+}
+
+int IndexOf(const std::vector<std::string>& names, const std::string& name) {
+  const auto it = std::find(names.begin(), names.end(), name);
+  return it == names.end() ? -1 : static_cast<int>(it - names.begin());
+}
+
+int StateIndex(const json& v, const std::string& field, const SessionConfig& c) {
+  const std::string name = String(v, field);
+  const int i = IndexOf(c.state_names, name);
+  if (i < 0) ThrowInvalid(field + " ('" + name + "') is not one of state_names");
+  return i;
+}
+
+AnglePair ParseAnglePair(const json& v, const std::string& path, const SessionConfig& c) {
+  Fields f(v, path, {"cos", "sin"});
+  AnglePair p;
+  p.cos_index = StateIndex(f.Need("cos"), f.Path("cos"), c);
+  p.sin_index = StateIndex(f.Need("sin"), f.Path("sin"), c);
+  return p;
+}
+
+void ParseModel(const json* v, const Reader& r, SessionConfig* c) {
+  if (!v) return;
+  Fields f(*v, "model", {"kind", "library", "optimizer", "nn"});
+  if (const json* k = f.Find("kind")) {
+    const std::optional<ModelKind> kind = ParseModelKind(String(*k, "model.kind"));
+    if (!kind) ThrowInvalid("model.kind must be sindy, ls or nn, got " + Shown(*k));
+    c->model.kind = *kind;
+  }
+  switch (c->model.kind) {
+    case ModelKind::kSindy:
+    case ModelKind::kLs:
+      ReadSparseModel(*v, r.request, &c->model);
+      return;
+    case ModelKind::kNn:
+      ReadNnModel(*v, r.request, &c->model);
+      return;
+  }
+}
+
+// The agent decides which other fields are used, so it is read first.
+void ParseAgent(const json& v, const Reader& r, SessionConfig* c) {
+  if (!v.is_object()) ThrowInvalid("agent must be an object, not " + std::string(TypeName(v)));
+  if (const auto k = v.find("kind"); k != v.end() && !k->is_null()) {
+    const std::optional<AgentKind> kind = ParseAgentKind(String(*k, "agent.kind"));
+    if (!kind) ThrowInvalid("agent.kind must be mbrl or dqn, got " + Shown(*k));
+    c->agent.kind = *kind;
+  }
+  switch (c->agent.kind) {
+    case AgentKind::kMbrl:
+      Fields(v, "agent", {"kind"}, " for agent.kind mbrl (only dqn takes options)");
+      return;
+    case AgentKind::kDqn:
+      ReadDqnAgent(v, r.request, &c->agent);
+      return;
+  }
+}
+
+void ParsePlanner(const json* v, SessionConfig* c) {
+  if (!v) return;
+  PlannerOptions& p = c->planner;
+  Fields kinds(*v, "planner",
+               {"kind", "horizon", "population", "seed", "iterations", "elites", "alpha",
+                "init_std", "min_std"});
+  if (const json* k = kinds.Find("kind")) {
+    const std::string kind = String(*k, "planner.kind");
+    if (kind == "cem") {
+      p.kind = PlannerOptions::Kind::kCem;
+    } else if (kind != "random_shooting") {
+      ThrowInvalid("planner.kind must be random_shooting or cem, got " + Shown(*k));
+    }
+  }
+  const bool cem = p.kind == PlannerOptions::Kind::kCem;
+  const Fields f = cem ? Fields(*v, "planner",
+                                {"kind", "horizon", "population", "seed", "iterations", "elites",
+                                 "alpha", "init_std", "min_std"})
+                       : Fields(*v, "planner", {"kind", "horizon", "population", "seed"},
+                                " for planner.kind random_shooting (only cem takes it)");
+  if (const json* x = f.Find("horizon")) p.horizon = IntegerInt(*x, f.Path("horizon"));
+  if (const json* x = f.Find("population")) p.population = IntegerInt(*x, f.Path("population"));
+  if (const json* x = f.Find("seed")) p.seed = Unsigned(*x, f.Path("seed"));
+  if (cem) {
+    if (const json* x = f.Find("iterations")) p.iterations = IntegerInt(*x, f.Path("iterations"));
+    if (const json* x = f.Find("elites")) p.elites = IntegerInt(*x, f.Path("elites"));
+    if (const json* x = f.Find("alpha")) p.alpha = Number(*x, f.Path("alpha"));
+    if (const json* x = f.Find("init_std")) p.init_std = Number(*x, f.Path("init_std"));
+    if (const json* x = f.Find("min_std")) p.min_std = Number(*x, f.Path("min_std"));
+  }
+}
+
+CostTerm ParseCostTerm(const json& v, const std::string& path, const SessionConfig& c) {
+  if (!v.is_object()) ThrowInvalid(path + " must be an object, not " + TypeName(v));
+  std::vector<std::string> kinds;
+  for (const char* k : {"state", "angle", "action"}) {
+    if (v.contains(k)) kinds.emplace_back(k);
+  }
+  if (kinds.empty()) ThrowInvalid(path + " must have one of state, angle or action");
+  if (kinds.size() > 1) {
+    ThrowInvalid(path + " has both " + kinds[0] + " and " + kinds[1] + "; a term has one");
+  }
+  CostTerm t;
+  const std::string& kind = kinds[0];
+  if (kind == "state") {
+    Fields f(v, path, {"state", "target", "reference", "weight"});
+    t.index = StateIndex(f.Need("state"), f.Path("state"), c);
+    if (f.Has("target") && f.Has("reference")) {
+      ThrowInvalid(path + " has both target and reference; give one");
+    }
+    if (const json* x = f.Find("target")) t.target = Number(*x, f.Path("target"));
+    if (const json* r = f.Find("reference")) {
+      t.kind = CostTerm::Kind::kStateReference;
+      Fields rf(*r, f.Path("reference"), {"sine"});
+      Fields s(rf.Need("sine"), rf.Path("sine"), {"amplitude", "period", "phase", "offset"});
+      if (const json* x = s.Find("amplitude")) {
+        t.reference.amplitude = Number(*x, s.Path("amplitude"));
+      }
+      if (const json* x = s.Find("period")) t.reference.period = Number(*x, s.Path("period"));
+      if (const json* x = s.Find("phase")) t.reference.phase = Number(*x, s.Path("phase"));
+      if (const json* x = s.Find("offset")) t.reference.offset = Number(*x, s.Path("offset"));
+    } else {
+      t.kind = CostTerm::Kind::kState;
+    }
+    if (const json* w = f.Find("weight")) t.weight = Number(*w, f.Path("weight"));
+  } else if (kind == "angle") {
+    Fields f(v, path, {"angle", "target", "weight"});
+    t.kind = CostTerm::Kind::kAngle;
+    const AnglePair p = ParseAnglePair(f.Need("angle"), f.Path("angle"), c);
+    t.index = p.cos_index;
+    t.sin_index = p.sin_index;
+    if (p.cos_index == p.sin_index) {
+      ThrowInvalid(f.Path("angle") + ".cos and " + f.Path("angle") + ".sin must differ");
+    }
+    if (const json* x = f.Find("target")) t.target = Number(*x, f.Path("target"));
+    if (const json* w = f.Find("weight")) t.weight = Number(*w, f.Path("weight"));
+  } else {
+    Fields f(v, path, {"action", "weight"});
+    t.kind = CostTerm::Kind::kAction;
+    const std::string name = String(f.Need("action"), f.Path("action"));
+    t.index = IndexOf(c.action_names, name);
+    if (t.index < 0) {
+      ThrowInvalid(f.Path("action") + " ('" + name + "') is not one of action_names");
+    }
+    if (const json* w = f.Find("weight")) t.weight = Number(*w, f.Path("weight"));
+  }
+  return t;
+}
+
+Cost ParseCost(const json& v, const Reader& r, const SessionConfig& c) {
+  Fields f(v, "cost", {"terms"});
+  const json& terms = Array(f.Need("terms"), "cost.terms");
+  if (r.request && terms.size() > static_cast<size_t>(kMaxCostTerms)) {
+    ThrowInvalid("cost.terms has more than " + std::to_string(kMaxCostTerms) + " terms");
+  }
+  std::vector<CostTerm> out;
+  for (size_t i = 0; i < terms.size(); ++i) {
+    out.push_back(ParseCostTerm(terms[i], At("cost.terms", i), c));
+  }
+  return Cost(std::move(out));
+}
+
+json CostTermToJson(const CostTerm& t, const SessionConfig& c) {
+  switch (t.kind) {
+    case CostTerm::Kind::kState:
+      return {{"state", c.state_names[t.index]}, {"target", t.target}, {"weight", t.weight}};
+    case CostTerm::Kind::kStateReference:
+      return {{"state", c.state_names[t.index]},
+              {"reference",
+               {{"sine",
+                 {{"amplitude", t.reference.amplitude},
+                  {"period", t.reference.period},
+                  {"phase", t.reference.phase},
+                  {"offset", t.reference.offset}}}}},
+              {"weight", t.weight}};
+    case CostTerm::Kind::kAngle:
+      return {{"angle", {{"cos", c.state_names[t.index]}, {"sin", c.state_names[t.sin_index]}}},
+              {"target", t.target},
+              {"weight", t.weight}};
+    case CostTerm::Kind::kAction:
+      return {{"action", c.action_names[t.index]}, {"weight", t.weight}};
+  }
+  return json::object();
+}
+
+json ModelOptionsToJson(const ModelOptions& m) {
+  switch (m.kind) {
+    case ModelKind::kSindy:
+    case ModelKind::kLs:
+      return SparseModelOptionsToJson(m);
+    case ModelKind::kNn:
+      return NnModelOptionsToJson(m);
+  }
+  return json::object();
+}
+
+json AgentOptionsToJson(const AgentOptions& a) {
+  switch (a.kind) {
+    case AgentKind::kMbrl:
+      return {{"kind", "mbrl"}};
+    case AgentKind::kDqn:
+      return DqnAgentOptionsToJson(a);
+  }
+  return json::object();
+}
+
+}  // namespace
+
+SessionConfig ParseSessionConfig(const json& body, ConfigSource source) {
+  const Reader r{body, source == ConfigSource::kRequest};
+  Fields f(body, "",
+           {"name", "state_names", "action_names", "dt", "action_bounds", "angles", "model",
+            "buffer", "refit", "planner", "cost", "agent", "history_limit"});
+  SessionConfig c;
+  if (const json* a = f.Find("agent")) ParseAgent(*a, r, &c);
+  if (const json* n = f.Find("name")) c.name = String(*n, "name");
+  c.state_names = Names(f.Need("state_names"), "state_names", r);
+  c.action_names = Names(f.Need("action_names"), "action_names", r);
+  // Names are resolved to indices below (cost terms, angle pairs): they must be valid first.
+  if (const Issue issue = c.ValidateNames()) ThrowIssue(*issue, body);
+  c.dt = Number(f.Need("dt"), "dt");
+  {
+    Fields b(f.Need("action_bounds"), "action_bounds", {"low", "high"});
+    c.u_low = Vector(b.Need("low"), "action_bounds.low", c.action_dim(), "action");
+    c.u_high = Vector(b.Need("high"), "action_bounds.high", c.action_dim(), "action");
+  }
+  if (const json* a = f.Find("angles")) {
+    Array(*a, "angles");
+    for (size_t i = 0; i < a->size(); ++i) {
+      c.angles.push_back(ParseAnglePair((*a)[i], At("angles", i), c));
+    }
+  }
+  ParseModel(f.Find("model"), r, &c);
+  if (const json* b = f.Find("buffer")) {
+    Fields bf(*b, "buffer", {"capacity"});
+    if (const json* x = bf.Find("capacity")) c.buffer_capacity = Integer(*x, "buffer.capacity");
+  }
+  if (const json* rf_json = f.Find("refit")) {
+    Fields rf(*rf_json, "refit", {"every", "window", "min_samples"});
+    if (const json* x = rf.Find("every")) c.refit.every = Integer(*x, "refit.every");
+    if (const json* x = rf.Find("window")) c.refit.window = Integer(*x, "refit.window");
+    if (const json* x = rf.Find("min_samples")) {
+      c.refit.min_samples = Integer(*x, "refit.min_samples");
+    }
+  }
+  ParsePlanner(f.Find("planner"), &c);
+  if (const json* h = f.Find("history_limit")) c.history_limit = IntegerInt(*h, "history_limit");
+  c.cost = ParseCost(f.Need("cost"), r, c);
+  if (const Issue issue = c.Validate()) ThrowIssue(*issue, body);
+  if (r.request) CheckSupported(c);
+  return c;
+}
+
+json SessionConfigToJson(const SessionConfig& c) {
+  json out;
+  out["name"] = c.name;
+  out["state_names"] = c.state_names;
+  out["action_names"] = c.action_names;
+  out["dt"] = c.dt;
+  out["action_bounds"] = {{"low", VectorToJson(c.u_low)}, {"high", VectorToJson(c.u_high)}};
+  out["angles"] = json::array();
+  for (const AnglePair& p : c.angles) {
+    out["angles"].push_back(
+        {{"cos", c.state_names[p.cos_index]}, {"sin", c.state_names[p.sin_index]}});
+  }
+  out["model"] = ModelOptionsToJson(c.model);
+  out["buffer"] = {{"capacity", c.buffer_capacity}};
+  out["refit"] = {
+      {"every", c.refit.every}, {"window", c.refit.window}, {"min_samples", c.refit.min_samples}};
+  const PlannerOptions& p = c.planner;
+  json planner = {{"kind", PlannerKindName(p.kind)},
+                  {"horizon", p.horizon},
+                  {"population", p.population},
+                  {"seed", p.seed}};
+  if (p.kind == PlannerOptions::Kind::kCem) {
+    planner["iterations"] = p.iterations;
+    planner["elites"] = p.elites;
+    planner["alpha"] = p.alpha;
+    planner["init_std"] = p.init_std;
+    planner["min_std"] = p.min_std;
+  }
+  out["planner"] = planner;
+  json terms = json::array();
+  for (const CostTerm& t : c.cost.terms()) terms.push_back(CostTermToJson(t, c));
+  out["cost"] = {{"terms", terms}};
+  out["agent"] = AgentOptionsToJson(c.agent);
+  out["history_limit"] = c.history_limit;
+  return out;
+}
+
+}  // namespace sindyrl

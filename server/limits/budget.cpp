@@ -1,0 +1,161 @@
+#include "limits/budget.hpp"
+
+#include <string>
+
+#include "core/error.hpp"
+
+namespace sindyrl {
+namespace {
+
+[[noreturn]] void Unsupported(const std::string& what, int64_t value, int64_t limit) {
+  ThrowInvalid(what + " is " + std::to_string(value) + "; at most " + std::to_string(limit) +
+               " are supported");
+}
+
+[[noreturn]] void Exhausted(const std::string& what, int64_t value, int64_t limit,
+                            const char* flag) {
+  throw Error(ErrorCode::kResourceExhausted, what + " is " + std::to_string(value) +
+                                                 "; this daemon allows at most " +
+                                                 std::to_string(limit) + " (" + flag + ")");
+}
+
+void CheckPlan(const SessionConfig& c) {
+  const int64_t population = c.planner.population;
+  const int64_t work = population * c.planner.horizon;
+  if (work > kMaxPlanWork) Unsupported("planner.population × planner.horizon", work, kMaxPlanWork);
+  if (!IsSparse(c.model.kind)) return;
+  const auto features = static_cast<int64_t>(c.library_features());
+  const int64_t feature_work = population * features;
+  if (feature_work > kMaxPlanFeatureWork) {
+    ThrowInvalid("planner.population × the library's " + std::to_string(features) +
+                 " features is " + std::to_string(feature_work) + "; at most " +
+                 std::to_string(kMaxPlanFeatureWork) + " are supported");
+  }
+}
+
+void CheckLibrary(const SessionConfig& c) {
+  const double count = c.library_features();
+  if (count > kMaxFeatures) {
+    const int variables = c.state_dim() + c.action_dim();
+    ThrowInvalid("model.library gives " + std::to_string(static_cast<long long>(count)) +
+                 " features over " + std::to_string(variables) + " variables; at most " +
+                 std::to_string(kMaxFeatures) + " are supported (lower polynomial_degree)");
+  }
+}
+
+// Memory and CPU of one network, of the model history and of one fit or plan.
+void CheckNn(const SessionConfig& c) {
+  const NnOptions& nn = c.model.nn;
+  const int64_t params = ParameterCount(c.nn_layers());
+  const std::string what =
+      "model.nn.hidden gives a network of " + std::to_string(params) + " parameters";
+  if (params > kMaxNetworkParameters) {
+    ThrowInvalid(what + "; at most " + std::to_string(kMaxNetworkParameters) + " are supported");
+  }
+  if (params * c.history_limit > kMaxHistoryParameters) {
+    ThrowInvalid(what + ", and history_limit " + std::to_string(c.history_limit) +
+                 " keeps that many copies; at most " + std::to_string(kMaxHistoryParameters) +
+                 " parameters in all are supported (lower history_limit)");
+  }
+  const bool first = nn.first_steps >= nn.steps;
+  const int64_t fit = static_cast<int64_t>(first ? nn.first_steps : nn.steps) * nn.batch_size;
+  if (fit > kMaxNnFitWork / params) {
+    ThrowInvalid(std::string(first ? "model.nn.first_steps" : "model.nn.steps") +
+                 " × model.nn.batch_size × the network's " + std::to_string(params) +
+                 " parameters is over " + std::to_string(kMaxNnFitWork) +
+                 ", the most one fit may cost");
+  }
+  const int64_t plan = static_cast<int64_t>(c.planner.population) * c.planner.horizon;
+  if (plan > kMaxPlanNnWork / params) {
+    ThrowInvalid("planner.population × planner.horizon × the network's " + std::to_string(params) +
+                 " parameters is over " + std::to_string(kMaxPlanNnWork) +
+                 ", the most one plan may cost");
+  }
+}
+
+void CheckDqn(const SessionConfig& c) {
+  const DqnOptions& d = c.agent.dqn;
+  const int64_t params = ParameterCount(c.dqn_layers());
+  if (params > kMaxNetworkParameters) {
+    ThrowInvalid("agent.hidden gives a Q-network of " + std::to_string(params) +
+                 " parameters; at most " + std::to_string(kMaxNetworkParameters) +
+                 " are supported");
+  }
+  if (params * d.batch_size > kMaxDqnStepWork) {
+    ThrowInvalid("agent.batch_size × the Q-network's " + std::to_string(params) +
+                 " parameters is " + std::to_string(params * d.batch_size) + "; at most " +
+                 std::to_string(kMaxDqnStepWork) + " (one gradient step per transition)");
+  }
+  const int64_t replay = d.buffer_capacity * c.dqn_observation_size();
+  if (replay > kMaxDqnReplayValues) {
+    ThrowInvalid("agent.buffer_capacity × the observation's " +
+                 std::to_string(c.dqn_observation_size()) + " values is " + std::to_string(replay) +
+                 "; at most " + std::to_string(kMaxDqnReplayValues) + " are supported");
+  }
+}
+
+}  // namespace
+
+void CheckSupported(const SessionConfig& c) {
+  if (c.state_dim() > kMaxVariables) {
+    Unsupported("the number of state_names", c.state_dim(), kMaxVariables);
+  }
+  if (c.action_dim() > kMaxVariables) {
+    Unsupported("the number of action_names", c.action_dim(), kMaxVariables);
+  }
+  if (c.buffer_capacity > kMaxBufferCapacity) {
+    Unsupported("buffer.capacity", c.buffer_capacity, kMaxBufferCapacity);
+  }
+  if (c.refit.every > kMaxRefitEvery) Unsupported("refit.every", c.refit.every, kMaxRefitEvery);
+  if (c.refit.window > kMaxBufferCapacity) {
+    Unsupported("refit.window", c.refit.window, kMaxBufferCapacity);
+  }
+  if (c.refit.min_samples > kMaxBufferCapacity) {
+    Unsupported("refit.min_samples", c.refit.min_samples, kMaxBufferCapacity);
+  }
+  if (c.history_limit > kMaxHistoryLimit) {
+    Unsupported("history_limit", c.history_limit, kMaxHistoryLimit);
+  }
+  if (static_cast<int64_t>(c.cost.terms().size()) > kMaxCostTerms) {
+    Unsupported("the number of cost.terms", static_cast<int64_t>(c.cost.terms().size()),
+                kMaxCostTerms);
+  }
+  // A dqn session does not use model or planner, but keeps them: they are bounded the same way.
+  if (IsSparse(c.model.kind)) {
+    CheckLibrary(c);
+    CheckPlan(c);
+  } else {
+    CheckPlan(c);
+    CheckNn(c);
+  }
+  if (c.agent.kind == AgentKind::kDqn) CheckDqn(c);
+}
+
+int64_t PlanBudget(const SessionConfig& c) {
+  const bool cem = c.planner.kind == PlannerOptions::Kind::kCem;
+  return static_cast<int64_t>(c.planner.population) * c.planner.horizon *
+         (cem ? c.planner.iterations : 1);
+}
+
+void CheckSessionLimits(const SessionConfig& c, const SessionLimits& limits) {
+  if (c.buffer_capacity > limits.max_buffer_capacity) {
+    Exhausted("buffer.capacity", c.buffer_capacity, limits.max_buffer_capacity,
+              "--max-buffer-capacity");
+  }
+  if (c.agent.kind == AgentKind::kDqn && c.agent.dqn.buffer_capacity > limits.max_buffer_capacity) {
+    Exhausted("agent.buffer_capacity", c.agent.dqn.buffer_capacity, limits.max_buffer_capacity,
+              "--max-buffer-capacity");
+  }
+  const int64_t budget = PlanBudget(c);
+  if (budget > limits.max_plan_budget) {
+    const bool cem = c.planner.kind == PlannerOptions::Kind::kCem;
+    Exhausted(cem ? "planner.population × planner.horizon × planner.iterations"
+                  : "planner.population × planner.horizon",
+              budget, limits.max_plan_budget, "--max-plan-budget");
+  }
+  if (c.history_limit > limits.max_history) {
+    Exhausted("history_limit", c.history_limit, limits.max_history, "--max-history");
+  }
+}
+
+}  // namespace sindyrl

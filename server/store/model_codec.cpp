@@ -1,0 +1,191 @@
+#include "store/model_codec.hpp"
+
+#include "learner/sparse_learner.hpp"
+#include "store/store_format.hpp"
+
+namespace sindyrl::store {
+namespace {
+
+void PutMatrix(ByteWriter* w, const Eigen::MatrixXd& m) {
+  w->Put<uint32_t>(static_cast<uint32_t>(m.rows()));
+  w->Put<uint32_t>(static_cast<uint32_t>(m.cols()));
+  w->PutDoubles(m.data(), static_cast<size_t>(m.size()));
+}
+
+Eigen::MatrixXd GetMatrix(ByteReader* r) {
+  const auto rows = r->Get<uint32_t>();
+  const auto cols = r->Get<uint32_t>();
+  r->Require(static_cast<uint64_t>(rows) * cols, sizeof(double));
+  Eigen::MatrixXd m(rows, cols);
+  r->GetDoubles(m.data(), static_cast<size_t>(m.size()));
+  return m;
+}
+
+void PutVector(ByteWriter* w, const Eigen::VectorXd& v) {
+  w->Put<uint32_t>(static_cast<uint32_t>(v.size()));
+  w->PutDoubles(v.data(), static_cast<size_t>(v.size()));
+}
+
+Eigen::VectorXd GetVector(ByteReader* r) {
+  const auto n = r->Get<uint32_t>();
+  r->Require(n, sizeof(double));
+  Eigen::VectorXd v(n);
+  r->GetDoubles(v.data(), n);
+  return v;
+}
+
+void PutStrings(ByteWriter* w, const std::vector<std::string>& s) {
+  w->Put<uint32_t>(static_cast<uint32_t>(s.size()));
+  for (const auto& x : s) w->PutString(x);
+}
+
+std::vector<std::string> GetStrings(ByteReader* r) {
+  const auto n = r->Get<uint32_t>();
+  r->Require(n, 4);  // each at least its length field
+  std::vector<std::string> out;
+  out.reserve(n);
+  for (uint32_t i = 0; i < n; ++i) out.push_back(r->GetString());
+  return out;
+}
+
+// ---- sindy, ls ----
+
+void EncodeSparse(const SparseModel& m, ByteWriter* w) {
+  const FitResult& f = m.fit();
+  PutMatrix(w, f.coefficients);
+  w->Put<int32_t>(f.iterations);
+  PutVector(w, f.rmse);
+  w->Put<int32_t>(f.nonzero);
+  w->Put<int32_t>(f.samples);
+  w->Put<double>(f.seconds);
+  PutStrings(w, m.features());
+  PutStrings(w, m.equations());
+}
+
+std::shared_ptr<const SparseModel> DecodeSparse(ByteReader* r, const Session& session,
+                                                const std::string& where) {
+  const SessionConfig& c = session.config();
+  const auto* learner = dynamic_cast<const SparseLearner*>(&session.learner());
+  if (!learner) Fail(where + ": a sparse model in a session without a feature library");
+  FitResult f;
+  f.coefficients = GetMatrix(r);
+  if (f.coefficients.rows() != c.state_dim() ||
+      f.coefficients.cols() != static_cast<Eigen::Index>(learner->library().size())) {
+    Fail(where + ": coefficients of the wrong shape for this session's library");
+  }
+  f.support = f.coefficients.array() != 0.0;
+  f.iterations = r->Get<int32_t>();
+  f.rmse = GetVector(r);
+  f.nonzero = r->Get<int32_t>();
+  f.samples = r->Get<int32_t>();
+  f.seconds = r->Get<double>();
+  GetStrings(r);  // the features: the library's names, which the model derives again
+  std::vector<std::string> equations = GetStrings(r);
+  return std::make_shared<const SparseModel>(c.model.kind, learner->library(), c.state_dim(),
+                                             c.action_dim(), std::move(f), std::move(equations));
+}
+
+// ---- nn ----
+
+void EncodeNn(const NnModel& m, ByteWriter* w) {
+  const Mlp& net = m.network();
+  w->Put<uint32_t>(static_cast<uint32_t>(net.num_layers()));
+  for (const DenseLayer& l : net.layers()) {
+    PutMatrix(w, l.w);
+    PutMatrix(w, l.b);
+  }
+  const NnFitReport& r = m.report();
+  w->Put<uint32_t>(static_cast<uint32_t>(r.layers.size()));
+  for (int s : r.layers) w->Put<int32_t>(s);
+  w->PutString(r.architecture);
+  w->Put<int64_t>(r.parameters);
+  w->Put<int64_t>(r.samples);
+  w->Put<int32_t>(r.steps);
+  w->Put<int64_t>(r.total_steps);
+  w->Put<int64_t>(r.fit_index);
+  w->Put<double>(r.initial_loss);
+  w->Put<double>(r.loss);
+  PutVector(w, r.rmse);
+  w->Put<double>(r.seconds);
+}
+
+std::shared_ptr<const NnModel> DecodeNn(ByteReader* r, const Session& session,
+                                        const std::string& where) {
+  const SessionConfig& c = session.config();
+  const auto layers = r->Get<uint32_t>();
+  if (layers < 1 || layers > 64) {
+    Fail(where + ": a network with " + std::to_string(layers) + " layers");
+  }
+  Mlp net;
+  MlpParameters& p = *net.mutable_layers();
+  for (uint32_t l = 0; l < layers; ++l) {
+    DenseLayer d;
+    d.w = GetMatrix(r);
+    const Eigen::MatrixXd b = GetMatrix(r);
+    if (b.rows() != 1 || b.cols() != d.w.cols() || (l > 0 && d.w.rows() != p.back().w.cols())) {
+      Fail(where + ": a network whose layers do not fit together");
+    }
+    d.b = b;
+    p.push_back(std::move(d));
+  }
+  NnFitReport rep;
+  const auto n = r->Get<uint32_t>();
+  if (n > 64) Fail(where + ": a network report with " + std::to_string(n) + " layers");
+  for (uint32_t i = 0; i < n; ++i) rep.layers.push_back(r->Get<int32_t>());
+  rep.architecture = r->GetString();
+  rep.parameters = r->Get<int64_t>();
+  rep.samples = r->Get<int64_t>();
+  rep.steps = r->Get<int32_t>();
+  rep.total_steps = r->Get<int64_t>();
+  rep.fit_index = r->Get<int64_t>();
+  rep.initial_loss = r->Get<double>();
+  rep.loss = r->Get<double>();
+  rep.rmse = GetVector(r);
+  rep.seconds = r->Get<double>();
+  try {
+    return std::make_shared<const NnModel>(std::move(net), c.state_dim(), c.action_dim(),
+                                           std::move(rep));
+  } catch (const Error& e) {
+    Fail(where + ": " + e.what());
+  }
+}
+
+}  // namespace
+
+std::string EncodeModel(const ModelSnapshot& m) {
+  ByteWriter w;
+  w.Put<int64_t>(m.version);
+  w.Put<int64_t>(m.at_transition);
+  w.PutString(ModelKindName(m.kind()));
+  if (const SparseModel* s = m.sparse()) EncodeSparse(*s, &w);
+  if (const NnModel* n = m.nn()) EncodeNn(*n, &w);
+  return std::move(w.str());
+}
+
+SnapshotPtr DecodeModel(std::string_view payload, const Session& session,
+                        const std::string& where) {
+  const SessionConfig& c = session.config();
+  ByteReader r(payload, where);
+  auto m = std::make_shared<ModelSnapshot>();
+  m->version = r.Get<int64_t>();
+  m->at_transition = r.Get<int64_t>();
+  const std::string kind = r.GetString();
+  if (!session.learner().has_model() || kind != ModelKindName(c.model.kind)) {
+    Fail(where + ": a " + kind + " model in a session whose model.kind is " +
+         ModelKindName(c.model.kind) +
+         (session.learner().has_model() ? "" : " and whose learner has no model"));
+  }
+  switch (c.model.kind) {
+    case ModelKind::kSindy:
+    case ModelKind::kLs:
+      m->model = DecodeSparse(&r, session, where);
+      break;
+    case ModelKind::kNn:
+      m->model = DecodeNn(&r, session, where);
+      break;
+  }
+  if (!r.done()) Fail(where + ": a model record is longer than its contents");
+  return m;
+}
+
+}  // namespace sindyrl::store
