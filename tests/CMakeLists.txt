@@ -1,11 +1,20 @@
-# Unit tests of the core (no HTTP), the client's own tests, and integration tests that start
-# the real daemon (and client) binaries on loopback.
+# Unit tests of the core (no HTTP) and of the daemon's parts, the client's own tests, and
+# integration tests that start the real daemon (and client) binaries on loopback.
 file(GLOB UNIT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
 add_executable(unit_tests ${UNIT_SOURCES})
 target_link_libraries(unit_tests PRIVATE sindyrl_core Catch2::Catch2WithMain nlohmann_json::nlohmann_json)
 target_compile_definitions(unit_tests PRIVATE
   SINDYRL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/reference")
 catch_discover_tests(unit_tests TEST_PREFIX "unit/")
+
+# Unit tests of the daemon's parts (server/): no binary started, sockets only where the part
+# is the connection server.
+file(GLOB SERVER_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/server/*.cpp)
+if(SERVER_TEST_SOURCES AND TARGET sindyrld_lib)
+  add_executable(server_tests ${SERVER_TEST_SOURCES})
+  target_link_libraries(server_tests PRIVATE sindyrld_lib Catch2::Catch2WithMain)
+  catch_discover_tests(server_tests TEST_PREFIX "server/")
+endif()
 
 file(GLOB CLIENT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/client/*.cpp)
 if(CLIENT_TEST_SOURCES AND TARGET sindyrl_client_lib AND TARGET sindyrld)
