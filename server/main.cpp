@@ -1,5 +1,8 @@
-// sindyrld: the planning daemon. Binds in the main thread, serves from a listener thread, and
-// stops cleanly (exit 0) on SIGINT or SIGTERM, which the main thread waits for with sigwait.
+// sindyrld: the planning daemon, and its composition root: flags → tokens → store →
+// registry → sessions loaded → Api → router → handler → HttpServer. Binds in the main
+// thread, serves from a listener thread, and stops cleanly (exit 0) on SIGINT or SIGTERM,
+// which the main thread waits for with sigwait. Exit 2 on a usage error, 1 when it cannot
+// start.
 
 #include <pthread.h>
 #include <signal.h>
@@ -9,17 +12,133 @@
 #include <atomic>
 #include <cstdio>
 #include <fstream>
+#include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 
+#include "api/api.hpp"
 #include "auth/auth.hpp"
 #include "codec/config_json.hpp"
+#include "http/api_handler.hpp"
 #include "http/http_server.hpp"
-#include "store/persistence.hpp"
+#include "http/request_gate.hpp"
+#include "http/router.hpp"
+#include "limits/limits.hpp"
+#include "metrics/metrics.hpp"
+#include "registry/session_registry.hpp"
 #include "spdlog/sinks/stdout_color_sinks.h"
 #include "spdlog/spdlog.h"
+#include "store/persistence.hpp"
 
 namespace {
+
+constexpr int kUsageError = 2;
+constexpr int kStartFailed = 1;
+
+struct Flags {
+  sindyrl::HttpServerOptions http;
+  sindyrl::RouterOptions router;
+  sindyrl::RegistryOptions registry;
+  sindyrl::SessionLimits limits;
+  sindyrl::StoreOptions store;
+  std::string fsync = "always";
+  std::string log_level = "info";
+  std::string port_file;
+  std::string tokens_file;
+};
+
+// Fills *f from argv; nullopt to go on, else the exit status (0 after --help and --version).
+std::optional<int> ParseFlags(int argc, char** argv, Flags* f) {
+  CLI::App app{
+      "sindyrld: a planning service for model-based RL with sparse (SINDy) dynamics models"};
+  app.add_option("--host", f->http.host, "Address to listen on")->capture_default_str();
+  app.add_option("--port", f->http.port, "TCP port (0: any free port)")
+      ->check(CLI::Range(0, 65535))
+      ->capture_default_str();
+  app.add_option("--threads", f->router.threads,
+                 "Requests handled at once (others wait; an idle or slow connection holds none)")
+      ->check(CLI::Range(1, 1024))
+      ->capture_default_str();
+  app.add_option("--max-connections", f->http.max_connections,
+                 "Connections open at once, each on its own thread (more: 503 at once)")
+      ->check(CLI::Range(1, 4096))
+      ->capture_default_str();
+  app.add_option("--max-connections-per-address", f->http.max_connections_per_address,
+                 "Connections open at once from one client address (more: 503 at once); behind "
+                 "a proxy every connection is the proxy's")
+      ->check(CLI::Range(1, 4096))
+      ->capture_default_str();
+  app.add_option("--read-timeout", f->http.read_timeout,
+                 "Seconds for a whole request (line, headers, body) from its first byte (then 408)")
+      ->check(CLI::Range(1, 3600))
+      ->capture_default_str();
+  app.add_option("--keep-alive-timeout", f->http.keep_alive_timeout,
+                 "Seconds an idle connection stays open between requests (less under pressure)")
+      ->check(CLI::Range(1, 3600))
+      ->capture_default_str();
+  app.add_option("--log-level", f->log_level, "trace, debug, info, warn, error, critical or off")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}))
+      ->capture_default_str();
+  app.add_option("--max-body-bytes", f->http.max_body_bytes,
+                 "Largest request body accepted (larger: 413)")
+      ->check(CLI::Range(size_t{1024}, size_t{1} << 32))
+      ->capture_default_str();
+  app.add_option("--port-file", f->port_file,
+                 "Write the bound port and a newline to FILE once connections are accepted");
+  app.add_option("--node-id", f->registry.node_id,
+                 "Start every session id this daemon creates with NAME- (letters and digits, "
+                 "at most 32), so a proxy can route by the prefix")
+      ->check([](const std::string& name) { return sindyrl::ValidateNodeId(name); });
+  app.add_option("--max-sessions", f->registry.max_sessions,
+                 "Sessions in all (more: 429 resource_exhausted)")
+      ->check(CLI::Range(size_t{1}, size_t{1} << 32))
+      ->capture_default_str();
+  app.add_option("--max-sessions-per-tenant", f->registry.max_sessions_per_tenant,
+                 "Sessions per tenant (more: 429 resource_exhausted)")
+      ->check(CLI::Range(size_t{1}, size_t{1} << 32))
+      ->capture_default_str();
+  app.add_option("--tokens", f->tokens_file,
+                 "Token file: lines of TOKEN TENANT ('#' comments); every request but /healthz "
+                 "then needs Authorization: Bearer TOKEN. Without it: one anonymous tenant");
+  app.add_option("--max-buffer-capacity", f->limits.max_buffer_capacity,
+                 "Largest buffer.capacity (and agent.buffer_capacity) of a session (more: 429)")
+      ->check(CLI::Range(int64_t{1}, sindyrl::kMaxBufferCapacity))
+      ->capture_default_str();
+  app.add_option("--max-plan-budget", f->limits.max_plan_budget,
+                 "Largest planner.population x horizon x iterations of a session (more: 429)")
+      ->check(CLI::Range(int64_t{1}, int64_t{1} << 40))
+      ->capture_default_str();
+  app.add_option("--max-history", f->limits.max_history,
+                 "Largest history_limit of a session (more: 429)")
+      ->check(CLI::Range(1, sindyrl::kMaxHistoryLimit))
+      ->capture_default_str();
+  app.add_option("--data-dir", f->store.dir,
+                 "Keep every session (configuration, transitions, models) in DIR and serve them "
+                 "again after a restart. Without it: in memory only");
+  app.add_option("--fsync", f->fsync,
+                 "With --data-dir: always (a transition is on disk before it is acknowledged), "
+                 "batch (synced every --fsync-batch-ms: a power loss may lose that much) or "
+                 "never (the kernel decides)")
+      ->check(CLI::IsMember({"always", "batch", "never"}))
+      ->capture_default_str();
+  app.add_option("--fsync-batch-ms", f->store.batch_ms, "With --data-dir: the sync period")
+      ->check(CLI::Range(1, 10000))
+      ->capture_default_str();
+  app.add_option("--snapshot-bytes", f->store.snapshot_min_bytes,
+                 "With --data-dir: a session's log is replaced by a snapshot once it holds this "
+                 "many bytes and more than the last snapshot (0: never)")
+      ->capture_default_str();
+  app.set_version_flag("--version", std::string("sindyrld ") + SINDYRL_VERSION);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // --help and --version end here too, with CLI11's status 0; a usage error is 2, as for
+    // sindyrl and most tools (CLI11's own codes are 100 and up).
+    return app.exit(e) == 0 ? 0 : kUsageError;
+  }
+  return std::nullopt;
+}
 
 // Writes "PORT\n" to a temporary file next to `path`, then renames it over `path`, so a
 // reader polling for the file never sees it half written.
@@ -39,95 +158,83 @@ bool WritePortFile(const std::string& path, int port) {
   return true;
 }
 
+// The tenants' tokens (null without --tokens); throws with a message that quotes no token.
+std::shared_ptr<const sindyrl::Authenticator> LoadTokens(const Flags& f) {
+  if (f.tokens_file.empty()) {
+    spdlog::info("no --tokens: one anonymous tenant, requests are not authenticated");
+    if (f.http.host != "127.0.0.1" && f.http.host != "localhost" && f.http.host != "::1") {
+      spdlog::warn("listening on {} without --tokens: anyone who can reach it can use it",
+                   f.http.host);
+    }
+    return nullptr;
+  }
+  auto auth =
+      std::make_shared<const sindyrl::Authenticator>(sindyrl::Authenticator::Load(f.tokens_file));
+  if (!auth->warning().empty()) spdlog::warn("{}", auth->warning());
+  // Before the port file is written: whoever waits for it can read this already.
+  spdlog::info("bearer tokens required: {} tokens for {} tenants from {}", auth->size(),
+               auth->tenants().size(), f.tokens_file);
+  return auth;
+}
+
+void LoadSessions(sindyrl::SessionStore& store, sindyrl::SessionRegistry* registry,
+                  const Flags& f) {
+  const sindyrl::LoadReport r = store.LoadAll(registry);
+  spdlog::info(
+      "data directory {}: {} sessions restored ({} transitions, {} models, {:.1f} MB read, "
+      "{} torn tails dropped) in {:.3f} s; --fsync {}",
+      f.store.dir, r.sessions, r.transitions, r.models, r.bytes / 1e6, r.torn_tails, r.seconds,
+      f.fsync);
+}
+
+// Binds, writes the port file, serves until SIGINT or SIGTERM (blocked in every thread by
+// main), and stops.
+int Serve(sindyrl::HttpServer& server, const Flags& f, const sigset_t& stop_signals) {
+  int port = 0;
+  try {
+    port = server.Bind();
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return kStartFailed;
+  }
+  if (!f.port_file.empty() && !WritePortFile(f.port_file, port)) {
+    spdlog::error("cannot write the port file {}", f.port_file);
+    return kStartFailed;
+  }
+  spdlog::info("sindyrld {} listening on http://{}:{} ({} threads)", SINDYRL_VERSION, f.http.host,
+               port, f.router.threads);
+
+  std::atomic<bool> stopping{false};
+  bool served = true;
+  const pthread_t main_thread = pthread_self();
+  std::thread listener([&] {
+    served = server.Listen();
+    // The accept loop ended by itself (an error): wake the main thread.
+    if (!stopping) pthread_kill(main_thread, SIGTERM);
+  });
+  int signal_number = 0;
+  sigwait(&stop_signals, &signal_number);
+  stopping = true;
+  spdlog::info("stopping ({})", signal_number == SIGINT ? "SIGINT" : "SIGTERM");
+  server.Stop();
+  listener.join();
+  if (!served) {
+    spdlog::error("the server stopped with an error");
+    return kStartFailed;
+  }
+  spdlog::info("stopped");
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{
-      "sindyrld: a planning service for model-based RL with sparse (SINDy) dynamics models"};
-  sindyrl::HttpServerOptions options;
-  std::string log_level = "info";
-  std::string port_file;
-  app.add_option("--host", options.host, "Address to listen on")->capture_default_str();
-  app.add_option("--port", options.port, "TCP port (0: any free port)")
-      ->check(CLI::Range(0, 65535))
-      ->capture_default_str();
-  app.add_option("--threads", options.threads,
-                 "Requests handled at once (others wait; an idle or slow connection holds none)")
-      ->check(CLI::Range(1, 1024))
-      ->capture_default_str();
-  app.add_option("--max-connections", options.max_connections,
-                 "Connections open at once, each on its own thread (more: 503 at once)")
-      ->check(CLI::Range(1, 4096))
-      ->capture_default_str();
-  app.add_option("--read-timeout", options.read_timeout_seconds,
-                 "Seconds for a whole request (line, headers, body) from its first byte (then 408)")
-      ->check(CLI::Range(1, 3600))
-      ->capture_default_str();
-  app.add_option("--keep-alive-timeout", options.keep_alive_timeout_seconds,
-                 "Seconds an idle connection stays open between requests (less under pressure)")
-      ->check(CLI::Range(1, 3600))
-      ->capture_default_str();
-  app.add_option("--log-level", log_level, "trace, debug, info, warn, error, critical or off")
-      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}))
-      ->capture_default_str();
-  app.add_option("--max-body-bytes", options.max_body_bytes,
-                 "Largest request body accepted (larger: 413)")
-      ->check(CLI::Range(size_t{1024}, size_t{1} << 32))
-      ->capture_default_str();
-  app.add_option("--port-file", port_file,
-                 "Write the bound port and a newline to FILE once connections are accepted");
-  app.add_option("--node-id", options.registry.node_id,
-                 "Start every session id this daemon creates with NAME- (letters and digits, "
-                 "at most 32), so a proxy can route by the prefix")
-      ->check([](const std::string& name) { return sindyrl::ValidateNodeId(name); });
-  app.add_option("--max-sessions", options.registry.max_sessions,
-                 "Sessions in all (more: 429 resource_exhausted)")
-      ->check(CLI::Range(size_t{1}, size_t{1} << 32))
-      ->capture_default_str();
-  app.add_option("--max-sessions-per-tenant", options.registry.max_sessions_per_tenant,
-                 "Sessions per tenant (more: 429 resource_exhausted)")
-      ->check(CLI::Range(size_t{1}, size_t{1} << 32))
-      ->capture_default_str();
-  std::string tokens_file;
-  app.add_option("--tokens", tokens_file,
-                 "Token file: lines of TOKEN TENANT ('#' comments); every request but /healthz "
-                 "then needs Authorization: Bearer TOKEN. Without it: one anonymous tenant");
-  app.add_option("--max-buffer-capacity", options.limits.max_buffer_capacity,
-                 "Largest buffer.capacity (and agent.buffer_capacity) of a session (more: 429)")
-      ->check(CLI::Range(int64_t{1}, sindyrl::kMaxBufferCapacity))
-      ->capture_default_str();
-  app.add_option("--max-plan-budget", options.limits.max_plan_budget,
-                 "Largest planner.population x horizon x iterations of a session (more: 429)")
-      ->check(CLI::Range(int64_t{1}, int64_t{1} << 40))
-      ->capture_default_str();
-  app.add_option("--max-history", options.limits.max_history,
-                 "Largest history_limit of a session (more: 429)")
-      ->check(CLI::Range(1, sindyrl::kMaxHistoryLimit))
-      ->capture_default_str();
-  sindyrl::StoreOptions store_options;
-  std::string fsync = "always";
-  app.add_option("--data-dir", store_options.dir,
-                 "Keep every session (configuration, transitions, models) in DIR and serve them "
-                 "again after a restart. Without it: in memory only");
-  app.add_option("--fsync", fsync,
-                 "With --data-dir: always (a transition is on disk before it is acknowledged), "
-                 "batch (synced every --fsync-batch-ms: a power loss may lose that much) or "
-                 "never (the kernel decides)")
-      ->check(CLI::IsMember({"always", "batch", "never"}))
-      ->capture_default_str();
-  app.add_option("--fsync-batch-ms", store_options.batch_ms, "With --fsync batch: the sync period")
-      ->check(CLI::Range(1, 10000))
-      ->capture_default_str();
-  app.add_option("--snapshot-bytes", store_options.snapshot_min_bytes,
-                 "With --data-dir: a session's log is replaced by a snapshot once it holds this "
-                 "many bytes and more than the last snapshot (0: never)")
-      ->capture_default_str();
-  app.set_version_flag("--version", std::string("sindyrld ") + SINDYRL_VERSION);
-  CLI11_PARSE(app, argc, argv);
+  Flags flags;
+  if (const std::optional<int> status = ParseFlags(argc, argv, &flags)) return *status;
 
   auto logger = spdlog::stderr_color_mt("sindyrld");
   spdlog::set_default_logger(logger);
-  spdlog::set_level(spdlog::level::from_str(log_level));
+  spdlog::set_level(spdlog::level::from_str(flags.log_level));
   spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ %v");
 
   // Block the stop signals in every thread (the mask is inherited), so only sigwait sees them.
@@ -138,86 +245,38 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
   signal(SIGPIPE, SIG_IGN);
 
-  if (!tokens_file.empty()) {
-    try {
-      options.auth =
-          std::make_shared<const sindyrl::Authenticator>(sindyrl::Authenticator::Load(tokens_file));
-    } catch (const std::exception& e) {
-      spdlog::error("--tokens: {}", e.what());  // messages never quote a token
-      return 1;
-    }
-    if (!options.auth->warning().empty()) spdlog::warn("{}", options.auth->warning());
+  std::shared_ptr<const sindyrl::Authenticator> auth;
+  try {
+    auth = LoadTokens(flags);
+  } catch (const std::exception& e) {
+    spdlog::error("--tokens: {}", e.what());
+    return kStartFailed;
   }
-  // Before the port file is written: whoever waits for it can read this already.
-  if (options.auth) {
-    spdlog::info("bearer tokens required: {} tokens for {} tenants from {}", options.auth->size(),
-                 options.auth->tenants().size(), tokens_file);
-  } else {
-    spdlog::info("no --tokens: one anonymous tenant, requests are not authenticated");
-    if (options.host != "127.0.0.1" && options.host != "localhost" && options.host != "::1") {
-      spdlog::warn("listening on {} without --tokens: anyone who can reach it can use it",
-                   options.host);
-    }
-  }
-
   std::shared_ptr<sindyrl::SessionStore> store;
-  if (!store_options.dir.empty()) {
-    store_options.fsync = *sindyrl::ParseFsyncPolicy(fsync);
+  if (!flags.store.dir.empty()) {
+    flags.store.fsync = *sindyrl::ParseFsyncPolicy(flags.fsync);
     try {
-      store = std::make_shared<sindyrl::SessionStore>(store_options);
+      store = std::make_shared<sindyrl::SessionStore>(flags.store);
     } catch (const std::exception& e) {
       spdlog::error("--data-dir: {}", e.what());
-      return 1;
+      return kStartFailed;
     }
-    options.registry.store = store;
+    flags.registry.store = store;
   }
-  sindyrl::HttpServer server(options);
+  sindyrl::SessionRegistry registry(flags.registry);
   if (store) {
     try {
-      const sindyrl::LoadReport r = store->LoadAll(&server.registry());
-      spdlog::info(
-          "data directory {}: {} sessions restored ({} transitions, {} models, {:.1f} MB read, "
-          "{} torn tails dropped) in {:.3f} s; --fsync {}",
-          store_options.dir, r.sessions, r.transitions, r.models, r.bytes / 1e6, r.torn_tails,
-          r.seconds, fsync);
+      LoadSessions(*store, &registry, flags);
     } catch (const std::exception& e) {
       spdlog::error("--data-dir: cannot restore the sessions: {}", e.what());
-      return 1;
+      return kStartFailed;
     }
   }
-  int port = 0;
-  try {
-    port = server.Bind();
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
-  if (!port_file.empty() && !WritePortFile(port_file, port)) {
-    spdlog::error("cannot write the port file {}", port_file);
-    return 1;
-  }
-  spdlog::info("sindyrld {} listening on http://{}:{} ({} threads)", SINDYRL_VERSION, options.host,
-               port, options.threads);
-
-  std::atomic<bool> stopping{false};
-  bool served = true;
-  const pthread_t main_thread = pthread_self();
-  std::thread listener([&] {
-    served = server.Listen();
-    // The accept loop ended by itself (an error): wake the main thread.
-    if (!stopping) pthread_kill(main_thread, SIGTERM);
-  });
-
-  int signal_number = 0;
-  sigwait(&stop_signals, &signal_number);
-  stopping = true;
-  spdlog::info("stopping ({})", signal_number == SIGINT ? "SIGINT" : "SIGTERM");
-  server.Stop();
-  listener.join();
-  if (!served) {
-    spdlog::error("the server stopped with an error");
-    return 1;
-  }
-  spdlog::info("stopped");
-  return 0;
+  sindyrl::Metrics metrics;
+  sindyrl::Api api(&registry, &metrics, flags.limits);
+  sindyrl::Router router(&api, &metrics, &registry, flags.router);
+  sindyrl::ApiHandler handler(&router, sindyrl::MakeRequestGate(auth, &metrics), &metrics,
+                              auth != nullptr);
+  sindyrl::HttpServer server(flags.http, &handler, &metrics.connections());
+  return Serve(server, flags, stop_signals);
 }

@@ -17,14 +17,29 @@ ApiResponse Ok(json body, int status = 200) {
   return r;
 }
 
+// A client's id for a message: printable ASCII as is, any other byte as %XX (as it would be
+// sent in a path), so that a NUL cannot cut the message (what() is a C string) nor a newline
+// split a log line; longer than 64 characters: cut, with "...".
+std::string ShownId(const std::string& id) {
+  std::string out;
+  for (const char c : id) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u >= 0x20 && u < 0x7f) {
+      out.push_back(c);
+    } else {
+      out.push_back('%');
+      out.push_back("0123456789ABCDEF"[u >> 4]);
+      out.push_back("0123456789ABCDEF"[u & 15]);
+    }
+  }
+  return out.size() > 64 ? out.substr(0, 61) + "..." : out;
+}
+
 }  // namespace
 
 std::shared_ptr<Session> Api::Get(const std::string& tenant, const std::string& id) const {
   auto session = registry_->Find(id, tenant);
-  if (!session) {
-    const std::string shown = id.size() > 64 ? id.substr(0, 61) + "..." : id;
-    throw Error(ErrorCode::kNotFound, "no session '" + shown + "'");
-  }
+  if (!session) throw Error(ErrorCode::kNotFound, "no session '" + ShownId(id) + "'");
   return session;
 }
 

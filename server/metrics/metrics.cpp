@@ -187,6 +187,11 @@ std::string Metrics::Render(const SessionRegistry& registry) const {
   Header(out, "sindyrld_connections_refused_total", "counter",
          "Connections answered 503 at once because --max-connections were open.");
   Sample(out, "sindyrld_connections_refused_total", "", static_cast<double>(c.refused.load()));
+  Header(out, "sindyrld_connections_refused_per_address_total", "counter",
+         "Connections answered 503 at once because their address had "
+         "--max-connections-per-address open.");
+  Sample(out, "sindyrld_connections_refused_per_address_total", "",
+         static_cast<double>(c.refused_per_address.load()));
   Header(out, "sindyrld_connections_closed_total", "counter",
          "Connections the daemon closed early, by reason.");
   Sample(out, "sindyrld_connections_closed_total", "reason=\"request_timeout\"",
@@ -195,6 +200,8 @@ std::string Metrics::Render(const SessionRegistry& registry) const {
          static_cast<double>(c.idle_timeouts.load()));
   Sample(out, "sindyrld_connections_closed_total", "reason=\"evicted\"",
          static_cast<double>(c.evicted.load()));
+  Sample(out, "sindyrld_connections_closed_total", "reason=\"bad_request\"",
+         static_cast<double>(c.bad_requests.load()));
   return out.str();
 }
 

@@ -41,14 +41,16 @@ class Histogram {
   uint64_t count_ = 0;
 };
 
-// Connection handling (http_connections.cpp) counts here.
+// The connection server (server/http/http_server.cpp) counts here.
 struct ConnectionCounters {
   std::atomic<int64_t> open{0};
   std::atomic<uint64_t> accepted{0};
-  std::atomic<uint64_t> refused{0};           // over --max-connections: 503
-  std::atomic<uint64_t> request_timeouts{0};  // a request not in within --read-timeout
-  std::atomic<uint64_t> idle_timeouts{0};     // idle past --keep-alive-timeout
-  std::atomic<uint64_t> evicted{0};           // idle connections closed early under pressure
+  std::atomic<uint64_t> refused{0};              // over --max-connections: 503
+  std::atomic<uint64_t> refused_per_address{0};  // over --max-connections-per-address: 503
+  std::atomic<uint64_t> bad_requests{0};         // closed after a framing error (400/414/431)
+  std::atomic<uint64_t> request_timeouts{0};     // a request not in within --read-timeout
+  std::atomic<uint64_t> idle_timeouts{0};        // idle past --keep-alive-timeout
+  std::atomic<uint64_t> evicted{0};              // idle connections closed early under pressure
 };
 
 class Metrics {

@@ -1,10 +1,11 @@
-# The fuzz harness over the API (harness.cpp). With SINDYRL_FUZZ (clang, see scripts/fuzz.sh):
-# the libFuzzer target fuzz_api, built from the server's sources without the transport and
-# main. In every other build: fuzz_replay, a ctest that runs the seed corpus and the recorded
-# findings through the same harness.
+# The fuzz harness over the API (harness.cpp). With SINDYRL_FUZZ (clang, see scripts/fuzz.sh): the
+# libFuzzer target fuzz_api, built from the server's sources without the sockets (http_server,
+# connection) and main. In every other build: fuzz_replay, a ctest that runs the seed corpus and the
+# recorded findings through the same harness.
 if(SINDYRL_FUZZ)
   file(GLOB_RECURSE FUZZ_SERVER_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/server/*.cpp)
-  list(FILTER FUZZ_SERVER_SOURCES EXCLUDE REGEX ".*/server/(main\\.cpp|http/.*)$")
+  list(FILTER FUZZ_SERVER_SOURCES EXCLUDE REGEX
+    ".*/server/(main\\.cpp|http/(http_server|connection)\\.cpp)$")
   add_library(sindyrl_fuzz_server STATIC ${FUZZ_SERVER_SOURCES})
   target_include_directories(sindyrl_fuzz_server PUBLIC ${PROJECT_SOURCE_DIR}/server)
   target_link_libraries(sindyrl_fuzz_server PUBLIC sindyrl_core nlohmann_json::nlohmann_json

@@ -5,19 +5,19 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
-#include <regex>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "api/api.hpp"
 #include "codec/config_json.hpp"
-#include "core/error.hpp"
 #include "codec/json_body.hpp"
+#include "core/error.hpp"
+#include "http/request_parser.hpp"
+#include "http/router.hpp"
 #include "limits/limits.hpp"
 #include "metrics/metrics.hpp"
 #include "planner/planner.hpp"
@@ -248,113 +248,27 @@ bool Cheap(const Session& s) {
   return params * steps * c.model.nn.batch_size <= 3e6 && plan * params <= 3e6;
 }
 
-// ---------------------------------------------------------------------------------------------
-// The daemon's routes (http_server.cpp's AddRoutes), with the body flag each passes.
-
-struct Call {
-  std::string tenant;
-  std::string id;  // the path's session id ("" for routes without one)
-  std::multimap<std::string, std::string> query;
-  std::string body;
-  const sindyrl::Metrics* metrics = nullptr;
-  const sindyrl::SessionRegistry* registry = nullptr;
-};
-
-using Handler = std::function<ApiResponse(Api&, const Call&)>;
-
-// "a=1&b=2" as httplib splits it (without its percent-decoding).
-std::multimap<std::string, std::string> Query(const std::string& text) {
-  std::multimap<std::string, std::string> out;
-  size_t pos = 0;
-  while (pos <= text.size()) {
-    size_t amp = text.find('&', pos);
-    if (amp == std::string::npos) amp = text.size();
-    const std::string pair = text.substr(pos, amp - pos);
-    if (!pair.empty()) {
-      const size_t eq = pair.find('=');
-      out.emplace(pair.substr(0, eq), eq == std::string::npos ? "" : pair.substr(eq + 1));
-    }
-    pos = amp + 1;
-  }
-  return out;
-}
-
-struct Route {
-  std::regex pattern;
-  std::vector<std::pair<std::string, Handler>> methods;
-};
-
 json Body(const std::string& text, bool empty_is_object = false) {
   return sindyrl::ParseJsonBody(text, empty_is_object);
 }
 
-const std::vector<Route>& Routes() {
-  static const std::vector<Route> routes = [] {
-    const std::string id = "/v1/sessions/([^/]+)";
-    std::vector<Route> r;
-    r.push_back(
-        {std::regex("/healthz"), {{"GET", [](Api& a, const Call&) { return a.Health(); }}}});
-    r.push_back({std::regex("/metrics"), {{"GET", [](Api&, const Call& c) {
-                                             ApiResponse m;
-                                             m.text = c.metrics->Render(*c.registry);
-                                             m.content_type = "text/plain";
-                                             return m;
-                                           }}}});
-    r.push_back(
-        {std::regex("/v1/version"), {{"GET", [](Api& a, const Call&) { return a.Version(); }}}});
-    r.push_back({std::regex("/v1/sessions"),
-                 {{"GET", [](Api& a, const Call& c) { return a.ListSessions(c.tenant); }},
-                  {"POST", [](Api& a, const Call& c) {
-                     return a.CreateSession(c.tenant, Body(c.body));
-                   }}}});
-    r.push_back(
-        {std::regex(id),
-         {{"GET", [](Api& a, const Call& c) { return a.GetSession(c.tenant, c.id); }},
-          {"DELETE", [](Api& a, const Call& c) { return a.DeleteSession(c.tenant, c.id); }}}});
-    r.push_back(
-        {std::regex(id + "/transitions"),
-         {{"GET", [](Api& a, const Call& c) { return a.GetTransitions(c.tenant, c.id, c.query); }},
-          {"POST",
-           [](Api& a, const Call& c) { return a.AddTransitions(c.tenant, c.id, Body(c.body)); }}}});
-    r.push_back({std::regex(id + "/refit"), {{"POST", [](Api& a, const Call& c) {
-                                                return a.Refit(c.tenant, c.id, Body(c.body, true));
-                                              }}}});
-    r.push_back({std::regex(id + "/model"),
-                 {{"GET", [](Api& a, const Call& c) { return a.GetModel(c.tenant, c.id); }}}});
-    r.push_back({std::regex(id + "/model/history"), {{"GET", [](Api& a, const Call& c) {
-                                                        return a.GetModelHistory(c.tenant, c.id);
-                                                      }}}});
-    r.push_back({std::regex(id + "/act"), {{"POST", [](Api& a, const Call& c) {
-                                              return a.Act(c.tenant, c.id, Body(c.body));
-                                            }}}});
-    r.push_back({std::regex(id + "/predict"), {{"POST", [](Api& a, const Call& c) {
-                                                  return a.Predict(c.tenant, c.id, Body(c.body));
-                                                }}}});
-    r.push_back({std::regex(id + "/step"), {{"POST", [](Api& a, const Call& c) {
-                                               return a.Step(c.tenant, c.id, Body(c.body));
-                                             }}}});
-    return r;
-  }();
-  return routes;
-}
-
 // The parser alone of a POST route on a session over the work bounds.
-void ParseOnly(const std::string& path, const Call& c, const SessionConfig& config) {
+void ParseOnly(const std::string& path, const std::string& body, const SessionConfig& config) {
   const auto ends = [&path](const char* s) {
     const std::string suffix = s;
     return path.size() >= suffix.size() &&
            path.compare(path.size() - suffix.size(), suffix.size(), suffix) == 0;
   };
   if (ends("/transitions")) {
-    sindyrl::ParseTransitionsRequest(Body(c.body), config);
+    sindyrl::ParseTransitionsRequest(Body(body), config);
   } else if (ends("/refit")) {
-    sindyrl::ParseRefitRequest(Body(c.body, true));
+    sindyrl::ParseRefitRequest(Body(body, true));
   } else if (ends("/act")) {
-    sindyrl::ParseActRequest(Body(c.body), config);
+    sindyrl::ParseActRequest(Body(body), config);
   } else if (ends("/predict")) {
-    sindyrl::ParsePredictRequest(Body(c.body), config);
+    sindyrl::ParsePredictRequest(Body(body), config);
   } else if (ends("/step")) {
-    sindyrl::ParseStepRequest(Body(c.body), config);
+    sindyrl::ParseStepRequest(Body(body), config);
   }
 }
 
@@ -363,7 +277,10 @@ void ParseOnly(const std::string& path, const Call& c, const SessionConfig& conf
 
 class Harness {
  public:
-  Harness() : registry_(Options()), api_(&registry_, &metrics_, sindyrl::SessionLimits{}) {
+  Harness()
+      : registry_(Options()),
+        api_(&registry_, &metrics_, sindyrl::SessionLimits{}),
+        router_(&api_, &metrics_, &registry_, sindyrl::RouterOptions{1}) {
     // One rollout thread: the same answers, and coverage that does not depend on timing.
     sindyrl::SetRolloutThreads(1);
     ids_.resize(kFixtures.size());
@@ -443,84 +360,87 @@ class Harness {
     return -1;
   }
 
+  // The request as the daemon's parser frames it: a request line, Host, Content-Length and
+  // the body. nullopt when the parser refuses it (the daemon answers 400 before routing).
+  static std::optional<sindyrl::HttpRequest> Frame(const std::string& method,
+                                                   const std::string& target,
+                                                   const std::string& body) {
+    const std::string text = method + " " + target + " HTTP/1.1\r\nHost: fuzz\r\nContent-Length: " +
+                             std::to_string(body.size()) + "\r\n\r\n" + body;
+    sindyrl::RequestParser parser;
+    size_t used = 0;
+    if (parser.Feed(text, &used) != sindyrl::RequestParser::Status::kHeadComplete) {
+      return std::nullopt;
+    }
+    parser.ReadBody();
+    size_t rest = 0;
+    if (parser.Feed(std::string_view(text).substr(used), &rest) !=
+        sindyrl::RequestParser::Status::kMessageComplete) {
+      Finding(method + " " + target, "a framed body did not complete the message");
+    }
+    return parser.request();
+  }
+
   void RunRequest(const std::string& text, std::string* last_created) {
     const size_t eol = text.find('\n');
     const std::string line = text.substr(0, eol);
-    Call call;
-    call.body = eol == std::string::npos ? std::string() : text.substr(eol + 1);
-    call.tenant = sindyrl::kAnonymousTenant;
-    // "METHOD PATH [as=TENANT]"; httplib itself refuses a request line without a path.
+    const std::string body = eol == std::string::npos ? std::string() : text.substr(eol + 1);
+    std::string tenant = sindyrl::kAnonymousTenant;
+    // "METHOD PATH [as=TENANT]".
     const size_t sp = line.find(' ');
     if (sp == std::string::npos || sp == 0) return;
-    const std::string method_given = line.substr(0, sp);
+    const std::string method = line.substr(0, sp);
     std::string path = line.substr(sp + 1);
     if (const size_t as = path.find(" as="); as != std::string::npos) {
-      call.tenant = path.substr(as + 4);
+      tenant = path.substr(as + 4);
       path.resize(as);
     }
     path = Substitute(path, *last_created);
-    if (const size_t q = path.find('?'); q != std::string::npos) {
-      call.query = Query(path.substr(q + 1));
-      path.resize(q);
-    }
-    call.metrics = &metrics_;
-    call.registry = &registry_;
-    const std::string method = method_given == "HEAD" ? "GET" : method_given;
-    const std::string shown = method_given + " " + path + " (tenant " + call.tenant + ")";
-
-    std::smatch match;
-    const Route* route = nullptr;
-    for (const Route& r : Routes()) {
-      if (std::regex_match(path, match, r.pattern)) {
-        route = &r;
-        break;
-      }
-    }
-    if (!route || method == "OPTIONS") return;  // 404 / 204: no Api call
-    const Handler* handler = nullptr;
-    for (const auto& [m, h] : route->methods) {
-      if (m == method) handler = &h;
-    }
-    if (!handler) return;  // 405
-    if (match.size() > 1) call.id = match[1];
+    std::optional<sindyrl::HttpRequest> framed = Frame(method, path, body);
+    if (!framed) return;  // 400 bad_request from the transport: no route runs
+    sindyrl::HttpRequest& req = *framed;
+    req.tenant = tenant;
+    router_.Match(req);
+    const std::string shown = method + " " + path + " (tenant " + tenant + ")";
 
     // The session this request addresses, if it exists for this tenant.
+    const std::string id = router_.SessionId(req);
     std::shared_ptr<Session> session;
-    if (!call.id.empty()) session = registry_.Find(call.id, call.tenant);
-    const bool post = method != "GET";
-    if (session && post) {
-      const int fixture = FixtureOf(call.id);
+    if (!id.empty()) session = registry_.Find(id, tenant);
+    const bool writes = router_.Serves(req.route, method) && method != "GET" && method != "HEAD" &&
+                        method != "OPTIONS";
+    if (session && writes) {
+      const int fixture = FixtureOf(id);
       if (fixture >= 0) dirty_[static_cast<size_t>(fixture)] = true;
       if (fixture < 0 && method == "POST" && !Cheap(*session)) {
-        Catch(shown, [&] { ParseOnly(path, call, session->config()); });
+        Catch(shown, [&] { ParseOnly(req.path, req.body, session->config()); });
         return;
       }
     }
     const std::optional<SessionState> before =
         session ? std::optional<SessionState>(StateOf(*session)) : std::nullopt;
-    const bool failed = Catch(shown, [&] {
-      const ApiResponse r = (*handler)(api_, call);
-      if (r.status != 200 && r.status != 201 && r.status != 204) {
-        Finding(shown, "unexpected status " + std::to_string(r.status));
+    const sindyrl::HttpResponse r = router_.Handle(req);
+    if (r.status >= 500 || r.status < 200) {
+      Finding(shown, "status " + std::to_string(r.status) + ": " + r.body.substr(0, 2000));
+    }
+    if (r.status == 201) {
+      const json created = json::parse(r.body, nullptr, false);
+      if (created.is_object() && created.contains("id") && created["id"].is_string()) {
+        *last_created = created["id"].get<std::string>();
+        created_.emplace_back(tenant, *last_created);
       }
-      // What Dispatch sends; dump(-1) with replace never throws.
-      if (r.status != 204) (void)r.body.dump(-1, ' ', false, json::error_handler_t::replace);
-      if (r.status == 201 && r.body.contains("id")) {
-        *last_created = r.body["id"].get<std::string>();
-        created_.emplace_back(call.tenant, *last_created);
-      }
-    });
-    if (failed && before) {
+    }
+    if (r.status >= 400 && before) {
       const SessionState after = StateOf(*session);
       if (!(after == *before)) {
         Finding(shown, "a failed request changed its session: before " + before->Describe() +
-                           ", after " + after.Describe() + "\nbody: " + call.body.substr(0, 2000));
+                           ", after " + after.Describe() + "\nbody: " + body.substr(0, 2000));
       }
     }
   }
 
-  // Runs `f` as Dispatch would; true when the request failed with a 4xx. A 500 (Error
-  // kInternal, bad_alloc, any other exception) is a finding.
+  // Runs a parser alone as the router would; true when it failed with a 4xx. What the router
+  // would answer 500 (Error kInternal, bad_alloc, any other exception) is a finding.
   template <typename F>
   bool Catch(const std::string& shown, F&& f) {
     try {
@@ -541,6 +461,7 @@ class Harness {
   sindyrl::Metrics metrics_;
   sindyrl::SessionRegistry registry_;
   Api api_;
+  sindyrl::Router router_;
   std::vector<std::string> ids_;
   std::vector<bool> dirty_;
   std::vector<std::pair<std::string, std::string>> created_;  // (tenant, id)

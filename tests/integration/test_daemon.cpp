@@ -65,15 +65,20 @@ TEST_CASE("a second daemon on the same port fails to bind (no SO_REUSEPORT)", "[
 TEST_CASE("the help and version flags and bad options exit as they should", "[daemon]") {
   std::string output;
   CHECK(RunDaemonToExit({"--help"}, &output) == 0);
-  for (const char* option : {"--host", "--port", "--threads", "--log-level", "--max-body-bytes",
-                             "--port-file", "--version"}) {
+  for (const char* option :
+       {"--host", "--port", "--threads", "--log-level", "--max-body-bytes", "--port-file",
+        "--version", "--max-connections", "--max-connections-per-address"}) {
     CHECK(output.find(option) != std::string::npos);
   }
   CHECK(RunDaemonToExit({"--version"}, &output) == 0);
   CHECK(output == std::string("sindyrld ") + ProjectVersion() + "\n");
-  CHECK(RunDaemonToExit({"--threads", "0"}, &output) != 0);
-  CHECK(RunDaemonToExit({"--log-level", "loud"}, &output) != 0);
-  CHECK(RunDaemonToExit({"--port", "70000"}, &output) != 0);
+  // Usage errors exit 2, as sindyrl's do (CLI11's own statuses are 105, 109, ...).
+  CHECK(RunDaemonToExit({"--threads", "0"}, &output) == 2);
+  CHECK(output.find("--threads") != std::string::npos);
+  CHECK(RunDaemonToExit({"--log-level", "loud"}, &output) == 2);
+  CHECK(RunDaemonToExit({"--port", "70000"}, &output) == 2);
+  CHECK(RunDaemonToExit({"--no-such-flag"}, &output) == 2);
+  CHECK(RunDaemonToExit({"--max-connections-per-address", "0"}, &output) == 2);
 }
 
 TEST_CASE("one access-log line per request with method and path and status and microseconds",

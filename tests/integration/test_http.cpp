@@ -205,11 +205,16 @@ TEST_CASE("any Content-Type whose body is JSON is accepted (curl -d sends form e
 
 TEST_CASE("malformed HTTP gets a JSON error and the daemon keeps serving", "[http]") {
   Daemon d;
+  // Framing errors are the contract's bad_request, with a message saying what was wrong.
   const std::string answer = RawExchange(d.port(), "FOO / HTTP/1.1\r\nHost: x\r\n\r\n");
+  INFO(answer);
   CHECK(answer.rfind("HTTP/1.1 400", 0) == 0);
-  CHECK(answer.find("\"invalid_argument\"") != std::string::npos);
+  CHECK(answer.find("\"bad_request\"") != std::string::npos);
+  CHECK(answer.find("the method 'FOO' is not one this daemon serves") != std::string::npos);
   const std::string bad_length =
       RawExchange(d.port(), "POST /v1/sessions HTTP/1.1\r\nHost: x\r\nContent-Length: abc\r\n\r\n");
+  INFO(bad_length);
   CHECK(bad_length.rfind("HTTP/1.1 400", 0) == 0);
+  CHECK(bad_length.find("Content-Length 'abc' is not a byte count") != std::string::npos);
   CHECK(d.Get("/healthz").status == 200);
 }

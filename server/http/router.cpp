@@ -1,0 +1,230 @@
+#include "http/router.hpp"
+
+#include <algorithm>
+#include <new>
+
+#include "codec/json_body.hpp"
+#include "spdlog/spdlog.h"
+
+namespace sindyrl {
+namespace {
+
+using nlohmann::json;
+
+// The contract's status of each core error code.
+constexpr std::pair<ErrorCode, int> kStatusOfCode[] = {
+    {ErrorCode::kInvalidArgument, 400},   {ErrorCode::kNotFound, 404}, {ErrorCode::kNotReady, 409},
+    {ErrorCode::kResourceExhausted, 429}, {ErrorCode::kInternal, 500},
+};
+
+constexpr const char* kInternalMessage = "internal error; the daemon logged the details";
+
+const std::string kUnmatched = "unmatched";
+
+std::vector<std::string> SplitPath(std::string_view path) {
+  std::vector<std::string> segments;
+  if (path.empty() || path[0] != '/') return segments;
+  size_t pos = 1;
+  while (true) {
+    const size_t slash = path.find('/', pos);
+    segments.emplace_back(path.substr(pos, slash == std::string_view::npos ? slash : slash - pos));
+    if (slash == std::string_view::npos) break;
+    pos = slash + 1;
+  }
+  return segments;
+}
+
+json Body(const std::string& text, bool empty_is_object = false) {
+  return ParseJsonBody(text, empty_is_object);
+}
+
+HttpResponse Internal(const HttpRequest& request, const std::string& what) {
+  spdlog::error("{} {}: {}", request.method, Shown(request.path, 200), what);
+  return ErrorResponse(500, "internal", kInternalMessage);
+}
+
+}  // namespace
+
+int HttpStatusOf(ErrorCode code) {
+  for (const auto& [c, status] : kStatusOfCode) {
+    if (c == code) return status;
+  }
+  return 500;
+}
+
+std::string RouterOptions::Validate() const {
+  if (threads < 1) return "threads must be at least 1, not " + std::to_string(threads);
+  return "";
+}
+
+HttpResponse ToHttpResponse(const ApiResponse& r) {
+  HttpResponse out;
+  out.status = r.status;
+  out.headers.assign(r.headers.begin(), r.headers.end());
+  if (!r.content_type.empty()) {
+    out.content_type = r.content_type;
+    out.body = r.text;
+  } else if (r.status != 204) {
+    out.content_type = "application/json";
+    out.body = r.body.dump(-1, ' ', false, json::error_handler_t::replace) + "\n";
+  }
+  return out;
+}
+
+Router::Router(Api* api, const Metrics* metrics, const SessionRegistry* registry,
+               RouterOptions options)
+    : slots_(std::max(1, options.threads)) {
+  Api* a = api;
+  Add("/healthz", {{"GET", [a](const RouteCall&) { return a->Health(); }}});
+  Add("/metrics", {{"GET", [metrics, registry](const RouteCall&) {
+                      ApiResponse r;
+                      r.text = metrics->Render(*registry);
+                      r.content_type = "text/plain; version=0.0.4; charset=utf-8";
+                      return r;
+                    }}});
+  Add("/v1/version", {{"GET", [a](const RouteCall&) { return a->Version(); }}});
+  Add("/v1/sessions",
+      {{"GET", [a](const RouteCall& c) { return a->ListSessions(c.tenant); }},
+       {"POST", [a](const RouteCall& c) { return a->CreateSession(c.tenant, Body(c.body)); }}});
+  Add("/v1/sessions/{id}",
+      {{"GET", [a](const RouteCall& c) { return a->GetSession(c.tenant, c.id); }},
+       {"DELETE", [a](const RouteCall& c) { return a->DeleteSession(c.tenant, c.id); }}});
+  Add("/v1/sessions/{id}/transitions",
+      {{"GET", [a](const RouteCall& c) { return a->GetTransitions(c.tenant, c.id, c.query); }},
+       {"POST",
+        [a](const RouteCall& c) { return a->AddTransitions(c.tenant, c.id, Body(c.body)); }}});
+  Add("/v1/sessions/{id}/refit",
+      {{"POST", [a](const RouteCall& c) { return a->Refit(c.tenant, c.id, Body(c.body, true)); }}});
+  Add("/v1/sessions/{id}/model",
+      {{"GET", [a](const RouteCall& c) { return a->GetModel(c.tenant, c.id); }}});
+  Add("/v1/sessions/{id}/model/history",
+      {{"GET", [a](const RouteCall& c) { return a->GetModelHistory(c.tenant, c.id); }}});
+  Add("/v1/sessions/{id}/act",
+      {{"POST", [a](const RouteCall& c) { return a->Act(c.tenant, c.id, Body(c.body)); }}});
+  Add("/v1/sessions/{id}/predict",
+      {{"POST", [a](const RouteCall& c) { return a->Predict(c.tenant, c.id, Body(c.body)); }}});
+  Add("/v1/sessions/{id}/step",
+      {{"POST", [a](const RouteCall& c) { return a->Step(c.tenant, c.id, Body(c.body)); }}});
+}
+
+void Router::Add(std::string name, std::vector<std::pair<std::string, RouteHandler>> methods) {
+  Route r;
+  r.segments = SplitPath(name);
+  for (size_t i = 0; i < r.segments.size(); ++i) {
+    if (r.segments[i] == "{id}") r.id_segment = static_cast<int>(i);
+  }
+  r.session_work = name.rfind("/v1/sessions", 0) == 0;
+  r.name = std::move(name);
+  r.methods = std::move(methods);
+  routes_.push_back(std::move(r));
+}
+
+void Router::Match(HttpRequest& request) const {
+  request.route = -1;
+  const std::vector<std::string> segments = SplitPath(request.path);
+  for (size_t i = 0; i < routes_.size(); ++i) {
+    const Route& r = routes_[i];
+    if (r.segments.size() != segments.size()) continue;
+    bool match = true;
+    for (size_t k = 0; k < segments.size() && match; ++k) {
+      // Decoded per segment, so an encoded '/' ("%2F") stays inside its segment.
+      const std::string decoded = PercentDecode(segments[k], false);
+      match = static_cast<int>(k) == r.id_segment ? !decoded.empty() : decoded == r.segments[k];
+    }
+    if (match) {
+      request.route = static_cast<int>(i);
+      return;
+    }
+  }
+}
+
+const std::string& Router::RouteName(int route) const {
+  if (route < 0 || route >= static_cast<int>(routes_.size())) return kUnmatched;
+  return routes_[static_cast<size_t>(route)].name;
+}
+
+std::string Router::SessionId(const HttpRequest& request) const {
+  if (request.route < 0 || request.route >= static_cast<int>(routes_.size())) return "";
+  const Route& r = routes_[static_cast<size_t>(request.route)];
+  if (r.id_segment < 0) return "";
+  const std::vector<std::string> segments = SplitPath(request.path);
+  if (static_cast<size_t>(r.id_segment) >= segments.size()) return "";
+  return PercentDecode(segments[static_cast<size_t>(r.id_segment)], false);
+}
+
+std::string Router::Allow(int route) const {
+  std::string allow;
+  if (route < 0 || route >= static_cast<int>(routes_.size())) return allow;
+  for (const auto& [m, h] : routes_[static_cast<size_t>(route)].methods) {
+    allow += (allow.empty() ? "" : ", ") + m;
+    if (m == "GET") allow += ", HEAD";
+  }
+  return allow;
+}
+
+const RouteHandler* Router::Find(const Route& route, std::string_view method) const {
+  const std::string_view m = method == "HEAD" ? std::string_view("GET") : method;
+  for (const auto& [name, handler] : route.methods) {
+    if (name == m) return &handler;
+  }
+  return nullptr;
+}
+
+bool Router::Serves(int route, std::string_view method) const {
+  if (route < 0 || route >= static_cast<int>(routes_.size())) return false;
+  return Find(routes_[static_cast<size_t>(route)], method) != nullptr;
+}
+
+HttpResponse Router::Handle(const HttpRequest& request) {
+  if (request.route < 0 || request.route >= static_cast<int>(routes_.size())) {
+    return ErrorResponse(404, "not_found",
+                         "no route " + request.method + " " + Shown(request.path, 200));
+  }
+  const Route& route = routes_[static_cast<size_t>(request.route)];
+  if (request.method == "OPTIONS") {
+    HttpResponse r;
+    r.status = 204;
+    r.headers.emplace_back("Allow", Allow(request.route) + ", OPTIONS");
+    return r;
+  }
+  const RouteHandler* handler = Find(route, request.method);
+  if (!handler) {
+    HttpResponse r = ErrorResponse(405, "method_not_allowed",
+                                   request.method + " is not allowed on " +
+                                       Shown(request.path, 200) + "; use " + Allow(request.route));
+    r.headers.emplace_back("Allow", Allow(request.route));
+    return r;
+  }
+  return Run(route, *handler, request);
+}
+
+HttpResponse Router::Run(const Route& route, const RouteHandler& handler,
+                         const HttpRequest& request) {
+  try {
+    const std::string id = SessionId(request);
+    const RouteCall call{request.tenant, id, request.query, request.body};
+    if (!route.session_work) return ToHttpResponse(handler(call));
+    // Session work waits for a request slot; health, version and metrics never do.
+    slots_.acquire();
+    struct Release {
+      std::counting_semaphore<>* s;
+      ~Release() { s->release(); }
+    } release{&slots_};
+    return ToHttpResponse(handler(call));
+  } catch (const InvalidJson& e) {
+    return ErrorResponse(400, "invalid_json", e.what());
+  } catch (const Error& e) {
+    if (e.code() == ErrorCode::kInternal) {
+      return Internal(request, std::string("internal error: ") + e.what());
+    }
+    return ErrorResponse(HttpStatusOf(e.code()), ErrorCodeName(e.code()), e.what());
+  } catch (const std::bad_alloc&) {
+    return Internal(request, "out of memory");
+  } catch (const std::exception& e) {
+    return Internal(request, std::string("unexpected exception: ") + e.what());
+  } catch (...) {
+    return Internal(request, "unknown exception");
+  }
+}
+
+}  // namespace sindyrl

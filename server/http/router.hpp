@@ -1,0 +1,85 @@
+#pragma once
+// The daemon's one route table: path patterns and methods → Api calls, and the one mapping
+// of failures to the contract's statuses and {"error": {"code", "message"}} bodies. Shared by
+// the connection server (through ApiHandler) and the fuzz harness; no sockets here.
+
+#include <cstddef>
+#include <functional>
+#include <map>
+#include <memory>
+#include <semaphore>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "api/api.hpp"
+#include "core/error.hpp"
+#include "http/http_message.hpp"
+#include "metrics/metrics.hpp"
+#include "registry/session_registry.hpp"
+
+namespace sindyrl {
+
+// The status of each core error code (its contract name is ErrorCodeName): one table, one
+// line per code. A code missing here is answered 500.
+int HttpStatusOf(ErrorCode code);
+
+struct RouterOptions {
+  int threads = 8;               // session requests worked on at once (--threads); the others wait
+  std::string Validate() const;  // empty when valid, else why not
+};
+
+// What a route's handler is given: the authenticated tenant, the {id} segment, the query and
+// the body, all from the request (nothing from thread-locals).
+struct RouteCall {
+  const std::string& tenant;
+  const std::string& id;  // decoded; empty for routes without {id}
+  const std::multimap<std::string, std::string>& query;
+  const std::string& body;
+};
+using RouteHandler = std::function<ApiResponse(const RouteCall&)>;
+
+class Router {
+ public:
+  // `metrics` and `registry` feed GET /metrics. None is owned; all outlive the router.
+  Router(Api* api, const Metrics* metrics, const SessionRegistry* registry,
+         RouterOptions options = {});
+
+  // Sets request.route to the route whose pattern matches its path, or -1.
+  void Match(HttpRequest& request) const;
+  // The answer to a request Match() has seen: 404 for no route, 204 with Allow for OPTIONS,
+  // 405 with Allow for a method the route does not serve, else the Api's answer; every
+  // failure becomes the contract's error body (500 with a fixed message, and a log line, for
+  // a bug). Never throws. HEAD is answered as GET (the connection drops the body).
+  HttpResponse Handle(const HttpRequest& request);
+
+  // The route's pattern, as the metrics name it ("/v1/sessions/{id}/act"); "unmatched" for -1.
+  const std::string& RouteName(int route) const;
+  // The request's decoded {id} segment; empty when its route has none.
+  std::string SessionId(const HttpRequest& request) const;
+  // The methods a route serves ("GET, HEAD, POST"), as the Allow header lists them.
+  std::string Allow(int route) const;
+  // Whether route `route` serves `method` (HEAD where GET).
+  bool Serves(int route, std::string_view method) const;
+
+ private:
+  struct Route {
+    std::string name;                   // "/v1/sessions/{id}/act"
+    std::vector<std::string> segments;  // {"v1", "sessions", "{id}", "act"}
+    int id_segment = -1;                // index of "{id}" in segments, -1: none
+    bool session_work = false;          // waits for one of the --threads slots
+    std::vector<std::pair<std::string, RouteHandler>> methods;
+  };
+  void Add(std::string name, std::vector<std::pair<std::string, RouteHandler>> methods);
+  const RouteHandler* Find(const Route& route, std::string_view method) const;
+  HttpResponse Run(const Route& route, const RouteHandler& handler, const HttpRequest& request);
+
+  std::vector<Route> routes_;
+  std::counting_semaphore<> slots_;
+};
+
+// An ApiResponse as the connection sends it (JSON body, or `text` with its content type).
+HttpResponse ToHttpResponse(const ApiResponse& response);
+
+}  // namespace sindyrl
