@@ -87,6 +87,10 @@ if(SINDYRL_REFERENCE_PYTHON AND TARGET sindyrl AND TARGET sindyrld)
     COMMAND ${SINDYRL_DEPLOY_TEST} auth ${SINDYRL_DEPLOY_ARGS})
   set_tests_properties("deploy/nginx passes Authorization through to the nodes"
     PROPERTIES TIMEOUT 120 LABELS deploy)
+  add_test(NAME "deploy/raw HTTP cases through nginx get exactly their answers and run nothing hidden"
+    COMMAND ${SINDYRL_DEPLOY_TEST} conformance ${SINDYRL_DEPLOY_ARGS})
+  set_tests_properties("deploy/raw HTTP cases through nginx get exactly their answers and run nothing hidden"
+    PROPERTIES TIMEOUT 120 LABELS deploy)
   add_test(NAME "deploy/paper --seeds 2 through nginx gives the numbers of one daemon"
     COMMAND ${SINDYRL_DEPLOY_TEST} paper --seeds 2 ${SINDYRL_DEPLOY_ARGS})
   set_tests_properties("deploy/paper --seeds 2 through nginx gives the numbers of one daemon"

@@ -15,6 +15,11 @@ each started by docker/entrypoint.sh as in the image, with its own node id (and 
                           tenants isolated on every node); exits 77 without --tokens
   deploy_test.py paper    `sindyrl paper --seeds 2` through nginx gives the numbers of
                           `sindyrl paper --seeds 2` against one daemon (about a minute)
+  deploy_test.py conformance
+                          the raw HTTP cases of tests/integration/http_conformance_cases.json
+                          through nginx: per connection exactly the answers expected (nginx
+                          refuses some itself), nothing hidden runs, and afterwards nginx's
+                          kept-alive upstream connections still answer each request its own
 
 Standard library only (run it with /usr/bin/python3). Needs nginx (nginx-light, installed by
 scripts/install-deps.sh). Every process started here dies with this one (PR_SET_PDEATHSIG).
@@ -755,9 +760,188 @@ def run_paper(args):
     return 0
 
 
+# ------------------------------------------------------------------------------------------
+# conformance
+
+CASES_FILE = os.path.join("tests", "integration", "http_conformance_cases.json")
+PART = re.compile(rb"\{(?:(len|len_hex):|repeat:(\d+):)?([a-z_]+)\}")
+
+
+def load_conformance_cases(source_dir):
+    """(case, bytes) for each case, its parts expanded as the file's "about" says."""
+    with open(os.path.join(source_dir, CASES_FILE)) as f:
+        doc = json.load(f)
+    parts = {k: v.encode("latin-1") for k, v in doc["parts"].items()}
+
+    def expand(text, depth=0):
+        check(depth < 8, "conformance parts nest too deep")
+
+        def sub(m):
+            kind, n, name = m.group(1), m.group(2), m.group(3).decode()
+            if name not in parts:
+                return m.group(0)
+            value = expand(parts[name], depth + 1)
+            if kind == b"len":
+                return str(len(value)).encode()
+            if kind == b"len_hex":
+                return b"%x" % len(value)
+            return value * int(n) if n else value
+        return PART.sub(sub, text)
+    return [(c, expand(c["send"].encode("latin-1"))) for c in doc["cases"]]
+
+
+def parse_responses(buf):
+    """The whole answers at the start of buf: [(status, headers, body)], and the rest."""
+    out = []
+    while True:
+        end = buf.find(b"\r\n\r\n")
+        if end < 0:
+            return out, buf
+        lines = buf[:end].decode("latin-1").split("\r\n")
+        status = int(lines[0].split(" ")[1])
+        headers = {}
+        for line in lines[1:]:
+            k, _, v = line.partition(":")
+            headers[k.strip().lower()] = v.strip()
+        if status < 200 or status == 204:
+            n = 0
+        elif "content-length" in headers:
+            n = int(headers["content-length"])
+        else:
+            return out, buf  # delimited by the close: not an answer either side sends here
+        if len(buf) < end + 4 + n:
+            return out, buf
+        out.append((status, headers, buf[end + 4:end + 4 + n]))
+        buf = buf[end + 4 + n:]
+
+
+def raw_exchange(port, data, want, timeout=5.0, quiet=0.4):
+    """Sends data on a new connection; reads until the peer closes, or until `want` answers
+    are in and nothing more came for `quiet` s. Returns (socket, answers, rest, closed)."""
+    sock = socket.create_connection(("127.0.0.1", port), timeout=5)
+    sock.sendall(data)
+    sock.settimeout(0.05)
+    buf, closed = b"", False
+    start = last = time.monotonic()
+    while time.monotonic() - start < timeout:
+        try:
+            got = sock.recv(65536)
+        except socket.timeout:
+            if len(parse_responses(buf)[0]) >= want and time.monotonic() - last > quiet:
+                break
+            continue
+        except ConnectionResetError:
+            closed = True
+            break
+        if not got:
+            closed = True
+            break
+        buf += got
+        last = time.monotonic()
+    answers, rest = parse_responses(buf)
+    return sock, answers, rest, closed
+
+
+def sessions_on_nodes(cluster):
+    total = 0
+    for name, node in cluster.nodes.items():
+        r = request(node.port, "GET", "/v1/sessions")
+        check(r.status == 200, f"GET /v1/sessions at {name}: {r}")
+        total += len(r.body["sessions"])
+    return total
+
+
+def run_conformance(args):
+    cases = load_conformance_cases(args.source_dir)
+    with Cluster(args, data_dirs=False) as cluster:
+        failures = []
+        for case, data in cases:
+            proxy = case.get("proxy", {})
+            want = proxy.get("expect", case["expect"])
+            creates = proxy.get("creates", case.get("creates", 0))
+            before = sessions_on_nodes(cluster)
+            sock, answers, rest, closed = raw_exchange(cluster.port, data, len(want))
+            statuses = [a[0] for a in answers]
+            problems = []
+            if statuses != want:
+                problems.append(f"answers {statuses}, expected {want}")
+            if rest:
+                problems.append(f"{len(rest)} bytes after the last whole answer: {rest[:80]!r}")
+            if "close" in proxy and closed != proxy["close"]:
+                problems.append("the connection was " + ("closed" if closed else "kept"))
+            if not closed:
+                # Still in step: one more request gets exactly one answer.
+                sock.sendall(b"GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
+                _, more, rest, _ = raw_exchange_more(sock)
+                if [a[0] for a in more] != [200] or rest:
+                    problems.append(f"a request after them got {[a[0] for a in more]} "
+                                    f"(+{len(rest)} bytes)")
+            sock.close()
+            created = sessions_on_nodes(cluster) - before
+            if created != creates:
+                problems.append(f"{created} sessions created, expected {creates}")
+            shown = f"{case['name']}: {statuses}" + (" closed" if closed else " kept")
+            if problems:
+                failures.append(f"{case['name']}: " + "; ".join(problems))
+                log(f"FAIL {shown}: " + "; ".join(problems))
+            else:
+                log(f"ok   {shown}" + (f" ({proxy['why']})" if "why" in proxy else ""))
+        check_upstreams_in_step(cluster)
+        check(not failures, f"{len(failures)} of {len(cases)} cases through nginx:\n  " +
+              "\n  ".join(failures))
+        log(f"{len(cases)} raw cases through nginx: each connection got exactly its answers, "
+            "nothing hidden ran")
+    return 0
+
+
+def raw_exchange_more(sock, timeout=5.0):
+    """Reads the rest of a connection already open, until the peer closes."""
+    sock.settimeout(timeout)
+    buf, closed = b"", False
+    try:
+        while True:
+            got = sock.recv(65536)
+            if not got:
+                closed = True
+                break
+            buf += got
+    except (socket.timeout, ConnectionResetError):
+        pass
+    answers, rest = parse_responses(buf)
+    return sock, answers, rest, closed
+
+
+def check_upstreams_in_step(cluster):
+    """After the cases, nginx's kept-alive upstream connections must still pair each request
+    with its own answer: many keep-alive clients at once, each asking for its own session."""
+    ids = []
+    for name in cluster.node_names:
+        r = cluster.post(f"/nodes/{name}/v1/sessions", linear_config(f"probe-{name}"))
+        check(r.status == 201, f"probe session on {name}: {r}")
+        ids.append(r.body["id"])
+
+    def client(k):
+        conn = http.client.HTTPConnection("127.0.0.1", cluster.port, timeout=10)
+        wrong = 0
+        for i in range(30):
+            sid = ids[(k + i) % len(ids)]
+            conn.request("GET", f"/v1/sessions/{sid}")
+            r = conn.getresponse()
+            body = json.loads(r.read() or b"null")
+            if r.status != 200 or body.get("id") != sid:
+                wrong += 1
+        conn.close()
+        return wrong
+
+    with ThreadPoolExecutor(max_workers=6) as pool:
+        wrong = sum(pool.map(client, range(6)))
+    check(wrong == 0, f"{wrong} of 180 requests through nginx got another request's answer")
+    log("180 keep-alive requests through nginx after the cases: each got its own answer")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("part", choices=["routing", "restart", "auth", "paper"])
+    parser.add_argument("part", choices=["routing", "restart", "auth", "paper", "conformance"])
     parser.add_argument("--sindyrld", required=True)
     parser.add_argument("--sindyrl", required=True)
     parser.add_argument("--source-dir", required=True)
@@ -767,7 +951,7 @@ def main():
     started = time.monotonic()
     try:
         parts = {"routing": run_routing, "restart": run_restart, "auth": run_auth,
-                 "paper": run_paper}
+                 "paper": run_paper, "conformance": run_conformance}
         rc = parts[args.part](args)
     except TestFailure as e:
         print(f"deploy {args.part}: FAILED: {e}", file=sys.stderr, flush=True)
