@@ -1,6 +1,8 @@
-// Replays the fuzz corpus and every recorded finding through the fuzz harness, without
+// Replays a fuzz corpus and every recorded finding through a fuzz harness, without
 // libFuzzer, so the regressions run in every build's ctest. Arguments: files or directories.
-// A finding aborts (the harness prints the request); exit 0 when every input passed.
+// A finding aborts (the harness prints the request); exit 0 when every input passed. Built
+// once per harness: the API's (fuzz_replay), and with SINDYRL_REPLAY_HTTP the HTTP parser's
+// (fuzz_http_replay).
 
 #include <algorithm>
 #include <cstdint>
@@ -11,7 +13,13 @@
 #include <string>
 #include <vector>
 
+#ifdef SINDYRL_REPLAY_HTTP
+#include "http_harness.hpp"
+#define SINDYRL_RUN_ONE sindyrl_fuzz::RunOneHttp
+#else
 #include "harness.hpp"
+#define SINDYRL_RUN_ONE sindyrl_fuzz::RunOne
+#endif
 
 int main(int argc, char** argv) {
   namespace fs = std::filesystem;
@@ -34,7 +42,7 @@ int main(int argc, char** argv) {
     std::ifstream in(f, std::ios::binary);
     const std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     std::fprintf(stderr, "%s\n", f.c_str());
-    sindyrl_fuzz::RunOne(reinterpret_cast<const uint8_t*>(data.data()), data.size());
+    SINDYRL_RUN_ONE(reinterpret_cast<const uint8_t*>(data.data()), data.size());
   }
   std::printf("fuzz_replay: %zu inputs, no finding\n", files.size());
   return files.empty() ? 1 : 0;
