@@ -64,6 +64,19 @@ info:
       (default 5), sooner when the daemon is near `--max-connections` (default 256); past that
       many open connections a new one is answered 503 `unavailable` with Retry-After at once.
       A GET, HEAD or OPTIONS request that carries a body is answered and the connection closed.
+      At most `--max-connections-per-address` (default 128) are open from one client address;
+      past that the new one is answered 503 `unavailable` too.
+    - HTTP framing (RFC 9112), checked before anything else is: the methods are GET, HEAD,
+      POST, PUT, PATCH, DELETE and OPTIONS (case-sensitive), the versions HTTP/1.0 and
+      HTTP/1.1, the target a path (origin-form; bytes outside printable ASCII
+      percent-encoded), lines end with CRLF; refused are obsolete line folding, whitespace
+      before a colon, a bare CR or LF, control bytes in a field, Content-Length given twice or
+      not a number, Content-Length with Transfer-Encoding, and an HTTP/1.1 request without
+      exactly one Host. Such a request is answered 400 `bad_request` (414 when the target is
+      over 8192 bytes, 431 when the header section is over 16384 bytes or 100 fields) with a
+      message saying what was wrong, and the connection is closed; nothing after it on the
+      connection is read. Pipelined requests are answered in order. Percent-decoding is per
+      path segment (`%2F` stays inside its segment).
 servers:
   - url: http://127.0.0.1:8080
 # Enforced only when the daemon runs with --tokens (see Tenants above).
@@ -76,6 +89,8 @@ paths:
       summary: Liveness
       security: []
       responses:
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
           description: The daemon is serving.
           content:
@@ -98,9 +113,12 @@ paths:
         sindyrld_request_duration_seconds{route} (histogram), sindyrld_auth_failures_total{reason},
         sindyrld_sessions, sindyrld_transitions_stored, sindyrld_transitions_accepted_total,
         sindyrld_refits_total, sindyrld_fit_seconds_total, sindyrld_connections_open,
-        sindyrld_connections_accepted_total, sindyrld_connections_refused_total and
+        sindyrld_connections_accepted_total, sindyrld_connections_refused_total,
+        sindyrld_connections_refused_per_address_total and
         sindyrld_connections_closed_total{reason} (docs/operations.md says what each counts).
       responses:
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
           description: The exposition.
           content:
@@ -116,6 +134,8 @@ paths:
       operationId: version
       summary: Name and version of the daemon and of the API
       responses:
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
           description: Version.
           content:
@@ -138,6 +158,8 @@ paths:
           application/json:
             schema: {$ref: "#/components/schemas/SessionConfig"}
       responses:
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "201":
           description: The session object, every default filled in.
           headers:
@@ -157,6 +179,8 @@ paths:
       operationId: listSessions
       summary: All sessions, in creation order
       responses:
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
           description: Session summaries.
           content:
@@ -176,6 +200,8 @@ paths:
       operationId: getSession
       summary: The session object
       responses:
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
           description: Its full configuration with defaults filled in, and its state.
           content:
@@ -187,6 +213,8 @@ paths:
       operationId: deleteSession
       summary: Delete a session (requests already running on it finish)
       responses:
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "204": {description: Deleted.}
         "404": {$ref: "#/components/responses/NotFound"}
         "401": {$ref: "#/components/responses/Unauthorized"}
@@ -212,6 +240,8 @@ paths:
           required: false
           schema: {type: integer, minimum: 1, maximum: 10000, default: 1000}
       responses:
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
           description: A page of stored transitions.
           content:
@@ -257,6 +287,8 @@ paths:
                   minItems: 1
                   items: {$ref: "#/components/schemas/Transition"}
       responses:
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
           description: Stored.
           content:
@@ -293,6 +325,8 @@ paths:
                   maximum: 10000000
                   description: Fit on the most recent this many transitions; 0 the whole buffer.
       responses:
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
           description: The new current model.
           content:
@@ -322,6 +356,8 @@ paths:
         and the fit's training loss and sample count. A dqn session answers 200 from the start
         with its Q-network and training state (DqnReport): it has no fitted model.
       responses:
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
           description: The current model, or a dqn session's agent.
           content:
@@ -341,6 +377,8 @@ paths:
       summary: The last history_limit fitted models, oldest first
       description: The last entry is the current model; empty before the first fit, and always for a dqn session.
       responses:
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
           description: The history.
           content:
@@ -380,6 +418,8 @@ paths:
           application/json:
             schema: {$ref: "#/components/schemas/ActRequest"}
       responses:
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
           description: The action.
           content:
@@ -415,6 +455,8 @@ paths:
                   items: {$ref: "#/components/schemas/Action"}
                 t: {type: number, default: 0, description: Time of x.}
       responses:
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
           description: len(u) + 1 states, the first being x.
           content:
@@ -465,6 +507,8 @@ paths:
                   default: false
                   description: agent.kind dqn, the greedy action; accepted and ignored by the model-based agent.
       responses:
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
           description: The push result and the action.
           content:
@@ -491,7 +535,7 @@ components:
       schema: {type: string, pattern: "^[0-9a-f]{16}$"}
   responses:
     BadRequest:
-      description: invalid_json (the body is not JSON, is empty where an object is needed, or nests deeper than 64 levels) or invalid_argument (a field is missing, of the wrong type or shape, out of range, unknown, or not finite).
+      description: invalid_json (the body is not JSON, is empty where an object is needed, or nests deeper than 64 levels), invalid_argument (a field is missing, of the wrong type or shape, out of range, unknown, or not finite) or bad_request (the HTTP framing is invalid; the connection is closed).
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
@@ -502,6 +546,8 @@ components:
               value: {error: {code: invalid_argument, message: model.optimizer.treshold is not a known field}}
             json:
               value: {error: {code: invalid_json, message: "the body is not valid JSON: parse error at line 1, column 2: ..."}}
+            framing:
+              value: {error: {code: bad_request, message: "the request has two Content-Length fields"}}
     NotFound:
       description: not_found, no such session (or route).
       content:
@@ -512,6 +558,18 @@ components:
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
+    UriTooLong:
+      description: bad_request, the request target is over 8192 bytes; the connection is closed.
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+          example: {error: {code: bad_request, message: "the request target is longer than 8192 bytes"}}
+    HeaderFieldsTooLarge:
+      description: bad_request, the header section is over 16384 bytes or 100 fields; the connection is closed.
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+          example: {error: {code: bad_request, message: "the request has more than 100 header fields"}}
     LengthRequired:
       description: length_required, a chunked (Transfer-Encoding) request body.
       content:
@@ -560,11 +618,14 @@ components:
           properties:
             code:
               type: string
-              enum: [invalid_json, invalid_argument, unauthorized, not_found, method_not_allowed,
-                     request_timeout, not_ready, length_required, payload_too_large,
-                     unsupported_media_type, resource_exhausted, internal, unavailable]
+              enum: [invalid_json, invalid_argument, bad_request, unauthorized, not_found,
+                     method_not_allowed, request_timeout, not_ready, length_required,
+                     payload_too_large, unsupported_media_type, resource_exhausted, internal,
+                     unavailable]
               description: |
-                invalid_json 400, invalid_argument 400, unauthorized 401, not_found 404,
+                invalid_json 400, invalid_argument 400, bad_request 400 (414 for a long
+                target, 431 for a large header section: the HTTP framing is invalid and the
+                connection is closed), unauthorized 401, not_found 404,
                 method_not_allowed 405, request_timeout 408, not_ready 409, length_required 411,
                 payload_too_large 413, unsupported_media_type 415, resource_exhausted 429,
                 internal 500 (a bug: the daemon logs it, keeps serving, and the message says
