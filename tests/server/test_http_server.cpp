@@ -36,7 +36,7 @@ double Since(Clock::time_point start) {
 }
 
 // /three: three chunks; /stream: a tick every 10 ms until the client or the server goes;
-// anything else: 200 "ok".
+// /big: 64 MiB; anything else: 200 "ok".
 class TestHandler : public sindyrl::HttpHandler {
  public:
   std::optional<HttpResponse> Admit(HttpRequest&) override { return std::nullopt; }
@@ -57,17 +57,24 @@ class TestHandler : public sindyrl::HttpHandler {
         }
         ++producers_returned;
       };
+    } else if (request.path == "/big") {
+      r.content_type = "text/plain";
+      r.body.assign(64u << 20, 'x');
     } else {
       r.content_type = "text/plain";
       r.body = "ok";
     }
     return r;
   }
-  void Answered(const HttpRequest&, const HttpResponse&, double) override { ++answered; }
+  void Answered(const HttpRequest&, const HttpResponse&, double seconds) override {
+    last_seconds = seconds;
+    ++answered;
+  }
 
   std::atomic<int> producers{0};
   std::atomic<int> producers_returned{0};
   std::atomic<int> answered{0};
+  std::atomic<double> last_seconds{0};
 };
 
 class Server {
@@ -271,5 +278,30 @@ TEST_CASE("connection threads beyond the spares exit once idle", "[http][server]
   const int fd = Connect(s.port);
   Send(fd, "GET / HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
   CHECK(Read(fd, 2.0).rfind("HTTP/1.1 200", 0) == 0);
+  close(fd);
+}
+
+TEST_CASE("a client that does not read its answer is cut off at the write timeout",
+          "[http][server]") {
+  sindyrl::HttpServerOptions o;
+  o.write_timeout = 0.5;
+  Server s(o);
+  const int fd = Connect(s.port);
+  const int small = 4096;
+  setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
+  Send(fd, "GET /big HTTP/1.1\r\nHost: x\r\n\r\n");
+  const auto start = Clock::now();
+  while (s.handler.answered < 1 && Since(start) < 10.0) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  CHECK(s.handler.answered == 1);
+  INFO("the answer was given up after " << s.handler.last_seconds << " s");
+  CHECK(s.handler.last_seconds >= 0.4);
+  CHECK(s.handler.last_seconds < 3.0);
+  // Others are served meanwhile and after.
+  const int other = Connect(s.port);
+  Send(other, "GET / HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+  CHECK(Read(other, 2.0).rfind("HTTP/1.1 200", 0) == 0);
+  close(other);
   close(fd);
 }
