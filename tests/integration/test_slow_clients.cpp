@@ -248,3 +248,30 @@ TEST_CASE("an idle keep-alive connection is closed after --keep-alive-timeout", 
   CHECK(Since(start) > 0.8);
   CHECK(Since(start) < 2.5);
 }
+
+TEST_CASE("past --max-connections-per-address one address gets 503 at once", "[slow_clients]") {
+  Daemon d({"--max-connections-per-address", "3", "--read-timeout", "2"});
+  {
+    Hogs hogs(d.port(), 0, 0, 3);
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    const auto start = Clock::now();
+    const std::string answer =
+        RawExchange(d.port(), "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n", 3.0);
+    INFO(answer);
+    CHECK(answer.rfind("HTTP/1.1 503", 0) == 0);
+    CHECK(answer.find("\"unavailable\"") != std::string::npos);
+    CHECK(answer.find("--max-connections-per-address") != std::string::npos);
+    CHECK(answer.find("Retry-After: 1") != std::string::npos);
+    CHECK(Since(start) < 1.0);
+  }
+  // Once the hogs have gone, the address is served again.
+  const auto wait = Clock::now();
+  Reply r;
+  while (Since(wait) < 5.0 && (r = d.Get("/healthz")).status != 200) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  CHECK(r.status == 200);
+  const std::string text = d.Get("/metrics").text;
+  CHECK(MetricValue(text, "sindyrld_connections_refused_per_address_total") >= 1);
+  CHECK(MetricValue(text, "sindyrld_connections_refused_total") == 0);
+}
