@@ -83,3 +83,17 @@ if(SINDYRL_REFERENCE_PYTHON AND TARGET sindyrl AND TARGET sindyrld)
   set_tests_properties("deploy/paper --seeds 2 through nginx gives the numbers of one daemon"
     PROPERTIES TIMEOUT 600 LABELS "deploy;slow")
 endif()
+
+# The Python client (client/python): unittest against real daemons, once with NumPy and once
+# with it hidden (the list code path).
+if(SINDYRL_REFERENCE_PYTHON AND TARGET sindyrld)
+  set(SINDYRL_PY_DIR ${PROJECT_SOURCE_DIR}/client/python)
+  set(SINDYRL_PY_RUN ${SINDYRL_REFERENCE_PYTHON} ${SINDYRL_PY_DIR}/tests/run.py)
+  set(SINDYRL_PY_FAST test_model test_session test_errors test_daemon)
+  add_test(NAME "python/client with NumPy" COMMAND ${SINDYRL_PY_RUN} --numpy ${SINDYRL_PY_FAST})
+  add_test(NAME "python/client without NumPy"
+    COMMAND ${SINDYRL_PY_RUN} --no-numpy ${SINDYRL_PY_FAST})
+  set_tests_properties("python/client with NumPy" "python/client without NumPy" PROPERTIES
+    ENVIRONMENT "SINDYRLD=$<TARGET_FILE:sindyrld>;PYTHONDONTWRITEBYTECODE=1"
+    TIMEOUT 300 LABELS python)
+endif()
