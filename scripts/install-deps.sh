@@ -9,6 +9,7 @@ packages=(
   libcli11-dev libbenchmark-dev
   gnuplot-nox python3-numpy curl jq
   nginx-light  # tests/deploy runs docker/nginx.conf in front of three daemons
+  python3-venv python3-wheel python3-wheel-whl  # client/python: the offline venv install test
   clang-14 libclang-rt-14-dev  # scripts/fuzz.sh: clang with libFuzzer, ASan, UBSan runtimes
 )
 

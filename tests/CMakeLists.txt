@@ -85,7 +85,8 @@ if(SINDYRL_REFERENCE_PYTHON AND TARGET sindyrl AND TARGET sindyrld)
 endif()
 
 # The Python client (client/python): unittest against real daemons, once with NumPy and once
-# with it hidden (the list code path), and the pendulum example (it must swing up).
+# with it hidden (the list code path), the offline install into a fresh venv (python3-venv),
+# and the pendulum example (it must swing up).
 if(SINDYRL_REFERENCE_PYTHON AND TARGET sindyrld)
   set(SINDYRL_PY_DIR ${PROJECT_SOURCE_DIR}/client/python)
   set(SINDYRL_PY_RUN ${SINDYRL_REFERENCE_PYTHON} ${SINDYRL_PY_DIR}/tests/run.py)
@@ -93,9 +94,10 @@ if(SINDYRL_REFERENCE_PYTHON AND TARGET sindyrld)
   add_test(NAME "python/client with NumPy" COMMAND ${SINDYRL_PY_RUN} --numpy ${SINDYRL_PY_FAST})
   add_test(NAME "python/client without NumPy"
     COMMAND ${SINDYRL_PY_RUN} --no-numpy ${SINDYRL_PY_FAST})
+  add_test(NAME "python/offline install in a fresh venv" COMMAND ${SINDYRL_PY_RUN} test_install)
   add_test(NAME "python/pendulum example swings up" COMMAND ${SINDYRL_PY_RUN} test_example)
   set_tests_properties("python/client with NumPy" "python/client without NumPy"
-    "python/pendulum example swings up" PROPERTIES
+    "python/offline install in a fresh venv" "python/pendulum example swings up" PROPERTIES
     ENVIRONMENT "SINDYRLD=$<TARGET_FILE:sindyrld>;PYTHONDONTWRITEBYTECODE=1"
     TIMEOUT 300 LABELS python)
 endif()
