@@ -244,6 +244,16 @@ class SessionTest(unittest.TestCase):
             a.step(x, [0.0], x_next)
         self.assertEqual(cm.exception.message, "t is required when transition.t is not given")
 
+    def test_a_dqn_session_reports_its_agent_as_its_model(self):
+        s = self.new_session(agent={"kind": "dqn", "seed": 3})
+        m = s.model()  # available from creation on: the Q-network, no equations
+        self.assertEqual((m.kind, m.equations, m.coefficients), ("dqn", None, None))
+        self.assertEqual(m.agent["kind"], "dqn")
+        out = io.StringIO()
+        m.print(file=out)
+        self.assertEqual(out.getvalue(), "(no equations: {})\n".format(m.note))
+        self.assertEqual(s.act([1.0, 0.0, 0.0], greedy=True).source, "policy")
+
     def test_step_explore(self):
         s = self.fitted_session()
         r = s.step([1.0, 0.0, 0.0], [0.0], [1.0, 0.0, 0.0], t=15.0, explore=True)
