@@ -100,4 +100,6 @@ if(SINDYRL_REFERENCE_PYTHON AND TARGET sindyrld)
     "python/offline install in a fresh venv" "python/pendulum example swings up" PROPERTIES
     ENVIRONMENT "SINDYRLD=$<TARGET_FILE:sindyrld>;PYTHONDONTWRITEBYTECODE=1"
     TIMEOUT 300 LABELS python)
+  # Two venvs and two pip builds: ~20 s alone, over 2 minutes beside a parallel build.
+  set_tests_properties("python/offline install in a fresh venv" PROPERTIES TIMEOUT 900)
 endif()

@@ -85,21 +85,30 @@ class ProgramEndTest(unittest.TestCase):
     """A program that uses the client and ends badly leaves no sindyrld behind."""
 
     def run_program(self, body, expect_code=None, kill=False):
+        # ready(pid) reports the daemon and waits until the test has seen it running.
         script = textwrap.dedent("""\
             import os, sys, time
             sys.path.insert(0, {root!r})
             import sindyrl
+            def ready(pid):
+                print("pid", pid, flush=True)
+                sys.stdin.readline()
             """).format(root=support.PACKAGE_ROOT) + textwrap.dedent(body)
-        proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True)
+        proc = subprocess.Popen([sys.executable, "-c", script], stdin=subprocess.PIPE,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         pid_line = proc.stdout.readline()
-        self.assertTrue(pid_line.startswith("pid "), "the program printed " + repr(pid_line)
-                        + "; stderr: " + proc.stderr.read() if not pid_line else pid_line)
+        if not pid_line.startswith("pid "):
+            proc.kill()
+            self.fail("the program printed {!r}; stderr: {}".format(
+                pid_line, proc.communicate(timeout=30)[1]))
         daemon_pid = int(pid_line.split()[1])
         self.addCleanup(self.kill_stray, daemon_pid)
         self.assertTrue(support.running(daemon_pid))
         if kill:
             proc.kill()
+        else:
+            proc.stdin.write("go\n")
+            proc.stdin.flush()
         proc.wait(timeout=30)
         # A daemon that outlived the program would hold its pipes open: check it first.
         self.assertTrue(support.wait_gone(daemon_pid, 10),
@@ -118,7 +127,7 @@ class ProgramEndTest(unittest.TestCase):
     def test_uncaught_exception_without_close(self):
         _, err = self.run_program("""
             client = sindyrl.Client()
-            print("pid", client.daemon.pid, flush=True)
+            ready(client.daemon.pid)
             raise RuntimeError("boom")
             """, expect_code=1)
         self.assertIn("RuntimeError: boom", err)
@@ -129,7 +138,7 @@ class ProgramEndTest(unittest.TestCase):
             class T(unittest.TestCase):
                 def setUp(self):
                     self.client = sindyrl.Client()
-                    print("pid", self.client.daemon.pid, flush=True)
+                    ready(self.client.daemon.pid)
                 def test_fails(self):
                     self.assertEqual(self.client.health().status, "not ok")
             unittest.main(argv=["t"])
@@ -139,7 +148,7 @@ class ProgramEndTest(unittest.TestCase):
     def test_sys_exit_from_a_with_block(self):
         self.run_program("""
             with sindyrl.Client() as client:
-                print("pid", client.daemon.pid, flush=True)
+                ready(client.daemon.pid)
                 sys.exit(3)
             """, expect_code=3)
 
@@ -151,7 +160,7 @@ class ProgramEndTest(unittest.TestCase):
             t = threading.Thread(target=lambda: clients.append(sindyrl.Client()))
             t.start()
             t.join()
-            print("pid", clients[0].daemon.pid, flush=True)
+            ready(clients[0].daemon.pid)
             raise RuntimeError("boom")
             """, expect_code=1)
 
@@ -159,7 +168,7 @@ class ProgramEndTest(unittest.TestCase):
         # No Python code runs on SIGKILL: the kernel's parent-death signal stops the daemon.
         self.run_program("""
             client = sindyrl.Client()
-            print("pid", client.daemon.pid, flush=True)
+            ready(client.daemon.pid)
             time.sleep(60)
             """, kill=True)
 
