@@ -13,6 +13,7 @@ file(GLOB SERVER_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/serv
 if(SERVER_TEST_SOURCES AND TARGET sindyrld_lib)
   add_executable(server_tests ${SERVER_TEST_SOURCES})
   target_link_libraries(server_tests PRIVATE sindyrld_lib Catch2::Catch2WithMain)
+  target_compile_definitions(server_tests PRIVATE SINDYRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   catch_discover_tests(server_tests TEST_PREFIX "server/")
 endif()
 

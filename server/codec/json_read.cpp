@@ -100,6 +100,8 @@ uint64_t Unsigned(const json& v, const std::string& field) {
   if (!v.is_number()) ThrowInvalid(field + " must be an integer" + range + ", not " + TypeName(v));
   if (v.is_number_unsigned()) return v.get<uint64_t>();
   if (v.is_number_integer()) {
+    // Text parses non-negative integers as unsigned; a value built in code may be signed.
+    if (v.get<int64_t>() >= 0) return static_cast<uint64_t>(v.get<int64_t>());
     ThrowInvalid(field + " must be an integer" + range + ", got " + Shown(v));
   }
   const double d = v.get<double>();
@@ -170,7 +172,7 @@ void ThrowIssue(const FieldIssue& issue, const json& body) {
   std::string message = issue.Sentence();
   if (issue.show_value && !issue.field.empty()) {
     const json* v = Lookup(body, issue.field);
-    if (v && (v->is_number() || v->is_string())) message += ", got " + Shown(*v);
+    if (v && v->is_number()) message += ", got " + Shown(*v);
   }
   ThrowInvalid(message);
 }

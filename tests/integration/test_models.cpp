@@ -189,6 +189,11 @@ TEST_CASE("predict rolls the model forward: len(u) + 1 states by Euler steps", "
       CHECK(r.body["states"][k][i].get<double>() == Approx(expected[k][i]).margin(1e-9));
     }
   }
+  // Actions are clipped to the bounds ([-1, 1]), as act's and the environments' are.
+  const Reply clipped = d.Post(S(id, "/predict"), {{"x", {0.1, -0.2}}, {"u", {{40}, {-7}}}});
+  const Reply bounds = d.Post(S(id, "/predict"), {{"x", {0.1, -0.2}}, {"u", {{1}, {-1}}}});
+  REQUIRE(clipped.status == 200);
+  CHECK(clipped.body == bounds.body);
   CheckInvalid(d.Post(S(id, "/predict"), {{"x", {0, 0}}, {"u", {{0}, {0, 1}}}}),
                "u[1] has 2 values; this session's action has 1");
   CheckInvalid(d.Post(S(id, "/predict"), {{"x", {0, 0}}, {"u", json::array()}}),

@@ -139,6 +139,32 @@ TEST_CASE("the configuration round-trips: posting it back gives the same session
   CHECK(WithoutState(again.body) == WithoutState(terms_only.body));
 }
 
+TEST_CASE("a repeated key, a long name and an out-of-range integer are named and create nothing",
+          "[sessions]") {
+  Daemon d;
+  const std::string minimal = Minimal().dump();
+  const std::string twice = minimal.substr(0, minimal.size() - 1) + R"(, "dt": 0.2})";
+  Reply r = d.PostText("/v1/sessions", twice);
+  CHECK(r.status == 400);
+  CHECK(r.Code() == "invalid_argument");
+  CHECK(r.Message() == "dt is given more than once; each key may appear once per object");
+  json named = Minimal();
+  std::string theta;
+  for (int i = 0; i < 200; ++i) theta += "θ";  // 200 characters, 400 bytes
+  named["name"] = theta;
+  CHECK(d.Post("/v1/sessions", named).status == 201);
+  named["name"] = theta + theta;
+  r = d.Post("/v1/sessions", named);
+  CHECK(r.status == 400);
+  CHECK(r.Message() == "name is longer than 256 characters");
+  json wide = Minimal();
+  wide["planner"] = {{"horizon", 10000000000LL}};
+  r = d.Post("/v1/sessions", wide);
+  CHECK(r.status == 400);
+  CHECK(r.Message() == "planner.horizon must be an integer from 1 to 1000, got 10000000000");
+  CHECK(d.Get("/v1/sessions").body["sessions"].size() == 1);
+}
+
 TEST_CASE("list and get and delete", "[sessions]") {
   Daemon d;
   CHECK(d.Get("/v1/sessions").body == json{{"sessions", json::array()}});

@@ -1,0 +1,244 @@
+// The daemon's codecs without a daemon: session configurations of every kind through JSON and
+// back, stored configurations read without the request caps, the budget's two kinds of bound,
+// the messages the core's neutral field ids become, and every model kind through the store's
+// binary codec and back, bit for bit.
+
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "codec/json_body.hpp"
+#include "codec/session_config_codec.hpp"
+#include "codec/session_json.hpp"
+#include "core/error.hpp"
+#include "core/random.hpp"
+#include "limits/budget.hpp"
+#include "session/session.hpp"
+#include "store/model_codec.hpp"
+
+namespace sindyrl {
+namespace {
+
+using nlohmann::json;
+
+json ReadExample() {
+  std::ifstream in(std::string(SINDYRL_SOURCE_DIR) + "/api/examples/pendulum_session.json");
+  REQUIRE(in);
+  std::stringstream text;
+  text << in.rdbuf();
+  return json::parse(text.str());
+}
+
+// The example pendulum session, turned into one of every learner kind.
+json Config(const std::string& kind) {
+  json c = ReadExample();
+  c["buffer"] = {{"capacity", 500}};
+  c["refit"] = {{"every", 0}, {"window", 0}, {"min_samples", 0}};
+  c["planner"] = {{"kind", "random_shooting"}, {"horizon", 6}, {"population", 16}, {"seed", 3}};
+  if (kind == "ls") {
+    c["model"] = {
+        {"kind", "ls"}, {"library", {{"polynomial_degree", 2}}}, {"optimizer", {{"alpha", 1e-5}}}};
+  } else if (kind == "nn") {
+    c["model"] = {{"kind", "nn"},
+                  {"nn", {{"hidden", {8}}, {"steps", 5}, {"first_steps", 20}, {"seed", 9}}}};
+  } else if (kind == "dqn") {
+    c["agent"] = {{"kind", "dqn"}, {"hidden", {8}}, {"batch_size", 4}, {"seed", 2}};
+  } else if (kind == "cem") {
+    c["planner"] = {{"kind", "cem"},   {"horizon", 6}, {"population", 16},
+                    {"iterations", 2}, {"elites", 4},  {"seed", 3}};
+  }
+  return c;
+}
+
+std::string Message(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+std::vector<Transition> Pendulum(int n, uint64_t seed) {
+  Rng rng(seed);
+  std::vector<Transition> out;
+  double th = 0.1, w = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const double u = rng.Uniform(-4, 4);
+    Transition tr;
+    tr.x = Eigen::Vector3d(std::cos(th), std::sin(th), w);
+    tr.u = Eigen::VectorXd::Constant(1, u);
+    const double a = -0.1 * w - 9.81 * std::sin(th) + u;
+    th += 0.05 * w;
+    w += 0.05 * a;
+    tr.x_next = Eigen::Vector3d(std::cos(th), std::sin(th), w);
+    tr.t = 0.05 * i;
+    out.push_back(tr);
+  }
+  return out;
+}
+
+TEST_CASE("every kind's configuration goes to JSON and back unchanged", "[codec]") {
+  const std::string kind = GENERATE("sindy", "ls", "nn", "dqn", "cem");
+  CAPTURE(kind);
+  const SessionConfig first = ParseSessionConfig(Config(kind), ConfigSource::kRequest);
+  const json written = SessionConfigToJson(first);
+  for (ConfigSource source : {ConfigSource::kRequest, ConfigSource::kStored}) {
+    const SessionConfig again = ParseSessionConfig(written, source);
+    CHECK(SessionConfigToJson(again) == written);
+  }
+  // Defaults are filled in: the written form names every field of its kind.
+  CHECK(written["model"].contains("kind"));
+  CHECK(written["agent"]["kind"] == (kind == "dqn" ? "dqn" : "mbrl"));
+  if (kind == "sindy") CHECK(written["model"]["library"]["polynomial_degree"] == 2);
+}
+
+TEST_CASE("a stored configuration is read without the caps a request is held to", "[codec]") {
+  json big = Config("sindy");
+  big["buffer"]["capacity"] = kMaxBufferCapacity + 1;
+  json wide = Config("sindy");
+  wide["planner"]["population"] = 1000000;
+  wide["planner"]["horizon"] = 1000;  // 1e9 rollout steps per plan, over kMaxPlanWork
+  for (const json& c : {big, wide}) {
+    CHECK_THAT(Message([&] { ParseSessionConfig(c, ConfigSource::kRequest); }),
+               Catch::Contains("are supported"));
+    CHECK_NOTHROW(ParseSessionConfig(c, ConfigSource::kStored));
+  }
+  // What the core cannot run is refused from either source.
+  json bad = Config("sindy");
+  bad["planner"]["horizon"] = 0;
+  CHECK_THROWS(ParseSessionConfig(bad, ConfigSource::kStored));
+}
+
+TEST_CASE("the budget: sizes past the daemon's are 400, past the operator's limits 429",
+          "[codec][limits]") {
+  json c = Config("sindy");
+  c["history_limit"] = kMaxHistoryLimit + 1;
+  try {
+    ParseSessionConfig(c, ConfigSource::kRequest);
+    FAIL("accepted");
+  } catch (const Error& e) {
+    CHECK(e.code() == ErrorCode::kInvalidArgument);
+    CHECK_THAT(e.what(), Catch::StartsWith("history_limit is 1001; at most 1000"));
+  }
+  c["history_limit"] = 200;
+  const SessionConfig config = ParseSessionConfig(c, ConfigSource::kRequest);
+  SessionLimits limits;
+  limits.max_history = 100;
+  try {
+    CheckSessionLimits(config, limits);
+    FAIL("accepted");
+  } catch (const Error& e) {
+    CHECK(e.code() == ErrorCode::kResourceExhausted);
+    CHECK_THAT(e.what(),
+               Catch::Contains("history_limit is 200") && Catch::Contains("--max-history"));
+  }
+  limits.max_history = 1000;
+  limits.max_plan_budget = 16 * 6 - 1;
+  CHECK_THAT(Message([&] { CheckSessionLimits(config, limits); }),
+             Catch::Contains("planner.population × planner.horizon is 96") &&
+                 Catch::Contains("--max-plan-budget"));
+}
+
+TEST_CASE("the core's field ids become the request's paths with the value sent", "[codec]") {
+  json c = Config("sindy");
+  c["planner"]["horizon"] = 10000000000LL;  // past int: the field's own range is named
+  CHECK(Message([&] { ParseSessionConfig(c, ConfigSource::kRequest); }) ==
+        "planner.horizon must be an integer from 1 to 1000, got 10000000000");
+  c = Config("nn");
+  c["model"]["nn"]["hidden"] = {8, 0};
+  CHECK(Message([&] { ParseSessionConfig(c, ConfigSource::kRequest); }) ==
+        "model.nn.hidden[1] must be an integer from 1 to 1024, got 0");
+  c = Config("sindy");
+  c["cost"]["terms"][1]["weight"] = -2;
+  CHECK(Message([&] { ParseSessionConfig(c, ConfigSource::kRequest); }) ==
+        "cost.terms[1].weight must be >= 0, got -2");
+  c = Config("sindy");
+  c["model"]["library"]["terms"] = {"sin_th*thdot", "thdot*sin_th"};
+  const SessionConfig config = ParseSessionConfig(c, ConfigSource::kRequest);
+  // A term's grammar is checked when the library is built, and named in the model's section.
+  CHECK_THAT(Message([&] { Session s("s", config, 0.0); }),
+             Catch::StartsWith("model.library.terms[0] ('sin_th*thdot') duplicates"));
+}
+
+TEST_CASE("names are counted in characters, not bytes", "[codec]") {
+  json c = Config("sindy");
+  std::string theta;
+  for (int i = 0; i < 200; ++i) theta += "θ";  // 400 bytes of UTF-8
+  c["name"] = theta;
+  CHECK_NOTHROW(ParseSessionConfig(c, ConfigSource::kRequest));
+  c["name"] = theta + theta;
+  CHECK(Message([&] { ParseSessionConfig(c, ConfigSource::kRequest); }) ==
+        "name is longer than 256 characters");
+}
+
+TEST_CASE("a repeated key in a body is refused with its path", "[codec]") {
+  CHECK(Message([] { ParseJsonBody(R"({"dt": 0.05, "dt": 0.1})", false); }) ==
+        "dt is given more than once; each key may appear once per object");
+  CHECK(Message([] {
+          ParseJsonBody(R"({"model": {"optimizer": {"alpha": 1, "alpha": 2}}})", false);
+        }) == "model.optimizer.alpha is given more than once; each key may appear once per object");
+  CHECK(Message([] {
+          ParseJsonBody(R"({"transitions": [{"x": [1], "u": [0]}, {"u": [1], "u": [2]}]})", false);
+        }) == "transitions[1].u is given more than once; each key may appear once per object");
+  // The same key in sibling objects is fine.
+  CHECK_NOTHROW(
+      ParseJsonBody(R"({"a": {"k": 1}, "b": {"k": 2}, "c": [{"k": 1}, {"k": 2}]})", false));
+}
+
+TEST_CASE("every model kind goes through the store's codec and back, bit for bit",
+          "[codec][store]") {
+  const std::string kind = GENERATE("sindy", "ls", "nn");
+  CAPTURE(kind);
+  const SessionConfig config = ParseSessionConfig(Config(kind), ConfigSource::kRequest);
+  Session a("a", config, 1.0);
+  a.AddTransitions(Pendulum(80, 5), {});
+  const SnapshotPtr fitted = a.Refit();
+  REQUIRE(fitted);
+  const std::string bytes = store::EncodeModel(*fitted);
+  Session b("b", config, 1.0);
+  const SnapshotPtr back = store::DecodeModel(bytes, b, "test");
+  CHECK(back->version == fitted->version);
+  CHECK(back->at_transition == fitted->at_transition);
+  CHECK(back->kind() == fitted->kind());
+  CHECK(ModelSnapshotToJson(*back, config) == ModelSnapshotToJson(*fitted, config));
+  CHECK(store::EncodeModel(*back) == bytes);
+  // The same predictions, to the bit.
+  Eigen::MatrixXd u(4, 1);
+  u << 1.0, -2.0, 0.5, 3.0;
+  const Eigen::VectorXd x0 = Pendulum(1, 1)[0].x;
+  const Eigen::MatrixXd pa = Rollout(*fitted->dynamics(), config.Problem(), x0, 0.0, u);
+  const Eigen::MatrixXd pb = Rollout(*back->dynamics(), config.Problem(), x0, 0.0, u);
+  CHECK(pa == pb);
+  // A record cut short or of another kind is refused, naming where.
+  CHECK_THAT(Message([&] { store::DecodeModel(bytes.substr(0, bytes.size() - 3), b, "f.bin"); }),
+             Catch::Contains("f.bin"));
+  const SessionConfig other =
+      ParseSessionConfig(Config(kind == "nn" ? "sindy" : "nn"), ConfigSource::kRequest);
+  Session c("c", other, 1.0);
+  CHECK_THAT(Message([&] { store::DecodeModel(bytes, c, "f.bin"); }),
+             Catch::Contains("model in a session whose model.kind is"));
+}
+
+TEST_CASE("a dqn session has no model to store", "[codec][store]") {
+  const SessionConfig config = ParseSessionConfig(Config("dqn"), ConfigSource::kRequest);
+  Session dqn("d", config, 1.0);
+  dqn.AddTransitions(Pendulum(10, 2), {});
+  CHECK_THAT(Message([&] { dqn.Refit(); }), Catch::Contains("agent.kind is dqn"));
+  const std::optional<json> report = LearnerReportToJson(dqn);
+  REQUIRE(report);
+  CHECK((*report)["kind"] == "dqn");
+  CHECK((*report)["agent"]["transitions"] == 10);
+  CHECK((*report)["coefficients"].is_null());
+  // A model record in a dqn session's journal cannot be read back.
+  Session sindy("s", ParseSessionConfig(Config("sindy"), ConfigSource::kRequest), 1.0);
+  sindy.AddTransitions(Pendulum(40, 3), {});
+  const std::string bytes = store::EncodeModel(*sindy.Refit());
+  CHECK_THAT(Message([&] { store::DecodeModel(bytes, dqn, "f.bin"); }),
+             Catch::Contains("has no model"));
+}
+
+}  // namespace
+}  // namespace sindyrl
