@@ -6,13 +6,9 @@
 // input in index order, then the bias, then the ReLU; no FMA, -ffp-contract=off), so all paths
 // give the same bits, whatever the row count or a row's position in the batch.
 
-#include <string>
+#include "nn/kernel_isa.hpp"
 
 namespace sindyrl::nn {
-
-enum class KernelIsa { kBaseline, kAvx2, kAvx512 };
-
-const char* KernelIsaName(KernelIsa isa);  // "baseline", "avx2", "avx512"
 
 // Output columns are padded to a multiple of this (zero weights and biases in the padding).
 constexpr long kDenseColumnAlign = 4;
@@ -36,17 +32,10 @@ struct DenseArgs {
   bool relu;
 };
 
-// On the instruction set chosen at start-up: the best this CPU supports, unless the
-// environment variable SINDYRL_NN_KERNEL names another ("baseline", "avx2", "avx512"; one the
-// CPU lacks falls back to the best it has).
+// On the instruction set chosen at start-up (nn/kernel_isa.hpp: the best this CPU supports,
+// unless SINDYRL_KERNEL or its former name SINDYRL_NN_KERNEL names another).
 void DenseForward(const DenseArgs& a);
 // On a given path; false (and nothing computed) if this build or CPU does not have it.
 bool DenseForward(const DenseArgs& a, KernelIsa isa);
-
-bool KernelIsaAvailable(KernelIsa isa);
-KernelIsa ActiveKernelIsa();
-// Tests and benchmarks: choose the path for later DenseForward(a) calls (if available; returns
-// whether it was). Not thread-safe against concurrent evaluations.
-bool SetActiveKernelIsa(KernelIsa isa);
 
 }  // namespace sindyrl::nn
