@@ -1,7 +1,11 @@
 #pragma once
-// A continuous-time dynamics model ẋ = f(x, u, t), evaluated for a whole batch at once.
-// Models are immutable once built (shared as std::shared_ptr<const DynamicsModel>); per-call
-// scratch memory belongs to the caller, so one model serves many concurrent planners.
+// A dynamics model evaluated for a whole batch at once: continuous, ẋ = f(x, u, t) (rolled out
+// by the planner's integrator), or discrete, x_{k+1} = f(x_k, u_k, t_k) (the rollout iterates the
+// map). Models are immutable once built (shared as std::shared_ptr<const DynamicsModel>);
+// per-call scratch memory belongs to the caller, so one model serves many concurrent planners.
+//
+// An ensemble is a model with members: Derivative is its aggregate (what a planner without
+// uncertainty plans with), member(m) the m-th member, all on the same states and actions.
 
 #include <Eigen/Dense>
 #include <memory>
@@ -15,6 +19,8 @@ struct ModelScratch {
   std::vector<Eigen::MatrixXd> buffers;
 };
 
+enum class ModelTime { kContinuous, kDiscrete };
+
 class DynamicsModel {
  public:
   virtual ~DynamicsModel() = default;
@@ -22,8 +28,15 @@ class DynamicsModel {
   virtual int state_dim() const = 0;
   virtual int action_dim() const = 0;
   // Row i of xdot = f(row i of x, row i of u, t). x: n × nx, u: n × nu; xdot resized n × nx.
+  // For a discrete model f is the next state.
   virtual void Derivative(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, double t,
                           Eigen::MatrixXd* xdot, ModelScratch* scratch) const = 0;
+  virtual ModelTime time() const { return ModelTime::kContinuous; }
+
+  // 0 for a single model.
+  virtual int ensemble_size() const { return 0; }
+  // 0 ≤ m < ensemble_size(); the member lives as long as this model.
+  virtual const DynamicsModel& member(int m) const;
 };
 
 using ModelPtr = std::shared_ptr<const DynamicsModel>;

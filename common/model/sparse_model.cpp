@@ -1,15 +1,45 @@
 #include "model/sparse_model.hpp"
 
+#include "core/error.hpp"
+
 namespace sindyrl {
 
+const DynamicsModel& DynamicsModel::member(int m) const {
+  throw Error(ErrorCode::kInternal,
+              "DynamicsModel::member(" + std::to_string(m) + "): not an ensemble");
+}
+
 SparseModel::SparseModel(std::string kind, FeatureLibrary library, int state_dim, int action_dim,
-                         FitResult fit)
+                         FitResult fit, ModelTime time, std::vector<Eigen::MatrixXd> members)
     : kind_(std::move(kind)),
       library_(std::move(library)),
       state_dim_(state_dim),
       action_dim_(action_dim),
       fit_(std::move(fit)),
-      xi_t_(fit_.coefficients.transpose()) {}
+      time_(time),
+      xi_t_(fit_.coefficients.transpose()) {
+  program_ = CompileSparseProgram(library_, fit_.coefficients, state_dim_, action_dim_);
+  if (members.empty()) return;
+  const size_t stride = static_cast<size_t>(state_dim_) * static_cast<size_t>(library_.size());
+  member_table_.reserve(members.size() * stride);
+  for (const Eigen::MatrixXd& c : members) {
+    FitResult f;
+    f.coefficients = c;
+    f.support = (c.array() != 0.0).matrix();
+    f.nonzero = static_cast<int>(f.support.count());
+    f.rmse = Eigen::VectorXd::Zero(state_dim_);
+    members_.push_back(std::make_shared<const SparseModel>(kind_, library_, state_dim_, action_dim_,
+                                                           std::move(f), time_));
+    const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rm = c;
+    member_table_.insert(member_table_.end(), rm.data(), rm.data() + rm.size());
+  }
+  union_program_ = CompileUnionProgram(library_, members, state_dim_, action_dim_);
+}
+
+const DynamicsModel& SparseModel::member(int m) const {
+  if (m < 0 || m >= ensemble_size()) return DynamicsModel::member(m);
+  return *members_[static_cast<size_t>(m)];
+}
 
 void SparseModel::Derivative(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, double /*t*/,
                              Eigen::MatrixXd* xdot, ModelScratch* scratch) const {
