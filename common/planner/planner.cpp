@@ -3,17 +3,20 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <numeric>
+#include <utility>
 
 #include "core/error.hpp"
+#include "planner/rollout_internal.hpp"
 
 namespace sindyrl {
 namespace {
 
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
 // Index of the cheapest finite cost (the first on ties); -1 if none is finite.
 Eigen::Index ArgMin(const Eigen::VectorXd& costs) {
   Eigen::Index best = -1;
-  double best_cost = std::numeric_limits<double>::infinity();
+  double best_cost = kInf;
   for (Eigen::Index i = 0; i < costs.size(); ++i) {
     if (costs(i) < best_cost) {
       best_cost = costs(i);
@@ -23,46 +26,63 @@ Eigen::Index ArgMin(const Eigen::VectorXd& costs) {
   return best;
 }
 
-Eigen::MatrixXd SequenceOf(const std::vector<Eigen::MatrixXd>& actions, Eigen::Index i) {
-  Eigen::MatrixXd seq(static_cast<Eigen::Index>(actions.size()), actions[0].cols());
-  for (size_t k = 0; k < actions.size(); ++k)
-    seq.row(static_cast<Eigen::Index>(k)) = actions[k].row(i);
-  return seq;
-}
+// What both planners share: the tape, the rollouts of the uncertainty mode, the candidate costs.
+class Candidates {
+ public:
+  explicit Candidates(const PlannerOptions& o) : options_(o) {}
+
+  ActionTape& tape() { return tape_; }
+  const Eigen::VectorXd& costs() const { return costs_; }
+
+  void Evaluate(const DynamicsModel& model, const ControlProblem& problem,
+                const Eigen::VectorXd& x0, double t0, uint32_t plan, uint32_t iteration) {
+    const DrawStream draws{options_.seed, plan, iteration, DrawPurpose::kMember};
+    const UncertaintyBatch batch = MakeUncertaintyBatch(options_.uncertainty, model.ensemble_size(),
+                                                        options_.particles, draws);
+    RolloutOptions ro;
+    ro.integrator = options_.integrator;
+    EvaluateBatch(model, problem, x0, t0, ViewOf(tape_), batch.batch, ro, &copy_costs_, &ws_);
+    if (batch.batch.members.size() == 1) {
+      costs_ = copy_costs_.col(0);
+    } else {
+      AggregateCosts(copy_costs_, batch, options_.kappa, options_.divergence, &costs_);
+    }
+  }
+
+ private:
+  const PlannerOptions& options_;
+  ActionTape tape_;
+  Eigen::MatrixXd copy_costs_;
+  Eigen::VectorXd costs_;
+  RolloutWorkspace ws_;
+};
 
 // The report's planner: i.i.d. uniform sequences within bounds, first action of the cheapest.
 class RandomShooting final : public Planner {
  public:
-  explicit RandomShooting(const PlannerOptions& o) : options_(o), rng_(o.seed) {}
+  explicit RandomShooting(const PlannerOptions& o) : options_(o), candidates_(options_) {}
 
   PlanResult Plan(const DynamicsModel& model, const ControlProblem& problem,
                   const Eigen::VectorXd& x0, double t0) override {
-    const int n = options_.population, h = options_.horizon;
-    const Eigen::Index nu = problem.u_low.size();
-    actions_.resize(static_cast<size_t>(h));
-    for (auto& a : actions_) {
-      a.resize(n, nu);
-      for (Eigen::Index i = 0; i < n; ++i) {
-        for (Eigen::Index j = 0; j < nu; ++j)
-          a(i, j) = rng_.Uniform(problem.u_low(j), problem.u_high(j));
-      }
-    }
-    EvaluateSequences(model, problem, x0, t0, actions_, &costs_, &ws_);
-    const Eigen::Index best = ArgMin(costs_);
+    const uint32_t plan = plans_++;
+    ActionTape& tape = candidates_.tape();
+    tape.Resize(options_.population, options_.horizon, static_cast<int>(problem.u_low.size()));
+    DrawUniform({options_.seed, plan, 0, DrawPurpose::kUniformAction}, problem, &tape,
+                nn::ActiveKernelIsa());
+    candidates_.Evaluate(model, problem, x0, t0, plan, 0);
+    const Eigen::Index best = ArgMin(candidates_.costs());
     PlanResult r;
-    r.plan = SequenceOf(actions_, best < 0 ? 0 : best);
+    r.plan = tape.Sequence(best < 0 ? 0 : best);
     r.action = r.plan.row(0).transpose();
-    r.expected_cost = best < 0 ? std::numeric_limits<double>::infinity() : costs_(best);
+    r.expected_cost = best < 0 ? kInf : candidates_.costs()(best);
     return r;
   }
   void Reset() override {}
 
  private:
   PlannerOptions options_;
-  Rng rng_;
-  std::vector<Eigen::MatrixXd> actions_;
-  Eigen::VectorXd costs_;
-  RolloutWorkspace ws_;
+  Candidates candidates_;
+  uint32_t plans_ = 0;
 };
 
 // Cross-entropy method: Gaussian sequences around a mean warm-started from the previous plan
@@ -70,12 +90,13 @@ class RandomShooting final : public Planner {
 // good warm start is never lost to sampling noise.
 class Cem final : public Planner {
  public:
-  explicit Cem(const PlannerOptions& o) : options_(o), rng_(o.seed) {}
+  explicit Cem(const PlannerOptions& o) : options_(o), candidates_(options_) {}
 
   PlanResult Plan(const DynamicsModel& model, const ControlProblem& problem,
                   const Eigen::VectorXd& x0, double t0) override {
+    const uint32_t plan = plans_++;
     const int n = options_.population, h = options_.horizon;
-    const Eigen::Index nu = problem.u_low.size();
+    const int nu = static_cast<int>(problem.u_low.size());
     const Eigen::RowVectorXd lo = problem.u_low.transpose(), hi = problem.u_high.transpose();
     const int elites = options_.elites > 0 ? std::min(options_.elites, n) : std::max(2, n / 10);
 
@@ -88,43 +109,20 @@ class Cem final : public Planner {
     }
     Eigen::MatrixXd stddev = (options_.init_std * (hi - lo)).replicate(h, 1);
 
-    actions_.resize(static_cast<size_t>(h));
-    for (auto& a : actions_) a.resize(n, nu);
+    ActionTape& tape = candidates_.tape();
+    tape.Resize(n, h, nu);
     Eigen::MatrixXd best_plan = mean;
-    double best_cost = std::numeric_limits<double>::infinity();
-    std::vector<Eigen::Index> order(static_cast<size_t>(n));
-
+    double best_cost = kInf;
     for (int it = 0; it < options_.iterations; ++it) {
-      for (int k = 0; k < h; ++k) {
-        Eigen::MatrixXd& a = actions_[static_cast<size_t>(k)];
-        a.row(0) = mean.row(k);
-        for (Eigen::Index i = 1; i < n; ++i) {
-          for (Eigen::Index j = 0; j < nu; ++j) {
-            a(i, j) = std::clamp(rng_.Normal(mean(k, j), stddev(k, j)), lo(j), hi(j));
-          }
-        }
+      DrawNormal({options_.seed, plan, static_cast<uint32_t>(it), DrawPurpose::kNormalAction}, mean,
+                 stddev, problem, &tape, nn::ActiveKernelIsa());
+      candidates_.Evaluate(model, problem, x0, t0, plan, static_cast<uint32_t>(it));
+      const Eigen::Index best = SelectElites(candidates_.costs(), elites);
+      if (candidates_.costs()(best) < best_cost) {
+        best_cost = candidates_.costs()(best);
+        best_plan = tape.Sequence(best);
       }
-      EvaluateSequences(model, problem, x0, t0, actions_, &costs_, &ws_);
-      std::iota(order.begin(), order.end(), 0);
-      std::stable_sort(order.begin(), order.end(),
-                       [&](Eigen::Index a, Eigen::Index b) { return costs_(a) < costs_(b); });
-      if (costs_(order[0]) < best_cost) {
-        best_cost = costs_(order[0]);
-        best_plan = SequenceOf(actions_, order[0]);
-      }
-      for (int k = 0; k < h; ++k) {
-        const Eigen::MatrixXd& a = actions_[static_cast<size_t>(k)];
-        Eigen::RowVectorXd m = Eigen::RowVectorXd::Zero(nu), s = Eigen::RowVectorXd::Zero(nu);
-        for (int e = 0; e < elites; ++e) m += a.row(order[static_cast<size_t>(e)]);
-        m /= elites;
-        for (int e = 0; e < elites; ++e) {
-          s += (a.row(order[static_cast<size_t>(e)]) - m).array().square().matrix();
-        }
-        s = (s / elites).cwiseSqrt();
-        mean.row(k) = options_.alpha * mean.row(k) + (1.0 - options_.alpha) * m;
-        stddev.row(k) = (options_.alpha * stddev.row(k) + (1.0 - options_.alpha) * s)
-                            .cwiseMax(options_.min_std);
-      }
+      UpdateDistribution(tape, elites, &mean, &stddev);
     }
     warm_ = best_plan;
     PlanResult r;
@@ -137,18 +135,70 @@ class Cem final : public Planner {
   void Reset() override { warm_.resize(0, 0); }
 
  private:
+  // The `elites` cheapest rows, ties by index (a strict order, so the set is unique), into
+  // elite_rows_ in increasing row order; returns the cheapest.
+  Eigen::Index SelectElites(const Eigen::VectorXd& costs, int elites) {
+    const Eigen::Index n = costs.size();
+    keyed_.resize(static_cast<size_t>(n));
+    for (Eigen::Index i = 0; i < n; ++i) keyed_[static_cast<size_t>(i)] = {costs(i), i};
+    std::nth_element(keyed_.begin(), keyed_.begin() + (elites - 1), keyed_.end());
+    const auto best = std::min_element(keyed_.begin(), keyed_.begin() + elites);
+    elite_rows_.resize(static_cast<size_t>(elites));
+    for (int e = 0; e < elites; ++e)
+      elite_rows_[static_cast<size_t>(e)] = keyed_[static_cast<size_t>(e)].second;
+    std::sort(elite_rows_.begin(), elite_rows_.end());
+    return best->second;
+  }
+
+  // mean, std ← alpha·old + (1 − alpha)·(the elites' mean, population std), std ≥ min_std.
+  void UpdateDistribution(const ActionTape& tape, int elites, Eigen::MatrixXd* mean,
+                          Eigen::MatrixXd* stddev) const {
+    const double a = options_.alpha;
+    for (int k = 0; k < tape.horizon(); ++k) {
+      for (int j = 0; j < tape.nu(); ++j) {
+        const double* row = tape.draw(k * tape.nu() + j);
+        double m = 0.0;
+        for (Eigen::Index e : elite_rows_) m += row[e];
+        m /= elites;
+        double s = 0.0;
+        for (Eigen::Index e : elite_rows_) s += (row[e] - m) * (row[e] - m);
+        s = std::sqrt(s / elites);
+        (*mean)(k, j) = a * (*mean)(k, j) + (1.0 - a) * m;
+        (*stddev)(k, j) = std::max(a * (*stddev)(k, j) + (1.0 - a) * s, options_.min_std);
+      }
+    }
+  }
+
   PlannerOptions options_;
-  Rng rng_;
+  Candidates candidates_;
+  uint32_t plans_ = 0;
   Eigen::MatrixXd warm_;
-  std::vector<Eigen::MatrixXd> actions_;
-  Eigen::VectorXd costs_;
-  RolloutWorkspace ws_;
+  std::vector<std::pair<double, Eigen::Index>> keyed_;
+  std::vector<Eigen::Index> elite_rows_;
 };
 
 }  // namespace
 
 const char* PlannerKindName(PlannerOptions::Kind kind) {
   return kind == PlannerOptions::Kind::kCem ? "cem" : "random_shooting";
+}
+
+const char* IntegratorName(Integrator integrator) {
+  return integrator == Integrator::kRk4 ? "rk4" : "euler";
+}
+
+const char* UncertaintyName(Uncertainty mode) {
+  switch (mode) {
+    case Uncertainty::kAggregate:
+      return "aggregate";
+    case Uncertainty::kTsInf:
+      return "tsinf";
+    case Uncertainty::kTs1:
+      return "ts1";
+    case Uncertainty::kMeanStd:
+      return "mean_std";
+  }
+  return "aggregate";
 }
 
 std::string PlannerOptions::Validate() const {
@@ -164,6 +214,8 @@ std::string PlannerOptions::Validate() const {
     if (!(min_std >= 0 && std::isfinite(min_std)))
       return "planner.min_std must be a finite number >= 0";
   }
+  if (particles < 1 || particles > 1000) return "planner.particles must be from 1 to 1000";
+  if (!(kappa >= 0 && std::isfinite(kappa))) return "planner.kappa must be a finite number >= 0";
   return "";
 }
 

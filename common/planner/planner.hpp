@@ -1,22 +1,30 @@
 #pragma once
-// Receding-horizon planners over a DynamicsModel. A planner is stateful (its random stream and,
-// for CEM, the warm-start plan) and belongs to one session; the model it plans with is
-// immutable and may be shared.
+// Receding-horizon planners over a DynamicsModel. A planner is stateful (its count of plans,
+// which keys its random draws, and, for CEM, the warm-start plan) and belongs to one session;
+// the model it plans with is immutable and may be shared.
 //
-// Rollouts are explicit Euler steps x_{k+1} = x_k + dt·f(x_k, u_k, t_k), batched over the
+// Rollouts step a continuous model by explicit Euler (the default) or classical RK4,
+// x_{k+1} = x_k + dt·f(x_k, u_k, t_k), and iterate a discrete model's map, batched over the
 // whole population, with every angle pair (cos, sin) put back on the unit circle after each
 // step. The cost of a sequence is Σ_{k=0}^{H−1} ℓ(x_k, u_k, t0 + k·dt). A rollout whose state
 // or cost turns non-finite gets cost +∞, so it can never be chosen over a finite one.
+//
+// A SparseModel is rolled out by the fused kernel (rollout_kernel.hpp): only the terms Ξ uses,
+// vectorised, the instruction set chosen at run time. Any other model goes through its
+// Derivative (the generic path). Both give, for a row, bits that depend on that row alone, so a
+// plan is the same on one thread or two.
 
 #include <Eigen/Dense>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
-#include "core/random.hpp"
+#include "core/philox.hpp"
 #include "cost/cost.hpp"
 #include "model/dynamics_model.hpp"
+#include "nn/kernel_isa.hpp"
 
 namespace sindyrl {
 
@@ -32,6 +40,27 @@ struct ControlProblem {
   Cost cost;
 };
 
+// How a continuous model is stepped (a discrete model's map is iterated whatever this says).
+enum class Integrator { kEuler, kRk4 };
+const char* IntegratorName(Integrator integrator);  // "euler", "rk4"
+
+// How a planner uses an ensemble's members (a model with ensemble_size() > 0; a single model
+// plans as kAggregate whatever this says). PETS's names:
+//   kAggregate  the aggregated model (the ensemble's own Derivative);
+//   kTsInf      P particles per candidate, particle p through member p mod M for the whole
+//               rollout; the candidate's cost is the particles' mean;
+//   kTs1        P particles per candidate, each with a member drawn afresh at every step;
+//   kMeanStd    every member rolls every candidate; cost = mean + κ·std over the members.
+enum class Uncertainty { kAggregate, kTsInf, kTs1, kMeanStd };
+const char* UncertaintyName(Uncertainty mode);  // "aggregate", "tsinf", "ts1", "mean_std"
+
+// What a diverged copy (a particle or member whose rollout cost +∞) does to its candidate. A
+// policy of its own so it can change without touching the rollouts (AggregateCosts).
+//   kAnyDiverged   the candidate costs +∞ (as for a single model: never choose a sequence some
+//                  member says blows up);
+//   kDropDiverged  the statistics of the finite copies; +∞ only if none is finite.
+enum class DivergencePolicy { kAnyDiverged, kDropDiverged };
+
 struct PlannerOptions {
   enum class Kind { kRandomShooting, kCem };
   Kind kind = Kind::kRandomShooting;
@@ -44,6 +73,12 @@ struct PlannerOptions {
   double alpha = 0.1;     // smoothing: new = alpha·old + (1 − alpha)·elite statistic
   double init_std = 0.5;  // initial std as a fraction of (high − low)
   double min_std = 0.0;   // floor on the std (same units as the action)
+  // Rollouts and ensembles.
+  Integrator integrator = Integrator::kEuler;
+  Uncertainty uncertainty = Uncertainty::kAggregate;
+  int particles = 20;  // tsinf, ts1
+  double kappa = 1.0;  // mean_std
+  DivergencePolicy divergence = DivergencePolicy::kAnyDiverged;
 
   std::string Validate() const;  // empty when valid; names "planner.<field>"
 };
@@ -56,45 +91,122 @@ struct PlanResult {
   Eigen::MatrixXd plan;        // horizon × nu, the chosen sequence
 };
 
-struct RolloutSplit;  // rollout.cpp: the second thread's half
+// ---- rollouts ------------------------------------------------------------------------------
+
+// A population's action sequences, laid out for the kernels: action j of row r at step k at
+// draw(k·nu + j)[r]; each draw's row of values is contiguous (ld ≥ rows, a multiple of 8).
+class ActionTape {
+ public:
+  void Resize(Eigen::Index rows, int horizon, int nu);
+  Eigen::Index rows() const { return rows_; }
+  int horizon() const { return horizon_; }
+  int nu() const { return nu_; }
+  Eigen::Index ld() const { return ld_; }
+  double* draw(int d) { return data_.data() + static_cast<Eigen::Index>(d) * ld_; }
+  const double* draw(int d) const { return data_.data() + static_cast<Eigen::Index>(d) * ld_; }
+  double& at(Eigen::Index r, int k, int j) { return draw(k * nu_ + j)[r]; }
+  double at(Eigen::Index r, int k, int j) const { return draw(k * nu_ + j)[r]; }
+  Eigen::MatrixXd Sequence(Eigen::Index r) const;  // horizon × nu
+  const double* const* steps() const { return steps_.data(); }
+
+ private:
+  Eigen::Index rows_ = 0, ld_ = 0;
+  int horizon_ = 0, nu_ = 0;
+  std::vector<double> data_;
+  std::vector<const double*> steps_;
+};
+
+// Action j of row r at step k at steps[k][j·ld + r] (a tape, or a step-per-matrix population).
+struct ActionView {
+  const double* const* steps = nullptr;
+  Eigen::Index rows = 0, ld = 0;
+  int horizon = 0, nu = 0;
+};
+ActionView ViewOf(const ActionTape& tape);
+
+// Copies of the candidates, each rolled through one member. Member ≥ 0: that member of an
+// ensemble; kAggregateMember: the model itself; kDrawnMember: a member drawn for every row
+// and step from `member_draws` (purpose kMember, counter row copy·n + candidate).
+constexpr int kAggregateMember = -1;
+constexpr int kDrawnMember = -2;
+struct RolloutBatch {
+  std::vector<int> members;  // one per copy
+  DrawStream member_draws;
+};
+
+enum class RolloutPath { kAuto, kKernel, kGeneric };
+
+struct RolloutOptions {
+  Integrator integrator = Integrator::kEuler;
+  RolloutPath path = RolloutPath::kAuto;  // kAuto: the kernel for a SparseModel (tests force)
+  std::optional<nn::KernelIsa> isa;       // the kernel's path; default ActiveKernelIsa()
+  int threads = 0;                        // 0: as SetRolloutThreads says
+};
+
+struct RolloutScratch;  // rollout.cpp: per-thread buffers
 
 // Per-planner scratch for batched rollouts.
 struct RolloutWorkspace {
-  Eigen::MatrixXd x, xdot;
-  ModelScratch model;
-  std::shared_ptr<RolloutSplit> split;  // created on the first two-thread evaluation
-  double last_seconds = 0.0;            // the latest one-thread evaluation's wall time
+  std::shared_ptr<RolloutScratch> scratch;
 };
 
-// Large populations are evaluated in two halves on two threads, with results bit-identical to
-// one thread (rows are independent and every step is computed row by row the same way).
-// threads 0 (the default): two when the machine has two cores and a one-thread evaluation on
-// the workspace took at least 1 ms (~30 thread starts), so small plans never pay for it, and
-// back to one for a while when two were not faster (the other core busy); 1: always one;
-// 2: two whenever the population has at least 128 rows (for tests).
+// threads 0 (the default): the second core (planner/parallel.hpp) once an evaluation has enough
+// row-steps to pay for handing work over; 1: always one; n ≥ 2: up to n whenever there are two
+// work items (for tests). Results are the same bits whatever this says.
 void SetRolloutThreads(int threads);
 int RolloutThreads();
 
-// Puts each (cos, sin) pair of every row back on the unit circle.
+// Puts each (cos, sin) pair of every row back on the unit circle (the generic path's
+// projection; the kernel's is the same up to rounding).
 void ProjectAngles(const std::vector<AnglePair>& angles, Eigen::MatrixXd* x);
+
+// costs: rows × copies, column s the candidates through copy s; +∞ where a state or the cost
+// turned non-finite.
+void EvaluateBatch(const DynamicsModel& model, const ControlProblem& problem,
+                   const Eigen::VectorXd& x0, double t0, const ActionView& actions,
+                   const RolloutBatch& batch, const RolloutOptions& options, Eigen::MatrixXd* costs,
+                   RolloutWorkspace* workspace);
 
 // actions[k] is the population's action at step k (n × nu). costs resized to n.
 void EvaluateSequences(const DynamicsModel& model, const ControlProblem& problem,
                        const Eigen::VectorXd& x0, double t0,
                        const std::vector<Eigen::MatrixXd>& actions, Eigen::VectorXd* costs,
-                       RolloutWorkspace* workspace);
+                       RolloutWorkspace* workspace, Integrator integrator = Integrator::kEuler);
 
-// One sequence u (H × nu) from x0: returns the H + 1 states (first row x0), same rollout as
-// the planner's.
+// One sequence u (H × nu) from x0: returns the H + 1 states (first row x0), the rollout the
+// planner's (the same kernel for a SparseModel: the same bits as that row in a plan).
 Eigen::MatrixXd Rollout(const DynamicsModel& model, const ControlProblem& problem,
-                        const Eigen::VectorXd& x0, double t0, const Eigen::MatrixXd& u);
+                        const Eigen::VectorXd& x0, double t0, const Eigen::MatrixXd& u,
+                        Integrator integrator = Integrator::kEuler);
+
+// ---- uncertainty ---------------------------------------------------------------------------
+
+// The copies a mode rolls for an ensemble of `members` (0: a single model → one aggregate copy)
+// and how many particles each stands for: tsinf rolls each distinct member of its P particles
+// once (a fixed member's particles are the same rollout), weighted by how many share it.
+struct UncertaintyBatch {
+  Uncertainty mode = Uncertainty::kAggregate;
+  RolloutBatch batch;
+  std::vector<double> weights;  // per copy
+};
+UncertaintyBatch MakeUncertaintyBatch(Uncertainty mode, int members, int particles,
+                                      const DrawStream& member_draws);
+
+// Candidate costs from copy costs (rows × copies): the weighted mean (aggregate, tsinf, ts1), or
+// mean + κ·std (population std) over the members (mean_std), with diverged copies as `policy`
+// says.
+void AggregateCosts(const Eigen::MatrixXd& copy_costs, const UncertaintyBatch& batch, double kappa,
+                    DivergencePolicy policy, Eigen::VectorXd* costs);
+
+// ---- planners ------------------------------------------------------------------------------
 
 class Planner {
  public:
   virtual ~Planner() = default;
   virtual PlanResult Plan(const DynamicsModel& model, const ControlProblem& problem,
                           const Eigen::VectorXd& x0, double t0) = 0;
-  // Forgets any warm start (e.g. after the model changed a lot); keeps the random stream.
+  // Forgets any warm start (e.g. after the model changed a lot); keeps counting plans, so the
+  // next plan's draws are new.
   virtual void Reset() = 0;
 };
 

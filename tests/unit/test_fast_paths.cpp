@@ -213,7 +213,6 @@ TEST_CASE("Two-thread rollouts give one thread's bits for every model kind", "[p
       {
         ThreadsGuard g(2);
         EvaluateSequences(*model, problem, x0, 0.7, actions, &two, &ws2);
-        REQUIRE(ws2.split != nullptr);  // it did split
         // Twice on the same workspace: reused buffers change nothing either.
         Eigen::VectorXd again;
         EvaluateSequences(*model, problem, x0, 0.7, actions, &again, &ws2);
@@ -256,34 +255,33 @@ TEST_CASE("Two-thread planners choose what one-thread planners choose", "[planne
 }
 
 TEST_CASE("A failing model fails the two-thread rollout cleanly", "[planner][fast]") {
-  // 600 rows split as 296 (this thread) and 304 (the worker): a throw on either side must
-  // reach the caller, not terminate the process.
+  // 600 rows in generic chunks of 256: a throw in the first chunk or the last (whichever thread
+  // runs it) must reach the caller, not terminate the process.
   struct Broken final : DynamicsModel {
-    explicit Broken(Eigen::Index rows) : bad_rows(rows) {}
     std::string kind() const override { return "broken"; }
     int state_dim() const override { return 3; }
     int action_dim() const override { return 1; }
-    void Derivative(const Eigen::MatrixXd& x, const Eigen::MatrixXd&, double, Eigen::MatrixXd* xdot,
-                    ModelScratch*) const override {
-      if (x.rows() == bad_rows) throw Error(ErrorCode::kInternal, "broken model");
+    void Derivative(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, double,
+                    Eigen::MatrixXd* xdot, ModelScratch*) const override {
+      if ((u.array() == 9.0).any()) throw Error(ErrorCode::kInternal, "broken model");
       xdot->setZero(x.rows(), 3);
     }
-    Eigen::Index bad_rows;
   };
   ThreadsGuard g(2);
-  for (Eigen::Index bad : {296, 304}) {
+  const Broken model;
+  for (Eigen::Index bad : {10, 550}) {
     CAPTURE(bad);
-    const Broken model(bad);
+    std::vector<Eigen::MatrixXd> actions = Actions(600, 5, 1);
+    actions[2](bad, 0) = 9.0;
     Eigen::VectorXd costs;
     RolloutWorkspace ws;
-    CHECK_THROWS_AS(EvaluateSequences(model, Pendulum(), Eigen::Vector3d(1, 0, 0), 0.0,
-                                      Actions(600, 5, 1), &costs, &ws),
-                    Error);
+    CHECK_THROWS_AS(
+        EvaluateSequences(model, Pendulum(), Eigen::Vector3d(1, 0, 0), 0.0, actions, &costs, &ws),
+        Error);
   }
-  const Broken fine(1);
   Eigen::VectorXd costs;
   RolloutWorkspace ws;
-  EvaluateSequences(fine, Pendulum(), Eigen::Vector3d(1, 0, 0), 0.0, Actions(600, 5, 1), &costs,
+  EvaluateSequences(model, Pendulum(), Eigen::Vector3d(1, 0, 0), 0.0, Actions(600, 5, 1), &costs,
                     &ws);
   CHECK(costs.size() == 600);
 }

@@ -148,11 +148,14 @@ TEST_CASE("planner: holds a first-order system at its set point", "[planner]") {
   auto planner = MakePlanner(Options(kind));
   const Eigen::MatrixXd xs =
       RunClosedLoop(planner.get(), *model, problem, Eigen::VectorXd::Constant(1, -0.5), 100);
-  // Random shooting's first action is noisy: judge the mean error over the last 2 s.
+  // Random shooting's first action is noisy (the best of 300 random sequences says little about
+  // its first step): judge the mean error over the last 2 s, against 0.5 for doing nothing. Over
+  // seeds 1–12 it is 0.03–0.11 for random shooting (with either generator the planner has had).
   const Eigen::ArrayXd err = xs.col(0).bottomRows(40).array() - 0.5;
   CAPTURE(Str(xs.col(0).bottomRows(40).transpose()));
-  CHECK(err.abs().mean() < 0.05);
-  CHECK(err.abs().maxCoeff() < 0.15);
+  const bool cem = kind == PlannerOptions::Kind::kCem;
+  CHECK(err.abs().mean() < (cem ? 0.05 : 0.15));
+  CHECK(err.abs().maxCoeff() < (cem ? 0.15 : 0.3));
 }
 
 TEST_CASE("planner: the same seed gives the same actions", "[planner]") {

@@ -1,0 +1,30 @@
+#pragma once
+// The planners' side of the kernels (not for the server or the client): the per-ISA tables, and
+// the draws that fill an ActionTape, row chunks spread over the worker threads.
+
+#include <Eigen/Dense>
+
+#include "core/philox.hpp"
+#include "nn/kernel_isa.hpp"
+#include "planner/planner.hpp"
+#include "planner/rollout_kernel.hpp"
+
+namespace sindyrl {
+
+// The kernels compiled for isa; baseline's if this build or CPU does not have it.
+const rollout::IsaKernels& KernelsFor(nn::KernelIsa isa);
+
+// The threads an evaluation of `work` row-steps may use (RolloutThreads, or `threads` if > 0):
+// auto spreads only work of at least `auto_min` row-steps.
+int RolloutThreadsFor(double work, double auto_min, int threads);
+
+// Random shooting: uniform actions in the problem's bounds for every row of *tape (already
+// sized), from stream s (purpose kUniformAction).
+void DrawUniform(const DrawStream& s, const ControlProblem& problem, ActionTape* tape,
+                 nn::KernelIsa isa, int threads = 0);
+// CEM: clamp(mean + stddev·z) per (step, action) (horizon × nu), row 0 the mean itself.
+void DrawNormal(const DrawStream& s, const Eigen::MatrixXd& mean, const Eigen::MatrixXd& stddev,
+                const ControlProblem& problem, ActionTape* tape, nn::KernelIsa isa,
+                int threads = 0);
+
+}  // namespace sindyrl

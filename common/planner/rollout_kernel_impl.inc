@@ -1,0 +1,509 @@
+// The fused rollout kernel and the planners' draws, included by rollout_kernel_{baseline,avx2,
+// avx512}.cpp inside their own namespace after defining
+//   kLanes                 doubles per vector (2, 4 or 8; the file's flags make them native),
+//   Vec, U64, I64          vectors of kLanes double, uint64_t, int64_t,
+//   Fma(a, b, c)           a·b + c (one rounding where the ISA has FMA),
+//   Splat(x), AllSet(m)    a vector of x; whether every lane of a comparison is true,
+//   Sqrt, Hypot, Atan2(y, x), Sin, Cos, SinCos(x, &s, &c), Rint, Log, SinCosPi(x, &s, &c)
+//                          SLEEF's functions at the accuracies of rollout_kernel.hpp,
+//   MulWide(a, b)          the 64-bit products of the low 32 bits of each lane.
+// Everything here has internal linkage but the IsaKernels table, and the file includes no
+// header with inline functions, so no differently compiled copy of an inline function can leak
+// into the rest of the program. Only lane-wise operations: a row's bits do not depend on its
+// neighbours.
+
+namespace {
+
+constexpr int kVecs = 8;               // vectors per slot: the register block
+constexpr int kRows = kLanes * kVecs;  // rows per register block
+static_assert(kBlockRows % kRows == 0, "a work block is whole register blocks");
+
+constexpr double kTwoPiHi = 6.283185307179586;       // 2π rounded to double
+constexpr double kTwoPiLo = 2.4492935982947064e-16;  // 2π − kTwoPiHi
+constexpr double kInvTwoPi = 0.15915494309189535;
+constexpr double kPi = 3.141592653589793;
+constexpr double kInf = __builtin_inf();
+// c² + s² in [2⁻¹⁰⁰⁰, 2¹⁰⁰⁰]: √ of it is accurate and nothing overflowed; outside, hypot.
+constexpr double kTiny = 0x1p-1000, kHuge = 0x1p1000;
+
+inline U64 SplatU(uint64_t v) { return U64{} + v; }
+
+inline Vec Load(const double* p) {
+  Vec v;
+  __builtin_memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void Store(double* p, Vec v) { __builtin_memcpy(p, &v, sizeof v); }
+
+// ---- Philox4x32-10 in lanes: each 64-bit lane holds one 32-bit word (core/philox.hpp) -------
+
+struct Words {
+  U64 w[4];
+};
+
+// The key schedule, splatted once per call rather than once per round.
+struct KeySchedule {
+  U64 k0[10], k1[10];
+  KeySchedule(uint32_t a, uint32_t b) {
+    for (int round = 0; round < 10; ++round) {
+      k0[round] = SplatU(a);
+      k1[round] = SplatU(b);
+      a += 0x9E3779B9u;
+      b += 0xBB67AE85u;
+    }
+  }
+};
+
+inline Words Philox(U64 c0, U64 c1, U64 c2, U64 c3, const KeySchedule& key) {
+  const U64 m0 = SplatU(0xD2511F53u), m1 = SplatU(0xCD9E8D57u), low = SplatU(0xffffffffu);
+#pragma GCC unroll 10
+  for (int round = 0; round < 10; ++round) {
+    const U64 p0 = MulWide(m0, c0), p1 = MulWide(m1, c2);
+    const U64 n0 = (p1 >> 32) ^ c1 ^ key.k0[round];
+    const U64 n2 = (p0 >> 32) ^ c3 ^ key.k1[round];
+    c0 = n0;
+    c1 = p1 & low;
+    c2 = n2;
+    c3 = p0 & low;
+  }
+  return {{c0, c1, c2, c3}};
+}
+
+// Counter rows row0 … row0 + kLanes − 1, group g.
+inline Words PhiloxRows(uint64_t row0, uint32_t group, uint32_t plan, uint32_t word3,
+                        const KeySchedule& key) {
+  U64 rows = {};
+  for (int l = 0; l < kLanes; ++l) rows[l] = static_cast<uint32_t>(row0 + static_cast<uint64_t>(l));
+  return Philox(rows, SplatU(group), SplatU(plan), SplatU(word3), key);
+}
+
+// (w + ½)·2⁻³² exactly: the word under 2⁵²'s exponent is 2⁵² + w.
+inline Vec OpenUnit(U64 w) {
+  const Vec big = (Vec)(w | SplatU(0x4330000000000000ull));
+  return (big - Splat(0x1p52 - 0.5)) * Splat(0x1p-32);
+}
+
+// ---- the block -----------------------------------------------------------------------------
+
+struct Block {
+  const KernelArgs& a;
+  Vec* s;    // slot q's vector v at s[q·kVecs + v]
+  int rows;  // valid rows of this register block
+  int64_t candidate, out_row, draw_row;
+  int member;  // ≥ 0, or −1 drawn
+  int64_t lane_member[kRows];
+
+  Vec* S(int q) const { return s + q * kVecs; }
+};
+
+inline void LoadActions(Block& b, int k) {
+  const KernelArgs& a = b.a;
+  for (int j = 0; j < a.nu; ++j) {
+    const double* p = a.actions[k] + j * a.ld + b.candidate;
+    Vec* u = b.S(a.nx + j);
+    if (b.rows == kRows) {
+      for (int v = 0; v < kVecs; ++v) u[v] = Load(p + v * kLanes);
+    } else {
+      double* d = reinterpret_cast<double*>(u);
+      for (int r = 0; r < kRows; ++r) d[r] = p[r < b.rows ? r : b.rows - 1];
+    }
+  }
+}
+
+inline void DrawMembers(Block& b, int k) {
+  const KernelArgs& a = b.a;
+  const KeySchedule key(a.draw_key[0], a.draw_key[1]);
+  for (int v = 0; v < kVecs; ++v) {
+    const Words w = PhiloxRows(static_cast<uint64_t>(b.draw_row + v * kLanes),
+                               static_cast<uint32_t>(k) / 4, a.draw_plan, a.draw_word3, key);
+    const U64 word = w.w[k % 4];
+    for (int l = 0; l < kLanes; ++l) {
+      b.lane_member[v * kLanes + l] =
+          static_cast<int64_t>((word[l] * static_cast<uint64_t>(a.members)) >> 32);
+    }
+  }
+}
+
+// Member-per-lane coefficient table[m·stride + index].
+inline void Gathered(const Block& b, int64_t index, Vec* out) {
+  double* d = reinterpret_cast<double*>(out);
+  for (int r = 0; r < kRows; ++r) d[r] = b.a.table[b.lane_member[r] * b.a.table_stride + index];
+}
+
+// f(slots 0 … nx+nu−1) into slots f … f+nx−1.
+inline void EvalModel(Block& b, int f) {
+  const KernelArgs& a = b.a;
+  const bool drawn = b.member < 0;
+  const KernelProgram& p = drawn ? a.gather : a.programs[b.member];
+  for (int o = 0; o < p.num_ops; ++o) {
+    const SparseOp op = p.ops[o];
+    Vec* dst = b.S(op.dst);
+    const Vec* x = b.S(op.a);
+    switch (op.kind) {
+      case SparseOp::kMul: {
+        const Vec* y = b.S(op.b);
+        for (int v = 0; v < kVecs; ++v) dst[v] = x[v] * y[v];
+        break;
+      }
+      case SparseOp::kSin:
+        for (int v = 0; v < kVecs; ++v) dst[v] = Sin(x[v]);
+        break;
+      case SparseOp::kCos:
+        for (int v = 0; v < kVecs; ++v) dst[v] = Cos(x[v]);
+        break;
+      case SparseOp::kSinCos: {
+        Vec* c = b.S(op.b);
+        for (int v = 0; v < kVecs; ++v) SinCos(x[v], &dst[v], &c[v]);
+        break;
+      }
+    }
+  }
+  for (int i = 0; i < a.nx; ++i) {
+    const SparseOutput& out = p.outputs[i];
+    Vec acc[kVecs];
+    if (!drawn) {
+      for (int v = 0; v < kVecs; ++v) acc[v] = Splat(out.bias);
+      for (int z = out.begin; z < out.begin + out.count; ++z) {
+        const Vec c = Splat(p.nonzeros[z].coef);
+        const Vec* x = b.S(p.nonzeros[z].slot);
+        for (int v = 0; v < kVecs; ++v) acc[v] = Fma(c, x[v], acc[v]);
+      }
+    } else {
+      const int64_t row = static_cast<int64_t>(i) * a.features;
+      if (out.bias_term >= 0) {
+        Gathered(b, row + out.bias_term, acc);
+      } else {
+        for (int v = 0; v < kVecs; ++v) acc[v] = Splat(0.0);
+      }
+      for (int z = out.begin; z < out.begin + out.count; ++z) {
+        Vec c[kVecs];
+        Gathered(b, row + p.nonzeros[z].term, c);
+        const Vec* x = b.S(p.nonzeros[z].slot);
+        for (int v = 0; v < kVecs; ++v) acc[v] = Fma(c[v], x[v], acc[v]);
+      }
+    }
+    Vec* dst = b.S(f + i);
+    for (int v = 0; v < kVecs; ++v) dst[v] = acc[v];
+  }
+}
+
+// x ← base + h·k for every state (x in slots 0 … nx−1).
+inline void Stage(Block& b, int base, int k, double h) {
+  const Vec hv = Splat(h);
+  for (int i = 0; i < b.a.nx; ++i) {
+    const Vec* x0 = b.S(base + i);
+    const Vec* d = b.S(k + i);
+    Vec* x = b.S(i);
+    for (int v = 0; v < kVecs; ++v) x[v] = Fma(hv, d[v], x0[v]);
+  }
+}
+
+inline void ModelStep(Block& b, int k) {
+  const KernelArgs& a = b.a;
+  const int nx = a.nx, f = a.slot_base;
+  if (b.member < 0) DrawMembers(b, k);
+  switch (a.step) {
+    case Step::kEuler: {
+      EvalModel(b, f);
+      const Vec dt = Splat(a.dt);
+      for (int i = 0; i < nx; ++i) {
+        Vec* x = b.S(i);
+        const Vec* d = b.S(f + i);
+        for (int v = 0; v < kVecs; ++v) x[v] = Fma(dt, d[v], x[v]);
+      }
+      break;
+    }
+    case Step::kDiscrete:
+      EvalModel(b, f);
+      for (int i = 0; i < nx; ++i) {
+        Vec* x = b.S(i);
+        const Vec* d = b.S(f + i);
+        for (int v = 0; v < kVecs; ++v) x[v] = d[v];
+      }
+      break;
+    case Step::kRk4: {
+      // Slots: f: k1, then saved x, k2, k3, k4 (nx each).
+      const int saved = f + nx, k2 = f + 2 * nx, k3 = f + 3 * nx, k4 = f + 4 * nx;
+      for (int i = 0; i < nx; ++i) {
+        const Vec* x = b.S(i);
+        Vec* c = b.S(saved + i);
+        for (int v = 0; v < kVecs; ++v) c[v] = x[v];
+      }
+      EvalModel(b, f);
+      Stage(b, saved, f, 0.5 * a.dt);
+      EvalModel(b, k2);
+      Stage(b, saved, k2, 0.5 * a.dt);
+      EvalModel(b, k3);
+      Stage(b, saved, k3, a.dt);
+      EvalModel(b, k4);
+      const Vec two = Splat(2.0), h6 = Splat(a.dt / 6.0);
+      for (int i = 0; i < nx; ++i) {
+        Vec* x = b.S(i);
+        const Vec *x0 = b.S(saved + i), *d1 = b.S(f + i), *d2 = b.S(k2 + i), *d3 = b.S(k3 + i),
+                  *d4 = b.S(k4 + i);
+        for (int v = 0; v < kVecs; ++v) {
+          const Vec sum = Fma(two, d3[v], Fma(two, d2[v], d1[v])) + d4[v];
+          x[v] = Fma(h6, sum, x0[v]);
+        }
+      }
+      break;
+    }
+  }
+  for (int p = 0; p < a.num_angles; ++p) {
+    Vec* c = b.S(a.angles[2 * p]);
+    Vec* s = b.S(a.angles[2 * p + 1]);
+    for (int v = 0; v < kVecs; ++v) {
+      const Vec r2 = Fma(c[v], c[v], s[v] * s[v]);
+      Vec r = Sqrt(r2);
+      const I64 ok = (r2 >= Splat(kTiny)) & (r2 <= Splat(kHuge));
+      if (!AllSet(ok)) r = ok ? r : Hypot(c[v], s[v]);
+      // A state at the origin has no angle; leave it (the cost reads atan2(0, 0) = 0).
+      const I64 positive = r > Splat(0.0);
+      const Vec inv = Splat(1.0) / r;
+      c[v] = positive ? c[v] * inv : c[v];
+      s[v] = positive ? s[v] * inv : s[v];
+    }
+  }
+}
+
+inline void Score(Block& b, int k) {
+  const KernelArgs& a = b.a;
+  Vec* cost = b.S(a.slots - 2);
+  for (int t = 0; t < a.num_cost; ++t) {
+    const KernelCost& c = a.cost[t];
+    const Vec w = Splat(c.weight);
+    const Vec* x = b.S(c.a);
+    switch (c.kind) {
+      case KernelCost::kState:
+      case KernelCost::kReference: {
+        const Vec target =
+            Splat(c.kind == KernelCost::kState ? c.target : a.references[c.b * a.horizon + k]);
+        for (int v = 0; v < kVecs; ++v) {
+          const Vec d = x[v] - target;
+          cost[v] = Fma(w, d * d, cost[v]);
+        }
+        break;
+      }
+      case KernelCost::kAngle: {
+        const Vec* y = b.S(c.b);
+        const Vec target = Splat(c.target);
+        for (int v = 0; v < kVecs; ++v) {
+          const Vec e = Atan2(y[v], x[v]) - target;
+          // e − 2π·rint(e / 2π) in (−π, π], 2π in two parts so the reduction adds no error
+          // beyond e's own for |e| ≪ 2⁵⁰.
+          const Vec n = Rint(e * Splat(kInvTwoPi));
+          Vec r = Fma(-n, Splat(kTwoPiHi), e);
+          r = Fma(-n, Splat(kTwoPiLo), r);
+          r = r <= Splat(-kPi) ? r + Splat(kTwoPiHi) : r;
+          r = r > Splat(kPi) ? r - Splat(kTwoPiHi) : r;
+          cost[v] = Fma(w, r * r, cost[v]);
+        }
+        break;
+      }
+      case KernelCost::kAction:
+        for (int v = 0; v < kVecs; ++v) cost[v] = Fma(w, x[v] * x[v], cost[v]);
+        break;
+    }
+  }
+}
+
+// Non-finite states make the check NaN (inf·0, NaN·0); finite ones add nothing.
+inline void Check(Block& b) {
+  const KernelArgs& a = b.a;
+  Vec* check = b.S(a.slots - 1);
+  const Vec zero = Splat(0.0);
+  for (int i = 0; i < a.nx; ++i) {
+    const Vec* x = b.S(i);
+    for (int v = 0; v < kVecs; ++v) check[v] = Fma(x[v], zero, check[v]);
+  }
+}
+
+inline void RecordStates(Block& b, int s) {
+  const KernelArgs& a = b.a;
+  const int64_t steps = a.horizon + (a.last_step ? 0 : -1);
+  for (int r = 0; r < b.rows; ++r) {
+    double* out = a.states + ((b.out_row + r) * (steps + 1) + s) * a.nx;
+    for (int i = 0; i < a.nx; ++i) out[i] = reinterpret_cast<const double*>(b.S(i))[r];
+  }
+}
+
+void RunRegisterBlock(Block& b) {
+  const KernelArgs& a = b.a;
+  for (int i = 0; i < a.nx; ++i) {
+    Vec* x = b.S(i);
+    for (int v = 0; v < kVecs; ++v) x[v] = Splat(a.x0[i]);
+  }
+  Vec* cost = b.S(a.slots - 2);
+  Vec* check = b.S(a.slots - 1);
+  for (int v = 0; v < kVecs; ++v) cost[v] = check[v] = Splat(0.0);
+  if (a.states) RecordStates(b, 0);
+  // A continuous step keeps a non-finite state non-finite (x + h·(...) with x ±inf or NaN; the
+  // projection of a non-finite pair is NaN or leaves it), so checking the last state checks them
+  // all; a discrete map may forget one, so its states are checked at every step.
+  const bool every_step = a.step == Step::kDiscrete;
+  for (int k = 0; k < a.horizon; ++k) {
+    LoadActions(b, k);
+    if (a.score) {
+      Score(b, k);
+      if (every_step) Check(b);
+    }
+    if (k + 1 == a.horizon && !a.last_step) break;  // the state after the last action is not scored
+    ModelStep(b, k);
+    if (a.states) RecordStates(b, k + 1);
+  }
+  if (!a.costs) return;
+  if (!every_step) Check(b);
+  double total[kRows];
+  for (int v = 0; v < kVecs; ++v) {
+    const Vec c = cost[v] + check[v];
+    Store(total + v * kLanes, c - c == Splat(0.0) ? c : Splat(kInf));
+  }
+  for (int r = 0; r < b.rows; ++r) a.costs[b.out_row + r] = total[r];
+}
+
+void Run(const KernelArgs& a, const KernelBlock* blocks, int count, double* scratch) {
+  Block b{a, reinterpret_cast<Vec*>(scratch), 0, 0, 0, 0, 0, {}};
+  for (int i = 0; i < count; ++i) {
+    const KernelBlock& kb = blocks[i];
+    for (int r0 = 0; r0 < kb.rows; r0 += kRows) {
+      b.rows = kb.rows - r0 < kRows ? kb.rows - r0 : kRows;
+      b.candidate = kb.candidate + r0;
+      b.out_row = kb.out_row + r0;
+      b.draw_row = kb.draw_row + r0;
+      b.member = kb.member;
+      RunRegisterBlock(b);
+    }
+  }
+}
+
+// ---- draws ---------------------------------------------------------------------------------
+
+// For each group g of 4 draws (draw d = 4g + q, action d mod nu): Setup(g, count) prepares the
+// group's constants, then for every chunk of kLanes rows Make(words, v) fills the group's
+// `count` vectors, which are stored along the tape rows.
+template <typename Setup, typename Make>
+inline void DrawAll(const DrawArgs& d, Setup setup, Make make) {
+  const KeySchedule key(d.key[0], d.key[1]);
+  const int64_t ld = d.ld;
+  for (int g = 0; 4 * g < d.draws; ++g) {
+    const int count = d.draws - 4 * g < 4 ? d.draws - 4 * g : 4;
+    setup(4 * g, count);
+    double* __restrict out = d.out + 4 * g * ld;
+    for (int64_t r = 0; r < d.rows; r += kLanes) {
+      const int64_t row = d.row_begin + r;
+      const Words w =
+          PhiloxRows(static_cast<uint64_t>(row), static_cast<uint32_t>(g), d.plan, d.word3, key);
+      Vec v[4];
+      make(w, v);
+      if (d.rows - r >= kLanes) {
+        for (int q = 0; q < count; ++q) Store(out + q * ld + row, v[q]);
+      } else {
+        for (int q = 0; q < count; ++q) {
+          for (int l = 0; l < d.rows - r; ++l) out[q * ld + row + l] = v[q][l];
+        }
+      }
+    }
+  }
+}
+
+void Uniform(const DrawArgs& d) {
+  Vec lo[4], span[4];
+  int count = 0;
+  DrawAll(
+      d,
+      [&](int draw, int n) {
+        count = n;
+        for (int q = 0; q < n; ++q) {
+          lo[q] = Splat(d.lo[(draw + q) % d.nu]);
+          span[q] = Splat(d.span[(draw + q) % d.nu]);
+        }
+      },
+      [&](const Words& w, Vec* v) {
+        for (int q = 0; q < 4; ++q) {
+          if (q < count) v[q] = lo[q] + span[q] * OpenUnit(w.w[q]);
+        }
+      });
+}
+
+void Normal(const DrawArgs& d) {
+  Vec lo[4], hi[4], mean[4], stddev[4];
+  int count = 0;
+  DrawAll(
+      d,
+      [&](int draw, int n) {
+        count = n;
+        for (int q = 0; q < n; ++q) {
+          lo[q] = Splat(d.lo[(draw + q) % d.nu]);
+          hi[q] = Splat(d.hi[(draw + q) % d.nu]);
+          mean[q] = Splat(d.mean[draw + q]);
+          stddev[q] = Splat(d.stddev[draw + q]);
+        }
+      },
+      [&](const Words& w, Vec* v) {
+        for (int h = 0; h < 2; ++h) {
+          if (2 * h >= count) break;
+          const Vec radius = Sqrt(Splat(-2.0) * Log(OpenUnit(w.w[2 * h])));
+          Vec s, c;
+          SinCosPi(Splat(2.0) * OpenUnit(w.w[2 * h + 1]), &s, &c);
+          v[2 * h] = radius * c;
+          v[2 * h + 1] = radius * s;
+        }
+        for (int q = 0; q < 4; ++q) {
+          if (q >= count) break;
+          Vec x = mean[q] + stddev[q] * v[q];
+          x = x < lo[q] ? lo[q] : x;
+          v[q] = x > hi[q] ? hi[q] : x;
+        }
+      });
+  if (d.mean_row0 && d.row_begin == 0 && d.rows > 0) {
+    for (int draw = 0; draw < d.draws; ++draw) d.out[draw * d.ld] = d.mean[draw];
+  }
+}
+
+void Math(MathFunction f, const double* x, const double* y, double* out, double* out2, int64_t n) {
+  for (int64_t i = 0; i < n; i += kLanes) {
+    Vec a = Splat(0.5), b = Splat(0.5);  // harmless padding past n
+    for (int l = 0; l < kLanes && i + l < n; ++l) {
+      a[l] = x[i + l];
+      b[l] = y ? y[i + l] : 0.5;
+    }
+    Vec r = a, r2 = a;
+    switch (f) {
+      case MathFunction::kAtan2:
+        r = Atan2(a, b);
+        break;
+      case MathFunction::kSin:
+        r = Sin(a);
+        break;
+      case MathFunction::kCos:
+        r = Cos(a);
+        break;
+      case MathFunction::kSinCos:
+        SinCos(a, &r, &r2);
+        break;
+      case MathFunction::kSqrt:
+        r = Sqrt(a);
+        break;
+      case MathFunction::kHypot:
+        r = Hypot(a, b);
+        break;
+      case MathFunction::kRint:
+        r = Rint(a);
+        break;
+      case MathFunction::kLog:
+        r = Log(a);
+        break;
+      case MathFunction::kSinCosPi:
+        SinCosPi(a, &r, &r2);
+        break;
+    }
+    for (int l = 0; l < kLanes && i + l < n; ++l) {
+      out[i + l] = r[l];
+      if (out2) out2[i + l] = r2[l];
+    }
+  }
+}
+
+}  // namespace
+
+extern const IsaKernels kKernels = {&Run, &Uniform, &Normal, &Math};
