@@ -2,24 +2,51 @@
 # sindyrl images, built from the repository root:
 #   docker build -f docker/Dockerfile -t sindyrld .                   the daemon (default target)
 #   docker build -f docker/Dockerfile --target proxy -t sindyrl-proxy .   nginx with nginx.conf
+#   docker build -f docker/Dockerfile --target client -t sindyrl-client . the client (a big image)
 # docker/compose.yaml builds and runs both (three nodes behind the proxy); docs/deployment.md.
 #
-# The build stage runs the project's own scripts, the ones the README and CI run
-# (scripts/install-deps.sh, scripts/build.sh), so what CI exercises is what builds the image.
+# The build stage installs the packages with the project's own script (scripts/install-deps.sh,
+# the one the README and CI run) and configures as scripts/build.sh does (RelWithDebInfo), but
+# builds only what an image needs (sindyrld; the client in the `client` stage), not the tests
+# and benchmarks.
+# Layers, in order of how often they change: the packages (rebuilt only when install-deps.sh
+# changes), then the sources. Compiling stays a clean build of the copied sources in a fresh
+# build tree; only ccache's cache persists between builds (a cache mount, never in an image),
+# and it returns an object only for the same compiler, flags and preprocessed source.
 
-# ---- build: the project's dependency script and build, as on any bookworm machine ----------
+# ---- build: the project's packages, then sindyrld from the sources ----------------------------
 FROM debian:bookworm AS build
+ARG DEBIAN_FRONTEND=noninteractive
 WORKDIR /src
+COPY scripts/install-deps.sh scripts/install-deps.sh
+RUN ./scripts/install-deps.sh && apt-get install -y -qq --no-install-recommends ccache
 COPY . .
-RUN ./scripts/install-deps.sh && ./scripts/build.sh
+# The build tree is /build, outside the sources: a build/ left in the context by a builder
+# that ignores docker/Dockerfile.dockerignore cannot be mistaken for it.
+ENV CCACHE_DIR=/ccache
+RUN --mount=type=cache,target=/ccache \
+    cmake -S . -B /build -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSINDYRL_BUILD_TESTS=OFF \
+      -DSINDYRL_BUILD_BENCH=OFF -DCMAKE_CXX_COMPILER_LAUNCHER=ccache \
+ && cmake --build /build -j "$(nproc)" --target sindyrld
 # The daemon without its debug info, and the Debian packages of its shared libraries.
 RUN mkdir /out \
- && strip --strip-debug -o /out/sindyrld build/server/sindyrld \
+ && strip --strip-debug -o /out/sindyrld /build/server/sindyrld \
  && docker/runtime-packages.sh /out/sindyrld > /out/runtime-packages.txt \
  && cat /out/runtime-packages.txt
 
+# ---- client: the reference client too, to run it from a container ----------------------------
+#   docker build -f docker/Dockerfile --target client -t sindyrl-client .
+#   docker run --rm --network host sindyrl-client paper --seeds 1 --server http://127.0.0.1:8080
+# Not a slim image (it is the build stage): for trying a deployment, not for shipping.
+FROM build AS client
+RUN --mount=type=cache,target=/ccache cmake --build /build -j "$(nproc)" --target sindyrl \
+ && ln -s /build/client/sindyrl /usr/local/bin/sindyrl
+WORKDIR /work
+ENTRYPOINT ["sindyrl"]
+
 # ---- proxy: Debian's nginx-light (the one tests/deploy runs) with docker/nginx.conf ----------
 FROM debian:bookworm-slim AS proxy
+ARG DEBIAN_FRONTEND=noninteractive
 RUN apt-get update \
  && apt-get install -y --no-install-recommends nginx-light \
  && rm -rf /var/lib/apt/lists/* \
@@ -34,6 +61,7 @@ CMD ["nginx", "-c", "/etc/sindyrl/nginx.conf", "-p", "/var/lib/sindyrl-proxy/"]
 
 # ---- runtime: sindyrld and its shared libraries, nothing else --------------------------------
 FROM debian:bookworm-slim AS sindyrld
+ARG DEBIAN_FRONTEND=noninteractive
 COPY --from=build /out/runtime-packages.txt /tmp/runtime-packages.txt
 RUN apt-get update \
  && xargs -a /tmp/runtime-packages.txt apt-get install -y --no-install-recommends \
