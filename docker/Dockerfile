@@ -50,11 +50,13 @@ ARG DEBIAN_FRONTEND=noninteractive
 RUN apt-get update \
  && apt-get install -y --no-install-recommends nginx-light \
  && rm -rf /var/lib/apt/lists/* \
- && useradd --system --uid 10002 --user-group --no-create-home --home-dir /var/lib/sindyrl-proxy \
-      sindyrl-proxy \
+ && groupadd --system --gid 10002 sindyrl-proxy \
+ && useradd --system --uid 10002 --gid sindyrl-proxy --no-create-home \
+      --home-dir /var/lib/sindyrl-proxy --shell /usr/sbin/nologin sindyrl-proxy \
  && install -d -o sindyrl-proxy -g sindyrl-proxy /var/lib/sindyrl-proxy
 COPY docker/nginx.conf /etc/sindyrl/nginx.conf
-USER sindyrl-proxy
+# Numeric, so that Kubernetes' runAsNonRoot can verify it without reading /etc/passwd.
+USER 10002:10002
 EXPOSE 8080
 # Pid and temp files in the prefix directory, the access log on stdout, errors on stderr.
 CMD ["nginx", "-c", "/etc/sindyrl/nginx.conf", "-p", "/var/lib/sindyrl-proxy/"]
@@ -66,12 +68,15 @@ COPY --from=build /out/runtime-packages.txt /tmp/runtime-packages.txt
 RUN apt-get update \
  && xargs -a /tmp/runtime-packages.txt apt-get install -y --no-install-recommends \
  && rm -rf /var/lib/apt/lists/* /tmp/runtime-packages.txt \
- && useradd --system --uid 10001 --user-group --no-create-home --home-dir /data sindyrl \
+ && groupadd --system --gid 10001 sindyrl \
+ && useradd --system --uid 10001 --gid sindyrl --no-create-home --home-dir /data \
+      --shell /usr/sbin/nologin sindyrl \
  && install -d -o sindyrl -g sindyrl -m 0750 /data
 COPY --from=build /out/sindyrld /usr/local/bin/sindyrld
 COPY --chmod=0755 docker/entrypoint.sh /usr/local/bin/sindyrl-entrypoint
 COPY --chmod=0755 docker/healthcheck.sh /usr/local/bin/sindyrl-healthcheck
-USER sindyrl
+# Numeric, so that Kubernetes' runAsNonRoot can verify it without reading /etc/passwd.
+USER 10001:10001
 # A named volume starts out owned by sindyrl (from this directory); a bind mount must be
 # writable by uid 10001.
 VOLUME /data
