@@ -10,7 +10,7 @@
 # builds only what an image needs (sindyrld; the client in the `client` stage), not the tests
 # and benchmarks.
 # Layers, in order of how often they change: the packages (rebuilt only when install-deps.sh
-# changes), then the sources. Compiling stays a clean build of the copied sources in a fresh
+# changes), then the sources that are compiled. Compiling stays a clean build of the copied sources in a fresh
 # build tree; only ccache's cache persists between builds (a cache mount, never in an image),
 # and it returns an object only for the same compiler, flags and preprocessed source.
 
@@ -20,15 +20,19 @@ ARG DEBIAN_FRONTEND=noninteractive
 WORKDIR /src
 COPY scripts/install-deps.sh scripts/install-deps.sh
 RUN ./scripts/install-deps.sh && apt-get install -y -qq --no-install-recommends ccache
-COPY . .
-# The build tree is /build, outside the sources: a build/ left in the context by a builder
-# that ignores docker/Dockerfile.dockerignore cannot be mistaken for it.
+# Only what is compiled, so that a change to the docs, tests or scripts reuses the compile
+# layer. The build tree is /build, outside the sources.
+COPY CMakeLists.txt ./
+COPY common common
+COPY server server
+COPY client client
 ENV CCACHE_DIR=/ccache
 RUN --mount=type=cache,target=/ccache \
     cmake -S . -B /build -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSINDYRL_BUILD_TESTS=OFF \
       -DSINDYRL_BUILD_BENCH=OFF -DCMAKE_CXX_COMPILER_LAUNCHER=ccache \
  && cmake --build /build -j "$(nproc)" --target sindyrld
 # The daemon without its debug info, and the Debian packages of its shared libraries.
+COPY docker/runtime-packages.sh docker/
 RUN mkdir /out \
  && strip --strip-debug -o /out/sindyrld /build/server/sindyrld \
  && docker/runtime-packages.sh /out/sindyrld > /out/runtime-packages.txt \
