@@ -5,6 +5,14 @@
 #   build/client/sindyrl sessions --server http://localhost:8080
 # Each node keeps its sessions in its own volume (node1-data, ...), so `docker compose restart
 # node2` brings node2's sessions back. See docs/deployment.md.
+#
+# Fixed addresses: nginx resolves node1..3 once, at start, and a restarted or recreated
+# container may come back at another address (podman gave a new one on every restart here;
+# Docker may too, and does for a recreated one), so without them the proxy would keep sending
+# a node's sessions to its old address until the proxy itself restarts. SINDYRL_NET (default
+# 172.29.213) is the network's first three octets: set it if that /24 is taken on the host.
+# (No ip_range to keep dynamic addresses apart: podman refuses a fixed address outside it, and
+# so did Docker 25.0.0.)
 name: sindyrl
 
 x-node: &node
@@ -25,18 +33,27 @@ services:
       SINDYRL_NODE_ID: node1
     volumes:
       - node1-data:/data
+    networks:
+      sindyrl:
+        ipv4_address: ${SINDYRL_NET:-172.29.213}.11
   node2:
     <<: *node
     environment:
       SINDYRL_NODE_ID: node2
     volumes:
       - node2-data:/data
+    networks:
+      sindyrl:
+        ipv4_address: ${SINDYRL_NET:-172.29.213}.12
   node3:
     <<: *node
     environment:
       SINDYRL_NODE_ID: node3
     volumes:
       - node3-data:/data
+    networks:
+      sindyrl:
+        ipv4_address: ${SINDYRL_NET:-172.29.213}.13
 
   proxy:
     image: sindyrl/proxy:local
@@ -47,6 +64,9 @@ services:
     restart: unless-stopped
     ports:
       - "8080:8080"
+    networks:
+      sindyrl:
+        ipv4_address: ${SINDYRL_NET:-172.29.213}.10
     # nginx resolves node1..3 once, at start: it starts after the nodes are healthy.
     depends_on:
       node1:
@@ -55,6 +75,12 @@ services:
         condition: service_healthy
       node3:
         condition: service_healthy
+
+networks:
+  sindyrl:
+    ipam:
+      config:
+        - subnet: ${SINDYRL_NET:-172.29.213}.0/24
 
 volumes:
   node1-data:
