@@ -251,7 +251,7 @@ struct RefitFixture {
   explicit RefitFixture(int64_t window)
       : library(Degree2(), {"cos_th", "sin_th", "thdot", "u"}),
         buffer(3, 1, window),
-        stats(&library, 3, 0.05, window, window),
+        stats(FitRows{&library, DerivativeTarget::kForward, 0.05, {}, {}}, 3, window, window),
         stream(PendulumTransitions(static_cast<int>(window) + 5000, 0.01, 5)) {
     options.threshold = 0.05;
     options.alpha = 1e-4;

@@ -30,7 +30,7 @@ void DqnLearner::Admit(const ReplayBuffer& /*buffer*/, std::span<const Transitio
   agent_.Observe(batch);
 }
 
-ModelSnapshot::Fitted DqnLearner::Fit(const ReplayBuffer&, int64_t) {
+ModelSnapshot::Fitted DqnLearner::Fit(const ReplayBuffer&, const FitRequest&) {
   throw Error(ErrorCode::kInternal, "a dqn learner has no model to fit");
 }
 

@@ -22,7 +22,7 @@ class DqnLearner final : public Learner {
   // journal into a fresh agent, which must accept all of it.
   void Check(std::span<const Transition> batch) const override;
   void Admit(const ReplayBuffer& buffer, std::span<const Transition> batch) override;
-  ModelSnapshot::Fitted Fit(const ReplayBuffer& buffer, int64_t window) override;
+  ModelSnapshot::Fitted Fit(const ReplayBuffer& buffer, const FitRequest& request) override;
   // Observe is deterministic given the transitions (its minibatch draws have their own
   // stream), so the networks come back as they were while the buffer still holds every
   // transition ever stored.

@@ -38,6 +38,15 @@ struct ActResult {
   Eigen::MatrixXd plan;                 // when return_plan and planned
 };
 
+// One fit: the buffer's most recent `window` transitions (0: all of them), the version the fit
+// will publish (the seed of its random draws, e.g. an ensemble's), and, for an ensemble, the
+// members' rows and features when the caller gives them (POST .../refit).
+struct FitRequest {
+  int64_t window = 0;
+  int64_t version = 1;
+  const EnsembleDraws* draws = nullptr;
+};
+
 class Learner {
  public:
   virtual ~Learner() = default;
@@ -61,9 +70,10 @@ class Learner {
   }
   virtual void Admit(const ReplayBuffer& buffer, std::span<const Transition> batch) = 0;
 
-  // A fit on the buffer's most recent `window` transitions (0: all of them), which hold at
-  // least min_fit_samples(). Only when has_model().
-  virtual ModelSnapshot::Fitted Fit(const ReplayBuffer& buffer, int64_t window) = 0;
+  // A fit whose window holds at least min_fit_samples() transitions. Only when has_model().
+  // Error(kInvalidArgument) when request.draws do not fit this learner (none has them but an
+  // ensemble's).
+  virtual ModelSnapshot::Fitted Fit(const ReplayBuffer& buffer, const FitRequest& request) = 0;
 
   // After the buffer was restored (Session::Restore): rebuilds what the learner keeps from the
   // stored transitions and the current model (null before the first fit).

@@ -16,8 +16,9 @@ NnTrainer BuildTrainer(const SessionConfig& c) {
 NnLearner::NnLearner(const SessionConfig& config)
     : dt_(config.dt), trainer_(BuildTrainer(config)) {}
 
-ModelSnapshot::Fitted NnLearner::Fit(const ReplayBuffer& buffer, int64_t window) {
-  return trainer_.Fit(buffer.Recent(window), dt_);
+ModelSnapshot::Fitted NnLearner::Fit(const ReplayBuffer& buffer, const FitRequest& request) {
+  if (request.draws) ThrowInvalid("ensemble applies to an ensemble's refit; this model has none");
+  return trainer_.Fit(buffer.Recent(request.window), dt_);
 }
 
 void NnLearner::Restore(const ReplayBuffer& /*buffer*/, const ModelSnapshot* current) {

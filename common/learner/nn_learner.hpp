@@ -15,7 +15,7 @@ class NnLearner final : public Learner {
   bool has_model() const override { return true; }
   int64_t min_fit_samples() const override { return NnTrainer::kMinSamples; }
   void Admit(const ReplayBuffer&, std::span<const Transition>) override {}
-  ModelSnapshot::Fitted Fit(const ReplayBuffer& buffer, int64_t window) override;
+  ModelSnapshot::Fitted Fit(const ReplayBuffer& buffer, const FitRequest& request) override;
   // Resumes the trainer from the current network (see NnTrainer::Resume: fresh Adam moments).
   void Restore(const ReplayBuffer& buffer, const ModelSnapshot* current) override;
 

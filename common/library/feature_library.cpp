@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cmath>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "core/error.hpp"
@@ -92,7 +93,55 @@ void Combinations(int n, int degree, std::vector<std::vector<int>>* out) {
   }
 }
 
+// A term's powers by variable when it is a monomial (power factors only), else nothing.
+std::optional<std::map<int, int>> Powers(const Term& term) {
+  std::map<int, int> powers;
+  for (const Factor& f : term.factors) {
+    if (f.kind != Factor::Kind::kPower) return std::nullopt;
+    powers[f.var] += f.power;
+  }
+  return powers;
+}
+
+// Which terms cos² + sin² = 1 makes redundant (see AngleIdentities), judged against the whole
+// library: m·s^k with k ≥ 2 when m·s^(k−2) and m·c²·s^(k−2) are both in it.
+std::vector<bool> Redundant(const std::vector<Term>& terms, const std::vector<AnglePair>& angles) {
+  std::set<std::map<int, int>> monomials;
+  for (const Term& t : terms) {
+    if (auto p = Powers(t)) monomials.insert(*p);
+  }
+  const auto has = [&](std::map<int, int> p) {
+    for (auto it = p.begin(); it != p.end();) it = it->second == 0 ? p.erase(it) : std::next(it);
+    return monomials.count(p) > 0;
+  };
+  std::vector<bool> out(terms.size(), false);
+  for (size_t i = 0; i < terms.size(); ++i) {
+    const auto p = Powers(terms[i]);
+    if (!p) continue;
+    for (const AnglePair& a : angles) {
+      const auto s = p->find(a.sin_index);
+      if (s == p->end() || s->second < 2) continue;
+      std::map<int, int> lower = *p;
+      lower[a.sin_index] -= 2;
+      std::map<int, int> with_cos = lower;
+      with_cos[a.cos_index] += 2;
+      if (has(lower) && has(with_cos)) out[i] = true;
+    }
+  }
+  return out;
+}
+
 }  // namespace
+
+const char* AngleIdentitiesName(AngleIdentities a) {
+  return a == AngleIdentities::kReduce ? "reduce" : "keep";
+}
+
+std::optional<AngleIdentities> ParseAngleIdentities(std::string_view name) {
+  if (name == "reduce") return AngleIdentities::kReduce;
+  if (name == "keep") return AngleIdentities::kKeep;
+  return std::nullopt;
+}
 
 Issue LibraryOptions::Validate() const {
   if (polynomial_degree && (*polynomial_degree < 0 || *polynomial_degree > kMaxDegree)) {
@@ -186,7 +235,8 @@ Term ParseTerm(const std::string& text, const std::vector<std::string>& variable
 }
 
 FeatureLibrary::FeatureLibrary(const LibraryOptions& options,
-                               std::vector<std::string> variable_names)
+                               std::vector<std::string> variable_names,
+                               const std::vector<AnglePair>& angles)
     : variable_names_(std::move(variable_names)) {
   if (const Issue issue = options.Validate()) throw FieldError(*issue);
   const int n = num_variables();
@@ -218,7 +268,27 @@ FeatureLibrary::FeatureLibrary(const LibraryOptions& options,
     }
     terms_.push_back(std::move(term));
   }
+  if (options.angle_identities.value_or(AngleIdentities::kReduce) == AngleIdentities::kReduce &&
+      !angles.empty()) {
+    const std::vector<bool> redundant = Redundant(terms_, angles);
+    std::vector<Term> kept;
+    for (size_t i = 0; i < terms_.size(); ++i) {
+      if (redundant[i]) {
+        dropped_.push_back(terms_[i].name);
+      } else {
+        kept.push_back(std::move(terms_[i]));
+      }
+    }
+    terms_ = std::move(kept);
+  }
   if (terms_.empty()) throw FieldError({"", "has no terms"});
+}
+
+std::vector<std::string> FeatureLibrary::names(const std::vector<std::string>& variables) const {
+  std::vector<std::string> out;
+  out.reserve(terms_.size());
+  for (const Term& t : terms_) out.push_back(TermName(t, variables));
+  return out;
 }
 
 std::vector<std::string> FeatureLibrary::names() const {

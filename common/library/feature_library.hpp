@@ -16,18 +16,30 @@
 #include <Eigen/Dense>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
+#include "core/angle_pair.hpp"
 #include "core/error.hpp"
 
 namespace sindyrl {
 
+// What a library does with cos² + sin² = 1 on a declared angle pair (c, s): kReduce leaves
+// out every monomial m·s^k (k ≥ 2) whose two neighbours m·s^(k−2) and m·c²·s^(k−2) are in the
+// library (on the circle it is their difference, so Ξ would not be unique: the constant,
+// c² and s² terms could take any values that add up); kKeep keeps the full library.
+enum class AngleIdentities { kKeep, kReduce };
+const char* AngleIdentitiesName(AngleIdentities a);  // "keep", "reduce"
+std::optional<AngleIdentities> ParseAngleIdentities(std::string_view name);
+
 struct LibraryOptions {
   // All monomials up to this degree; nullopt: no polynomial part. When neither a degree nor
-  // terms are given, MakeLibrary uses degree 2.
+  // terms are given, the library uses kDefaultDegree.
   std::optional<int> polynomial_degree;
   bool include_bias = true;
   std::vector<std::string> terms;
+  // Nothing: kReduce when the session declares angle pairs (kKeep does not matter without).
+  std::optional<AngleIdentities> angle_identities;
 
   static constexpr int kDefaultDegree = 2;
   static constexpr int kMaxDegree = 6;
@@ -62,15 +74,22 @@ struct Term {
 class FeatureLibrary {
  public:
   FeatureLibrary() = default;
-  // variable_names: state names then action names. Throws FieldError naming "terms[i]" with
-  // the character position and reason for a bad term (or "" when there are no terms).
-  FeatureLibrary(const LibraryOptions& options, std::vector<std::string> variable_names);
+  // variable_names: state names then action names; angles: pairs of variable indices the
+  // identities apply to. Throws FieldError naming "terms[i]" with the character position and
+  // reason for a bad term (or "" when there are no terms).
+  FeatureLibrary(const LibraryOptions& options, std::vector<std::string> variable_names,
+                 const std::vector<AnglePair>& angles = {});
 
   int size() const { return static_cast<int>(terms_.size()); }
   int num_variables() const { return static_cast<int>(variable_names_.size()); }
   const std::vector<Term>& terms() const { return terms_; }
   std::vector<std::string> names() const;
+  // The names with other variable names in the factors (PySINDy's discrete print lines name
+  // x[k] where the features name x).
+  std::vector<std::string> names(const std::vector<std::string>& variable_names) const;
   const std::vector<std::string>& variable_names() const { return variable_names_; }
+  // The terms the angle identities left out, in library order.
+  const std::vector<std::string>& dropped() const { return dropped_; }
 
   // z: n × num_variables (one sample per row). theta: resized to n × size().
   void Evaluate(const Eigen::MatrixXd& z, Eigen::MatrixXd* theta) const;
@@ -82,6 +101,7 @@ class FeatureLibrary {
  private:
   std::vector<std::string> variable_names_;
   std::vector<Term> terms_;
+  std::vector<std::string> dropped_;
 };
 
 // Parses one explicit term. Throws FieldError {field, "('text') at position P: reason"}.

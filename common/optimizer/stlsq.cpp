@@ -149,11 +149,12 @@ std::string FormatEquation(const Eigen::RowVectorXd& coefficients,
 std::vector<std::string> FormatEquations(const Eigen::MatrixXd& coefficients,
                                          const std::vector<std::string>& feature_names,
                                          const std::vector<std::string>& target_names,
-                                         int precision) {
+                                         int precision, EquationForm form) {
+  const char* lhs = form == EquationForm::kDiscrete ? ")[k+1] = " : ")' = ";
   std::vector<std::string> out;
   for (Eigen::Index i = 0; i < coefficients.rows(); ++i) {
-    out.push_back("(" + target_names[static_cast<size_t>(i)] +
-                  ")' = " + FormatEquation(coefficients.row(i), feature_names, precision));
+    out.push_back("(" + target_names[static_cast<size_t>(i)] + lhs +
+                  FormatEquation(coefficients.row(i), feature_names, precision));
   }
   return out;
 }

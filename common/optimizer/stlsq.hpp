@@ -57,10 +57,14 @@ FitResult FitRidge(const Eigen::MatrixXd& theta, const Eigen::MatrixXd& y,
 // are "% .{precision}f name" joined by " + "; an empty row is " 0.000" (at precision 3).
 std::string FormatEquation(const Eigen::RowVectorXd& coefficients,
                            const std::vector<std::string>& feature_names, int precision = 3);
-// print(): "(name)' = " + FormatEquation(...), one per target.
+// print(): "(name)' = " + FormatEquation(...), one per target; for a discrete-time model
+// PySINDy writes "(name)[k+1] = " and its feature names carry [k] on every variable
+// ("p[k] v[k]", "p[k]^2"; the constant stays "1"), which the caller passes.
+enum class EquationForm { kContinuous, kDiscrete };
 std::vector<std::string> FormatEquations(const Eigen::MatrixXd& coefficients,
                                          const std::vector<std::string>& feature_names,
                                          const std::vector<std::string>& target_names,
-                                         int precision = 3);
+                                         int precision = 3,
+                                         EquationForm form = EquationForm::kContinuous);
 
 }  // namespace sindyrl

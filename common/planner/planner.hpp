@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "core/angle_pair.hpp"
 #include "core/error.hpp"
 #include "core/philox.hpp"
 #include "cost/cost.hpp"
@@ -28,11 +29,6 @@
 #include "nn/kernel_isa.hpp"
 
 namespace sindyrl {
-
-struct AnglePair {
-  int cos_index = 0;
-  int sin_index = 1;
-};
 
 struct ControlProblem {
   double dt = 0.05;

@@ -8,32 +8,30 @@
 
 namespace sindyrl {
 
-WindowStats::WindowStats(const FeatureLibrary* library, int state_dim, double dt, int64_t window,
-                         int64_t capacity)
-    : library_(library),
+WindowStats::WindowStats(FitRows rows, int state_dim, int64_t window, int64_t capacity)
+    : rows_(std::move(rows)),
       nx_(state_dim),
-      dt_(dt),
       window_(window > 0 ? std::min(window, capacity) : capacity) {
-  if (!library_ || window_ < 1 || state_dim < 1 || !(dt > 0)) {
+  if (!rows_.library || window_ < 1 || state_dim < 1 || !(rows_.dt > 0)) {
     throw Error(ErrorCode::kInternal, "WindowStats: bad arguments");
   }
-  const Eigen::Index p = library_->size();
+  const Eigen::Index p = rows_.library->size();
   stats_.gram.setZero(p, p);
   stats_.cross.setZero(p, nx_);
   stats_.yy.setZero(nx_);
   mass_.setZero(p);
 }
 
-void WindowStats::Rows(const TransitionBatch& batch, Eigen::MatrixXd* theta,
-                       Eigen::MatrixXd* y) const {
-  library_->Evaluate(batch.x, batch.u, theta);
-  *y = (batch.x_next - batch.x) / dt_;  // the session's targets, same expression
-}
-
-void WindowStats::Update(const TransitionBatch& batch, double sign) {
+void WindowStats::Update(const TransitionBatch& batch, const Eigen::VectorXd& weights,
+                         double sign) {
   if (batch.rows() == 0) return;
   Eigen::MatrixXd theta, y;
-  Rows(batch, &theta, &y);
+  rows_.Build(batch, &theta, &y);
+  if (rows_.half_life) {
+    const Eigen::VectorXd s = weights.cwiseSqrt();
+    theta = s.asDiagonal() * theta;
+    y = s.asDiagonal() * y;
+  }
   stats_.gram.selfadjointView<Eigen::Lower>().rankUpdate(theta.transpose(), sign);
   stats_.gram.triangularView<Eigen::StrictlyUpper>() = stats_.gram.transpose();
   stats_.cross.noalias() += sign * (theta.transpose() * y);
@@ -55,20 +53,30 @@ void WindowStats::Retire(const ReplayBuffer& buffer, int64_t incoming) {
   const int64_t leaving = std::max<int64_t>(0, held + incoming - window_);
   if (leaving == 0) return;
   TransitionBatch out;
-  const int nu = library_->num_variables() - nx_;
+  const int nu = rows_.library->num_variables() - nx_;
   out.x.resize(leaving, nx_);
   out.u.resize(leaving, nu);
   out.x_next.resize(leaving, nx_);
   out.t.resize(leaving);
   const int64_t first = buffer.size() - held;  // oldest row of the window
+  Eigen::VectorXd weights(leaving);
   for (int64_t k = 0; k < leaving; ++k) {
     const Transition tr = buffer.At(first + k);
     out.x.row(k) = tr.x.transpose();
     out.u.row(k) = tr.u.transpose();
     out.x_next.row(k) = tr.x_next.transpose();
     out.t(k) = tr.t;
+    weights(k) = rows_.Weight(static_cast<double>(held - 1 - k));  // its age now
   }
-  Update(out, -1.0);
+  Update(out, weights, -1.0);
+}
+
+void WindowStats::Decay(double factor) {
+  if (factor == 1.0) return;
+  stats_.gram *= factor;
+  stats_.cross *= factor;
+  stats_.yy *= factor;
+  mass_ *= factor;
 }
 
 void WindowStats::Admit(const ReplayBuffer& buffer, int64_t pushed) {
@@ -76,14 +84,21 @@ void WindowStats::Admit(const ReplayBuffer& buffer, int64_t pushed) {
     Rebuild(buffer);
     return;
   }
-  Update(buffer.Recent(std::min(pushed, window_)), 1.0);
+  // Every row in the window grew `pushed` older; the new ones have ages pushed − 1, ..., 0.
+  Decay(rows_.Weight(static_cast<double>(pushed)));
+  const TransitionBatch fresh = buffer.Recent(std::min(pushed, window_));
+  Eigen::VectorXd weights(fresh.rows());
+  for (int i = 0; i < fresh.rows(); ++i) {
+    weights(i) = rows_.Weight(static_cast<double>(fresh.rows() - 1 - i));
+  }
+  Update(fresh, weights, 1.0);
   if (drift() > kMaxDrift) Rebuild(buffer);
 }
 
 void WindowStats::Rebuild(const ReplayBuffer& buffer) {
   const TransitionBatch window = buffer.Recent(window_);
   Eigen::MatrixXd theta, y;
-  Rows(window, &theta, &y);
+  rows_.BuildWeighted(window, &theta, &y);
   stats_ = GramStats::FromData(theta, y);
   mass_ = stats_.gram.diagonal();
   updates_ = 0;

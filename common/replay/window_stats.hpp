@@ -13,13 +13,18 @@
 // steady data is about every 3.5 window lengths of new transitions (an amortised extra pass).
 // The Gram rule multiplies the condition number by it.
 //
+// With forgetting (FitRows::half_life h) the statistics are weighted, Σ 2^(−age/h)·θθᵀ: a push
+// of k rows first subtracts the rows that leave the window with their current weights, then
+// decays everything by 2^(−k/h) and adds the new rows with theirs ("decay, then add"). The
+// rounding bookkeeping (mass) decays with them.
+//
 // Not thread-safe: the session serialises writers, as for the buffer.
 
 #include <Eigen/Dense>
 #include <cstdint>
 
-#include "library/feature_library.hpp"
 #include "optimizer/gram_stlsq.hpp"
+#include "replay/fit_rows.hpp"
 #include "replay/replay_buffer.hpp"
 
 namespace sindyrl {
@@ -28,10 +33,9 @@ class WindowStats {
  public:
   static constexpr double kMaxDrift = 8.0;
 
-  // Θ from `library` (which must outlive this object) over (x, u), targets (x_next − x)/dt,
-  // over the most recent `window` transitions of a buffer of `capacity` (window 0: all).
-  WindowStats(const FeatureLibrary* library, int state_dim, double dt, int64_t window,
-              int64_t capacity);
+  // The rows `rows` defines (its library must outlive this object) over the most recent
+  // `window` transitions of a buffer of `capacity` (window 0: all).
+  WindowStats(FitRows rows, int state_dim, int64_t window, int64_t capacity);
 
   // Call before pushing `incoming` transitions: subtracts the rows that will leave the
   // window (they may be overwritten by the push).
@@ -49,13 +53,12 @@ class WindowStats {
   int64_t rebuilds() const { return rebuilds_; }  // fresh builds so far, for tests and benches
 
  private:
-  // Θ and ẋ of a batch of transitions.
-  void Rows(const TransitionBatch& batch, Eigen::MatrixXd* theta, Eigen::MatrixXd* y) const;
-  void Update(const TransitionBatch& batch, double sign);
+  // Adds (sign 1) or subtracts (−1) a batch whose row i weighs weights(i).
+  void Update(const TransitionBatch& batch, const Eigen::VectorXd& weights, double sign);
+  void Decay(double factor);
 
-  const FeatureLibrary* library_;
+  FitRows rows_;
   int nx_;
-  double dt_;
   int64_t window_;
   GramStats stats_;
   Eigen::VectorXd mass_;  // Σθ_j² over every row added or removed since the last build

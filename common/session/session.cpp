@@ -89,10 +89,10 @@ PushResult Session::AddTransitions(const std::vector<Transition>& batch,
   return r;
 }
 
-SnapshotPtr Session::Refit(std::optional<int64_t> window) {
+SnapshotPtr Session::Refit(std::optional<int64_t> window, const EnsembleDraws* draws) {
   RequireModel("model to refit");
   std::lock_guard lock(data_mu_);
-  SnapshotPtr snapshot = FitLocked(window.value_or(config_.refit.window), false);
+  SnapshotPtr snapshot = FitLocked(window.value_or(config_.refit.window), false, draws);
   MaybeSnapshotLocked();
   return snapshot;
 }
@@ -101,7 +101,7 @@ void Session::MaybeSnapshotLocked() {
   if (journal_ && journal_->WantsSnapshot()) journal_->Snapshot(buffer_, history());
 }
 
-SnapshotPtr Session::FitLocked(int64_t window, bool automatic) {
+SnapshotPtr Session::FitLocked(int64_t window, bool automatic, const EnsembleDraws* draws) {
   const int64_t rows = window > 0 ? std::min(window, buffer_.size()) : buffer_.size();
   if (rows < min_fit_samples()) {
     throw Error(ErrorCode::kNotReady, "the fit window holds " + std::to_string(rows) +
@@ -111,9 +111,9 @@ SnapshotPtr Session::FitLocked(int64_t window, bool automatic) {
   }
   auto snapshot = std::make_shared<ModelSnapshot>();
   snapshot->at_transition = buffer_.total_pushed();
-  snapshot->model = learner_->Fit(buffer_, window);
   // Only fits change current_, and they are serialised by data_mu_: the version is known now.
   snapshot->version = model_version() + 1;
+  snapshot->model = learner_->Fit(buffer_, FitRequest{window, snapshot->version, draws});
   if (journal_) {
     try {
       journal_->Model(*snapshot);
@@ -174,7 +174,7 @@ Eigen::MatrixXd Session::Predict(const Eigen::VectorXd& x, const Eigen::MatrixXd
   for (Eigen::Index j = 0; j < clipped.cols(); ++j) {
     clipped.col(j) = clipped.col(j).cwiseMax(config_.u_low(j)).cwiseMin(config_.u_high(j));
   }
-  return Rollout(*snapshot->dynamics(), problem_, x, t, clipped);
+  return Rollout(*snapshot->dynamics(), problem_, x, t, clipped, config_.planner.integrator);
 }
 
 SnapshotPtr Session::current_model() const {

@@ -87,7 +87,9 @@ class Session {
   // Fits on the most recent `window` transitions (nullopt: the configured window; 0: all).
   // Error(kNotReady) when they are fewer than min_fit_samples(); Error(kInvalidArgument) when
   // the learner has no dynamics model (dqn).
-  SnapshotPtr Refit(std::optional<int64_t> window = std::nullopt);
+  // draws: an ensemble's members' rows and features (POST .../refit), else drawn.
+  SnapshotPtr Refit(std::optional<int64_t> window = std::nullopt,
+                    const EnsembleDraws* draws = nullptr);
   int64_t min_fit_samples() const { return learner_->min_fit_samples(); }
 
   ActResult Act(const Eigen::VectorXd& x, double t, const ActOptions& options);
@@ -115,7 +117,7 @@ class Session {
 
  private:
   // Requires data_mu_. Null only when `automatic` and the journal refused the model.
-  SnapshotPtr FitLocked(int64_t window, bool automatic);
+  SnapshotPtr FitLocked(int64_t window, bool automatic, const EnsembleDraws* draws = nullptr);
   void MaybeSnapshotLocked();  // requires data_mu_
   void RequireModel(const char* what) const;
 

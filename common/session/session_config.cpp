@@ -64,11 +64,20 @@ Issue CheckCost(const Cost& cost, const SessionConfig& c) {
 Issue CheckModel(const ModelOptions& m) {
   if (!IsSparse(m.kind)) {
     if (Issue i = m.nn.Validate()) return i->Under("nn");
+    if (m.ensemble) return FieldIssue{"ensemble", "applies to model.kind sindy and ls only"};
+    if (m.derivative != DerivativeTarget::kForward) {
+      return FieldIssue{"derivative",
+                        "applies to model.kind sindy and ls only (nn learns forward differences)",
+                        false};
+    }
     return std::nullopt;
   }
   if (Issue i = m.library.Validate()) return i->Under("library");
   if (Issue i = m.kind == ModelKind::kLs ? m.ridge.Validate() : m.stlsq.Validate()) {
     return i->Under("optimizer");
+  }
+  if (m.ensemble) {
+    if (Issue i = m.ensemble->Validate()) return i->Under("ensemble");
   }
   return std::nullopt;
 }
@@ -207,10 +216,29 @@ Issue SessionConfig::Validate() const {
   if (refit.every < 0) return FieldIssue{"refit.every", IntegerAtLeast(0)};
   if (refit.window < 0) return FieldIssue{"refit.window", IntegerAtLeast(0)};
   if (refit.min_samples < 0) return FieldIssue{"refit.min_samples", IntegerAtLeast(0)};
+  if (refit.half_life && !(std::isfinite(*refit.half_life) && *refit.half_life > 0)) {
+    return FieldIssue{"refit.half_life", "must be a finite number > 0 (transitions)"};
+  }
   if (Issue i = planner.Validate()) return i->Under("planner");
+  if (planner.uncertainty != Uncertainty::kAggregate && !model.ensemble) {
+    return FieldIssue{"planner.uncertainty.mode",
+                      std::string("is ") + UncertaintyName(planner.uncertainty) +
+                          ", which needs model.ensemble; without an ensemble only aggregate is "
+                          "valid",
+                      false};
+  }
   if (Issue i = CheckCost(cost, *this)) return i->Under("cost");
   if (history_limit < 1) return FieldIssue{"history_limit", IntegerAtLeast(1)};
   return std::nullopt;
+}
+
+AngleIdentities SessionConfig::angle_identities() const {
+  return model.library.angle_identities.value_or(angles.empty() ? AngleIdentities::kKeep
+                                                                : AngleIdentities::kReduce);
+}
+
+FitRows SessionConfig::fit_rows(const FeatureLibrary* library) const {
+  return FitRows{library, model.derivative, dt, angles, refit.half_life};
 }
 
 double SessionConfig::library_features() const {

@@ -17,8 +17,10 @@
 #include "library/feature_library.hpp"
 #include "model/model_kind.hpp"
 #include "model/nn_model.hpp"
+#include "optimizer/ensemble.hpp"
 #include "optimizer/stlsq.hpp"
 #include "planner/planner.hpp"
+#include "replay/fit_rows.hpp"
 
 namespace sindyrl {
 
@@ -30,10 +32,13 @@ std::optional<AgentKind> ParseAgentKind(std::string_view name);
 
 struct ModelOptions {
   ModelKind kind = ModelKind::kSindy;
-  LibraryOptions library;  // sindy, ls
-  StlsqOptions stlsq;      // sindy
-  RidgeOptions ridge;      // ls
-  NnOptions nn;            // nn
+  // What the sparse kinds regress (replay/fit_rows.hpp); nn learns forward differences.
+  DerivativeTarget derivative = DerivativeTarget::kForward;
+  LibraryOptions library;                   // sindy, ls
+  StlsqOptions stlsq;                       // sindy
+  RidgeOptions ridge;                       // ls
+  std::optional<EnsembleOptions> ensemble;  // sindy, ls: E-SINDy members (optimizer/ensemble)
+  NnOptions nn;                             // nn
 };
 
 struct AgentOptions {
@@ -45,6 +50,8 @@ struct RefitOptions {
   int64_t every = 25;         // automatic refit after this many new transitions; 0: manual only
   int64_t window = 400;       // most recent transitions to fit on; 0: the whole buffer
   int64_t min_samples = 100;  // no automatic refit below this buffer size
+  // Forgetting: the window's row of age a weighs 2^(−a/half_life) (replay/fit_rows.hpp).
+  std::optional<double> half_life;
 };
 
 inline constexpr size_t kMaxNameCharacters = 256;  // `name`, in Unicode characters
@@ -81,8 +88,13 @@ struct SessionConfig {
   // resolves names to indices (cost terms, angle pairs) checks these first.
   Issue ValidateNames() const;
 
+  // What the library does with the angle pairs' identity when angle_identities is not given.
+  AngleIdentities angle_identities() const;
+  // The rows the sparse kinds regress, over `library` (which must outlive the result).
+  FitRows fit_rows(const FeatureLibrary* library) const;
+
   // Derived sizes.
-  double library_features() const;      // sparse kinds (a double: see CountFeatures)
+  double library_features() const;      // sparse kinds, an upper bound (a double: CountFeatures)
   std::vector<int> nn_layers() const;   // model.kind nn: input, hidden..., output
   int dqn_observation_size() const;     // agent.kind dqn
   std::vector<int> dqn_layers() const;  // agent.kind dqn: observation, hidden..., actions

@@ -141,14 +141,26 @@ ApiResponse Api::GetTransitions(const std::string& tenant, const std::string& id
 
 ApiResponse Api::Refit(const std::string& tenant, const std::string& id, const json& body) {
   auto session = Get(tenant, id);
-  const std::optional<int64_t> window = ParseRefitRequest(body);
-  const SnapshotPtr snapshot = session->Refit(window);
+  const RefitRequest req = ParseRefitRequest(body);
+  const SnapshotPtr snapshot = session->Refit(req.window, req.draws ? &*req.draws : nullptr);
   CountFit(snapshot.get());
   return Ok({{"model", ModelSnapshotToJson(*snapshot, session->config())}});
 }
 
-ApiResponse Api::GetModel(const std::string& tenant, const std::string& id) const {
+ApiResponse Api::GetModel(const std::string& tenant, const std::string& id,
+                          const std::multimap<std::string, std::string>& query) const {
   auto session = Get(tenant, id);
+  bool members = false;
+  for (const auto& [key, value] : query) {
+    if (key != "members") {
+      const std::string shown = key.size() > 24 ? key.substr(0, 21) + "..." : key;
+      ThrowInvalid("'" + shown + "' is not a query parameter of this endpoint (members)");
+    }
+    if (value != "true" && value != "false") {
+      ThrowInvalid("members must be true or false, not '" + value.substr(0, 24) + "'");
+    }
+    members = value == "true";
+  }
   // A learner without a dynamics model (dqn) reports its own state instead.
   if (std::optional<json> report = LearnerReportToJson(*session)) return Ok(std::move(*report));
   const SnapshotPtr snapshot = session->current_model();
@@ -156,7 +168,7 @@ ApiResponse Api::GetModel(const std::string& tenant, const std::string& id) cons
     throw Error(ErrorCode::kNotReady,
                 "this session has no fitted model yet; push transitions and refit first");
   }
-  return Ok(ModelSnapshotToJson(*snapshot, session->config()));
+  return Ok(ModelSnapshotToJson(*snapshot, session->config(), members));
 }
 
 ApiResponse Api::GetModelHistory(const std::string& tenant, const std::string& id) const {

@@ -44,7 +44,9 @@ class Api {
   ApiResponse GetTransitions(const std::string& tenant, const std::string& id,
                              const std::multimap<std::string, std::string>& query) const;
   ApiResponse Refit(const std::string& tenant, const std::string& id, const nlohmann::json& body);
-  ApiResponse GetModel(const std::string& tenant, const std::string& id) const;
+  // GET .../model[?members=true]: an ensemble's members too when asked.
+  ApiResponse GetModel(const std::string& tenant, const std::string& id,
+                       const std::multimap<std::string, std::string>& query = {}) const;
   ApiResponse GetModelHistory(const std::string& tenant, const std::string& id) const;
   ApiResponse Act(const std::string& tenant, const std::string& id, const nlohmann::json& body);
   ApiResponse Predict(const std::string& tenant, const std::string& id,

@@ -13,16 +13,21 @@
 
 namespace sindyrl::codec {
 
-// model.kind sindy, ls: `model` holds kind, library and optimizer.
+// model.kind sindy, ls: `model` holds kind, derivative, library, optimizer and ensemble.
 void ReadSparseModel(const json& model, bool request, ModelOptions* options);
-json SparseModelOptionsToJson(const ModelOptions& options);
-// features, coefficients, equations and fit{samples, rmse, nonzero, seconds, iterations}.
-void AddSparseReport(const SparseModel& model, json* out);
+json SparseModelOptionsToJson(const SessionConfig& config);
+// features, coefficients, equations and fit{samples, rmse, nonzero, seconds, iterations}; for an
+// ensemble also ensemble{n_models, aggregate, coefficients_std, inclusion_probability} and,
+// when `members`, every member's coefficients.
+void AddSparseReport(const SparseModel& model, const SessionConfig& config, bool members,
+                     json* out);
 
 // model.kind nn: `model` holds kind and nn.
 void ReadNnModel(const json& model, bool request, ModelOptions* options);
 json NnModelOptionsToJson(const ModelOptions& options);
 // No Ξ (null, with a note), network{...} and fit{samples, rmse, seconds, steps, ...}.
+// `model` may hold kind and nn (derivative and ensemble are refused: they are the sparse
+// kinds').
 void AddNnReport(const NnModel& model, const SessionConfig& config, json* out);
 
 // agent.kind dqn: `agent` holds kind and the DQN's options.

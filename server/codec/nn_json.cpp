@@ -38,8 +38,14 @@ void NoCoefficients(const std::string& why, json* out) {
 }
 
 void ReadNnModel(const json& model, bool request, ModelOptions* m) {
-  Fields f(model, "model", {"kind", "library", "optimizer", "nn"});
+  Fields f(model, "model", {"kind", "derivative", "library", "optimizer", "ensemble", "nn"});
   // A network has no feature library and is trained, not solved for.
+  if (f.Has("derivative")) {
+    ThrowInvalid(
+        "model.derivative applies to model.kind sindy and ls; a network learns forward "
+        "differences");
+  }
+  if (f.Has("ensemble")) ThrowInvalid("model.ensemble applies to model.kind sindy and ls only");
   if (f.Has("library")) {
     ThrowInvalid(
         "model.library does not apply to model.kind nn (a network has no feature library); "

@@ -68,16 +68,44 @@ json PushResultToJson(const PushResult& r) {
           {"refit", r.refit}};
 }
 
-std::optional<int64_t> ParseRefitRequest(const json& body) {
-  Fields f(body, "", {"window"});
+RefitRequest ParseRefitRequest(const json& body) {
+  Fields f(body, "", {"window", "ensemble"});
+  RefitRequest r;
   if (const json* w = f.Find("window")) {
     const int64_t window = Integer(*w, "window");
     if (window < 0 || window > kMaxBufferCapacity) {
       ThrowInvalid("window " + IntegerRange(0, kMaxBufferCapacity) + ", got " + Shown(*w));
     }
-    return window;
+    r.window = window;
   }
-  return std::nullopt;
+  if (const json* e = f.Find("ensemble")) {
+    Fields ef(*e, "ensemble", {"rows", "features"});
+    EnsembleDraws d;
+    if (const json* rows = ef.Find("rows")) {
+      Array(*rows, "ensemble.rows");
+      for (size_t m = 0; m < rows->size(); ++m) {
+        const std::string path = At("ensemble.rows", m);
+        std::vector<int64_t> list;
+        for (size_t i = 0; i < Array((*rows)[m], path).size(); ++i) {
+          list.push_back(Integer((*rows)[m][i], At(path, i)));
+        }
+        d.rows.push_back(std::move(list));
+      }
+    }
+    if (const json* features = ef.Find("features")) {
+      Array(*features, "ensemble.features");
+      for (size_t m = 0; m < features->size(); ++m) {
+        const std::string path = At("ensemble.features", m);
+        std::vector<int> list;
+        for (size_t i = 0; i < Array((*features)[m], path).size(); ++i) {
+          list.push_back(IntegerInt((*features)[m][i], At(path, i)));
+        }
+        d.features.push_back(std::move(list));
+      }
+    }
+    r.draws = std::move(d);
+  }
+  return r;
 }
 
 ActRequest ParseActRequest(const json& body, const SessionConfig& c) {

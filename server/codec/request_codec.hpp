@@ -20,8 +20,14 @@ struct TransitionsRequest {
 TransitionsRequest ParseTransitionsRequest(const nlohmann::json& body, const SessionConfig& config);
 nlohmann::json PushResultToJson(const PushResult& result);
 
-// POST .../refit: {} or {"window": n}.
-std::optional<int64_t> ParseRefitRequest(const nlohmann::json& body);
+// POST .../refit: {} or {"window": n}, and for an ensemble optionally
+// {"ensemble": {"rows": [[i, ...], ...], "features": [[j, ...], ...]}} (each member's rows of
+// the fit window, oldest 0, and kept features; either may be left out).
+struct RefitRequest {
+  std::optional<int64_t> window;
+  std::optional<EnsembleDraws> draws;
+};
+RefitRequest ParseRefitRequest(const nlohmann::json& body);
 
 // POST .../act: {"x", "t"?, "return_plan"?, "explore"?, "greedy"?}; t defaults to 0.
 // greedy is for a dqn agent (accepted and ignored by mbrl); explore is refused for dqn.

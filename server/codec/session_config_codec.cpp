@@ -52,7 +52,7 @@ AnglePair ParseAnglePair(const json& v, const std::string& path, const SessionCo
 
 void ParseModel(const json* v, const Reader& r, SessionConfig* c) {
   if (!v) return;
-  Fields f(*v, "model", {"kind", "library", "optimizer", "nn"});
+  Fields f(*v, "model", {"kind", "derivative", "library", "optimizer", "ensemble", "nn"});
   if (const json* k = f.Find("kind")) {
     const std::optional<ModelKind> kind = ParseModelKind(String(*k, "model.kind"));
     if (!kind) ThrowInvalid("model.kind must be sindy, ls or nn, got " + Shown(*k));
@@ -92,7 +92,7 @@ void ParsePlanner(const json* v, SessionConfig* c) {
   PlannerOptions& p = c->planner;
   Fields kinds(*v, "planner",
                {"kind", "horizon", "population", "seed", "iterations", "elites", "alpha",
-                "init_std", "min_std"});
+                "init_std", "min_std", "integrator", "uncertainty"});
   if (const json* k = kinds.Find("kind")) {
     const std::string kind = String(*k, "planner.kind");
     if (kind == "cem") {
@@ -102,11 +102,51 @@ void ParsePlanner(const json* v, SessionConfig* c) {
     }
   }
   const bool cem = p.kind == PlannerOptions::Kind::kCem;
-  const Fields f = cem ? Fields(*v, "planner",
-                                {"kind", "horizon", "population", "seed", "iterations", "elites",
-                                 "alpha", "init_std", "min_std"})
-                       : Fields(*v, "planner", {"kind", "horizon", "population", "seed"},
-                                " for planner.kind random_shooting (only cem takes it)");
+  const Fields f =
+      cem ? Fields(*v, "planner",
+                   {"kind", "horizon", "population", "seed", "iterations", "elites", "alpha",
+                    "init_std", "min_std", "integrator", "uncertainty"})
+          : Fields(*v, "planner",
+                   {"kind", "horizon", "population", "seed", "integrator", "uncertainty"},
+                   " for planner.kind random_shooting (only cem takes it)");
+  if (const json* x = f.Find("integrator")) {
+    const std::string name = String(*x, f.Path("integrator"));
+    if (name == "rk4") {
+      p.integrator = Integrator::kRk4;
+    } else if (name != "euler") {
+      ThrowInvalid("planner.integrator must be euler or rk4, got " + Shown(*x));
+    }
+  }
+  if (const json* u = f.Find("uncertainty")) {
+    Fields uf(*u, "planner.uncertainty", {"mode", "particles", "kappa", "divergence"});
+    if (const json* x = uf.Find("mode")) {
+      const std::string name = String(*x, uf.Path("mode"));
+      bool known = false;
+      for (Uncertainty m : {Uncertainty::kAggregate, Uncertainty::kTsInf, Uncertainty::kTs1,
+                            Uncertainty::kMeanStd}) {
+        if (name == UncertaintyName(m)) {
+          p.uncertainty = m;
+          known = true;
+        }
+      }
+      if (!known) {
+        ThrowInvalid("planner.uncertainty.mode must be aggregate, tsinf, ts1 or mean_std, got " +
+                     Shown(*x));
+      }
+    }
+    if (const json* x = uf.Find("particles")) p.particles = IntegerInt(*x, uf.Path("particles"));
+    if (const json* x = uf.Find("kappa")) p.kappa = Number(*x, uf.Path("kappa"));
+    if (const json* x = uf.Find("divergence")) {
+      const std::string name = String(*x, uf.Path("divergence"));
+      if (name == "any") {
+        p.divergence = DivergencePolicy::kAnyDiverged;
+      } else if (name == "drop") {
+        p.divergence = DivergencePolicy::kDropDiverged;
+      } else {
+        ThrowInvalid("planner.uncertainty.divergence must be drop or any, got " + Shown(*x));
+      }
+    }
+  }
   if (const json* x = f.Find("horizon")) p.horizon = IntegerInt(*x, f.Path("horizon"));
   if (const json* x = f.Find("population")) p.population = IntegerInt(*x, f.Path("population"));
   if (const json* x = f.Find("seed")) p.seed = Unsigned(*x, f.Path("seed"));
@@ -212,13 +252,13 @@ json CostTermToJson(const CostTerm& t, const SessionConfig& c) {
   return json::object();
 }
 
-json ModelOptionsToJson(const ModelOptions& m) {
-  switch (m.kind) {
+json ModelOptionsToJson(const SessionConfig& c) {
+  switch (c.model.kind) {
     case ModelKind::kSindy:
     case ModelKind::kLs:
-      return SparseModelOptionsToJson(m);
+      return SparseModelOptionsToJson(c);
     case ModelKind::kNn:
-      return NnModelOptionsToJson(m);
+      return NnModelOptionsToJson(c.model);
   }
   return json::object();
 }
@@ -265,7 +305,8 @@ SessionConfig ParseSessionConfig(const json& body, ConfigSource source) {
     if (const json* x = bf.Find("capacity")) c.buffer_capacity = Integer(*x, "buffer.capacity");
   }
   if (const json* rf_json = f.Find("refit")) {
-    Fields rf(*rf_json, "refit", {"every", "window", "min_samples"});
+    Fields rf(*rf_json, "refit", {"every", "window", "min_samples", "half_life"});
+    if (const json* x = rf.Find("half_life")) c.refit.half_life = Number(*x, "refit.half_life");
     if (const json* x = rf.Find("every")) c.refit.every = Integer(*x, "refit.every");
     if (const json* x = rf.Find("window")) c.refit.window = Integer(*x, "refit.window");
     if (const json* x = rf.Find("min_samples")) {
@@ -292,15 +333,24 @@ json SessionConfigToJson(const SessionConfig& c) {
     out["angles"].push_back(
         {{"cos", c.state_names[p.cos_index]}, {"sin", c.state_names[p.sin_index]}});
   }
-  out["model"] = ModelOptionsToJson(c.model);
+  out["model"] = ModelOptionsToJson(c);
   out["buffer"] = {{"capacity", c.buffer_capacity}};
   out["refit"] = {
       {"every", c.refit.every}, {"window", c.refit.window}, {"min_samples", c.refit.min_samples}};
+  if (c.refit.half_life) out["refit"]["half_life"] = *c.refit.half_life;
   const PlannerOptions& p = c.planner;
   json planner = {{"kind", PlannerKindName(p.kind)},
                   {"horizon", p.horizon},
                   {"population", p.population},
-                  {"seed", p.seed}};
+                  {"seed", p.seed},
+                  {"integrator", IntegratorName(p.integrator)}};
+  if (c.model.ensemble) {
+    planner["uncertainty"] = {
+        {"mode", UncertaintyName(p.uncertainty)},
+        {"particles", p.particles},
+        {"kappa", p.kappa},
+        {"divergence", p.divergence == DivergencePolicy::kDropDiverged ? "drop" : "any"}};
+  }
   if (p.kind == PlannerOptions::Kind::kCem) {
     planner["iterations"] = p.iterations;
     planner["elites"] = p.elites;

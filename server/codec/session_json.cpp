@@ -6,6 +6,7 @@
 
 #include "codec/kind_codecs.hpp"
 #include "codec/session_config_codec.hpp"
+#include "learner/sparse_learner.hpp"
 
 namespace sindyrl {
 
@@ -39,6 +40,9 @@ std::string FormatTimestamp(double seconds) {
 
 json SessionToJson(const Session& s) {
   json out = SessionConfigToJson(s.config());
+  if (const auto* sparse = dynamic_cast<const SparseLearner*>(&s.learner())) {
+    out["model"]["library"]["dropped"] = sparse->library().dropped();
+  }
   out["id"] = s.id();
   out["buffer_size"] = s.buffer_size();
   out["model_version"] = s.model_version();
@@ -56,11 +60,11 @@ json SessionSummaryToJson(const Session& s) {
           {"created_at", FormatTimestamp(s.created_at())}};
 }
 
-json ModelSnapshotToJson(const ModelSnapshot& m, const SessionConfig& c) {
+json ModelSnapshotToJson(const ModelSnapshot& m, const SessionConfig& c, bool members) {
   json out = ModelHeader(ModelKindName(m.kind()), c);
   out["version"] = m.version;
   out["fit"] = {{"at_transition", m.at_transition}};
-  if (const SparseModel* sparse = m.sparse()) AddSparseReport(*sparse, &out);
+  if (const SparseModel* sparse = m.sparse()) AddSparseReport(*sparse, c, members, &out);
   if (const NnModel* nn = m.nn()) AddNnReport(*nn, c, &out);
   return out;
 }

@@ -21,8 +21,9 @@ nlohmann::json SessionToJson(const Session& session);
 nlohmann::json SessionSummaryToJson(const Session& session);
 
 // version, kind, state_names, action_names, features, coefficients, equations, fit{...}, as
-// the snapshot's kind reports them.
-nlohmann::json ModelSnapshotToJson(const ModelSnapshot& snapshot, const SessionConfig& config);
+// the snapshot's kind reports them; an ensemble's members when `members`.
+nlohmann::json ModelSnapshotToJson(const ModelSnapshot& snapshot, const SessionConfig& config,
+                                   bool members = false);
 // GET .../model of a session whose learner has no dynamics model (dqn): what it reports of
 // itself instead. Nothing for the model learners.
 std::optional<nlohmann::json> LearnerReportToJson(const Session& session);

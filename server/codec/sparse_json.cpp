@@ -1,35 +1,82 @@
-// model.kind sindy and ls: the feature library, the optimizer, and the report of Ξ.
+// model.kind sindy and ls: the derivative target, the feature library, the optimizer, the
+// ensemble, and the report of Ξ.
 
 #include "codec/kind_codecs.hpp"
 #include "limits/budget.hpp"
 
 namespace sindyrl::codec {
+namespace {
+
+void ReadLibrary(const json& lib, bool request, LibraryOptions* out) {
+  Fields l(lib, "model.library",
+           {"polynomial_degree", "include_bias", "terms", "angle_identities", "dropped"});
+  if (const json* d = l.Find("polynomial_degree")) {
+    out->polynomial_degree = IntegerInt(*d, l.Path("polynomial_degree"));
+  }
+  if (const json* b = l.Find("include_bias")) out->include_bias = Bool(*b, l.Path("include_bias"));
+  if (const json* t = l.Find("terms")) {
+    Array(*t, l.Path("terms"));
+    if (request && t->size() > static_cast<size_t>(kMaxFeatures)) {
+      ThrowInvalid("model.library.terms has " + std::to_string(t->size()) + " terms; at most " +
+                   std::to_string(kMaxFeatures) + " are supported");
+    }
+    for (size_t i = 0; i < t->size(); ++i) {
+      out->terms.push_back(String((*t)[i], At(l.Path("terms"), i)));
+    }
+  }
+  if (const json* a = l.Find("angle_identities")) {
+    const std::optional<AngleIdentities> mode =
+        ParseAngleIdentities(String(*a, l.Path("angle_identities")));
+    if (!mode)
+      ThrowInvalid("model.library.angle_identities must be reduce or keep, got " + Shown(*a));
+    out->angle_identities = *mode;
+  }
+  // What the session object reports the identities left out: derived, so a body that posts a
+  // session object back may carry it; it is checked for shape and otherwise ignored.
+  if (const json* d = l.Find("dropped")) {
+    Array(*d, l.Path("dropped"));
+    for (size_t i = 0; i < d->size(); ++i) String((*d)[i], At(l.Path("dropped"), i));
+  }
+}
+
+void ReadEnsemble(const json& v, EnsembleOptions* e) {
+  Fields f(v, "model.ensemble",
+           {"n_models", "bagging", "replace", "n_subset", "library_ensemble",
+            "n_candidates_to_drop", "aggregate", "seed"});
+  if (const json* x = f.Find("n_models")) e->n_models = IntegerInt(*x, f.Path("n_models"));
+  if (const json* x = f.Find("bagging")) e->bagging = Bool(*x, f.Path("bagging"));
+  if (const json* x = f.Find("replace")) e->replace = Bool(*x, f.Path("replace"));
+  if (const json* x = f.Find("n_subset")) e->n_subset = Integer(*x, f.Path("n_subset"));
+  if (const json* x = f.Find("library_ensemble")) {
+    e->library_ensemble = Bool(*x, f.Path("library_ensemble"));
+  }
+  if (const json* x = f.Find("n_candidates_to_drop")) {
+    e->n_candidates_to_drop = IntegerInt(*x, f.Path("n_candidates_to_drop"));
+  }
+  if (const json* x = f.Find("aggregate")) {
+    const std::optional<EnsembleAggregate> a =
+        ParseEnsembleAggregate(String(*x, f.Path("aggregate")));
+    if (!a) ThrowInvalid("model.ensemble.aggregate must be median or mean, got " + Shown(*x));
+    e->aggregate = *a;
+  }
+  if (const json* x = f.Find("seed")) e->seed = Unsigned(*x, f.Path("seed"));
+}
+
+}  // namespace
 
 void ReadSparseModel(const json& model, bool request, ModelOptions* m) {
-  Fields f(model, "model", {"kind", "library", "optimizer", "nn"});
+  Fields f(model, "model", {"kind", "derivative", "library", "optimizer", "ensemble", "nn"});
   if (f.Has("nn")) {
     ThrowInvalid(std::string("model.nn applies to model.kind nn only, not ") +
                  ModelKindName(m->kind));
   }
-  if (const json* lib = f.Find("library")) {
-    Fields l(*lib, "model.library", {"polynomial_degree", "include_bias", "terms"});
-    if (const json* d = l.Find("polynomial_degree")) {
-      m->library.polynomial_degree = IntegerInt(*d, l.Path("polynomial_degree"));
-    }
-    if (const json* b = l.Find("include_bias")) {
-      m->library.include_bias = Bool(*b, l.Path("include_bias"));
-    }
-    if (const json* t = l.Find("terms")) {
-      Array(*t, l.Path("terms"));
-      if (request && t->size() > static_cast<size_t>(kMaxFeatures)) {
-        ThrowInvalid("model.library.terms has " + std::to_string(t->size()) + " terms; at most " +
-                     std::to_string(kMaxFeatures) + " are supported");
-      }
-      for (size_t i = 0; i < t->size(); ++i) {
-        m->library.terms.push_back(String((*t)[i], At(l.Path("terms"), i)));
-      }
-    }
+  if (const json* d = f.Find("derivative")) {
+    const std::optional<DerivativeTarget> t = ParseDerivativeTarget(String(*d, "model.derivative"));
+    if (!t)
+      ThrowInvalid("model.derivative must be forward, midpoint or discrete, got " + Shown(*d));
+    m->derivative = *t;
   }
+  if (const json* lib = f.Find("library")) ReadLibrary(*lib, request, &m->library);
   if (const json* o = f.Find("optimizer")) {
     if (m->kind == ModelKind::kLs) {
       Fields opt(*o, "model.optimizer", {"alpha"}, " for model.kind ls (it takes only alpha)");
@@ -47,9 +94,14 @@ void ReadSparseModel(const json& model, bool request, ModelOptions* m) {
       if (const json* x = opt.Find("unbias")) s.unbias = Bool(*x, opt.Path("unbias"));
     }
   }
+  if (const json* e = f.Find("ensemble")) {
+    m->ensemble.emplace();
+    ReadEnsemble(*e, &*m->ensemble);
+  }
 }
 
-json SparseModelOptionsToJson(const ModelOptions& m) {
+json SparseModelOptionsToJson(const SessionConfig& c) {
+  const ModelOptions& m = c.model;
   const LibraryOptions& lib = m.library;
   const std::optional<int> degree = lib.degree();
   json optimizer;
@@ -63,15 +115,29 @@ json SparseModelOptionsToJson(const ModelOptions& m) {
                  {"normalize_columns", s.normalize_columns},
                  {"unbias", s.unbias}};
   }
-  return {{"kind", ModelKindName(m.kind)},
-          {"library",
-           {{"polynomial_degree", degree ? json(*degree) : json(nullptr)},
-            {"include_bias", lib.include_bias},
-            {"terms", lib.terms}}},
-          {"optimizer", optimizer}};
+  json out = {{"kind", ModelKindName(m.kind)},
+              {"derivative", DerivativeTargetName(m.derivative)},
+              {"library",
+               {{"polynomial_degree", degree ? json(*degree) : json(nullptr)},
+                {"include_bias", lib.include_bias},
+                {"terms", lib.terms},
+                {"angle_identities", AngleIdentitiesName(c.angle_identities())}}},
+              {"optimizer", optimizer}};
+  if (const std::optional<EnsembleOptions>& e = m.ensemble) {
+    out["ensemble"] = {{"n_models", e->n_models},
+                       {"bagging", e->bagging},
+                       {"replace", e->replace},
+                       {"n_subset", e->n_subset ? json(*e->n_subset) : json(nullptr)},
+                       {"library_ensemble", e->library_ensemble},
+                       {"n_candidates_to_drop", e->n_candidates_to_drop},
+                       {"aggregate", EnsembleAggregateName(e->aggregate)},
+                       {"seed", e->seed}};
+  }
+  return out;
 }
 
-void AddSparseReport(const SparseModel& model, json* out) {
+void AddSparseReport(const SparseModel& model, const SessionConfig& config, bool members,
+                     json* out) {
   const FitResult& r = model.fit();
   (*out)["features"] = model.features();
   (*out)["coefficients"] = MatrixToJson(r.coefficients);
@@ -82,6 +148,22 @@ void AddSparseReport(const SparseModel& model, json* out) {
   fit["nonzero"] = r.nonzero;
   fit["seconds"] = FiniteOrNull(r.seconds);
   fit["iterations"] = r.iterations;
+  if (model.ensemble_size() == 0 || !config.model.ensemble) return;
+  std::vector<Eigen::MatrixXd> coefficients;
+  for (int m = 0; m < model.ensemble_size(); ++m) {
+    coefficients.push_back(model.sparse_member(m).coefficients());
+  }
+  Eigen::MatrixXd center, stddev, inclusion;
+  SummarizeMembers(coefficients, config.model.ensemble->aggregate, &center, &stddev, &inclusion);
+  (*out)["ensemble"] = {{"n_models", model.ensemble_size()},
+                        {"aggregate", EnsembleAggregateName(config.model.ensemble->aggregate)},
+                        {"coefficients_std", MatrixToJson(stddev)},
+                        {"inclusion_probability", MatrixToJson(inclusion)}};
+  if (members) {
+    json list = json::array();
+    for (const Eigen::MatrixXd& c : coefficients) list.push_back(MatrixToJson(c));
+    (*out)["members"] = std::move(list);
+  }
 }
 
 }  // namespace sindyrl::codec

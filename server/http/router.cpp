@@ -13,9 +13,9 @@ using nlohmann::json;
 
 // The contract's status of each core error code.
 constexpr std::pair<ErrorCode, int> kStatusOfCode[] = {
-    {ErrorCode::kInvalidArgument, 400},   {ErrorCode::kNotFound, 404}, {ErrorCode::kNotReady, 409},
-    {ErrorCode::kResourceExhausted, 429}, {ErrorCode::kStorageUnavailable, 507},
-    {ErrorCode::kInternal, 500},
+    {ErrorCode::kInvalidArgument, 400},    {ErrorCode::kNotFound, 404},
+    {ErrorCode::kNotReady, 409},           {ErrorCode::kResourceExhausted, 429},
+    {ErrorCode::kStorageUnavailable, 507}, {ErrorCode::kInternal, 500},
 };
 
 constexpr const char* kInternalMessage = "internal error; the daemon logged the details";
@@ -97,7 +97,7 @@ Router::Router(Api* api, const Metrics* metrics, const SessionRegistry* registry
   Add("/v1/sessions/{id}/refit",
       {{"POST", [a](const RouteCall& c) { return a->Refit(c.tenant, c.id, Body(c.body, true)); }}});
   Add("/v1/sessions/{id}/model",
-      {{"GET", [a](const RouteCall& c) { return a->GetModel(c.tenant, c.id); }}});
+      {{"GET", [a](const RouteCall& c) { return a->GetModel(c.tenant, c.id, c.query); }}});
   Add("/v1/sessions/{id}/model/history",
       {{"GET", [a](const RouteCall& c) { return a->GetModelHistory(c.tenant, c.id); }}});
   Add("/v1/sessions/{id}/act",

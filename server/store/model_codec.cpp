@@ -50,6 +50,8 @@ std::vector<std::string> GetStrings(ByteReader* r) {
 
 // ---- sindy, ls ----
 
+constexpr uint8_t kMembersTag = 1;
+
 void EncodeSparse(const SparseModel& m, ByteWriter* w) {
   const FitResult& f = m.fit();
   PutMatrix(w, f.coefficients);
@@ -60,6 +62,12 @@ void EncodeSparse(const SparseModel& m, ByteWriter* w) {
   w->Put<double>(f.seconds);
   PutStrings(w, m.features());
   PutStrings(w, m.equations());
+  // An ensemble's members follow (a record of a single model ends here, as format 1 began).
+  if (m.ensemble_size() > 0) {
+    w->Put<uint8_t>(kMembersTag);
+    w->Put<uint32_t>(static_cast<uint32_t>(m.ensemble_size()));
+    for (int k = 0; k < m.ensemble_size(); ++k) PutMatrix(w, m.sparse_member(k).coefficients());
+  }
 }
 
 std::shared_ptr<const SparseModel> DecodeSparse(ByteReader* r, const Session& session,
@@ -81,8 +89,24 @@ std::shared_ptr<const SparseModel> DecodeSparse(ByteReader* r, const Session& se
   f.seconds = r->Get<double>();
   GetStrings(r);  // the features: the library's names, which the model derives again
   std::vector<std::string> equations = GetStrings(r);
+  std::vector<Eigen::MatrixXd> members;
+  if (!r->done()) {
+    if (r->Get<uint8_t>() != kMembersTag) Fail(where + ": a sparse model with an unknown trailer");
+    const auto n = r->Get<uint32_t>();
+    if (n < 1 || n > 1000) Fail(where + ": an ensemble of " + std::to_string(n) + " members");
+    for (uint32_t k = 0; k < n; ++k) {
+      members.push_back(GetMatrix(r));
+      if (members.back().rows() != f.coefficients.rows() ||
+          members.back().cols() != f.coefficients.cols()) {
+        Fail(where + ": a member's coefficients of the wrong shape");
+      }
+    }
+  }
+  const ModelTime time = c.model.derivative == DerivativeTarget::kDiscrete ? ModelTime::kDiscrete
+                                                                           : ModelTime::kContinuous;
   return std::make_shared<const SparseModel>(c.model.kind, learner->library(), c.state_dim(),
-                                             c.action_dim(), std::move(f), std::move(equations));
+                                             c.action_dim(), std::move(f), std::move(equations),
+                                             time, std::move(members));
 }
 
 // ---- nn ----

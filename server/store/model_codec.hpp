@@ -7,7 +7,8 @@
 //   [i64 version][i64 at_transition][string kind] then, by kind:
 //   sindy, ls: coefficients (u32 rows, u32 cols, doubles), i32 iterations, rmse (u32 n,
 //              doubles), i32 nonzero, i32 samples, f64 seconds, features, equations (u32 n,
-//              strings)
+//              strings); then, for an ensemble only, u8 1, u32 members, each one's
+//              coefficients (a daemon from before ensembles cannot read those records back)
 //   nn:        u32 layers, per layer w and b (matrices), the fit report's fields
 
 #include <string>

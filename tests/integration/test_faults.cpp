@@ -56,7 +56,7 @@ json HeavyConfig() {
     "model": {"kind": "sindy", "library": {"polynomial_degree": 3},
               "optimizer": {"threshold": 0.01, "alpha": 1e-6}},
     "refit": {"every": 0, "window": 0, "min_samples": 0},
-    "planner": {"kind": "random_shooting", "horizon": 100, "population": 16000, "seed": 5},
+    "planner": {"kind": "random_shooting", "horizon": 300, "population": 16000, "seed": 5},
     "cost": {"terms": [{"state": "a", "target": 1.0}, {"action": "u", "weight": 0.01}]}
   })");
 }
@@ -199,8 +199,10 @@ TEST_CASE("SIGTERM during traffic: requests in flight complete and the daemon ex
                          "Content-Length: " +
                          std::to_string(small_batch.size()) + "\r\n\r\n" + small_batch,
                      small_batch.size() / 2);
-  // Loopback delivers the requests within milliseconds; the acts then plan for longer.
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  // Loopback delivers the requests within milliseconds; the acts (one session: they plan one
+  // after another) then take six times act_seconds. Signal while most of them still run.
+  std::this_thread::sleep_for(
+      std::chrono::duration<double>(std::clamp(2.0 * act_seconds, 0.02, 0.1)));
   const double sigterm_at = Since(start);
   REQUIRE(kill(d.process().pid(), SIGTERM) == 0);
 

@@ -44,13 +44,15 @@ TEST_CASE("create fills in every default and answers the session object", "[sess
     "state_names": ["p", "v"], "action_names": ["u"], "dt": 0.1,
     "action_bounds": {"low": [-1.0], "high": [1.0]},
     "angles": [],
-    "model": {"kind": "sindy",
-              "library": {"polynomial_degree": 2, "include_bias": true, "terms": []},
+    "model": {"kind": "sindy", "derivative": "forward",
+              "library": {"polynomial_degree": 2, "include_bias": true, "terms": [],
+                          "angle_identities": "keep", "dropped": []},
               "optimizer": {"threshold": 0.1, "alpha": 0.05, "max_iter": 20,
                             "normalize_columns": false, "unbias": true}},
     "buffer": {"capacity": 100000},
     "refit": {"every": 25, "window": 400, "min_samples": 100},
-    "planner": {"kind": "random_shooting", "horizon": 30, "population": 500, "seed": 1},
+    "planner": {"kind": "random_shooting", "horizon": 30, "population": 500, "seed": 1,
+                "integrator": "euler"},
     "cost": {"terms": [{"state": "p", "target": 0.0, "weight": 1.0}]},
     "agent": {"kind": "mbrl"},
     "history_limit": 50
@@ -68,7 +70,8 @@ TEST_CASE("defaults of the ls model and the cem planner", "[sessions]") {
   REQUIRE(r.status == 201);
   CHECK(r.body["model"]["optimizer"] == json{{"alpha", 1e-4}});
   CHECK(r.body["planner"] == json::parse(R"({"kind": "cem", "horizon": 30, "population": 500,
-      "seed": 1, "iterations": 5, "elites": 0, "alpha": 0.1, "init_std": 0.5, "min_std": 0.0})"));
+      "seed": 1, "integrator": "euler", "iterations": 5, "elites": 0, "alpha": 0.1,
+      "init_std": 0.5, "min_std": 0.0})"));
 }
 
 TEST_CASE("the configuration round-trips: posting it back gives the same session", "[sessions]") {

@@ -3,6 +3,8 @@
 
   stlsq_cases.json    STLSQ cases: transitions in, PySINDy's features, coefficients and
                       printed equations out (see pysindy_reference.py);
+  ensemble_cases.json EnsembleOptimizer cases: transitions and each member's rows and kept
+                      features in, every member's coefficients and the aggregate out;
   library_names.json  PolynomialLibrary feature names.
 
   /usr/bin/python3 make_fixtures.py                 rewrite the fixtures beside this script
@@ -37,6 +39,7 @@ from sindyrl_rng import Rng  # noqa: E402
 HERE = os.path.dirname(os.path.abspath(__file__))
 CASES_FILE = "stlsq_cases.json"
 NAMES_FILE = "library_names.json"
+ENSEMBLE_FILE = "ensemble_cases.json"
 
 # Robustness: an STLSQ weight this close to the threshold, or a printed coefficient this close
 # to a rounding boundary (in units of the last printed digit), makes the case fragile.
@@ -187,6 +190,91 @@ def build_case(name, description, system, library, opt, transitions):
     }
 
 
+# ---- ensembles ---------------------------------------------------------------------------------
+
+
+def draw_rows(rng, n, subset, replace):
+    if replace:
+        return [min(n - 1, int(rng.uniform() * n)) for _ in range(subset)]
+    pool = list(range(n))
+    for i in range(subset):
+        j = i + min(n - i - 1, int(rng.uniform() * (n - i)))
+        pool[i], pool[j] = pool[j], pool[i]
+    return pool[:subset]
+
+
+def ensemble_specs():
+    pend = pendulum_transitions(seed=11, episodes=4, steps=50, sigma=0.01)
+    osc = oscillator_transitions(seed=21, episodes=4, steps=50)
+    deg2 = {"polynomial_degree": 2, "include_bias": True, "angle_identities": "keep"}
+    return [
+        # name, description, system, derivative, kind, optimizer, members, replace, subset
+        # fraction (None: n), features dropped, aggregate, seed, transitions
+        ("pendulum_bagging_median", "bagging with replacement, 7 members, the median", PENDULUM,
+         "forward", "sindy", optimizer(threshold=0.05, alpha=1e-4), 7, True, None, 0, "median",
+         101, pend),
+        ("pendulum_library_mean", "bagging without replacement (0.6 n) and two features dropped "
+         "per member, the mean", PENDULUM, "forward", "sindy",
+         optimizer(threshold=0.05, alpha=1e-4), 6, False, 0.6, 2, "mean", 102, pend),
+        ("pendulum_midpoint_median_even", "midpoint rows on the circle, 6 members: the median of "
+         "an even count", PENDULUM, "midpoint", "sindy", optimizer(threshold=0.05, alpha=1e-4), 6,
+         True, None, 0, "median", 103, pend),
+        ("oscillator_ls_median", "ridge members (ls), 5 members", OSCILLATOR, "forward", "ls",
+         {"alpha": 1e-4}, 5, True, None, 1, "median", 104, osc),
+    ]
+
+
+def build_ensemble_case(name, description, system, derivative, kind, opt, n_models, replace,
+                        fraction, drop, aggregate, seed, transitions):
+    x = np.array([t["x"] for t in transitions])
+    u = np.array([t["u"] for t in transitions])
+    x_next = np.array([t["x_next"] for t in transitions])
+    angles = [[0, 1]] if system is PENDULUM else []
+    point = ref.midpoint_states(x, x_next, angles) if derivative == "midpoint" else x
+    theta = ref.evaluate_library(np.hstack([point, u]), 2, True)
+    ydot = ref.forward_difference(x, x_next, system["dt"])
+    n, p = theta.shape
+    rng = Rng(seed)
+    subset = n if fraction is None else int(fraction * n)
+    rows = [draw_rows(rng, n, subset, replace) for _ in range(n_models)]
+    features = [sorted(draw_rows(rng, p, p - drop, False)) for _ in range(n_models)]
+    if kind == "sindy":
+        def base(t, y, **o):
+            trace = ref.StlsqTrace()
+            c = ref.stlsq(t, y, trace=trace, **o)
+            if trace.threshold_margin < MIN_THRESHOLD_MARGIN:
+                raise SystemExit(f"{name}: a member's weight is at the threshold")
+            return c
+    else:
+        def base(t, y, **o):
+            return ref.ridge_fit(t, y, o["alpha"])
+    members, center = ref.ensemble(theta, ydot, rows, features, aggregate, base, **opt)
+    stacked = np.array(members)
+    return {
+        "name": name,
+        "description": description,
+        "state_names": system["state_names"],
+        "action_names": system["action_names"],
+        "dt": system["dt"],
+        "angles": angles,
+        "derivative": derivative,
+        "kind": kind,
+        "library": {"polynomial_degree": 2, "include_bias": True, "angle_identities": "keep"},
+        "optimizer": opt,
+        "ensemble": {"n_models": n_models, "bagging": True, "replace": replace,
+                     "library_ensemble": drop > 0, "n_candidates_to_drop": max(drop, 1),
+                     "aggregate": aggregate},
+        "draws": {"rows": rows, "features": features},
+        "transitions": transitions,
+        "expected": {
+            "members": [m.tolist() for m in members],
+            "coefficients": center.tolist(),
+            "coefficients_std": np.std(stacked, axis=0).tolist(),
+            "inclusion_probability": np.mean(stacked != 0, axis=0).tolist(),
+        },
+    }
+
+
 def library_names():
     out = []
     for inputs in (["x", "y", "z"], ["cos_th", "sin_th", "thdot", "u"]):
@@ -230,6 +318,9 @@ def write(out_dir):
     with open(os.path.join(out_dir, NAMES_FILE), "w") as f:
         f.write(dumps({"generator": "tests/reference/make_fixtures.py",
                        "libraries": library_names()}) + "\n")
+    ensembles = [build_ensemble_case(*spec) for spec in ensemble_specs()]
+    with open(os.path.join(out_dir, ENSEMBLE_FILE), "w") as f:
+        f.write(dumps({"generator": "tests/reference/make_fixtures.py", "cases": ensembles}) + "\n")
 
 
 # ---- drift check ------------------------------------------------------------------------------
@@ -263,7 +354,7 @@ def check():
     errors = []
     with tempfile.TemporaryDirectory() as tmp:
         write(tmp)
-        for name in (CASES_FILE, NAMES_FILE):
+        for name in (CASES_FILE, NAMES_FILE, ENSEMBLE_FILE):
             with open(os.path.join(tmp, name)) as f:
                 fresh = json.load(f)
             with open(os.path.join(HERE, name)) as f:

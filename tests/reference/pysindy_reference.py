@@ -6,7 +6,11 @@ Transcribed from PySINDy 1.7 / 2.x:
   - BaseOptimizer.fit + STLSQ._reduce (+ sklearn's ridge_regression, solver "cholesky");
   - SINDyOptimizer._unbias (sklearn LinearRegression without intercept = minimum-norm lstsq);
   - SINDy.equations(precision) and print() (2.x text: "% .3f" terms, " 0.000" for an empty row);
-  - forward-difference derivative targets, x_dot = (x_next - x) / dt.
+  - forward-difference derivative targets, x_dot = (x_next - x) / dt, and sindyrl's midpoint
+    rows (the library at (x + x_next)/2, angle pairs put back on the unit circle);
+  - EnsembleOptimizer._reduce (PySINDy 2.x) with each member's rows and kept features given:
+    the base optimizer on theta[rows][:, kept], the kept columns placed back, np.median or
+    np.mean over the members.
 
 Run `/usr/bin/python3 pysindy_reference.py --check-sklearn` to compare the ridge and
 least-squares steps with scikit-learn, when it is installed (a local check, not a dependency).
@@ -223,6 +227,36 @@ def rounding_margin(coef, precision=3):
 
 def forward_difference(x, x_next, dt):
     return (np.asarray(x_next, dtype=float) - np.asarray(x, dtype=float)) / dt
+
+
+def midpoint_states(x, x_next, angle_pairs):
+    """(x + x_next)/2 with each (cos, sin) pair divided by its norm."""
+    mid = 0.5 * (np.asarray(x, dtype=float) + np.asarray(x_next, dtype=float))
+    for c, s in angle_pairs:
+        r = np.hypot(mid[:, c], mid[:, s])
+        mid[:, c] /= r
+        mid[:, s] /= r
+    return mid
+
+
+# ---- EnsembleOptimizer --------------------------------------------------------------------
+
+
+def ensemble(theta, y, rows, features, aggregate, base, **base_options):
+    """EnsembleOptimizer._reduce with the draws given: returns (members, aggregated)."""
+    theta = np.asarray(theta, dtype=float)
+    y = np.asarray(y, dtype=float)
+    n_targets, n_features = y.shape[1], theta.shape[1]
+    members = []
+    for r, keep in zip(rows, features):
+        keep = np.sort(np.asarray(keep, dtype=int))
+        r = np.asarray(r, dtype=int)
+        coef = base(theta[r][:, keep], y[r], **base_options)
+        full = np.zeros((n_targets, n_features))
+        full[:, keep] = coef
+        members.append(full)
+    center = np.median(members, axis=0) if aggregate == "median" else np.mean(members, axis=0)
+    return members, center
 
 
 # ---- check against scikit-learn --------------------------------------------------------------

@@ -14,6 +14,13 @@
 namespace sindyrl {
 namespace {
 
+FitRows Rows(const FeatureLibrary* library, double dt) {
+  FitRows r;
+  r.library = library;
+  r.dt = dt;
+  return r;
+}
+
 using Names = std::vector<std::string>;
 using test::MaxScaledDiff;
 using test::Str;
@@ -292,7 +299,7 @@ TEST_CASE("WindowStats follows a sliding window like a fresh build", "[gram][win
   const int64_t effective = window > 0 ? std::min(window, capacity) : capacity;
   CAPTURE(lib.polynomial_degree.value(), window);
   ReplayBuffer buffer(2, 1, capacity);
-  WindowStats stats(&library, 2, 0.05, window, capacity);
+  WindowStats stats(Rows(&library, 0.05), 2, window, capacity);
   CHECK(stats.window() == effective);
   Stream stream;
   Rng sizes(9);
@@ -324,7 +331,7 @@ TEST_CASE("WindowStats: a sliding refit from the statistics equals the exact ref
   lib.polynomial_degree = 3;
   const FeatureLibrary library(lib, {"p", "v", "u"});
   ReplayBuffer buffer(2, 1, 10000);
-  WindowStats stats(&library, 2, 0.05, 400, 10000);
+  WindowStats stats(Rows(&library, 0.05), 2, 400, 10000);
   Stream stream;
   StlsqOptions o;
   o.threshold = 0.05;
@@ -351,7 +358,7 @@ TEST_CASE("WindowStats rebuilds when large rows leave a window of small ones", "
   lib.polynomial_degree = 2;
   const FeatureLibrary library(lib, {"p", "v", "u"});
   ReplayBuffer buffer(2, 1, 1000);
-  WindowStats stats(&library, 2, 0.05, 100, 1000);
+  WindowStats stats(Rows(&library, 0.05), 2, 100, 1000);
   Stream stream;
   // 100 rows a thousand times larger, then small ones: subtracting the large rows would leave
   // the small window's statistics buried in rounding error without a rebuild.
@@ -375,7 +382,7 @@ TEST_CASE("WindowStats refuses to drift out of step with its buffer", "[gram][wi
   lib.polynomial_degree = 1;
   const FeatureLibrary library(lib, {"p", "v", "u"});
   ReplayBuffer buffer(2, 1, 50);
-  WindowStats stats(&library, 2, 0.05, 20, 50);
+  WindowStats stats(Rows(&library, 0.05), 2, 20, 50);
   Stream stream;
   buffer.Push(stream.Next());  // pushed behind its back
   CHECK_THROWS_AS(stats.Retire(buffer, 1), Error);
@@ -383,7 +390,7 @@ TEST_CASE("WindowStats refuses to drift out of step with its buffer", "[gram][wi
   CHECK(stats.samples() == 1);
   CHECK(stats.drift() == 1.0);
   CHECK_NOTHROW(stats.Retire(buffer, 1));
-  CHECK_THROWS_AS(WindowStats(&library, 2, 0.0, 20, 50), Error);
+  CHECK_THROWS_AS(WindowStats(Rows(&library, 0.0), 2, 20, 50), Error);
 }
 
 }  // namespace

@@ -33,6 +33,8 @@ SessionConfig PendulumConfig(const nlohmann::json& c) {
   config.u_low = Eigen::VectorXd::Constant(1, -4.0);
   config.u_high = Eigen::VectorXd::Constant(1, 4.0);
   config.angles = {AnglePair{0, 1}};
+  // PySINDy's library: the identity cos² + sin² = 1 is not used to leave terms out.
+  config.model.library.angle_identities = AngleIdentities::kKeep;
   config.model.library.polynomial_degree = c["library"]["polynomial_degree"].get<int>();
   config.model.stlsq.threshold = c["optimizer"]["threshold"];
   config.model.stlsq.alpha = c["optimizer"]["alpha"];

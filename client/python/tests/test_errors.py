@@ -99,7 +99,7 @@ class ApiErrorTest(unittest.TestCase):
         with self.assertRaises(sindyrl.ApiError) as cm:
             s.refit()
         self.assertApiError(cm, 409, "not_ready", "the fit window holds 5 transitions; this "
-                            "session's model needs at least 15 (one per library feature)")
+                            "session's model needs at least 14 (one per library feature)")
 
     def test_413_over_the_body_limit(self):
         with sindyrl.Client(daemon_args=["--max-body-bytes", "2048"]) as small:

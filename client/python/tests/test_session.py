@@ -140,12 +140,12 @@ class SessionTest(unittest.TestCase):
         self.assertIsInstance(m, sindyrl.Model)
         self.assertEqual((m.version, m.kind), (2, "sindy"))
         self.assertEqual(m.fit["samples"], 300)
-        self.assertEqual(len(m.features), 15)
+        self.assertEqual(len(m.features), 14)  # sin_th^2 left out: angle_identities reduce
         self.assertEqual(m.features[:5], ["1", "cos_th", "sin_th", "thdot", "u"])
         if _arrays.have_numpy():
-            self.assertEqual(m.coefficients.shape, (3, 15))
+            self.assertEqual(m.coefficients.shape, (3, 14))
         else:
-            self.assertEqual([len(r) for r in m.coefficients], [15, 15, 15])
+            self.assertEqual([len(r) for r in m.coefficients], [14, 14, 14])
         # The physics of the walkthrough (api/examples/README.md).
         self.assertAlmostEqual(m.coefficient("thdot", "sin_th"), -9.794, places=3)
         self.assertAlmostEqual(m.coefficient("thdot", "u"), 0.994, places=3)
