@@ -63,6 +63,12 @@ struct DrawStream {
 // A 32-bit word as a uniform in (0, 1): (w + ½)·2⁻³², never 0 or 1, exact in double.
 constexpr double WordToOpenUnit(uint32_t w) { return (static_cast<double>(w) + 0.5) * 0x1p-32; }
 
+// The normals' float uniform: ((w >> 9) + ½)·2⁻²³ in (0, 1), exact in float (Box-Muller's
+// inputs; 23 bits are plenty for sampling noise, and the tails reach 5.8σ).
+constexpr float WordToOpenUnitF(uint32_t w) {
+  return (static_cast<float>(w >> 9) + 0.5f) * 0x1p-23f;
+}
+
 // Member m ∈ [0, members) of word w: ⌊w·members / 2³²⌋ (bias below members / 2³²).
 constexpr int WordToMember(uint32_t w, int members) {
   return static_cast<int>((uint64_t{w} * static_cast<uint64_t>(members)) >> 32);

@@ -20,7 +20,7 @@ namespace sindyrl {
 namespace {
 
 // How long a helper keeps spinning for the next job before it sleeps.
-constexpr std::chrono::microseconds kSpin{200};
+constexpr std::chrono::microseconds kSpin{50};
 
 struct Job {
   const std::function<void(int, int)>* fn = nullptr;

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <utility>
 
 #include "core/error.hpp"
 #include "planner/rollout_internal.hpp"
@@ -34,14 +33,16 @@ class Candidates {
   ActionTape& tape() { return tape_; }
   const Eigen::VectorXd& costs() const { return costs_; }
 
+  // Draws the tape as `draws` says and evaluates it through the uncertainty mode's copies.
   void Evaluate(const DynamicsModel& model, const ControlProblem& problem,
-                const Eigen::VectorXd& x0, double t0, uint32_t plan, uint32_t iteration) {
-    const DrawStream draws{options_.seed, plan, iteration, DrawPurpose::kMember};
+                const Eigen::VectorXd& x0, double t0, const TapeDraws& draws) {
+    const DrawStream members{options_.seed, draws.stream.plan, draws.stream.iteration,
+                             DrawPurpose::kMember};
     const UncertaintyBatch batch = MakeUncertaintyBatch(options_.uncertainty, model.ensemble_size(),
-                                                        options_.particles, draws);
+                                                        options_.particles, members);
     RolloutOptions ro;
     ro.integrator = options_.integrator;
-    EvaluateBatch(model, problem, x0, t0, ViewOf(tape_), batch.batch, ro, &copy_costs_, &ws_);
+    DrawAndEvaluate(model, problem, x0, t0, draws, &tape_, batch.batch, ro, &copy_costs_, &ws_);
     if (batch.batch.members.size() == 1) {
       costs_ = copy_costs_.col(0);
     } else {
@@ -67,9 +68,9 @@ class RandomShooting final : public Planner {
     const uint32_t plan = plans_++;
     ActionTape& tape = candidates_.tape();
     tape.Resize(options_.population, options_.horizon, static_cast<int>(problem.u_low.size()));
-    DrawUniform({options_.seed, plan, 0, DrawPurpose::kUniformAction}, problem, &tape,
-                nn::ActiveKernelIsa());
-    candidates_.Evaluate(model, problem, x0, t0, plan, 0);
+    TapeDraws draws;
+    draws.stream = {options_.seed, plan, 0, DrawPurpose::kUniformAction};
+    candidates_.Evaluate(model, problem, x0, t0, draws);
     const Eigen::Index best = ArgMin(candidates_.costs());
     PlanResult r;
     r.plan = tape.Sequence(best < 0 ? 0 : best);
@@ -114,9 +115,11 @@ class Cem final : public Planner {
     Eigen::MatrixXd best_plan = mean;
     double best_cost = kInf;
     for (int it = 0; it < options_.iterations; ++it) {
-      DrawNormal({options_.seed, plan, static_cast<uint32_t>(it), DrawPurpose::kNormalAction}, mean,
-                 stddev, problem, &tape, nn::ActiveKernelIsa());
-      candidates_.Evaluate(model, problem, x0, t0, plan, static_cast<uint32_t>(it));
+      TapeDraws draws;
+      draws.stream = {options_.seed, plan, static_cast<uint32_t>(it), DrawPurpose::kNormalAction};
+      draws.mean = &mean;
+      draws.stddev = &stddev;
+      candidates_.Evaluate(model, problem, x0, t0, draws);
       const Eigen::Index best = SelectElites(candidates_.costs(), elites);
       if (candidates_.costs()(best) < best_cost) {
         best_cost = candidates_.costs()(best);
@@ -136,35 +139,87 @@ class Cem final : public Planner {
 
  private:
   // The `elites` cheapest rows, ties by index (a strict order, so the set is unique), into
-  // elite_rows_ in increasing row order; returns the cheapest.
+  // elite_rows_ in increasing row order; returns the cheapest (the first on ties).
   Eigen::Index SelectElites(const Eigen::VectorXd& costs, int elites) {
+    const double threshold = EliteThreshold(costs, elites);
     const Eigen::Index n = costs.size();
-    keyed_.resize(static_cast<size_t>(n));
-    for (Eigen::Index i = 0; i < n; ++i) keyed_[static_cast<size_t>(i)] = {costs(i), i};
-    std::nth_element(keyed_.begin(), keyed_.begin() + (elites - 1), keyed_.end());
-    const auto best = std::min_element(keyed_.begin(), keyed_.begin() + elites);
-    elite_rows_.resize(static_cast<size_t>(elites));
-    for (int e = 0; e < elites; ++e)
-      elite_rows_[static_cast<size_t>(e)] = keyed_[static_cast<size_t>(e)].second;
-    std::sort(elite_rows_.begin(), elite_rows_.end());
-    return best->second;
+    int below = 0;
+    for (Eigen::Index i = 0; i < n; ++i) below += costs(i) < threshold;
+    elite_rows_.clear();
+    int at = elites - below;  // rows at the threshold still to take, in row order
+    Eigen::Index best = -1;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double c = costs(i);
+      if (c < threshold || (c == threshold && at-- > 0)) {
+        elite_rows_.push_back(i);
+        if (best < 0 || c < costs(best)) best = i;
+      }
+    }
+    return best;
   }
 
-  // mean, std ← alpha·old + (1 − alpha)·(the elites' mean, population std), std ≥ min_std.
+  // The elites-th smallest cost. nth_element over every row costs more than the rest of a CEM
+  // iteration's bookkeeping, so a large population first keeps only the rows at or below a
+  // generous estimate of it (a quantile of every 8th row) and selects among those; should the
+  // estimate keep too few, it falls back to all rows. Either way the value is exact.
+  double EliteThreshold(const Eigen::VectorXd& costs, int elites) {
+    const Eigen::Index n = costs.size();
+    constexpr Eigen::Index kStride = 8;
+    if (n >= 64 * kStride && elites <= n / 4) {
+      sorted_.clear();
+      for (Eigen::Index i = 0; i < n; i += kStride) sorted_.push_back(costs(i));
+      const auto m = static_cast<Eigen::Index>(sorted_.size());
+      const Eigen::Index rank = std::min<Eigen::Index>(m - 1, 2 * elites * m / n + 8);
+      std::nth_element(sorted_.begin(), sorted_.begin() + rank, sorted_.end());
+      const double estimate = sorted_[static_cast<size_t>(rank)];
+      sorted_.clear();
+      for (Eigen::Index i = 0; i < n; ++i) {
+        if (costs(i) <= estimate) sorted_.push_back(costs(i));
+      }
+      if (static_cast<Eigen::Index>(sorted_.size()) >= elites) {
+        std::nth_element(sorted_.begin(), sorted_.begin() + (elites - 1), sorted_.end());
+        return sorted_[static_cast<size_t>(elites - 1)];
+      }
+    }
+    sorted_.assign(costs.data(), costs.data() + n);
+    std::nth_element(sorted_.begin(), sorted_.begin() + (elites - 1), sorted_.end());
+    return sorted_[static_cast<size_t>(elites - 1)];
+  }
+
+  // mean, std ← alpha·old + (1 − alpha)·(the elites' mean, population std), std ≥ min_std. Per
+  // (step, action) the elites' values are read along the tape's row (in row order, so the loads
+  // stream) into four partial sums, so the additions do not wait for each other.
   void UpdateDistribution(const ActionTape& tape, int elites, Eigen::MatrixXd* mean,
                           Eigen::MatrixXd* stddev) const {
     const double a = options_.alpha;
+    const size_t count = elite_rows_.size();
+    const Eigen::Index* rows = elite_rows_.data();
     for (int k = 0; k < tape.horizon(); ++k) {
       for (int j = 0; j < tape.nu(); ++j) {
-        const double* row = tape.draw(k * tape.nu() + j);
-        double m = 0.0;
-        for (Eigen::Index e : elite_rows_) m += row[e];
-        m /= elites;
-        double s = 0.0;
-        for (Eigen::Index e : elite_rows_) s += (row[e] - m) * (row[e] - m);
-        s = std::sqrt(s / elites);
+        const double* x = tape.draw(k * tape.nu() + j);
+        double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+        size_t e = 0;
+        for (; e + 4 <= count; e += 4) {
+          s0 += x[rows[e]];
+          s1 += x[rows[e + 1]];
+          s2 += x[rows[e + 2]];
+          s3 += x[rows[e + 3]];
+        }
+        for (; e < count; ++e) s0 += x[rows[e]];
+        const double m = ((s0 + s1) + (s2 + s3)) / elites;
+        s0 = s1 = s2 = s3 = 0;
+        for (e = 0; e + 4 <= count; e += 4) {
+          const double d0 = x[rows[e]] - m, d1 = x[rows[e + 1]] - m, d2 = x[rows[e + 2]] - m,
+                       d3 = x[rows[e + 3]] - m;
+          s0 += d0 * d0;
+          s1 += d1 * d1;
+          s2 += d2 * d2;
+          s3 += d3 * d3;
+        }
+        for (; e < count; ++e) s0 += (x[rows[e]] - m) * (x[rows[e]] - m);
+        const double sd = std::sqrt(((s0 + s1) + (s2 + s3)) / elites);
         (*mean)(k, j) = a * (*mean)(k, j) + (1.0 - a) * m;
-        (*stddev)(k, j) = std::max(a * (*stddev)(k, j) + (1.0 - a) * s, options_.min_std);
+        (*stddev)(k, j) = std::max(a * (*stddev)(k, j) + (1.0 - a) * sd, options_.min_std);
       }
     }
   }
@@ -173,7 +228,7 @@ class Cem final : public Planner {
   Candidates candidates_;
   uint32_t plans_ = 0;
   Eigen::MatrixXd warm_;
-  std::vector<std::pair<double, Eigen::Index>> keyed_;
+  std::vector<double> sorted_;
   std::vector<Eigen::Index> elite_rows_;
 };
 

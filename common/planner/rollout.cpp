@@ -121,10 +121,12 @@ struct Evaluation {
   const ActionView& actions;
   const RolloutBatch& batch;
   Integrator integrator;
-  bool score = true;         // accumulate costs (Rollout does not)
-  bool last_step = false;    // also step after the last action (Rollout)
-  double* costs = nullptr;   // rows × copies, column-major
-  double* states = nullptr;  // Rollout: (steps + 1) × nx per output row
+  bool score = true;                        // accumulate costs (Rollout does not)
+  bool last_step = false;                   // also step after the last action (Rollout)
+  double* costs = nullptr;                  // rows × copies, column-major
+  double* states = nullptr;                 // Rollout: (steps + 1) × nx per output row
+  const rollout::DrawArgs* draw = nullptr;  // draws fused into the kernel (one copy)
+  bool draw_normal = false;
 };
 
 void CheckShapes(const Evaluation& e) {
@@ -382,6 +384,8 @@ void RunKernel(const Evaluation& e, const SparseModel& model, nn::KernelIsa isa,
   a.ld = e.actions.ld;
   a.costs = e.costs;
   a.states = e.states;
+  a.draw = e.draw;
+  a.draw_normal = e.draw_normal;
 
   s->blocks.clear();
   const int copies = static_cast<int>(e.batch.members.size());
@@ -435,6 +439,35 @@ void EvaluateBatch(const DynamicsModel& model, const ControlProblem& problem,
   if (actions.rows == 0 || copies == 0 || actions.horizon == 0) return;
   Evaluation e{model, problem, x0, t0, actions, batch, options.integrator};
   e.costs = costs->data();
+  Run(e, options, workspace);
+}
+
+void DrawAndEvaluate(const DynamicsModel& model, const ControlProblem& problem,
+                     const Eigen::VectorXd& x0, double t0, const TapeDraws& draws, ActionTape* tape,
+                     const RolloutBatch& batch, const RolloutOptions& options,
+                     Eigen::MatrixXd* costs, RolloutWorkspace* workspace) {
+  const auto* sparse = dynamic_cast<const SparseModel*>(&model);
+  const bool kernel = options.path == RolloutPath::kKernel ||
+                      (options.path == RolloutPath::kAuto && sparse != nullptr);
+  const nn::KernelIsa isa = options.isa.value_or(nn::ActiveKernelIsa());
+  if (!kernel || sparse == nullptr || batch.members.size() != 1) {
+    if (draws.mean != nullptr) {
+      DrawNormal(draws.stream, *draws.mean, *draws.stddev, problem, tape, isa, options.threads);
+    } else {
+      DrawUniform(draws.stream, problem, tape, isa, options.threads);
+    }
+    EvaluateBatch(model, problem, x0, t0, ViewOf(*tape), batch, options, costs, workspace);
+    return;
+  }
+  costs->setZero(tape->rows(), 1);
+  DrawStorage storage;
+  const rollout::DrawArgs d = MakeDrawArgs(draws, problem, tape, &storage);
+  if (tape->rows() == 0 || tape->horizon() == 0) return;
+  const ActionView view = ViewOf(*tape);
+  Evaluation e{model, problem, x0, t0, view, batch, options.integrator};
+  e.costs = costs->data();
+  e.draw = &d;
+  e.draw_normal = draws.mean != nullptr;
   Run(e, options, workspace);
 }
 

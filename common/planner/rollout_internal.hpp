@@ -27,4 +27,29 @@ void DrawNormal(const DrawStream& s, const Eigen::MatrixXd& mean, const Eigen::M
                 const ControlProblem& problem, ActionTape* tape, nn::KernelIsa isa,
                 int threads = 0);
 
+// How a planner's candidates are drawn into its tape: uniform in the bounds, or clamp(mean +
+// stddev·z) (mean and stddev horizon × nu).
+struct TapeDraws {
+  DrawStream stream;
+  const Eigen::MatrixXd* mean = nullptr;  // set: normal (CEM); else uniform
+  const Eigen::MatrixXd* stddev = nullptr;
+};
+
+// The kernels' record of `draws` into *tape; the arrays it points to live in *storage.
+struct DrawStorage {
+  Eigen::VectorXd span;
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> mean, stddev;
+};
+rollout::DrawArgs MakeDrawArgs(const TapeDraws& draws, const ControlProblem& problem,
+                               ActionTape* tape, DrawStorage* storage);
+
+// Draws *tape (already sized) as `draws` says and evaluates the batch on it. With one copy of
+// the candidates on the kernel path the draws are made inside the rollout, block by block just
+// before their actions are used, so the sampling overlaps the rollout's divisions; otherwise the
+// tape is drawn first. The tape and the costs are the same bits either way.
+void DrawAndEvaluate(const DynamicsModel& model, const ControlProblem& problem,
+                     const Eigen::VectorXd& x0, double t0, const TapeDraws& draws, ActionTape* tape,
+                     const RolloutBatch& batch, const RolloutOptions& options,
+                     Eigen::MatrixXd* costs, RolloutWorkspace* workspace);
+
 }  // namespace sindyrl

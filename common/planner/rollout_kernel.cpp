@@ -61,31 +61,48 @@ void DrawRows(rollout::DrawArgs args, void (*fill)(const rollout::DrawArgs&), Ei
   });
 }
 
-rollout::DrawArgs Args(const DrawStream& s, ActionTape* tape) {
+}  // namespace
+
+rollout::DrawArgs MakeDrawArgs(const TapeDraws& draws, const ControlProblem& problem,
+                               ActionTape* tape, DrawStorage* storage) {
+  CheckTape(problem, *tape);
   rollout::DrawArgs a;
-  const PhiloxKey key = s.Key();
+  const PhiloxKey key = draws.stream.Key();
   a.key[0] = key[0];
   a.key[1] = key[1];
-  a.plan = s.plan;
-  a.word3 = s.Word3();
+  a.plan = draws.stream.plan;
+  a.word3 = draws.stream.Word3();
+  a.rows = tape->rows();
   a.draws = tape->horizon() * tape->nu();
   a.nu = tape->nu();
   a.out = tape->draw(0);
   a.ld = tape->ld();
+  a.lo = problem.u_low.data();
+  a.hi = problem.u_high.data();
+  if (draws.mean == nullptr) {
+    storage->span = problem.u_high - problem.u_low;
+    a.span = storage->span.data();
+    return a;
+  }
+  if (draws.mean->rows() != tape->horizon() || draws.mean->cols() != tape->nu() ||
+      draws.stddev == nullptr || draws.stddev->rows() != draws.mean->rows() ||
+      draws.stddev->cols() != draws.mean->cols()) {
+    throw Error(ErrorCode::kInternal, "planner draws: mean and std must be horizon × nu");
+  }
+  // Per draw d = k·nu + j: row-major (horizon × nu).
+  storage->mean = *draws.mean;
+  storage->stddev = *draws.stddev;
+  a.mean = storage->mean.data();
+  a.stddev = storage->stddev.data();
+  a.mean_row0 = true;
   return a;
 }
 
-}  // namespace
-
 void DrawUniform(const DrawStream& s, const ControlProblem& problem, ActionTape* tape,
                  nn::KernelIsa isa, int threads) {
-  CheckTape(problem, *tape);
-  if (tape->rows() == 0 || tape->horizon() == 0 || tape->nu() == 0) return;
-  const Eigen::VectorXd span = problem.u_high - problem.u_low;
-  rollout::DrawArgs a = Args(s, tape);
-  a.lo = problem.u_low.data();
-  a.hi = problem.u_high.data();
-  a.span = span.data();
+  DrawStorage storage;
+  const rollout::DrawArgs a = MakeDrawArgs({s, nullptr, nullptr}, problem, tape, &storage);
+  if (tape->rows() == 0 || a.draws == 0) return;
   const double draws = static_cast<double>(tape->rows()) * a.draws;
   DrawRows(a, KernelsFor(isa).uniform, tape->rows(),
            RolloutThreadsFor(draws, kDrawAutoMin, threads));
@@ -93,21 +110,9 @@ void DrawUniform(const DrawStream& s, const ControlProblem& problem, ActionTape*
 
 void DrawNormal(const DrawStream& s, const Eigen::MatrixXd& mean, const Eigen::MatrixXd& stddev,
                 const ControlProblem& problem, ActionTape* tape, nn::KernelIsa isa, int threads) {
-  CheckTape(problem, *tape);
-  if (mean.rows() != tape->horizon() || mean.cols() != tape->nu() || stddev.rows() != mean.rows() ||
-      stddev.cols() != mean.cols()) {
-    throw Error(ErrorCode::kInternal, "planner draws: mean and std must be horizon × nu");
-  }
-  if (tape->rows() == 0 || tape->horizon() == 0 || tape->nu() == 0) return;
-  // Per draw d = k·nu + j: row-major (horizon × nu).
-  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> m = mean,
-                                                                               sd = stddev;
-  rollout::DrawArgs a = Args(s, tape);
-  a.lo = problem.u_low.data();
-  a.hi = problem.u_high.data();
-  a.mean = m.data();
-  a.stddev = sd.data();
-  a.mean_row0 = true;
+  DrawStorage storage;
+  const rollout::DrawArgs a = MakeDrawArgs({s, &mean, &stddev}, problem, tape, &storage);
+  if (tape->rows() == 0 || a.draws == 0) return;
   const double draws = static_cast<double>(tape->rows()) * a.draws;
   DrawRows(a, KernelsFor(isa).normal, tape->rows(),
            RolloutThreadsFor(draws, kDrawAutoMin, threads));

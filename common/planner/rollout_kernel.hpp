@@ -16,7 +16,9 @@
 //   sqrt (projection)                   Sleef_sqrtd*_u05   correctly rounded
 //   hypot (projection, far from 1)      Sleef_hypotd*_u05   ≤ 0.5001 ulp
 //   rint (angle wrap)                   Sleef_rintd*   exact
-//   log, sincospi (Box-Muller normals)  Sleef_logd*_u35, Sleef_sincospid*_u35   ≤ 3.5 ulp
+//   log, sincospi (Box-Muller normals)  Sleef_logf*_u35, Sleef_sincospif*_u35   ≤ 3.5 ulp of
+//                                       float: the normals are computed in float (sampling
+//                                       noise needs no more) from 23-bit uniforms
 // tests/unit/test_rollout_kernel.cpp checks these bounds on the ranges the kernel feeds them.
 //
 // Every row's result depends on that row's inputs alone (lane-wise operations only, a partial
@@ -50,6 +52,26 @@ struct KernelCost {
   int32_t b = 0;  // angle: the sin slot; reference: its row of KernelArgs::references
   double target = 0.0;
   double weight = 0.0;
+};
+
+// Draws for rows [row_begin, row_begin + rows) of a planner's action tape: draw d (d = k·nu + j)
+// of row r at out[d·ld + r]. Uniform: lo[j] + span[j]·u, u = WordToOpenUnit(w). Normal:
+// clamp(mean[d] + stddev[d]·z, lo[j], hi[j]) with z Box-Muller in float of words (w0, w1) →
+// draws (4g, 4g + 1) as (r·cos 2πu₂, r·sin 2πu₂), r = √(−2 ln u₁), u = WordToOpenUnitF(w), and
+// (w2, w3) → (4g + 2, 4g + 3); with mean_row0, row 0 is mean[d] itself.
+struct DrawArgs {
+  uint32_t key[2] = {0, 0};
+  uint32_t plan = 0, word3 = 0;
+  int64_t row_begin = 0, rows = 0;
+  int32_t draws = 0, nu = 0;
+  const double* lo = nullptr;
+  const double* hi = nullptr;
+  const double* span = nullptr;  // uniform: hi − lo
+  const double* mean = nullptr;  // normal: per draw d
+  const double* stddev = nullptr;
+  bool mean_row0 = false;
+  double* out = nullptr;
+  int64_t ld = 0;
 };
 
 struct KernelArgs {
@@ -88,6 +110,12 @@ struct KernelArgs {
   // Action j of candidate c at step k: actions[k][j·ld + c].
   const double* const* actions = nullptr;
   int64_t ld = 0;
+  // Draws made inside the rollout (one copy of the candidates): each block draws its rows'
+  // actions as `draw` says (normal: CEM's, else uniform) just before it uses them and writes them
+  // to the tape draw->out, the same bits as the separate pass, which leaves its work to overlap
+  // with the rollout's divisions. nullptr: read the actions above.
+  const DrawArgs* draw = nullptr;
+  bool draw_normal = false;
 
   double* costs = nullptr;   // per output row; +∞ where a state or the cost turned non-finite
   double* states = nullptr;  // optional: output row r's state i after s steps at
@@ -104,26 +132,6 @@ struct KernelBlock {
   int64_t draw_row = 0;
 };
 
-// Draws for rows [row_begin, row_begin + rows) of a planner's action tape: draw d (d = k·nu + j)
-// of row r at out[d·ld + r]. Uniform: lo[j] + span[j]·u, u = WordToOpenUnit(w). Normal:
-// clamp(mean[d] + stddev[d]·z, lo[j], hi[j]) with z Box-Muller of words (w0, w1) → draws
-// (4g, 4g + 1) as (r·cos 2πu₂, r·sin 2πu₂), r = √(−2 ln u₁), and (w2, w3) → (4g + 2, 4g + 3);
-// with mean_row0, row 0 is mean[d] itself.
-struct DrawArgs {
-  uint32_t key[2] = {0, 0};
-  uint32_t plan = 0, word3 = 0;
-  int64_t row_begin = 0, rows = 0;
-  int32_t draws = 0, nu = 0;
-  const double* lo = nullptr;
-  const double* hi = nullptr;
-  const double* span = nullptr;  // uniform: hi − lo
-  const double* mean = nullptr;  // normal: per draw d
-  const double* stddev = nullptr;
-  bool mean_row0 = false;
-  double* out = nullptr;
-  int64_t ld = 0;
-};
-
 // The vector functions alone, for the accuracy tests: out[i] = f(x[i], y[i]) (sincos, sincospi:
 // sin into out, cos into out2).
 enum class MathFunction : int32_t {
@@ -134,8 +142,8 @@ enum class MathFunction : int32_t {
   kSqrt,
   kHypot,
   kRint,
-  kLog,
-  kSinCosPi
+  kLogF,      // in float: x rounded to float, the result widened
+  kSinCosPiF  // in float
 };
 
 struct IsaKernels {

@@ -18,6 +18,7 @@ constexpr int kLanes = 4;
 typedef double Vec __attribute__((vector_size(32)));
 typedef uint64_t U64 __attribute__((vector_size(32)));
 typedef int64_t I64 __attribute__((vector_size(32)));
+typedef float F32 __attribute__((vector_size(32)));  // the normals' float lanes: 2·kLanes
 
 inline Vec Fma(Vec a, Vec b, Vec c) { return _mm256_fmadd_pd(a, b, c); }
 inline Vec Splat(double v) { return _mm256_set1_pd(v); }
@@ -35,9 +36,10 @@ inline void SinCos(Vec x, Vec* s, Vec* c) {
   *c = r.y;
 }
 inline Vec Rint(Vec x) { return _mm256_round_pd(x, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC); }
-inline Vec Log(Vec x) { return Sleef_logd4_u35avx2(x); }
-inline void SinCosPi(Vec x, Vec* s, Vec* c) {
-  const Sleef___m256d_2 r = Sleef_sincospid4_u35avx2(x);
+inline F32 LogF(F32 x) { return Sleef_logf8_u35avx2(x); }
+inline F32 SqrtF(F32 x) { return _mm256_sqrt_ps(x); }
+inline void SinCosPiF(F32 x, F32* s, F32* c) {
+  const Sleef___m256_2 r = Sleef_sincospif8_u35avx2(x);
   *s = r.x;
   *c = r.y;
 }

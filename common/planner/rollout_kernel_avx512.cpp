@@ -18,6 +18,7 @@ constexpr int kLanes = 8;
 typedef double Vec __attribute__((vector_size(64)));
 typedef uint64_t U64 __attribute__((vector_size(64)));
 typedef int64_t I64 __attribute__((vector_size(64)));
+typedef float F32 __attribute__((vector_size(64)));  // the normals' float lanes: 2·kLanes
 
 inline Vec Fma(Vec a, Vec b, Vec c) { return _mm512_fmadd_pd(a, b, c); }
 inline Vec Splat(double v) { return _mm512_set1_pd(v); }
@@ -40,9 +41,10 @@ inline void SinCos(Vec x, Vec* s, Vec* c) {
 inline Vec Rint(Vec x) {
   return _mm512_maskz_roundscale_pd(0xff, x, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
 }
-inline Vec Log(Vec x) { return Sleef_logd8_u35avx512f(x); }
-inline void SinCosPi(Vec x, Vec* s, Vec* c) {
-  const Sleef___m512d_2 r = Sleef_sincospid8_u35avx512f(x);
+inline F32 LogF(F32 x) { return Sleef_logf16_u35avx512f(x); }
+inline F32 SqrtF(F32 x) { return _mm512_maskz_sqrt_ps(0xffff, x); }
+inline void SinCosPiF(F32 x, F32* s, F32* c) {
+  const Sleef___m512_2 r = Sleef_sincospif16_u35avx512f(x);
   *s = r.x;
   *c = r.y;
 }

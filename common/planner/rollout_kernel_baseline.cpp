@@ -20,6 +20,7 @@ constexpr int kLanes = 2;
 typedef double Vec __attribute__((vector_size(16)));
 typedef uint64_t U64 __attribute__((vector_size(16)));
 typedef int64_t I64 __attribute__((vector_size(16)));
+typedef float F32 __attribute__((vector_size(16)));  // the normals' float lanes: 2·kLanes
 
 inline Vec Fma(Vec a, Vec b, Vec c) { return a * b + c; }
 inline Vec Splat(double v) { return Vec{v, v}; }
@@ -38,9 +39,10 @@ inline void SinCos(Vec x, Vec* s, Vec* c) {
   *c = r.y;
 }
 inline Vec Rint(Vec x) { return Sleef_rintd2_sse2(x); }
-inline Vec Log(Vec x) { return Sleef_logd2_u35sse2(x); }
-inline void SinCosPi(Vec x, Vec* s, Vec* c) {
-  const Sleef___m128d_2 r = Sleef_sincospid2_u35sse2(x);
+inline F32 LogF(F32 x) { return Sleef_logf4_u35sse2(x); }
+inline F32 SqrtF(F32 x) { return _mm_sqrt_ps(x); }
+inline void SinCosPiF(F32 x, F32* s, F32* c) {
+  const Sleef___m128_2 r = Sleef_sincospif4_u35sse2(x);
   *s = r.x;
   *c = r.y;
 }
@@ -60,11 +62,20 @@ inline void SinCos(Vec x, Vec* s, Vec* c) {
   *c = Cos(x);
 }
 inline Vec Rint(Vec x) { return Vec{Sleef_rint(x[0]), Sleef_rint(x[1])}; }
-inline Vec Log(Vec x) { return Vec{Sleef_log_u35(x[0]), Sleef_log_u35(x[1])}; }
-inline void SinCosPi(Vec x, Vec* s, Vec* c) {
-  const Sleef_double2 a = Sleef_sincospi_u35(x[0]), b = Sleef_sincospi_u35(x[1]);
-  *s = Vec{a.x, b.x};
-  *c = Vec{a.y, b.y};
+inline F32 LogF(F32 x) {
+  return F32{Sleef_logf_u35(x[0]), Sleef_logf_u35(x[1]), Sleef_logf_u35(x[2]),
+             Sleef_logf_u35(x[3])};
+}
+inline F32 SqrtF(F32 x) {
+  return F32{Sleef_sqrtf_u05(x[0]), Sleef_sqrtf_u05(x[1]), Sleef_sqrtf_u05(x[2]),
+             Sleef_sqrtf_u05(x[3])};
+}
+inline void SinCosPiF(F32 x, F32* s, F32* c) {
+  for (int l = 0; l < 4; ++l) {
+    const Sleef_float2 r = Sleef_sincospif_u35(x[l]);
+    (*s)[l] = r.x;
+    (*c)[l] = r.y;
+  }
 }
 inline U64 MulWide(U64 a, U64 b) {
   const U64 low = U64{} + 0xffffffffu;

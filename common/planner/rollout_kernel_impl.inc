@@ -4,8 +4,9 @@
 //   Vec, U64, I64          vectors of kLanes double, uint64_t, int64_t,
 //   Fma(a, b, c)           a·b + c (one rounding where the ISA has FMA),
 //   Splat(x), AllSet(m)    a vector of x; whether every lane of a comparison is true,
-//   Sqrt, Hypot, Atan2(y, x), Sin, Cos, SinCos(x, &s, &c), Rint, Log, SinCosPi(x, &s, &c)
+//   Sqrt, Hypot, Atan2(y, x), Sin, Cos, SinCos(x, &s, &c), Rint
 //                          SLEEF's functions at the accuracies of rollout_kernel.hpp,
+//   F32, LogF, SqrtF, SinCosPiF   2·kLanes floats and the normals' float functions,
 //   MulWide(a, b)          the 64-bit products of the low 32 bits of each lane.
 // Everything here has internal linkage but the IsaKernels table, and the file includes no
 // header with inline functions, so no differently compiled copy of an inline function can leak
@@ -83,6 +84,100 @@ inline Vec OpenUnit(U64 w) {
   return (big - Splat(0x1p52 - 0.5)) * Splat(0x1p-32);
 }
 
+typedef uint32_t U32h __attribute__((vector_size(4 * kLanes)));
+typedef int32_t I32h __attribute__((vector_size(4 * kLanes)));
+typedef float F32h __attribute__((vector_size(4 * kLanes)));
+
+// [a, b] and the halves of a float vector, as shuffles (no round trip through memory).
+template <int L, typename H>
+inline auto Cat(H a, H b) {
+  if constexpr (L == 8) {
+    return __builtin_shufflevector(a, b, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  } else if constexpr (L == 4) {
+    return __builtin_shufflevector(a, b, 0, 1, 2, 3, 4, 5, 6, 7);
+  } else {
+    return __builtin_shufflevector(a, b, 0, 1, 2, 3);
+  }
+}
+template <int L, typename F>
+inline auto HalfOf(F f, int h) {
+  if constexpr (L == 8) {
+    return h == 0 ? __builtin_shufflevector(f, f, 0, 1, 2, 3, 4, 5, 6, 7)
+                  : __builtin_shufflevector(f, f, 8, 9, 10, 11, 12, 13, 14, 15);
+  } else if constexpr (L == 4) {
+    return h == 0 ? __builtin_shufflevector(f, f, 0, 1, 2, 3)
+                  : __builtin_shufflevector(f, f, 4, 5, 6, 7);
+  } else {
+    return h == 0 ? __builtin_shufflevector(f, f, 0, 1) : __builtin_shufflevector(f, f, 2, 3);
+  }
+}
+
+// Words a (lanes 0 … kLanes−1) and b (the rest) as float uniforms ((w >> 9) + ½)·2⁻²³ in (0, 1),
+// exact in float.
+inline F32 OpenUnitF(U64 a, U64 b) {
+  const F32h fa = __builtin_convertvector((I32h) __builtin_convertvector(a >> 9, U32h), F32h);
+  const F32h fb = __builtin_convertvector((I32h) __builtin_convertvector(b >> 9, U32h), F32h);
+  const F32 f = Cat<kLanes>(fa, fb);
+  return (f + 0.5f) * 0x1p-23f;
+}
+
+inline Vec Half(F32 f, int h) {
+  const F32h x = HalfOf<kLanes>(f, h);
+  return __builtin_convertvector(x, Vec);
+}
+
+// ---- draws: the four draws of a group of rows' words ---------------------------------------
+
+struct GroupConstants {
+  int count;  // draws in this group (4, or fewer in the last)
+  Vec lo[4], hi[4], span[4], mean[4], stddev[4];
+};
+
+inline void SetupGroup(const DrawArgs& d, bool normal, int g, GroupConstants* c) {
+  c->count = d.draws - 4 * g < 4 ? d.draws - 4 * g : 4;
+  for (int q = 0; q < c->count; ++q) {
+    const int draw = 4 * g + q, j = draw % d.nu;
+    c->lo[q] = Splat(d.lo[j]);
+    if (normal) {
+      c->hi[q] = Splat(d.hi[j]);
+      c->mean[q] = Splat(d.mean[draw]);
+      c->stddev[q] = Splat(d.stddev[draw]);
+    } else {
+      c->span[q] = Splat(d.span[j]);
+    }
+  }
+}
+
+inline void UniformFromWords(const GroupConstants& c, const Words& w, Vec* v) {
+  for (int q = 0; q < 4; ++q) {
+    if (q < c.count) v[q] = c.lo[q] + c.span[q] * OpenUnit(w.w[q]);
+  }
+}
+
+// Box-Muller in float, both pairs of a group in one vector: (w0, w1) → draws 0 and 1 (cos,
+// sin), (w2, w3) → draws 2 and 3. Inputs: u1 = OpenUnitF(w0, w2), u2 = 2·OpenUnitF(w1, w3).
+inline void NormalInputs(const Words& w, F32* u1, F32* u2) {
+  *u1 = OpenUnitF(w.w[0], w.w[2]);
+  *u2 = 2.0f * OpenUnitF(w.w[1], w.w[3]);
+}
+inline void NormalFromParts(const GroupConstants& c, F32 radius, F32 s, F32 cs, Vec* v) {
+  const F32 zc = radius * cs, zs = radius * s;
+  const Vec z[4] = {Half(zc, 0), Half(zs, 0), Half(zc, 1), Half(zs, 1)};
+  for (int q = 0; q < 4; ++q) {
+    if (q >= c.count) break;
+    Vec x = c.mean[q] + c.stddev[q] * z[q];
+    x = x < c.lo[q] ? c.lo[q] : x;
+    v[q] = x > c.hi[q] ? c.hi[q] : x;
+  }
+}
+inline void NormalFromWords(const GroupConstants& c, const Words& w, Vec* v) {
+  F32 u1, u2, s, cs;
+  NormalInputs(w, &u1, &u2);
+  const F32 radius = SqrtF(-2.0f * LogF(u1));
+  SinCosPiF(u2, &s, &cs);
+  NormalFromParts(c, radius, s, cs, v);
+}
+
 // ---- the block -----------------------------------------------------------------------------
 
 struct Block {
@@ -92,12 +187,56 @@ struct Block {
   int64_t candidate, out_row, draw_row;
   int member;  // ≥ 0, or −1 drawn
   int64_t lane_member[kRows];
+  const KeySchedule* draw_key;  // fused draws: their key, and the group drawn last
+  int cached_group;
+  Vec cache[4][kVecs];
 
   Vec* S(int q) const { return s + q * kVecs; }
 };
 
+// Fused draws: group g of this block's rows, into the cache and the tape (valid rows).
+inline void DrawGroup(Block& b, int g) {
+  const DrawArgs& d = *b.a.draw;
+  GroupConstants c;
+  SetupGroup(d, b.a.draw_normal, g, &c);
+  for (int v = 0; v < kVecs; ++v) {
+    const int64_t row = b.candidate + v * kLanes;
+    const Words w = PhiloxRows(static_cast<uint64_t>(row), static_cast<uint32_t>(g), d.plan,
+                               d.word3, *b.draw_key);
+    Vec x[4];
+    if (b.a.draw_normal) {
+      NormalFromWords(c, w, x);
+    } else {
+      UniformFromWords(c, w, x);
+    }
+    const int valid = b.rows - v * kLanes;
+    for (int q = 0; q < c.count; ++q) {
+      if (d.mean_row0 && row == 0) x[q][0] = d.mean[4 * g + q];
+      b.cache[q][v] = x[q];
+      double* out = d.out + (4 * g + q) * d.ld + row;
+      if (valid >= kLanes) {
+        Store(out, x[q]);
+      } else {
+        for (int l = 0; l < valid; ++l) out[l] = x[q][l];
+      }
+    }
+  }
+}
+
 inline void LoadActions(Block& b, int k) {
   const KernelArgs& a = b.a;
+  if (a.draw) {
+    for (int j = 0; j < a.nu; ++j) {
+      const int d = k * a.nu + j;
+      if (d / 4 != b.cached_group) {
+        b.cached_group = d / 4;
+        DrawGroup(b, d / 4);
+      }
+      Vec* u = b.S(a.nx + j);
+      for (int v = 0; v < kVecs; ++v) u[v] = b.cache[d % 4][v];
+    }
+    return;
+  }
   for (int j = 0; j < a.nu; ++j) {
     const double* p = a.actions[k] + j * a.ld + b.candidate;
     Vec* u = b.S(a.nx + j);
@@ -362,7 +501,8 @@ void RunRegisterBlock(Block& b) {
 }
 
 void Run(const KernelArgs& a, const KernelBlock* blocks, int count, double* scratch) {
-  Block b{a, reinterpret_cast<Vec*>(scratch), 0, 0, 0, 0, 0, {}};
+  const KeySchedule key = a.draw ? KeySchedule(a.draw->key[0], a.draw->key[1]) : KeySchedule(0, 0);
+  Block b{a, reinterpret_cast<Vec*>(scratch), 0, 0, 0, 0, 0, {}, &key, -1, {}};
   for (int i = 0; i < count; ++i) {
     const KernelBlock& kb = blocks[i];
     for (int r0 = 0; r0 < kb.rows; r0 += kRows) {
@@ -371,90 +511,73 @@ void Run(const KernelArgs& a, const KernelBlock* blocks, int count, double* scra
       b.out_row = kb.out_row + r0;
       b.draw_row = kb.draw_row + r0;
       b.member = kb.member;
+      b.cached_group = -1;
       RunRegisterBlock(b);
     }
   }
 }
 
-// ---- draws ---------------------------------------------------------------------------------
+// ---- the separate passes (several copies of the candidates read one tape) -----------------
 
-// For each group g of 4 draws (draw d = 4g + q, action d mod nu): Setup(g, count) prepares the
-// group's constants, then for every chunk of kLanes rows Make(words, v) fills the group's
-// `count` vectors, which are stored along the tape rows.
-template <typename Setup, typename Make>
-inline void DrawAll(const DrawArgs& d, Setup setup, Make make) {
+void Uniform(const DrawArgs& d) {
   const KeySchedule key(d.key[0], d.key[1]);
-  const int64_t ld = d.ld;
   for (int g = 0; 4 * g < d.draws; ++g) {
-    const int count = d.draws - 4 * g < 4 ? d.draws - 4 * g : 4;
-    setup(4 * g, count);
-    double* __restrict out = d.out + 4 * g * ld;
+    GroupConstants c;
+    SetupGroup(d, false, g, &c);
+    double* __restrict out = d.out + 4 * g * d.ld;
     for (int64_t r = 0; r < d.rows; r += kLanes) {
       const int64_t row = d.row_begin + r;
       const Words w =
           PhiloxRows(static_cast<uint64_t>(row), static_cast<uint32_t>(g), d.plan, d.word3, key);
       Vec v[4];
-      make(w, v);
-      if (d.rows - r >= kLanes) {
-        for (int q = 0; q < count; ++q) Store(out + q * ld + row, v[q]);
-      } else {
-        for (int q = 0; q < count; ++q) {
-          for (int l = 0; l < d.rows - r; ++l) out[q * ld + row + l] = v[q][l];
+      UniformFromWords(c, w, v);
+      for (int q = 0; q < c.count; ++q) {
+        if (d.rows - r >= kLanes) {
+          Store(out + q * d.ld + row, v[q]);
+        } else {
+          for (int l = 0; l < d.rows - r; ++l) out[q * d.ld + row + l] = v[q][l];
         }
       }
     }
   }
 }
 
-void Uniform(const DrawArgs& d) {
-  Vec lo[4], span[4];
-  int count = 0;
-  DrawAll(
-      d,
-      [&](int draw, int n) {
-        count = n;
-        for (int q = 0; q < n; ++q) {
-          lo[q] = Splat(d.lo[(draw + q) % d.nu]);
-          span[q] = Splat(d.span[(draw + q) % d.nu]);
-        }
-      },
-      [&](const Words& w, Vec* v) {
-        for (int q = 0; q < 4; ++q) {
-          if (q < count) v[q] = lo[q] + span[q] * OpenUnit(w.w[q]);
-        }
-      });
-}
-
+// Eight row chunks at a time, so the SLEEF calls (which spill every live vector) run back to
+// back; the same arithmetic per lane as NormalFromWords.
 void Normal(const DrawArgs& d) {
-  Vec lo[4], hi[4], mean[4], stddev[4];
-  int count = 0;
-  DrawAll(
-      d,
-      [&](int draw, int n) {
-        count = n;
-        for (int q = 0; q < n; ++q) {
-          lo[q] = Splat(d.lo[(draw + q) % d.nu]);
-          hi[q] = Splat(d.hi[(draw + q) % d.nu]);
-          mean[q] = Splat(d.mean[draw + q]);
-          stddev[q] = Splat(d.stddev[draw + q]);
+  constexpr int kChunks = 8;
+  const KeySchedule key(d.key[0], d.key[1]);
+  for (int g = 0; 4 * g < d.draws; ++g) {
+    GroupConstants c;
+    SetupGroup(d, true, g, &c);
+    double* __restrict out = d.out + 4 * g * d.ld;
+    for (int64_t r0 = 0; r0 < d.rows; r0 += kChunks * kLanes) {
+      const int64_t left = d.rows - r0;
+      const int chunks =
+          left >= kChunks * kLanes ? kChunks : static_cast<int>((left + kLanes - 1) / kLanes);
+      F32 u1[kChunks], u2[kChunks], radius[kChunks], s[kChunks], cs[kChunks];
+      for (int i = 0; i < chunks; ++i) {
+        const Words w = PhiloxRows(static_cast<uint64_t>(d.row_begin + r0 + i * kLanes),
+                                   static_cast<uint32_t>(g), d.plan, d.word3, key);
+        NormalInputs(w, &u1[i], &u2[i]);
+      }
+      for (int i = 0; i < chunks; ++i) radius[i] = SqrtF(-2.0f * LogF(u1[i]));
+      for (int i = 0; i < chunks; ++i) SinCosPiF(u2[i], &s[i], &cs[i]);
+      for (int i = 0; i < chunks; ++i) {
+        Vec v[4];
+        NormalFromParts(c, radius[i], s[i], cs[i], v);
+        const int64_t row = d.row_begin + r0 + i * kLanes;
+        const int64_t valid = d.rows - (r0 + i * kLanes);
+        for (int q = 0; q < c.count; ++q) {
+          if (valid >= kLanes) {
+            Store(out + q * d.ld + row, v[q]);
+          } else {
+            for (int l = 0; l < valid; ++l) out[q * d.ld + row + l] = v[q][l];
+          }
         }
-      },
-      [&](const Words& w, Vec* v) {
-        for (int h = 0; h < 2; ++h) {
-          if (2 * h >= count) break;
-          const Vec radius = Sqrt(Splat(-2.0) * Log(OpenUnit(w.w[2 * h])));
-          Vec s, c;
-          SinCosPi(Splat(2.0) * OpenUnit(w.w[2 * h + 1]), &s, &c);
-          v[2 * h] = radius * c;
-          v[2 * h + 1] = radius * s;
-        }
-        for (int q = 0; q < 4; ++q) {
-          if (q >= count) break;
-          Vec x = mean[q] + stddev[q] * v[q];
-          x = x < lo[q] ? lo[q] : x;
-          v[q] = x > hi[q] ? hi[q] : x;
-        }
-      });
+      }
+    }
+  }
   if (d.mean_row0 && d.row_begin == 0 && d.rows > 0) {
     for (int draw = 0; draw < d.draws; ++draw) d.out[draw * d.ld] = d.mean[draw];
   }
@@ -468,6 +591,8 @@ void Math(MathFunction f, const double* x, const double* y, double* out, double*
       b[l] = y ? y[i + l] : 0.5;
     }
     Vec r = a, r2 = a;
+    F32 fa = {}, fr, fr2;
+    for (int l = 0; l < 2 * kLanes; ++l) fa[l] = l < kLanes ? static_cast<float>(a[l]) : 0.5f;
     switch (f) {
       case MathFunction::kAtan2:
         r = Atan2(a, b);
@@ -490,11 +615,13 @@ void Math(MathFunction f, const double* x, const double* y, double* out, double*
       case MathFunction::kRint:
         r = Rint(a);
         break;
-      case MathFunction::kLog:
-        r = Log(a);
+      case MathFunction::kLogF:
+        r = Half(LogF(fa), 0);
         break;
-      case MathFunction::kSinCosPi:
-        SinCosPi(a, &r, &r2);
+      case MathFunction::kSinCosPiF:
+        SinCosPiF(fa, &fr, &fr2);
+        r = Half(fr, 0);
+        r2 = Half(fr2, 0);
         break;
     }
     for (int l = 0; l < kLanes && i + l < n; ++l) {

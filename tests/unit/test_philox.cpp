@@ -50,6 +50,8 @@ TEST_CASE("philox: words as uniforms and members", "[random][philox]") {
   CHECK(WordToOpenUnit(0) == 0x1p-33);
   CHECK(WordToOpenUnit(0xffffffffu) == 1.0 - 0x1p-33);
   CHECK(WordToOpenUnit(0x80000000u) == 0.5 + 0x1p-33);
+  CHECK(WordToOpenUnitF(0) == 0x1p-24f);
+  CHECK(WordToOpenUnitF(0xffffffffu) == 1.0f - 0x1p-24f);
   CHECK(WordToMember(0, 20) == 0);
   CHECK(WordToMember(0xffffffffu, 20) == 19);
   CHECK(WordToMember(0x80000000u, 20) == 10);
@@ -109,7 +111,7 @@ TEST_CASE("philox: the kernels' uniform draws are the scalar definition, bit for
   }
 }
 
-TEST_CASE("philox: the kernels' normal draws are Box-Muller of the words",
+TEST_CASE("philox: the kernels' normal draws are Box-Muller (in float) of the words",
           "[random][philox][kernel]") {
   const ControlProblem p = Bounds({-4.0, -1.0}, {4.0, 1.0});
   const DrawStream s{3, 11, 2, DrawPurpose::kNormalAction};
@@ -131,17 +133,17 @@ TEST_CASE("philox: the kernels' normal draws are Box-Muller of the words",
         const int k = d / nu, j = d % nu;
         // Draws 4g + 2i and 4g + 2i + 1 share the words (4g + 2i, 4g + 2i + 1).
         const uint32_t pair = static_cast<uint32_t>(d & ~1);
-        const double u1 = WordToOpenUnit(s.Word(static_cast<uint32_t>(r), pair));
-        const double u2 = WordToOpenUnit(s.Word(static_cast<uint32_t>(r), pair + 1));
+        const double u1 = WordToOpenUnitF(s.Word(static_cast<uint32_t>(r), pair));
+        const double u2 = WordToOpenUnitF(s.Word(static_cast<uint32_t>(r), pair + 1));
         const double radius = std::sqrt(-2.0 * std::log(u1));
         const double z =
             d % 2 == 0 ? radius * std::cos(2 * M_PI * u2) : radius * std::sin(2 * M_PI * u2);
         const double want =
             r == 0 ? mean(k, j) : std::clamp(mean(k, j) + sd(k, j) * z, p.u_low(j), p.u_high(j));
-        worst = std::max(worst, std::abs(tape.at(r, k, j) - want));
+        worst = std::max(worst, std::abs(tape.at(r, k, j) - want) / std::max(1.0, sd(k, j)));
       }
     }
-    CHECK(worst < 1e-13);  // SLEEF's log and sincospi (≤ 3.5 ulp) against libm's
+    CHECK(worst < 4e-6);  // float Box-Muller (|z| < 5.8, a few float ulps) against double
   }
 }
 

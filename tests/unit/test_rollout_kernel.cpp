@@ -328,6 +328,49 @@ TEST_CASE("kernel: the same bits on one thread or two, on every path", "[rollout
   }
 }
 
+TEST_CASE("kernel: draws fused into the rollout are the separate pass's, bit for bit",
+          "[rollout][kernel][philox]") {
+  const Case c = Cases()[0];
+  Eigen::MatrixXd mean(30, 1), sd(30, 1);
+  for (int k = 0; k < 30; ++k) {
+    mean(k, 0) = std::sin(0.2 * k);
+    sd(k, 0) = 0.5 + 0.05 * k;
+  }
+  for (int n : {1, 7, 64, 65, 1001}) {
+    for (bool normal : {false, true}) {
+      TapeDraws draws;
+      draws.stream = {3, 7, normal ? 2u : 0u,
+                      normal ? DrawPurpose::kNormalAction : DrawPurpose::kUniformAction};
+      if (normal) {
+        draws.mean = &mean;
+        draws.stddev = &sd;
+      }
+      for (KernelIsa isa : kAllIsas) {
+        if (!nn::KernelIsaAvailable(isa)) continue;
+        CAPTURE(n, normal, nn::KernelIsaName(isa));
+        ActionTape fused, separate;
+        fused.Resize(n, 30, 1);
+        separate.Resize(n, 30, 1);
+        Eigen::MatrixXd a, b;
+        RolloutWorkspace ws;
+        const RolloutOptions o = On(RolloutPath::kAuto, isa, 2);
+        DrawAndEvaluate(*c.model, c.problem, c.x0, 0.0, draws, &fused, Single(), o, &a, &ws);
+        if (normal) {
+          DrawNormal(draws.stream, mean, sd, c.problem, &separate, isa, 1);
+        } else {
+          DrawUniform(draws.stream, c.problem, &separate, isa, 1);
+        }
+        EvaluateBatch(*c.model, c.problem, c.x0, 0.0, ViewOf(separate), Single(), o, &b, &ws);
+        CHECK(SameBits(a, b));
+        bool same = true;
+        for (int r = 0; r < n; ++r)
+          same = same && SameBits(fused.Sequence(r), separate.Sequence(r));
+        CHECK(same);
+      }
+    }
+  }
+}
+
 TEST_CASE("kernel: a row's cost does not depend on the other rows", "[rollout][kernel]") {
   // Row 100 of 1001, alone, and within a partial block: the same bits.
   const Case c = Cases()[0];
@@ -657,6 +700,15 @@ double Ulps(double got, long double want) {
   return static_cast<double>(std::fabs(static_cast<long double>(got) - want) / ulp);
 }
 
+// The same in units of the last place of want as a float.
+double FloatUlps(double got, double want) {
+  const float w = static_cast<float>(want);
+  if (w == 0.0f) return got == 0.0 ? 0.0 : kInf;
+  int e = 0;
+  std::frexp(w, &e);
+  return std::abs(got - want) / std::ldexp(1.0, e - 24);
+}
+
 // sin(πx) and cos(πx) to long double accuracy also near their zeros: x − n and ½ − |x − n| are
 // exact in double, so the multiplication by π is the only rounding before sinl.
 constexpr long double kPiL = 3.141592653589793238462643383279502884L;
@@ -741,21 +793,21 @@ TEST_CASE("vector math: SLEEF's accuracy on the kernel's ranges", "[kernel][math
     for (int i = 0; i < n; ++i) wrong += out[i] != std::nearbyint(x[i]);
     CHECK(wrong == 0);
 
-    // Box-Muller: log of (w + ½)·2⁻³² and sincospi of twice another, 3.5 ulp.
-    for (int i = 0; i < n; ++i) x[i] = WordToOpenUnit(static_cast<uint32_t>(rng.NextU64()));
-    x[0] = WordToOpenUnit(0);
-    x[1] = WordToOpenUnit(0xffffffffu);
-    k.math(rollout::MathFunction::kLog, x.data(), nullptr, out.data(), nullptr, n);
+    // Box-Muller, in float: log of ((w >> 9) + ½)·2⁻²³ and sincospi of twice another, 3.5
+    // float ulps.
+    for (int i = 0; i < n; ++i) x[i] = WordToOpenUnitF(static_cast<uint32_t>(rng.NextU64()));
+    x[0] = WordToOpenUnitF(0);
+    x[1] = WordToOpenUnitF(0xffffffffu);
+    k.math(rollout::MathFunction::kLogF, x.data(), nullptr, out.data(), nullptr, n);
     worst = 0;
-    for (int i = 0; i < n; ++i)
-      worst = std::max(worst, Ulps(out[i], std::log(static_cast<long double>(x[i]))));
+    for (int i = 0; i < n; ++i) worst = std::max(worst, FloatUlps(out[i], std::log(x[i])));
     CHECK(worst <= 3.5);
     for (int i = 0; i < n; ++i) x[i] *= 2.0;
-    k.math(rollout::MathFunction::kSinCosPi, x.data(), nullptr, out.data(), out2.data(), n);
+    k.math(rollout::MathFunction::kSinCosPiF, x.data(), nullptr, out.data(), out2.data(), n);
     ws = wc = 0;
     for (int i = 0; i < n; ++i) {
-      ws = std::max(ws, Ulps(out[i], SinPi(x[i])));
-      wc = std::max(wc, Ulps(out2[i], CosPi(x[i])));
+      ws = std::max(ws, FloatUlps(out[i], static_cast<double>(SinPi(x[i]))));
+      wc = std::max(wc, FloatUlps(out2[i], static_cast<double>(CosPi(x[i]))));
     }
     CHECK(ws <= 3.5);
     CHECK(wc <= 3.5);
