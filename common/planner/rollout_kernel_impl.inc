@@ -71,10 +71,17 @@ inline Words Philox(U64 c0, U64 c1, U64 c2, U64 c3, const KeySchedule& key) {
 }
 
 // Counter rows row0 … row0 + kLanes − 1, group g.
+template <int L>
+inline U64 LaneIndex() {
+  U64 v = {};
+  for (int l = 0; l < L; ++l) v[l] = static_cast<uint64_t>(l);
+  return v;
+}
+
 inline Words PhiloxRows(uint64_t row0, uint32_t group, uint32_t plan, uint32_t word3,
                         const KeySchedule& key) {
-  U64 rows = {};
-  for (int l = 0; l < kLanes; ++l) rows[l] = static_cast<uint32_t>(row0 + static_cast<uint64_t>(l));
+  static const U64 kLane = LaneIndex<kLanes>();
+  const U64 rows = (SplatU(row0) + kLane) & SplatU(0xffffffffu);  // the row mod 2³²
   return Philox(rows, SplatU(group), SplatU(plan), SplatU(word3), key);
 }
 
@@ -199,26 +206,28 @@ inline void DrawGroup(Block& b, int g) {
   const DrawArgs& d = *b.a.draw;
   GroupConstants c;
   SetupGroup(d, b.a.draw_normal, g, &c);
+  double* out = d.out + 4 * g * d.ld + b.candidate;
   for (int v = 0; v < kVecs; ++v) {
-    const int64_t row = b.candidate + v * kLanes;
-    const Words w = PhiloxRows(static_cast<uint64_t>(row), static_cast<uint32_t>(g), d.plan,
-                               d.word3, *b.draw_key);
+    const Words w = PhiloxRows(static_cast<uint64_t>(b.candidate + v * kLanes),
+                               static_cast<uint32_t>(g), d.plan, d.word3, *b.draw_key);
     Vec x[4];
     if (b.a.draw_normal) {
       NormalFromWords(c, w, x);
     } else {
       UniformFromWords(c, w, x);
     }
-    const int valid = b.rows - v * kLanes;
-    for (int q = 0; q < c.count; ++q) {
-      if (d.mean_row0 && row == 0) x[q][0] = d.mean[4 * g + q];
-      b.cache[q][v] = x[q];
-      double* out = d.out + (4 * g + q) * d.ld + row;
-      if (valid >= kLanes) {
-        Store(out, x[q]);
-      } else {
-        for (int l = 0; l < valid; ++l) out[l] = x[q][l];
-      }
+    for (int q = 0; q < c.count; ++q) b.cache[q][v] = x[q];
+  }
+  if (d.mean_row0 && b.candidate == 0) {
+    for (int q = 0; q < c.count; ++q) b.cache[q][0][0] = d.mean[4 * g + q];
+  }
+  for (int q = 0; q < c.count; ++q) {
+    double* row = out + q * d.ld;
+    if (b.rows == kRows) {
+      for (int v = 0; v < kVecs; ++v) Store(row + v * kLanes, b.cache[q][v]);
+    } else {
+      const double* x = reinterpret_cast<const double*>(b.cache[q]);
+      for (int r = 0; r < b.rows; ++r) row[r] = x[r];
     }
   }
 }
