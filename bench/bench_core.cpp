@@ -3,6 +3,8 @@
 // refit costs grow with population, horizon, features and window.
 //
 //   sindyrl_bench [--export DIR] [Google Benchmark flags]
+//   sindyrl_bench --isa [Google Benchmark flags]   only the per-ISA rollouts and plans (run once
+//                                                  per SINDYRL_KERNEL value by scripts/bench.sh)
 //
 // --export DIR writes the data the NumPy peers run on (bench/peers/numpy_peers.py) with our
 // results on it (Ξ of every fit case; the costs of one fixed set of pendulum sequences), and
@@ -26,6 +28,7 @@
 #include "library/feature_library.hpp"
 #include "model/sparse_model.hpp"
 #include "nn/dense_kernel.hpp"
+#include "nn/kernel_isa.hpp"
 #include "optimizer/gram_stlsq.hpp"
 #include "optimizer/stlsq.hpp"
 #include "planner/planner.hpp"
@@ -53,14 +56,18 @@ const FitCase& CachedFit(int rows, int features) {
   return it->second;
 }
 
+constexpr int kEnsembleMembers = 20;
+
 const PlanCase& CachedPlan(const std::string& name) {
   static std::map<std::string, PlanCase> cache;
   auto it = cache.find(name);
   if (it == cache.end()) {
-    PlanCase c = name == "pendulum"        ? PendulumCase()
-                 : name == "oscillator"    ? OscillatorCase()
-                 : name == "oscillator-nn" ? OscillatorNnCase()
-                                           : PendulumNnCase();
+    PlanCase c = name == "pendulum"            ? PendulumCase()
+                 : name == "oscillator"        ? OscillatorCase()
+                 : name == "oscillator-nn"     ? OscillatorNnCase()
+                 : name == "pendulum-ensemble" ? EnsemblePendulumCase(kEnsembleMembers)
+                 : name == "pendulum-member"   ? EnsembleMemberCase(kEnsembleMembers)
+                                               : PendulumNnCase();
     it = cache.emplace(name, std::move(c)).first;
   }
   return it->second;
@@ -113,13 +120,8 @@ void SetPlanCounters(benchmark::State& state, const PlanCase& c, double evals_pe
   }
 }
 
-void Plan(benchmark::State& state, const std::string& model, PlannerOptions::Kind kind,
-          int population, int horizon) {
+void PlanWith(benchmark::State& state, const std::string& model, PlannerOptions o) {
   const PlanCase& c = CachedPlan(model);
-  PlannerOptions o;
-  o.kind = kind;
-  o.population = population;
-  o.horizon = horizon;
   o.seed = kSeed;
   std::unique_ptr<Planner> planner = MakePlanner(o);
   double t = 0.0;
@@ -127,11 +129,35 @@ void Plan(benchmark::State& state, const std::string& model, PlannerOptions::Kin
     benchmark::DoNotOptimize(planner->Plan(*c.model, c.problem, c.x0, t));
     t += c.problem.dt;
   }
-  const double passes = kind == PlannerOptions::Kind::kCem ? o.iterations : 1;
-  SetPlanCounters(state, c, passes * population * (horizon - 1));
+  const double passes = o.kind == PlannerOptions::Kind::kCem ? o.iterations : 1;
+  const double copies =
+      o.uncertainty == Uncertainty::kTsInf ? std::min(o.particles, c.model->ensemble_size()) : 1;
+  SetPlanCounters(state, c, passes * copies * o.population * (o.horizon - 1));
+  state.SetLabel(nn::KernelIsaName(nn::ActiveKernelIsa()));
 }
 
-// The same with the daemon's default: two threads once an evaluation takes ≥ 1 ms.
+void Plan(benchmark::State& state, const std::string& model, PlannerOptions::Kind kind,
+          int population, int horizon) {
+  PlannerOptions o;
+  o.kind = kind;
+  o.population = population;
+  o.horizon = horizon;
+  PlanWith(state, model, o);
+}
+
+// The ensemble under PETS's tsinf: `particles` particles per candidate, particle p through
+// member p mod M (20 members, 20 particles: 20 × the rows of one model).
+void PlanTsInf(benchmark::State& state, int particles, int population, int horizon) {
+  PlannerOptions o;
+  o.population = population;
+  o.horizon = horizon;
+  o.uncertainty = Uncertainty::kTsInf;
+  o.particles = particles;
+  PlanWith(state, "pendulum-ensemble", o);
+}
+
+// The same with the daemon's default: the second core's helper once an evaluation has enough
+// row-steps (planner/rollout.cpp).
 void PlanTwoThreads(benchmark::State& state, const std::string& model, PlannerOptions::Kind kind,
                     int population, int horizon) {
   SetRolloutThreads(0);
@@ -139,7 +165,14 @@ void PlanTwoThreads(benchmark::State& state, const std::string& model, PlannerOp
   SetRolloutThreads(1);
 }
 
-// Random-shooting sequences exactly as the planner draws them (step-major, then row, action).
+void PlanTwoThreadsTsInf(benchmark::State& state, int particles, int population, int horizon) {
+  SetRolloutThreads(0);
+  PlanTsInf(state, particles, population, horizon);
+  SetRolloutThreads(1);
+}
+
+// Fixed random-shooting sequences (an Rng's, step-major, then row, action): the rollout
+// benchmarks' and the NumPy peer's input.
 std::vector<Eigen::MatrixXd> DrawSequences(const ControlProblem& p, int population, int horizon,
                                            uint64_t seed) {
   Rng rng(seed);
@@ -165,6 +198,7 @@ void Rollout(benchmark::State& state, const std::string& model, int population, 
     benchmark::DoNotOptimize(costs.data());
   }
   SetPlanCounters(state, c, static_cast<double>(population) * (horizon - 1));
+  state.SetLabel(nn::KernelIsaName(nn::ActiveKernelIsa()));
 }
 
 // The model evaluation alone (Θ(x, u)·Ξᵀ on a batch), the part the flop count describes.
@@ -364,6 +398,22 @@ void ClockProbe(benchmark::State& state) {
 
 std::string Size(int a, int b) { return std::to_string(a) + "x" + std::to_string(b); }
 
+// The rollout kernel and planners once more, for scripts/bench.sh's per-ISA runs (one process per
+// SINDYRL_KERNEL value; the label says which path ran: one the CPU lacks falls back).
+void RegisterIsa() {
+  using benchmark::RegisterBenchmark;
+  using Kind = PlannerOptions::Kind;
+  for (const char* model : {"pendulum", "oscillator"}) {
+    const std::string n = std::string(model) + "/1000x30";
+    RegisterBenchmark(("isa/rollout/" + n).c_str(), Rollout, model, 1000, 30)
+        ->Unit(benchmark::kMicrosecond);
+    RegisterBenchmark(("isa/plan/rs/" + n).c_str(), Plan, model, Kind::kRandomShooting, 1000, 30)
+        ->Unit(benchmark::kMicrosecond);
+    RegisterBenchmark(("isa/plan/cem/" + n).c_str(), Plan, model, Kind::kCem, 1000, 30)
+        ->Unit(benchmark::kMicrosecond);
+  }
+}
+
 void RegisterAll() {
   using benchmark::RegisterBenchmark;
   using Kind = PlannerOptions::Kind;
@@ -406,6 +456,16 @@ void RegisterAll() {
         ->UseRealTime()
         ->Unit(benchmark::kMillisecond);
   }
+  // The ensemble target: 20 members, tsinf with 20 particles, against one member alone.
+  RegisterBenchmark("plan/rs/pendulum-ensemble/tsinf20/1000x30", PlanTsInf, 20, 1000, 30)
+      ->Unit(benchmark::kMillisecond);
+  RegisterBenchmark("plan/rs/pendulum-member/1000x30", Plan, "pendulum-member",
+                    Kind::kRandomShooting, 1000, 30)
+      ->Unit(benchmark::kMillisecond);
+  RegisterBenchmark("plan2t/rs/pendulum-ensemble/tsinf20/1000x30", PlanTwoThreadsTsInf, 20, 1000,
+                    30)
+      ->UseRealTime()
+      ->Unit(benchmark::kMillisecond);
   RegisterBenchmark("plan2t/rs/pendulum-nn/500x20", PlanTwoThreads, "pendulum-nn",
                     Kind::kRandomShooting, 500, 20)
       ->UseRealTime()
@@ -531,8 +591,11 @@ void Export(const std::string& dir) {
 int main(int argc, char** argv) {
   std::vector<char*> args;
   std::string export_dir;
+  bool isa = false;
   for (int i = 0; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--export") == 0 && i + 1 < argc) {
+    if (std::strcmp(argv[i], "--isa") == 0) {
+      isa = true;
+    } else if (std::strcmp(argv[i], "--export") == 0 && i + 1 < argc) {
       export_dir = argv[++i];
     } else if (std::strncmp(argv[i], "--export=", 9) == 0) {
       export_dir = argv[i] + 9;
@@ -546,7 +609,11 @@ int main(int argc, char** argv) {
   int n = static_cast<int>(args.size());
   benchmark::Initialize(&n, args.data());
   if (benchmark::ReportUnrecognizedArguments(n, args.data())) return 1;
-  sindyrl::bench::RegisterAll();
+  if (isa) {
+    sindyrl::bench::RegisterIsa();
+  } else {
+    sindyrl::bench::RegisterAll();
+  }
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   return 0;

@@ -87,7 +87,7 @@ PlanCase PendulumCase() {
   c.model = MakeSparse(Degree(2), {"cos_th", "sin_th", "thdot", "u"}, 3, coef);
   c.problem = PendulumProblem();
   c.x0 = Eigen::Vector3d(std::cos(0.1), std::sin(0.1), 0.05);
-  c.flops_per_eval = 10 + 2.0 * 15 * 3;  // 10 degree-2 products, then 15 × 3 multiply-adds
+  c.flops_per_eval = KernelFlops(*c.model);
   return c;
 }
 
@@ -108,7 +108,65 @@ PlanCase OscillatorCase() {
   track.reference.period = 10.0;
   c.problem.cost = Cost({track, Term(CostTerm::Kind::kAction, 0, 0.0, 0.01)});
   c.x0 = Eigen::Vector2d(0.05, 0.0);
-  c.flops_per_eval = 6 + 2.0 * 10 * 2;
+  c.flops_per_eval = KernelFlops(*c.model);
+  return c;
+}
+
+double KernelFlops(const DynamicsModel& model) {
+  const auto* sparse = dynamic_cast<const SparseModel*>(&model);
+  if (sparse == nullptr) return 0.0;
+  const SparseProgram& p = sparse->program();
+  double flops = 2.0 * static_cast<double>(p.nonzeros.size()) + 2.0 * p.nx;
+  for (const SparseOp& op : p.ops) flops += op.kind == SparseOp::kMul ? 1 : 0;
+  for (const SparseOutput& o : p.outputs) flops += o.bias != 0.0 ? 1 : 0;
+  return flops;
+}
+
+namespace {
+
+std::vector<Eigen::MatrixXd> EnsembleMembers(int members) {
+  const PlanCase truth = PendulumCase();
+  const Eigen::MatrixXd xi = static_cast<const SparseModel&>(*truth.model).coefficients();
+  std::vector<Eigen::MatrixXd> out;
+  for (int m = 0; m < members; ++m) {
+    Rng rng(1000 + static_cast<uint64_t>(m));
+    Eigen::MatrixXd c = xi;
+    for (Eigen::Index i = 0; i < c.size(); ++i) {
+      if (c(i) != 0.0) {
+        c(i) *= 1.0 + rng.Normal(0.0, 0.02);
+      } else if (rng.Uniform() < 0.2) {
+        c(i) = rng.Normal(0.0, 0.01);
+      }
+    }
+    out.push_back(c);
+  }
+  return out;
+}
+
+}  // namespace
+
+PlanCase EnsemblePendulumCase(int members) {
+  PlanCase c = PendulumCase();
+  const std::vector<Eigen::MatrixXd> m = EnsembleMembers(members);
+  Eigen::MatrixXd mean = Eigen::MatrixXd::Zero(m[0].rows(), m[0].cols());
+  for (const Eigen::MatrixXd& x : m) mean += x / members;
+  const auto& truth = static_cast<const SparseModel&>(*c.model);
+  FitResult fit;
+  fit.coefficients = mean;
+  fit.support = (mean.array() != 0.0).matrix();
+  fit.rmse = Eigen::VectorXd::Zero(3);
+  c.model = std::make_shared<const SparseModel>("sindy", truth.library(), 3, 1, std::move(fit),
+                                                ModelTime::kContinuous, m);
+  c.name = "pendulum-ensemble" + std::to_string(members);
+  c.flops_per_eval = KernelFlops(static_cast<const SparseModel&>(*c.model).sparse_member(0));
+  return c;
+}
+
+PlanCase EnsembleMemberCase(int members) {
+  PlanCase c = EnsemblePendulumCase(members);
+  const auto& e = static_cast<const SparseModel&>(*c.model);
+  c.model = std::shared_ptr<const DynamicsModel>(c.model, &e.sparse_member(0));
+  c.name = "pendulum-member";
   return c;
 }
 

@@ -21,8 +21,8 @@ struct PlanCase {
   std::shared_ptr<const DynamicsModel> model;
   ControlProblem problem;
   Eigen::VectorXd x0;
-  // Useful flops of one model evaluation (one row): library products + Θ·Ξᵀ; 0 when not
-  // counted (the NN: 2·Σ in·out of its layers, counted by the caller).
+  // Useful flops of one row-step: KernelFlops for a sparse model, 2·Σ in·out of its layers for
+  // the NN.
   double flops_per_eval = 0.0;
 };
 
@@ -32,6 +32,14 @@ PlanCase PendulumCase();
 // SINDy, degree-2 library over (p, v, u): 10 features, the steady phase (ω² = 2, γ = 0.3);
 // cost tracks p_ref(t) = sin(2πt/10).
 PlanCase OscillatorCase();
+// An E-SINDy-like ensemble of the pendulum: `members` Ξs, each the true terms perturbed by 2 %
+// plus spurious small terms (about 13 nonzeros each, seeded), the aggregate their mean. The
+// single-model reference of the same sparsity is member 0 (EnsembleMemberCase).
+PlanCase EnsemblePendulumCase(int members);
+PlanCase EnsembleMemberCase(int members);
+// Useful flops of one kernel row-step of a sparse model: its products, 2 per nonzero, its biases
+// and the Euler step (2 per state); not the insides of sin/cos, atan2, √ or the cost.
+double KernelFlops(const DynamicsModel& model);
 // model.kind "nn" (default 4-64-64-3 network) trained briefly on pendulum transitions.
 PlanCase PendulumNnCase();
 // The oscillator's problem with a model.kind "nn" model (default 3-64-64-2) trained briefly on

@@ -78,6 +78,12 @@ class Report:
         self.manifest = load(os.path.join(results_dir, "data", "manifest.json"))
         http_path = os.path.join(results_dir, "http.json")
         self.http = load(http_path)["results"] if os.path.exists(http_path) else {}
+        # The per-ISA runs (scripts/bench.sh runs isa/* once per SINDYRL_KERNEL value).
+        self.isa = {}
+        for path in ("baseline", "avx2", "avx512"):
+            f = os.path.join(results_dir, f"isa_{path}.json")
+            if os.path.exists(f):
+                self.isa[path] = core_results(f)
         self.commit, self.flags = commit, flags
         self.ghz = self.core.get("clock/probe", {}).get("GHz", 0)  # the counter is in GHz
         self.cpu = self.cpuinfo()
@@ -125,16 +131,28 @@ class Report:
             isa, isa_name = compiled, "SSE2"
         return compiled, isa, isa_name
 
-    def nn_kernel_path(self):
-        """The NN layer kernel's path, chosen as common/nn/dense_kernel.cpp does (SINDYRL_NN_KERNEL
-        if this CPU has it, else the best it has), from this machine's flags: the benchmark does
-        not record it."""
+    def kernel_path(self):
+        """The path every run-time dispatched kernel takes (common/nn/kernel_isa.cpp), as the
+        rollout benchmarks' label records it; else inferred from the flags and SINDYRL_KERNEL."""
+        label = self.core.get("rollout/pendulum/1000x30", {}).get("label")
+        if label in ("baseline", "avx2", "avx512"):
+            return label
         f = self.cpu["flags"]
-        has = {"baseline": True, "avx2": "avx2" in f, "avx512": "avx512f" in f and "avx2" in f}
-        env = os.environ.get("SINDYRL_NN_KERNEL", "")
+        has = {"baseline": True, "avx2": "avx2" in f and "fma" in f,
+               "avx512": "avx512f" in f and "avx2" in f and "fma" in f}
+        env = os.environ.get("SINDYRL_KERNEL") or os.environ.get("SINDYRL_NN_KERNEL", "")
         if has.get(env):
             return env
         return "avx512" if has["avx512"] else "avx2" if has["avx2"] else "baseline"
+
+    def nn_kernel_path(self):
+        return self.kernel_path()
+
+    @staticmethod
+    def path_peak(path):
+        """Double flop/cycle of a rollout kernel path: baseline SSE2 without FMA (two multiply and
+        two add pipes, 2 doubles each), AVX2 and AVX-512 with two FMA pipes."""
+        return {"baseline": 8, "avx2": 16, "avx512": 32}[path]
 
     def float_peaks(self, path):
         """Float32 flop/cycle of an NN kernel path (two multiply and two add pipes × its float
@@ -161,7 +179,9 @@ class Report:
             f"- Run: {self.run_date()}; commit `{self.commit}`.",
             f"- CPU: {self.cpu['model']}, {self.cpu['cores']} cores; flags include {has}. "
             f"Measured clock (a chain of dependent adds): {self.ghz:.2f} GHz.",
-            f"- Compiler flags: `{self.flags}` (no `-march`: baseline x86-64, SSE2, no FMA).",
+            f"- Compiler flags: `{self.flags}` (no `-march`: baseline x86-64, SSE2, no FMA; the "
+            f"rollout and NN kernels are compiled per instruction set, -O3, and chosen at run time: "
+            f"path `{self.kernel_path()}` here).",
             f"- Peak assumed per core: {compiled} DP flop/cycle for the code as compiled (SSE2: two "
             f"multiply and two add pipes, 2 doubles each) = {compiled * self.ghz:.1f} GFLOP/s; "
             f"{isa} flop/cycle for the ISA ({isa_name}) = {isa * self.ghz:.1f} GFLOP/s.",
@@ -178,7 +198,7 @@ class Report:
         kernel, isa = self.float_peaks(path)
         lanes = kernel // 4
         return (f"- NN model (‡ rows): a float32 layer kernel, path `{path}` on this CPU (as "
-                f"`dense_kernel.cpp` picks it; inferred from the CPU flags and SINDYRL_NN_KERNEL). "
+                f"`nn/kernel_isa.cpp` picks it; SINDYRL_KERNEL forces another). "
                 f"Peak assumed: {kernel} float flop/cycle for that path (two multiply and two add "
                 f"pipes, {lanes} floats each, no FMA) = {kernel * self.ghz:.1f} GFLOP/s; {isa} for "
                 f"the ISA with FMA (twice the double lanes) = {isa * self.ghz:.1f} GFLOP/s; the "
@@ -211,6 +231,10 @@ class Report:
                   "NumPy peer", "peer / exact", "peer / ours", "κ(Ĝ)", "ΔΞ exact / Gram", "threshold margin"]
         return table(header, rows)
 
+    def per_row_step(self, name, rows, horizon, copies=1):
+        t = self.t(name)
+        return None if not t else t / (rows * copies * (horizon - 1))
+
     def plan_table(self):
         rows = []
         peer = {(p["population"], p["horizon"]): p["seconds"] for p in self.peers["plans"]}
@@ -223,33 +247,92 @@ class Report:
                 rs, cem = self.t(f"plan/rs/{key}"), self.t(f"plan/cem/{key}")
                 ps = peer.get((n, h)) if model == "pendulum" else None
                 r = ratio(ps, rs)
+                step = self.per_row_step(f"rollout/{key}", n, h)
                 rows.append([model + (" ‡" if nn else ""), f"{n} × {h}", fmt_time(rs), fmt_time(cem),
                              fmt_time(ps), fmt_ratio(r), fmt_time(self.t(f"rollout/{key}")),
+                             "–" if step is None else f"{step * 1e9:.2f} ns",
                              *self.gflops_cells(f"rollout/{key}", nn_path if nn else None)])
                 if model == "pendulum" and (n, h) == (1000, 30):
                     self.targets.append(("plan, random shooting 1,000 × 30, pendulum, vs NumPy peer",
                                          fmt_time(rs), f"NumPy {fmt_time(ps)}", fmt_ratio(r), "≥ 20×",
                                          r is not None and r >= 20))
+                    plan_step = self.per_row_step(f"plan/rs/{key}", n, h)
+                    g = self.counter(f"rollout/{key}", "GFLOP/s")
+                    peak = self.path_peak(self.kernel_path()) * self.ghz if self.ghz else None
+                    of_peak = f", {100 * g / peak:.1f}% of the `{self.kernel_path()}` peak" if g and peak else ""
+                    ours = "–" if plan_step is None else f"{plan_step * 1e9:.2f} ns"
+                    if step is not None:
+                        ours += f" (the kernel alone {step * 1e9:.2f} ns{of_peak})"
+                    self.targets.append(("the same, in ns per rollout row-step (the whole plan / row-steps)",
+                                         ours, "–", "–", "≤ 3 ns", plan_step is not None and plan_step <= 3e-9))
+                    c_ratio = ratio(cem, rs)
+                    per = None if c_ratio is None else c_ratio / 5
+                    self.targets.append(("CEM, pendulum, 1,000 × 30 × 5 iterations, per rollout vs random shooting",
+                                         fmt_time(cem), f"RS {fmt_time(rs)}",
+                                         "–" if per is None else f"{per:.2f}×", "≤ 1.2×",
+                                         per is not None and per <= 1.2))
+                if model == "oscillator" and (n, h) == (1000, 30):
+                    self.targets.append(("oscillator 1,000 × 30 (random shooting)", fmt_time(rs), "–", "–",
+                                         "≤ 30 µs", rs is not None and rs <= 30e-6))
+        ens, one = self.t("plan/rs/pendulum-ensemble/tsinf20/1000x30"), self.t("plan/rs/pendulum-member/1000x30")
+        if ens and one:
+            r = ratio(ens, one)
+            self.targets.append(("ensemble of 20, tsinf with 20 particles, 1,000 × 30, vs one member",
+                                 fmt_time(ens), f"one member {fmt_time(one)}", fmt_ratio(r), "≤ 25×",
+                                 r is not None and r <= 25))
+            rows.append(["pendulum, ensemble of 20, tsinf 20 (20 copies)", "1000 × 30", fmt_time(ens), "–", "–", "–",
+                         "–", f"{ens / (20 * 1000 * 29) * 1e9:.2f} ns (plan)", "–", "–"])
+            rows.append(["pendulum, one member of it", "1000 × 30", fmt_time(one), "–", "–", "–", "–",
+                         f"{one / (1000 * 29) * 1e9:.2f} ns (plan)", "–", "–"])
         header = ["model", "population × horizon", "random shooting", "CEM (5 iterations)",
-                  "NumPy peer (RS)", "peer / ours", "rollout kernel", "kernel GFLOP/s",
+                  "NumPy peer (RS)", "peer / ours", "rollout kernel", "per row-step", "kernel GFLOP/s",
                   "of peak (compiled / ISA)"]
         return table(header, rows)
+
+    def isa_table(self):
+        """The same benchmarks on each path, forced with SINDYRL_KERNEL."""
+        if not self.isa:
+            return "(the per-ISA runs were not made)"
+        rows = []
+        for path in ("baseline", "avx2", "avx512"):
+            res = self.isa.get(path)
+            if not res:
+                continue
+            ran = res.get("isa/rollout/pendulum/1000x30", {}).get("label", "?")
+            if ran != path:
+                rows.append([f"`{path}`", f"not on this CPU (ran `{ran}`)"] + ["–"] * 8)
+                continue
+            cells = [f"`{path}`"]
+            for model in ("pendulum", "oscillator"):
+                t = res.get(f"isa/rollout/{model}/1000x30", {}).get("seconds")
+                g = res.get(f"isa/rollout/{model}/1000x30", {}).get("GFLOP/s")
+                step = None if not t else t / (1000 * 29)
+                cells += [fmt_time(t), "–" if step is None else f"{step * 1e9:.2f} ns",
+                          "–" if step is None or not self.ghz else f"{step * self.ghz * 1e9:.1f}",
+                          "–" if not g or not self.ghz else f"{100 * g / (self.path_peak(path) * self.ghz):.1f}%"]
+            rs = res.get("isa/plan/rs/pendulum/1000x30", {}).get("seconds")
+            cem = res.get("isa/plan/cem/pendulum/1000x30", {}).get("seconds")
+            cells += [fmt_time(rs), "–" if not rs or not cem else f"{cem / rs / 5:.2f}×"]
+            rows.append(cells)
+        return table(["path", "rollout pendulum 1,000 × 30", "per row-step", "cycles per row-step",
+                      "of the path's peak", "rollout oscillator 1,000 × 30", "per row-step",
+                      "cycles per row-step", "of the path's peak", "plan RS pendulum",
+                      "CEM per rollout / RS"], rows)
 
     def model_table(self):
         rows = []
         nn_path = self.nn_kernel_path()
-        for model, name, path in (("pendulum", "model/pendulum/1000", None),
-                                  ("oscillator", "model/oscillator/1000", None),
-                                  ("pendulum-nn ‡", "model/pendulum-nn/1000", nn_path),
+        for model, name, path in (("pendulum-nn ‡", "model/pendulum-nn/1000", nn_path),
                                   ("pendulum-nn ‡, baseline path", "model/pendulum-nn/1000/baseline",
                                    "baseline")):
             rows.append([model, fmt_time(self.t(name)), *self.gflops_cells(name, path)])
-        return table(["model", "1,000-row evaluation Θ·Ξᵀ (or the network)", "GFLOP/s", "of peak (compiled / ISA)"], rows)
+        return table(["model", "1,000-row evaluation of the network", "GFLOP/s", "of peak (compiled / ISA)"], rows)
 
     def two_thread_table(self):
         rows = []
         for key in ("rs/pendulum/500x20", "rs/pendulum/1000x30", "rs/pendulum/4000x30",
                     "cem/pendulum/500x20", "cem/pendulum/1000x30", "cem/pendulum/4000x30",
+                    "rs/pendulum-ensemble/tsinf20/1000x30",
                     "rs/pendulum-nn/500x20", "rs/oscillator-nn/500x20"):
             one = self.core.get(f"plan/{key}", {})
             two = self.core.get(f"plan2t/{key}", {})
@@ -258,8 +341,8 @@ class Report:
             one_wall = one["real_time"] * UNIT[one["time_unit"]]
             rows.append([key.replace("/", " ", 1).replace("x", " × "), fmt_time(one_wall), fmt_time(two["seconds"]),
                          fmt_ratio(ratio(one_wall, two["seconds"]))])
-        return table(["planner, model, population × horizon", "one thread (wall)", "default: two threads from 1 ms (wall)",
-                      "speed-up"], rows)
+        return table(["planner, model, population × horizon", "one thread (wall)",
+                      "default: both cores when it pays (wall)", "speed-up"], rows)
 
     def nn_plan_table(self):
         """Planning with the NN against SINDy on the same problem, and the ≤ 10× target."""
@@ -443,6 +526,7 @@ def main():
         "MACHINE": r.machine(),
         "FIT_TABLE": r.fit_table(),
         "PLAN_TABLE": r.plan_table(),
+        "ISA_TABLE": r.isa_table(),
         "PLAN_CHECK": r.plan_check(),
         "NN_PLAN_TABLE": r.nn_plan_table(),
         "NN_KERNEL_LINE": r.nn_kernel_line(),
@@ -469,6 +553,8 @@ def main():
     print(sections["FIT_TABLE"])
     print()
     print(sections["PLAN_TABLE"])
+    print()
+    print(sections["ISA_TABLE"])
     print(f"\nwrote {args.out}")
     return 0
 

@@ -44,6 +44,11 @@ fi
 echo "== ours: fits, planners, scaling (single-threaded)"
 "$BUILD_DIR/bench/sindyrl_bench" --export "$OUT/data" --benchmark_min_time="$MIN_TIME" \
   --benchmark_out="$OUT/core.json" --benchmark_out_format=json
+echo "== ours, per instruction set (forced with SINDYRL_KERNEL)"
+for isa in baseline avx2 avx512; do
+  SINDYRL_KERNEL=$isa "$BUILD_DIR/bench/sindyrl_bench" --isa --benchmark_min_time="$MIN_TIME" \
+    --benchmark_out="$OUT/isa_$isa.json" --benchmark_out_format=json
+done
 echo "== NumPy peers on the same data"
 "$PY" bench/peers/numpy_peers.py "$OUT/data" --out "$OUT/peers.json" --min-time "$PEER_TIME"
 echo "== HTTP against a real daemon"
