@@ -428,6 +428,47 @@ TEST_CASE("kernel: Rollout agrees with stepping the model's Derivative", "[rollo
   }
 }
 
+TEST_CASE("kernel: the projection keeps the origin, projects huge pairs, keeps non-finite ones",
+          "[rollout][kernel]") {
+  // ċ = ṡ = 0, ẇ = u: the projection alone moves (c, s). Each start point against the generic
+  // path (libm hypot and ÷), with and without an angle cost term reading the pair.
+  const auto model = MakeSparse(Degree(1), {"c", "s", "w", "u"}, 3, [] {
+    Eigen::MatrixXd c = Eigen::MatrixXd::Zero(3, 5);
+    c(2, 4) = 1.0;
+    return c;
+  }());
+  ControlProblem p = AngleProblem();
+  const ActionTape tape = Draws(3, 10, p, 2);
+  for (bool angle_cost : {true, false}) {
+    if (!angle_cost)
+      p.cost = Cost(
+          {Term(CostTerm::Kind::kState, 0, 0.5, 1.0), Term(CostTerm::Kind::kState, 1, 0.0, 1.0)});
+    for (const Eigen::Vector3d& x0 :
+         {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1e200, 1e200, 0),
+          Eigen::Vector3d(-3e-200, 4e-200, 1), Eigen::Vector3d(0.3, -0.4, 2),
+          Eigen::Vector3d(kInf, 1, 0), Eigen::Vector3d(std::nan(""), 0.5, 0)}) {
+      CAPTURE(angle_cost, x0.transpose());
+      const Eigen::MatrixXd generic = Costs(*model, p, x0, tape, On(RolloutPath::kGeneric));
+      for (KernelIsa isa : kAllIsas) {
+        if (!nn::KernelIsaAvailable(isa)) continue;
+        CAPTURE(nn::KernelIsaName(isa));
+        CHECK(CostDiff(Costs(*model, p, x0, tape, On(RolloutPath::kKernel, isa)), generic) <
+              kTolerance);
+      }
+      const Eigen::MatrixXd xs = Rollout(*model, p, x0, 0.0, tape.Sequence(0));
+      const double r = std::hypot(xs(10, 0), xs(10, 1));
+      const bool origin = x0(0) == 0.0 && x0(1) == 0.0;
+      if (x0.head(2).allFinite() && !origin) {
+        CHECK(r == Approx(1.0).epsilon(1e-14));
+      } else if (origin) {
+        CHECK(xs.row(10).head(2).norm() == 0.0);
+      } else {
+        CHECK_FALSE(std::isfinite(r));
+      }
+    }
+  }
+}
+
 TEST_CASE("kernel: a state without a cost term that turns non-finite costs +inf",
           "[rollout][kernel]") {
   // ẋ₀ = 0 (scored), ẋ₁ = 1e308·x₁² (unscored) from x₁ = 1 under the continuous model; the map
