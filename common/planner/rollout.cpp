@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -53,7 +54,43 @@ struct GenericScratch {
 
 }  // namespace
 
+// Whether the helper pays on this workspace: on a machine whose other core is busy, handing it
+// work makes an evaluation wait for its items, so an automatic evaluation that was not at least
+// 20 % faster per row-step with it than without goes back to one thread for the next 32.
+class ThreadChoice {
+ public:
+  // The threads for `work` row-steps (auto_min: the least work the helper may join).
+  int Choose(double work, double auto_min, int threads) {
+    adaptive_ = false;
+    if (threads > 0 || RolloutThreads() > 0) return RolloutThreadsFor(work, auto_min, threads);
+    if (work < auto_min || ParallelSlots() == 1) return 1;
+    adaptive_ = true;
+    if (backoff_ > 0) {
+      --backoff_;
+      return 1;
+    }
+    return single_ > 0 ? ParallelSlots() : 1;  // one measurement alone first
+  }
+  void Record(int used, double seconds, double work) {
+    if (!adaptive_ || work <= 0) return;
+    const double per = seconds / work;
+    if (used == 1) {
+      single_ = single_ > 0 ? 0.75 * single_ + 0.25 * per : per;
+    } else if (per > kGain * single_) {
+      backoff_ = kBackoff;
+    }
+  }
+
+ private:
+  static constexpr double kGain = 0.8;
+  static constexpr int kBackoff = 32;
+  bool adaptive_ = false;
+  double single_ = 0.0;  // seconds per row-step on one thread (a moving average)
+  int backoff_ = 0;
+};
+
 struct RolloutScratch {
+  ThreadChoice threads;
   // The kernel's records for the current evaluation.
   std::vector<rollout::KernelProgram> programs;
   std::vector<rollout::KernelCost> cost;
@@ -156,6 +193,10 @@ void CheckShapes(const Evaluation& e) {
                                             " members");
     }
   }
+}
+
+double Seconds(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
 // ---- the generic path ----------------------------------------------------------------------
@@ -281,14 +322,15 @@ void RunGeneric(const Evaluation& e, RolloutScratch* s, int threads) {
   const int copies = static_cast<int>(e.batch.members.size());
   const int chunks = static_cast<int>((n + kGenericRows - 1) / kGenericRows);
   const double work = static_cast<double>(n) * copies * e.actions.horizon;
-  ParallelFor(chunks * copies, RolloutThreadsFor(work, kGenericAutoMin, threads),
-              [&](int item, int slot) {
-                const int copy = item / chunks;
-                const Eigen::Index c0 = (item % chunks) * kGenericRows;
-                GenericRows(e, copy, c0, std::min(kGenericRows, n - c0),
-                            &s->generic[static_cast<size_t>(slot)])
-                    .Run();
-              });
+  const int used = s->threads.Choose(work, kGenericAutoMin, threads);
+  const auto start = std::chrono::steady_clock::now();
+  ParallelFor(chunks * copies, used, [&](int item, int slot) {
+    const int copy = item / chunks;
+    const Eigen::Index c0 = (item % chunks) * kGenericRows;
+    GenericRows(e, copy, c0, std::min(kGenericRows, n - c0), &s->generic[static_cast<size_t>(slot)])
+        .Run();
+  });
+  s->threads.Record(used, Seconds(start), work);
 }
 
 // ---- the kernel ----------------------------------------------------------------------------
@@ -404,11 +446,13 @@ void RunKernel(const Evaluation& e, const SparseModel& model, nn::KernelIsa isa,
   const rollout::IsaKernels& kernels = KernelsFor(isa);
   const size_t scratch = static_cast<size_t>(a.slots) * rollout::kBlockRows;
   const double work = static_cast<double>(n) * copies * h;
-  ParallelFor(static_cast<int>(s->blocks.size()), RolloutThreadsFor(work, kKernelAutoMin, threads),
-              [&](int item, int slot) {
-                kernels.run(a, &s->blocks[static_cast<size_t>(item)], 1,
-                            s->slots[static_cast<size_t>(slot)].Get(scratch));
-              });
+  const int used = s->threads.Choose(work, kKernelAutoMin, threads);
+  const auto start = std::chrono::steady_clock::now();
+  ParallelFor(static_cast<int>(s->blocks.size()), used, [&](int item, int slot) {
+    kernels.run(a, &s->blocks[static_cast<size_t>(item)], 1,
+                s->slots[static_cast<size_t>(slot)].Get(scratch));
+  });
+  s->threads.Record(used, Seconds(start), work);
 }
 
 void Run(const Evaluation& e, const RolloutOptions& options, RolloutWorkspace* ws) {
