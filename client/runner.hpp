@@ -1,7 +1,7 @@
 #pragma once
-// One closed-loop episode: create a session for (environment, agent), then act → simulate →
-// push, with one POST /step per step after the first act. The agent sees noisy observations;
-// every metric is computed on the true states.
+// One closed-loop run: create the agent's controller (a session for session agents), run its
+// training episodes and the scored episode through the one episode loop (episode.hpp). The
+// agent sees noisy observations; every metric is computed on the true states.
 
 #include <Eigen/Dense>
 #include <cstdint>
@@ -11,6 +11,8 @@
 #include <string>
 #include <utility>
 #include <vector>
+
+#include "episode.hpp"
 
 namespace sindyrl {
 
@@ -26,13 +28,6 @@ struct RunOptions {
   // --set PATH=JSON: replaces the session body's field at the dotted PATH ("refit.window").
   std::vector<std::pair<std::string, nlohmann::json>> overrides;
   std::function<void(int done, int total)> progress;  // after every step
-};
-
-struct RunRow {
-  double t = 0.0;
-  Eigen::VectorXd x, obs;         // true state, what the agent saw
-  std::optional<double> u, cost;  // empty on the final row
-  int64_t model_version = 0;
 };
 
 struct RunResult {

@@ -1,0 +1,39 @@
+#include "episode.hpp"
+
+namespace sindyrl {
+
+EpisodeRecord RunOneEpisode(const Environment& env, Controller* controller, Rng* rng, double sigma,
+                            int steps, const std::function<void(int done, int total)>& progress) {
+  const double dt = env.dt();
+  EpisodeRecord record;
+  Trajectory& tr = record.trajectory;
+  Eigen::VectorXd x = env.InitialState(rng);
+  Eigen::VectorXd obs = env.ObserveNoisy(x, sigma, rng);
+  double u_next = controller->Act(obs, 0.0);
+  for (int k = 0; k < steps; ++k) {
+    const double t = k * dt;
+    const double u = env.Clip(u_next);
+    const Eigen::VectorXd x_next = env.Step(x, u, t);
+    const Eigen::VectorXd obs_next = env.ObserveNoisy(x_next, sigma, rng);
+    record.rows.push_back({t, x, obs, u, env.StageCost(x, u, t), controller->model_version()});
+    tr.t.push_back(t);
+    tr.x.push_back(x);
+    tr.u.push_back(u);
+    const ObservedTransition transition{obs, obs_next, u, t};
+    if (k + 1 < steps) {
+      u_next = controller->Step(transition, (k + 1) * dt);
+    } else {
+      controller->Store(transition);
+    }
+    x = x_next;
+    obs = obs_next;
+    if (progress) progress(k + 1, steps);
+  }
+  record.rows.push_back(
+      {steps * dt, x, obs, std::nullopt, std::nullopt, controller->model_version()});
+  tr.t.push_back(steps * dt);
+  tr.x.push_back(x);
+  return record;
+}
+
+}  // namespace sindyrl
