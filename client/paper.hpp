@@ -1,7 +1,8 @@
 #pragma once
 // `sindyrl paper`: every experiment of the study over N seeds, J runs at a time, each its own
 // session. Writes results.json (every number), one directory per run (trajectory CSV, summary,
-// model history), report.md and the PNG figures (gnuplot).
+// model history), report.md and the PNG figures (gnuplot). The parts: paper_schedule (the
+// jobs), paper_figures, paper_report (report.md and results.json).
 
 #include <optional>
 #include <ostream>
@@ -16,8 +17,6 @@ struct Experiment {
   std::string agent;
   double noise = 0.0;  // observation σ
   std::string title;   // for the report
-  bool enabled = true;
-  std::string pending;  // why a disabled experiment does not run yet
 };
 
 const std::vector<Experiment>& Experiments();

@@ -186,18 +186,12 @@ TEST_CASE("sindyrl paper --quick writes results, report and figures", "[closed_l
   const json results = json::parse(ReadText(out / "results.json"));
   CHECK(results["seeds"] == 1);
   CHECK(results["steps"] == 40);
-  int enabled = 0;
+  CHECK(results["experiments"].size() == 10);
   for (const json& e : results["experiments"]) {
-    if (!e["enabled"].get<bool>()) {
-      CHECK(e["runs"].empty());
-      continue;
-    }
-    ++enabled;
     REQUIRE(e["runs"].size() == 1);
     CHECK_FALSE(e["runs"][0].contains("error"));
     CHECK(std::filesystem::exists(out / e["runs"][0]["dir"].get<std::string>() / "trajectory.csv"));
   }
-  CHECK(enabled == 10);
   const std::string report = ReadText(out / "report.md");
   CHECK_THAT(report, Catch::Contains("Table 1") && Catch::Contains("0.18") &&
                          Catch::Contains("0.17") && Catch::Contains("11.15") &&

@@ -1,0 +1,218 @@
+#include "paper_figures.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cstdlib>
+#include <sstream>
+
+#include "envs.hpp"
+#include "simulate.hpp"
+
+namespace sindyrl {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+// Single-quoted for a POSIX shell.
+std::string ShellQuote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+// Single-quoted for gnuplot ('' is a quote inside).
+std::string GpQuote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("''") : std::string(1, c);
+  return q + "'";
+}
+
+// ω² ≈ −(coefficient of p in v'), γ ≈ −(coefficient of v in v'), per recorded model.
+std::vector<std::array<double, 3>> ParameterEstimates(const RunResult& r, double dt) {
+  std::vector<std::array<double, 3>> out;
+  for (const json& m : r.models) {
+    const json& model = m["model"];
+    // nn models have null features and coefficients.
+    if (!model.contains("features") || !model["features"].is_array() ||
+        !model.contains("coefficients") || !model["coefficients"].is_array()) {
+      continue;
+    }
+    const auto features = model["features"].get<std::vector<std::string>>();
+    const auto states = model["state_names"].get<std::vector<std::string>>();
+    const auto fp = std::find(features.begin(), features.end(), "p");
+    const auto fv = std::find(features.begin(), features.end(), "v");
+    const auto sv = std::find(states.begin(), states.end(), "v");
+    if (fp == features.end() || fv == features.end() || sv == states.end()) continue;
+    const json& row = model["coefficients"][sv - states.begin()];
+    out.push_back({m["step"].get<double>() * dt, -row[fp - features.begin()].get<double>(),
+                   -row[fv - features.begin()].get<double>()});
+  }
+  return out;
+}
+
+std::string GpHeader(const std::string& png, int width, int height) {
+  std::ostringstream gp;
+  gp << "set terminal pngcairo size " << width << "," << height << " font 'Sans,10'\n"
+     << "set output " << GpQuote(png) << "\n"
+     << "set datafile separator ','\n"
+     << "set grid\n"
+     << "set key outside right top\n";
+  return gp.str();
+}
+
+}  // namespace
+
+std::vector<Figure> MakeFigures(const fs::path& out, const std::vector<Job>& jobs,
+                                std::vector<std::string>* warnings) {
+  std::vector<Figure> figures;
+  fs::create_directories(out / "figures");
+  struct Script {
+    std::string name, text, caption;
+  };
+  std::vector<Script> scripts;
+
+  auto ok_runs = [&](const std::string& id) {
+    std::vector<const Job*> v;
+    const int e = ExperimentIndex(id);
+    if (e < 0) return v;
+    for (const Job* j : JobsOf(jobs, e)) {
+      if (j->result) v.push_back(j);
+    }
+    return v;
+  };
+
+  // Figs 5 and 6: pendulum angle vs time, online vs offline.
+  auto pendulum = [&](const std::string& id, const std::string& name, const std::string& what) {
+    const auto runs = ok_runs(id);
+    if (runs.empty()) return;
+    std::ostringstream gp;
+    gp << GpHeader("figures/" + name + ".png", 1000, 500);
+    // |wrap(θ − π)|: 0 upright, π hanging; continuous in θ, so a spinning pendulum stays
+    // readable where the unwrapped θ would run off the plot.
+    gp << "set title " << GpQuote(what) << " noenhanced\n"
+       << "set xlabel 't (s)'\nset ylabel '|wrap({/Symbol q} - {/Symbol p})| (rad)'\n"
+       << "set yrange [0:3.3]\n"
+       << "wrap(a) = a - 2*pi*floor((a + pi)/(2*pi))\n"
+       << "set arrow from graph 0, first 0.3 to graph 1, first 0.3 nohead dt 2 lc 'gray'\n"
+       << "set label 'success band' at graph 0.01, first 0.38 tc 'gray'\n"
+       << "plot ";
+    for (size_t i = 0; i < runs.size(); ++i) {
+      gp << (i ? ", \\\n     " : "") << GpQuote(runs[i]->dir + "/trajectory.csv")
+         << " every ::1 using 1:(abs(wrap($2 - pi))) with lines lw 1.5 title 'seed "
+         << runs[i]->seed << "'";
+    }
+    gp << "\n";
+    scripts.push_back({name, gp.str(), what});
+  };
+  pendulum("pendulum-sindy", "fig5_pendulum_online",
+           "Pendulum swing-up, online SINDy-RL (noisy observations, sigma = 0.01)");
+  pendulum("pendulum-sindy-offline", "fig6_pendulum_offline",
+           "Pendulum swing-up, SINDy fitted once offline (noise-free)");
+
+  // Fig 7: oscillator tracking, first seed of every agent: the planning agents above, the
+  // DQN baselines below (their swings would flatten the others' curves on one axis).
+  {
+    const std::vector<std::vector<const char*>> panels = {
+        {"oscillator-sindy", "oscillator-nn", "oscillator-ls", "oscillator-oracle",
+         "oscillator-zero"},
+        {"oscillator-dqn", "oscillator-dqn-ref", "oscillator-dqn-ref-trained"}};
+    std::vector<std::string> plots;
+    for (const auto& ids : panels) {
+      std::ostringstream plot;
+      for (const char* id : ids) {
+        const auto runs = ok_runs(id);
+        if (runs.empty()) continue;
+        const Experiment& e = Experiments()[ExperimentIndex(id)];
+        plot << ", \\\n     " << GpQuote(runs[0]->dir + "/trajectory.csv")
+             << " every ::1 using 1:2 with lines lw 1.2 title " << GpQuote(e.agent);
+      }
+      if (!plot.str().empty()) plots.push_back(plot.str());
+    }
+    if (!plots.empty()) {
+      std::ostringstream gp;
+      const std::string caption = "Oscillator tracking (first seed): p(t) against p_ref(t)";
+      gp << GpHeader("figures/fig7_oscillator_tracking.png", 1100, plots.size() > 1 ? 850 : 500)
+         << "set multiplot layout " << plots.size() << ",1 title " << GpQuote(caption)
+         << " noenhanced\n"
+         << "set ylabel 'p'\nset samples 2000\n"
+         << "set lmargin at screen 0.07\nset rmargin at screen 0.84\n";  // panels aligned
+      for (size_t i = 0; i < plots.size(); ++i) {
+        if (i + 1 == plots.size()) gp << "set xlabel 't (s)'\n";
+        gp << "plot sin(2*pi*x/10) with lines lw 2 lc 'black' dt 2 title 'p_{ref}'" << plots[i]
+           << "\n";
+      }
+      gp << "unset multiplot\n";
+      scripts.push_back({"fig7_oscillator_tracking", gp.str(), caption});
+    }
+  }
+
+  // Fig 3: the true ω²(t), γ(t) with SINDy-RL's online estimates over them.
+  {
+    const auto runs = ok_runs("oscillator-sindy");
+    std::ostringstream est;
+    int blocks = 0;
+    std::vector<uint64_t> seeds;
+    for (const Job* j : runs) {
+      const auto points = ParameterEstimates(*j->result, 0.05);
+      if (points.empty()) continue;
+      est << "# seed " << j->seed << "\n";
+      for (const auto& p : points) {
+        est << FormatNumber(p[0]) << ',' << FormatNumber(p[1]) << ',' << FormatNumber(p[2]) << '\n';
+      }
+      est << "\n\n";
+      seeds.push_back(j->seed);
+      ++blocks;
+    }
+    if (blocks > 0) {
+      WriteFile(out / "figures/fig3_estimates.csv", est.str());
+      std::ostringstream sched;
+      double t_end = 0;
+      for (const Job* j : runs) t_end = std::max(t_end, j->result->rows.back().t);
+      for (int k = 0; k * 0.05 <= t_end + 1e-9; ++k) {
+        const double t = k * 0.05;
+        sched << FormatNumber(t) << ',' << FormatNumber(OscillatorOmega2(t)) << ','
+              << FormatNumber(OscillatorGamma(t)) << '\n';
+      }
+      WriteFile(out / "figures/fig3_schedule.csv", sched.str());
+      const std::string caption =
+          "Oscillator parameters: true schedule and online SINDy-RL estimates";
+      std::ostringstream gp;
+      gp << GpHeader("figures/fig3_parameters.png", 1000, 700) << "set multiplot layout 2,1 title "
+         << GpQuote(caption + " (each estimate at the time its fit became available)")
+         << " noenhanced\n";
+      for (int panel = 0; panel < 2; ++panel) {
+        const int col = panel == 0 ? 2 : 3;
+        gp << "set ylabel " << GpQuote(panel == 0 ? "{/Symbol w}^2" : "{/Symbol g}") << "\n"
+           << (panel == 1 ? "set xlabel 't (s)'\n" : "")
+           << "plot 'figures/fig3_schedule.csv' using 1:" << col
+           << " with lines lw 2.5 lc 'black' title 'true'";
+        for (int b = 0; b < blocks; ++b) {
+          gp << ", \\\n     'figures/fig3_estimates.csv' index " << b << " using 1:" << col
+             << " with linespoints pt 7 ps 0.5 title 'seed " << seeds[b] << "'";
+        }
+        gp << "\n";
+      }
+      gp << "unset multiplot\n";
+      scripts.push_back({"fig3_parameters", gp.str(), caption});
+    }
+  }
+
+  for (const Script& s : scripts) {
+    const fs::path gp = out / "figures" / (s.name + ".gp");
+    WriteFile(gp, s.text);
+    const std::string cmd = "cd " + ShellQuote(out.string()) + " && gnuplot " +
+                            ShellQuote("figures/" + s.name + ".gp") + " 1>&2";
+    const int rc = std::system(cmd.c_str());
+    if (rc != 0) {
+      warnings->push_back("gnuplot failed on figures/" + s.name + ".gp (status " +
+                          std::to_string(rc) + "); is gnuplot-nox installed?");
+      continue;
+    }
+    figures.push_back({s.name + ".png", s.caption});
+  }
+  return figures;
+}
+
+}  // namespace sindyrl

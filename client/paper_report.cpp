@@ -1,0 +1,356 @@
+#include "paper_report.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <map>
+#include <sstream>
+
+#include "agents.hpp"
+
+namespace sindyrl {
+
+using nlohmann::json;
+using nlohmann::ordered_json;
+
+namespace {
+
+// The study's table 1 (tracking MSE on its version of the oscillator), by agent. Its DQN
+// learned online for one episode, as our dqn and dqn-ref do.
+const std::map<std::string, double> kStudyMse = {
+    {"sindy", 0.18}, {"nn", 0.17}, {"dqn", 11.15}, {"dqn-ref", 11.15}};
+
+struct Stats {
+  int n = 0;
+  double mean = NAN, std = NAN;
+};
+
+// Mean and sample standard deviation (n − 1; 0 for one value).
+Stats Summarize(const std::vector<double>& v) {
+  Stats s;
+  s.n = static_cast<int>(v.size());
+  if (v.empty()) return s;
+  double sum = 0;
+  for (double x : v) sum += x;
+  s.mean = sum / s.n;
+  double ss = 0;
+  for (double x : v) ss += (x - s.mean) * (x - s.mean);
+  s.std = s.n > 1 ? std::sqrt(ss / (s.n - 1)) : 0.0;
+  return s;
+}
+
+std::string Fixed(double v, int digits) {
+  if (!std::isfinite(v)) return "—";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+std::string PerSeedCell(const Job* j, const std::string& key, int digits) {
+  if (!j->result) return "failed";
+  const auto& s = j->result->summary;
+  if (!s.contains(key) || s[key].is_null()) return "—";
+  if (s[key].is_boolean()) return s[key].get<bool>() ? "yes" : "no";
+  if (s[key].is_number_integer()) return std::to_string(s[key].get<int64_t>());
+  return Fixed(s[key].get<double>(), digits);
+}
+
+// Thousands separated by commas, as the report's prose writes them.
+std::string Count(int64_t n) {
+  std::string digits = std::to_string(n), out;
+  for (size_t i = 0; i < digits.size(); ++i) {
+    if (i && (digits.size() - i) % 3 == 0) out += ',';
+    out += digits[i];
+  }
+  return out;
+}
+
+// Three significant digits (losses span orders of magnitude).
+std::string Significant(double v) {
+  if (!std::isfinite(v)) return "—";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
+
+// Environment steps a session agent learned from: its training episodes and the scored one.
+std::string TrainedOn(const Experiment& e, const std::vector<const Job*>& runs) {
+  const Agent& agent = FindAgent(e.agent);
+  if (agent.driver != Agent::Driver::kSession) return "—";
+  for (const Job* j : runs) {
+    if (!j->result) continue;
+    const int64_t steps = j->result->summary["steps"].get<int64_t>();
+    const int64_t before = steps * agent.training_episodes;
+    if (before == 0) return Count(steps);
+    return Count(before + steps) + " (" + Count(before) + " before the scored episode)";
+  }
+  return "—";
+}
+
+// What each baseline's learner did over the episode, per seed: the nn model's fits, the DQN's
+// replay and gradient steps (from the daemon's final GET .../model).
+void BaselineDetails(const std::vector<Job>& jobs, std::ostringstream& md) {
+  const auto& ex = Experiments();
+  bool any = false;
+  for (size_t i = 0; i < ex.size(); ++i) {
+    const Experiment& e = ex[i];
+    const bool nn = e.agent == "nn";
+    const bool dqn = e.agent.rfind("dqn", 0) == 0;
+    if (!nn && !dqn) continue;
+    if (!any) {
+      md << "\n## Baselines: what the learners did (per seed)\n\n";
+      any = true;
+    }
+    md << "`" << e.id << "`:\n\n";
+    if (nn) {
+      md << "| seed | fits | gradient steps | total fit time (s) | final loss (standardised MSE) | "
+            "architecture |\n|---|---|---|---|---|---|\n";
+    } else {
+      md << "| seed | transitions | gradient steps | target syncs | final ε | TD loss (moving "
+            "average) | architecture |\n|---|---|---|---|---|---|---|\n";
+    }
+    for (const Job* j : JobsOf(jobs, static_cast<int>(i))) {
+      md << "| " << j->seed << " | ";
+      if (!j->result) {
+        md << "failed |\n";
+        continue;
+      }
+      if (nn) {
+        double seconds = 0;
+        json last = nullptr;
+        for (const json& m : j->result->models) {
+          const json& model = m["model"];
+          if (!model.contains("fit")) continue;
+          seconds += model["fit"].value("seconds", 0.0);
+          last = model;
+        }
+        if (last.is_null()) {
+          md << "0 | — | — | — | — |\n";
+          continue;
+        }
+        md << last["version"].get<int64_t>() << " | "
+           << Count(last["fit"]["total_steps"].get<int64_t>()) << " | " << Fixed(seconds, 2)
+           << " | "
+           << (last["fit"]["loss"].is_number() ? Significant(last["fit"]["loss"].get<double>())
+                                               : "—")
+           << " | " << last["network"].value("architecture", "?") << " |\n";
+      } else {
+        const auto& s = j->result->summary;
+        if (!s.contains("agent_report")) {
+          md << "— | — | — | — | — | — |\n";
+          continue;
+        }
+        const auto& a = s["agent_report"];
+        md << Count(a["transitions"].get<int64_t>()) << " | "
+           << Count(a["gradient_steps"].get<int64_t>()) << " | " << a["target_syncs"].get<int64_t>()
+           << " | " << Fixed(a["epsilon"].get<double>(), 3) << " | "
+           << (a["loss"].is_number() ? Significant(a["loss"].get<double>()) : "—") << " | "
+           << a["architecture"].get<std::string>() << ", " << a["observation"].get<std::string>()
+           << " |\n";
+      }
+    }
+    md << "\n";
+  }
+}
+
+}  // namespace
+
+std::string Report(const PaperOptions& options, const std::vector<Job>& jobs,
+                   const std::vector<Figure>& figures, const json& daemon,
+                   const std::vector<std::string>& warnings, double seconds) {
+  const auto& ex = Experiments();
+  std::ostringstream md;
+  std::time_t now = std::time(nullptr);
+  char date[64];
+  std::strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
+  md << "# sindyrl: the study's experiments\n\n"
+     << "Generated by `sindyrl paper --seeds " << options.seeds
+     << (options.steps ? " --steps " + std::to_string(*options.steps) : std::string()) << "` on "
+     << date << " against "
+     << (daemon.is_object() ? daemon.value("name", "?") + " " + daemon.value("version", "?")
+                            : std::string("?"))
+     << " (" << options.server_label << "), in " << Fixed(seconds, 0)
+     << " s. Environments, costs and metrics: `docs/environments.md`; settings and their "
+        "reasons: `docs/experiments.md`. Every number is in `results.json`; each run's "
+        "trajectory is in `runs/<experiment>-seed<S>/trajectory.csv`.\n\n";
+  if (options.steps) {
+    md << "**Shortened episodes (" << *options.steps
+       << " steps): a smoke test, not the study's experiment.**\n\n";
+  }
+
+  // Table 1.
+  md << "## Table 1: oscillator tracking MSE\n\n"
+     << "Mean ± sample standard deviation over seeds of (1/T)·Σ_{k=1..T} (p_k − p_ref(t_k))² on "
+        "the true states. The study's numbers are on its own version of the oscillator.\n\n"
+     << "\"Trained on\": the environment steps the agent learned from up to the end of the scored "
+        "episode (the study's agents: one episode of 1,000); — for agents that learn nothing.\n\n"
+     << "| agent | experiment | tracking MSE (ours) | seeds | trained on | study |\n"
+        "|---|---|---|---|---|---|\n";
+  for (size_t i = 0; i < ex.size(); ++i) {
+    const Experiment& e = ex[i];
+    if (e.env != "oscillator") continue;
+    std::vector<double> v;
+    int failed = 0;
+    for (const Job* j : JobsOf(jobs, static_cast<int>(i))) {
+      if (!j->result) {
+        ++failed;
+        continue;
+      }
+      const auto& s = j->result->summary;
+      if (s.contains("tracking_mse") && s["tracking_mse"].is_number()) {
+        v.push_back(s["tracking_mse"].get<double>());
+      }
+    }
+    const Stats st = Summarize(v);
+    std::string ours = st.n ? Fixed(st.mean, 4) + " ± " + Fixed(st.std, 4) : "—";
+    if (failed) ours += " (" + std::to_string(failed) + " failed)";
+    const auto study = kStudyMse.find(e.agent);
+    md << "| " << e.title << " | `" << e.id << "` | " << ours << " | " << st.n << " | "
+       << TrainedOn(e, JobsOf(jobs, static_cast<int>(i))) << " | "
+       << (study != kStudyMse.end() ? Fixed(study->second, 2) : "—") << " |\n";
+  }
+  md << "\nPer seed:\n\n| experiment |";
+  for (int s = 0; s < options.seeds; ++s) md << " seed " << s << " |";
+  md << "\n|---|";
+  for (int s = 0; s < options.seeds; ++s) md << "---|";
+  md << "\n";
+  for (size_t i = 0; i < ex.size(); ++i) {
+    if (ex[i].env != "oscillator") continue;
+    md << "| `" << ex[i].id << "` |";
+    for (const Job* j : JobsOf(jobs, static_cast<int>(i))) {
+      md << " " << PerSeedCell(j, "tracking_mse", 4) << " |";
+    }
+    md << "\n";
+  }
+
+  BaselineDetails(jobs, md);
+
+  // Pendulum.
+  md << "\n## Pendulum swing-up\n\n"
+     << "Success: every one of the last 100 true states has |wrap(θ − π)| < 0.3. First upright "
+        "step: the step from which the pendulum stays upright to the end (— if it never "
+        "does).\n\n| experiment | σ | success | first upright step per seed | last-100 max "
+        "error per seed (rad) |\n|---|---|---|---|---|\n";
+  for (size_t i = 0; i < ex.size(); ++i) {
+    const Experiment& e = ex[i];
+    if (e.env != "pendulum") continue;
+    int ok = 0, n = 0;
+    std::string from, err;
+    for (const Job* j : JobsOf(jobs, static_cast<int>(i))) {
+      ++n;
+      if (j->result && j->result->summary.value("success", false)) ++ok;
+      from += (from.empty() ? "" : ", ") + PerSeedCell(j, "upright_from_step", 0);
+      err += (err.empty() ? "" : ", ") + PerSeedCell(j, "last100_max_error", 3);
+    }
+    md << "| " << e.title << " (`" << e.id << "`) | " << e.noise << " | " << ok << " / " << n
+       << " | " << from << " | " << err << " |\n";
+  }
+
+  // Equations.
+  md << "\n## Final equations of the SINDy models\n\n";
+  for (size_t i = 0; i < ex.size(); ++i) {
+    const Experiment& e = ex[i];
+    if (e.agent != "sindy" && e.agent != "sindy-offline") continue;
+    md << "### " << e.title << " (`" << e.id << "`)\n\n";
+    for (const Job* j : JobsOf(jobs, static_cast<int>(i))) {
+      md << "Seed " << j->seed << ":\n\n```\n";
+      if (!j->result) {
+        md << "(run failed: " << j->error << ")\n";
+      } else {
+        const auto& eq = j->result->summary["final_equations"];
+        if (eq.empty()) md << "(no model fitted)\n";
+        for (const auto& line : eq) md << line.get<std::string>() << "\n";
+      }
+      md << "```\n\n";
+    }
+  }
+
+  md << "## Figures\n\n";
+  if (figures.empty()) md << "(none drawn)\n\n";
+  for (const Figure& f : figures) {
+    md << "![" << f.caption << "](figures/" << f.file << ")\n\n" << f.caption << ".\n\n";
+  }
+
+  std::vector<std::string> failures;
+  for (const Job& j : jobs) {
+    if (!j.result) {
+      failures.push_back("`" + ex[j.experiment].id + "` seed " + std::to_string(j.seed) + ": " +
+                         j.error);
+    }
+  }
+  if (!failures.empty() || !warnings.empty()) {
+    md << "## Problems\n\n";
+    for (const auto& f : failures) md << "- run failed: " << f << "\n";
+    for (const auto& w : warnings) md << "- " << w << "\n";
+  }
+  return md.str();
+}
+
+ordered_json ResultsJson(const PaperOptions& options, const std::vector<Job>& jobs,
+                         const json& daemon, double seconds) {
+  const auto& ex = Experiments();
+  ordered_json root;
+  root["generated_by"] = "sindyrl paper";
+  root["client_version"] = SINDYRL_VERSION;
+  root["daemon"] = daemon;
+  root["server"] = options.server_label;
+  root["seeds"] = options.seeds;
+  root["steps"] = options.steps ? json(*options.steps) : json(nullptr);
+  root["wall_seconds"] = seconds;
+  root["study"] = {{"tracking_mse", kStudyMse}};
+  ordered_json list = ordered_json::array();
+  for (size_t i = 0; i < ex.size(); ++i) {
+    const Experiment& e = ex[i];
+    ordered_json item;
+    item["id"] = e.id;
+    item["env"] = e.env;
+    item["agent"] = e.agent;
+    item["noise"] = e.noise;
+    ordered_json runs = ordered_json::array();
+    std::vector<double> mse, ret, from;
+    int ok = 0, success = 0;
+    for (const Job* j : JobsOf(jobs, static_cast<int>(i))) {
+      ordered_json r;
+      r["seed"] = j->seed;
+      r["dir"] = j->dir;
+      if (!j->result) {
+        r["error"] = j->error;
+      } else {
+        ++ok;
+        for (const auto& [k, v] : j->result->summary.items()) r[k] = v;
+        const auto& s = j->result->summary;
+        if (s.contains("tracking_mse") && s["tracking_mse"].is_number()) {
+          mse.push_back(s["tracking_mse"].get<double>());
+        }
+        if (s.contains("return")) ret.push_back(s["return"].get<double>());
+        if (s.value("success", false)) ++success;
+        if (s.contains("upright_from_step") && s["upright_from_step"].is_number()) {
+          from.push_back(s["upright_from_step"].get<double>());
+        }
+      }
+      runs.push_back(r);
+    }
+    item["runs"] = runs;
+    ordered_json agg;
+    agg["completed"] = ok;
+    auto stats = [](const std::vector<double>& v) {
+      const Stats s = Summarize(v);
+      return ordered_json{{"n", s.n},
+                          {"mean", s.n ? json(s.mean) : json(nullptr)},
+                          {"std", s.n ? json(s.std) : json(nullptr)}};
+    };
+    if (e.env == "oscillator") agg["tracking_mse"] = stats(mse);
+    if (e.env == "pendulum") {
+      agg["successes"] = success;
+      agg["success_rate"] = ok ? json(static_cast<double>(success) / ok) : json(nullptr);
+      agg["upright_from_step"] = stats(from);
+    }
+    if (e.env == "gym-pendulum") agg["return"] = stats(ret);
+    item["aggregate"] = agg;
+    list.push_back(item);
+  }
+  root["experiments"] = list;
+  return root;
+}
+
+}  // namespace sindyrl
