@@ -152,6 +152,17 @@ TEST_CASE("a daemon's refusal surfaces with its field, and no session is left", 
   CHECK_THROWS_WITH(RunEpisode(o), Catch::Contains("cannot connect"));
 }
 
+TEST_CASE("cannot connect names the URL and the reason", "[closed_loop][cli]") {
+  // Port 1 on loopback: nothing listens, so the kernel refuses at once.
+  HttpClient http("http://127.0.0.1:1/");
+  CHECK_THROWS_WITH(http.Get("/healthz"),
+                    Catch::Contains("GET /healthz: cannot connect to http://127.0.0.1:1: ") &&
+                        Catch::Contains("Connection refused"));
+  auto r = RunClient("run oscillator --agent sindy --steps 5 --server http://127.0.0.1:1");
+  CHECK(r.code == 1);
+  CHECK_THAT(r.err, Catch::Contains("cannot connect to http://127.0.0.1:1: Connection refused"));
+}
+
 TEST_CASE("sindyrl run with the embedded daemon writes its files and a JSON line",
           "[closed_loop][cli]") {
   TempDir dir;
