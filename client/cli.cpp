@@ -61,6 +61,13 @@ void CheckServer(const std::string& url) {
 
 constexpr uint64_t kMaxSteps = 1000000;
 
+// The commands that talk to a daemon say how they authenticate; simulate does not.
+std::string TokenFooter(const std::string& scope) {
+  return "Environment" + scope +
+         ": SINDYRL_TOKEN, when set, is sent as 'Authorization: Bearer ...' to --server "
+         "(daemons started with --tokens).";
+}
+
 }  // namespace
 
 CliCommand ParseCli(const std::vector<std::string>& args) {
@@ -69,55 +76,67 @@ CliCommand ParseCli(const std::vector<std::string>& args) {
       "study's experiments)",
       "sindyrl"};
   app.set_version_flag("--version", std::string("sindyrl ") + SINDYRL_VERSION);
-  app.footer(
-      "Environment: SINDYRL_TOKEN, when set, is sent as 'Authorization: Bearer ...' to --server "
-      "(daemons started with --tokens).");
   app.require_subcommand(1);
 
   CliCommand cmd;
   std::string env, seed = "0", init, noise, steps, seeds = "5", jobs = "0";
 
   auto* sim = app.add_subcommand("simulate", "open-loop run of the true simulator, CSV on stdout");
-  sim->add_option("ENV", env, "pendulum, oscillator or gym-pendulum")->required();
+  sim->add_option("ENV", env, "pendulum, oscillator or gym-pendulum")->required()->type_name("ENV");
   sim->add_option("--actions", cmd.simulate.actions_path, "one action per line ('-': stdin)")
-      ->required();
-  sim->add_option("--init", init, "initial state A,B (θ,θ̇ or p,v); default: the seeded draw");
-  sim->add_option("--seed", seed, "seed of the initial draw (default 0)");
+      ->required()
+      ->type_name("FILE");
+  sim->add_option("--init", init, "initial state A,B (θ,θ̇ or p,v); default: the seeded draw")
+      ->type_name("A,B");
+  sim->add_option("--seed", seed, "seed of the initial draw (default 0)")->type_name("UINT");
 
   auto* run = app.add_subcommand("run", "one closed-loop episode against sindyrld");
-  run->add_option("ENV", env, "pendulum, oscillator or gym-pendulum")->required();
+  run->add_option("ENV", env, "pendulum, oscillator or gym-pendulum")->required()->type_name("ENV");
   std::string agents_help;
   for (const Agent& a : Agents()) agents_help += (agents_help.empty() ? "" : ", ") + a.name;
-  run->add_option("--agent", cmd.run.agent, agents_help)->required();
-  run->add_option("--seed", seed, "seed of the episode and the planner (default 0)");
-  run->add_option("--noise", noise, "observation noise σ (default: pendulum 0.01, others 0)");
-  run->add_option("--server", cmd.run.server, "http://HOST:PORT; default: an embedded sindyrld");
-  run->add_option("--out", cmd.run_out, "write trajectory.csv, summary.json, model_history.json");
+  run->add_option("--agent", cmd.run.agent, agents_help)->required()->type_name("AGENT");
+  run->add_option("--seed", seed, "seed of the episode and the planner (default 0)")
+      ->type_name("UINT");
+  run->add_option("--noise", noise, "observation noise σ (default: pendulum 0.01, others 0)")
+      ->type_name("SIGMA");
+  run->add_option("--server", cmd.run.server, "http://HOST:PORT; default: an embedded sindyrld")
+      ->type_name("URL");
+  run->add_option("--out", cmd.run_out, "write trajectory.csv, summary.json, model_history.json")
+      ->type_name("DIR");
   run->add_flag("--json", cmd.run_json, "print a one-line JSON summary last");
-  run->add_option("--steps", steps, "episode length (default: the environment's)");
+  run->add_option("--steps", steps, "episode length (default: the environment's)")->type_name("N");
   std::string offline;
   run->add_option("--offline", offline,
-                  "sindy-offline: transitions in the offline dataset (default: the env's)");
+                  "sindy-offline: transitions in the offline dataset (default: the env's)")
+      ->type_name("N");
   std::vector<std::string> sets;
-  run->add_option("--set", sets,
-                  "PATH=JSON: override a session field, e.g. refit.window=200 (repeatable)");
+  run->add_option("--set", sets, "override a session field, e.g. refit.window=200 (repeatable)")
+      ->type_name("PATH=JSON");
+  run->footer(TokenFooter(""));
 
   auto* paper = app.add_subcommand("paper", "every experiment of the study, report and figures");
-  paper->add_option("--seeds", seeds, "seeds per experiment (default 5)");
-  paper->add_option("--out", cmd.paper.out, "output directory (default results/)");
-  paper->add_option("--server", cmd.paper.server,
-                    "http://HOST:PORT; default: an embedded sindyrld");
-  paper->add_option("--jobs", jobs, "runs at a time (default: number of cores)");
-  paper->add_option("--steps", steps, "shorter episodes (smoke test)");
+  paper->add_option("--seeds", seeds, "seeds per experiment (default 5)")->type_name("N");
+  paper->add_option("--out", cmd.paper.out, "output directory (default results/)")
+      ->type_name("DIR");
+  paper->add_option("--server", cmd.paper.server, "http://HOST:PORT; default: an embedded sindyrld")
+      ->type_name("URL");
+  paper->add_option("--jobs", jobs, "runs at a time (default: number of cores)")->type_name("N");
+  paper->add_option("--steps", steps, "shorter episodes (smoke test)")->type_name("N");
   bool quick = false;
   paper->add_flag("--quick", quick,
                   "1 seed, 60-step episodes, unless --seeds/--steps say otherwise");
+  paper->footer(TokenFooter(""));
 
   auto* sessions = app.add_subcommand(
       "sessions", "list the sessions of every node behind a sindyrl proxy, or of one daemon");
   sessions->add_option("--server", cmd.sessions.server, "http://HOST:PORT of the proxy or daemon")
-      ->required();
+      ->required()
+      ->type_name("URL");
   sessions->add_flag("--json", cmd.sessions.json, "one JSON document instead of the table");
+  sessions->footer(TokenFooter(""));
+  // After the subcommands: CLI11 copies a parent's footer into subcommands created later, and
+  // simulate talks to no daemon.
+  app.footer(TokenFooter(" (run, paper, sessions)"));
 
   if (args.size() > 1 && !args[1].empty() && args[1][0] != '-' && args[1] != "simulate" &&
       args[1] != "run" && args[1] != "paper" && args[1] != "sessions") {

@@ -131,3 +131,37 @@ TEST_CASE("the binary exits 2 on usage errors and prints help with 0", "[cli]") 
   CHECK(help.code == 0);
   CHECK_THAT(help.out, Catch::Contains("simulate") && Catch::Contains("paper"));
 }
+
+TEST_CASE("help names the token and --server only where they apply", "[cli]") {
+  const std::string simulate = Parse({"simulate", "--help"}).text;
+  CHECK_THAT(simulate, !Catch::Contains("SINDYRL_TOKEN") && !Catch::Contains("--server"));
+  for (const char* command : {"run", "paper", "sessions"}) {
+    CAPTURE(command);
+    CHECK_THAT(Parse({command, "--help"}).text,
+               Catch::Contains("SINDYRL_TOKEN") && Catch::Contains("--server"));
+  }
+  CHECK_THAT(Parse({"--help"}).text, Catch::Contains("SINDYRL_TOKEN"));
+}
+
+TEST_CASE("help shows each option's kind of value, not TEXT for numbers", "[cli]") {
+  // option → the value name its help line shows.
+  const std::vector<std::tuple<std::string, std::string, std::string>> cases = {
+      {"simulate", "--seed", "UINT"},  {"simulate", "--init", "A,B"},
+      {"run", "--seed", "UINT"},       {"run", "--noise", "SIGMA"},
+      {"run", "--steps", "N"},         {"run", "--offline", "N"},
+      {"run", "--server", "URL"},      {"run", "--out", "DIR"},
+      {"run", "--set", "PATH=JSON"},   {"run", "--agent", "AGENT"},
+      {"paper", "--seeds", "N"},       {"paper", "--jobs", "N"},
+      {"paper", "--steps", "N"},       {"paper", "--server", "URL"},
+      {"paper", "--out", "DIR"},
+  };
+  for (const auto& [command, option, value] : cases) {
+    CAPTURE(command, option);
+    const std::string help = Parse({command, "--help"}).text;
+    const size_t at = help.find("  " + option + " ");
+    REQUIRE(at != std::string::npos);
+    const std::string line = help.substr(at, help.find('\n', at) - at);
+    CHECK_THAT(line, Catch::Contains(option + " " + value));
+    CHECK_THAT(line, !Catch::Contains("TEXT"));
+  }
+}
