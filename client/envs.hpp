@@ -1,6 +1,6 @@
 #pragma once
-// The benchmark environments, exactly as /work/shared/spec/benchmarks.md defines them (restated
-// in docs/environments.md): the true simulator, the observation, the cost, the metrics, and the
+// The benchmark environments, exactly as the project's benchmark definition fixes them
+// (restated in docs/environments.md): the true simulator, the observation, the cost, the metrics, and the
 // pieces a session or the client-side oracle needs (names, bounds, angle pairs, true RHS).
 //
 // Seeds: one Rng per episode draws the initial state first (in state order), then, when σ > 0,

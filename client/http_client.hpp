@@ -1,6 +1,7 @@
 #pragma once
 // The client's only transport: JSON over HTTP/1.1 to a sindyrld, one keep-alive connection per
-// HttpClient with TCP_NODELAY (see NOTES.md). Not thread-safe: one per thread.
+// HttpClient with TCP_NODELAY (without it Nagle and delayed ACKs cost ~60 ms per request on a
+// keep-alive connection; with it ~0.1 ms). Not thread-safe: one per thread.
 
 #include <memory>
 #include <nlohmann/json.hpp>

@@ -1,11 +1,12 @@
 #!/usr/bin/env python3
-"""An independent implementation of shared/spec/benchmarks.md's simulators (plain Python), and a
+"""An independent implementation of the benchmark definition's simulators (plain Python), and a
 check that `sindyrl simulate` matches it to 1e-9 for all three environments, clipping included.
 
     benchmarks_reference.py --check PATH/TO/sindyrl
 
-Written from the spec alone (plus docs/environments.md for how a seed maps to the initial draw),
-not from the client's code, so the two can only agree by both following the spec.
+Written from the benchmark definition alone (restated in docs/environments.md, which also says
+how a seed maps to the initial draw), not from the client's code, so the two can only agree by
+both following the definition.
 """
 
 import math
