@@ -8,16 +8,11 @@ using nlohmann::json;
 
 namespace {
 
-json Planner(const Environment& env, uint64_t seed) {
-  const EnvDefaults d = env.defaults();
-  return {{"kind", "random_shooting"},
-          {"horizon", d.horizon},
-          {"population", d.population},
-          {"seed", seed}};
-}
-
 json Library(const Environment& env) {
-  return {{"polynomial_degree", env.defaults().library_degree}};
+  const EnvDefaults d = env.defaults();
+  json library = {{"polynomial_degree", d.library_degree}};
+  if (!d.library_terms.empty()) library["terms"] = d.library_terms;
+  return library;
 }
 
 json SindyModel(const Environment& env) {
@@ -63,18 +58,17 @@ json Dqn(const std::string& observation, uint64_t seed) {
 std::vector<Agent> BuildAgents() {
   std::vector<Agent> agents;
 
-  agents.push_back({"sindy", "online SINDy-RL: STLSQ refit periodically on a sliding window",
-                    Agent::Driver::kSession, [](const Environment& env, uint64_t seed) {
-                      return json{{"model", SindyModel(env)},
-                                  {"refit", OnlineRefit(env)},
-                                  {"planner", Planner(env, seed)}};
-                    }});
+  agents.push_back(
+      {"sindy", "online SINDy-RL: STLSQ refit periodically on a sliding window",
+       Agent::Driver::kSession, [](const Environment& env, uint64_t, const json& planner) {
+         return json{{"model", SindyModel(env)}, {"refit", OnlineRefit(env)}, {"planner", planner}};
+       }});
 
   Agent offline{"sindy-offline", "SINDy fitted once on a short random-action dataset, then fixed",
-                Agent::Driver::kSession, [](const Environment& env, uint64_t seed) {
+                Agent::Driver::kSession, [](const Environment& env, uint64_t, const json& planner) {
                   return json{{"model", SindyModel(env)},
                               {"refit", {{"every", 0}, {"window", 0}, {"min_samples", 1}}},
-                              {"planner", Planner(env, seed)}};
+                              {"planner", planner}};
                 }};
   offline.offline = true;
   agents.push_back(offline);
@@ -82,47 +76,50 @@ std::vector<Agent> BuildAgents() {
   // The study's least-squares baseline: ridge α = 1e-4, refit every 100 on the latest 2,000.
   agents.push_back(
       {"ls", "ridge least squares on the same library, no thresholding", Agent::Driver::kSession,
-       [](const Environment& env, uint64_t seed) {
+       [](const Environment& env, uint64_t, const json& planner) {
          return json{
              {"model",
               {{"kind", "ls"}, {"library", Library(env)}, {"optimizer", {{"alpha", 1e-4}}}}},
              {"refit",
               {{"every", 100}, {"window", 2000}, {"min_samples", env.defaults().min_samples}}},
-             {"planner", Planner(env, seed)}};
+             {"planner", planner}};
        }});
 
   // The study's neural-network model in the same loop as SINDy-RL: the daemon trains it on
   // the sliding window and plans through it (settings and their reasons: docs/experiments.md).
-  agents.push_back({"nn", "feed-forward network dynamics model (model.kind nn) in the planner",
-                    Agent::Driver::kSession, [](const Environment& env, uint64_t seed) {
-                      return json{{"model", NnModel(seed)},
-                                  {"refit", NnRefit(env)},
-                                  {"planner", Planner(env, seed)}};
-                    }});
+  agents.push_back(
+      {"nn", "feed-forward network dynamics model (model.kind nn) in the planner",
+       Agent::Driver::kSession, [](const Environment& env, uint64_t seed, const json& planner) {
+         return json{{"model", NnModel(seed)}, {"refit", NnRefit(env)}, {"planner", planner}};
+       }});
 
-  // The study's model-free baseline, learning online in the episode it is scored on.
-  agents.push_back({"dqn", "model-free DQN on the state (agent.kind dqn), online",
-                    Agent::Driver::kSession, [](const Environment&, uint64_t seed) {
-                      return json{{"agent", Dqn("state", seed)}};
-                    }});
+  // The study's model-free baseline, learning online in the episode it is scored on. DQNs
+  // choose from their own action grid: no planner.
+  auto dqn = [](std::string name, std::string description, std::string observation) {
+    Agent a{std::move(name), std::move(description), Agent::Driver::kSession,
+            [observation](const Environment&, uint64_t seed, const json&) {
+              return json{{"agent", Dqn(observation, seed)}};
+            }};
+    a.plans = false;
+    return a;
+  };
+  agents.push_back(dqn("dqn", "model-free DQN on the state (agent.kind dqn), online", "state"));
   // The tracking task is not Markov in the state alone: the reference is part of it.
-  agents.push_back({"dqn-ref", "DQN observing the state and the cost's reference, online",
-                    Agent::Driver::kSession, [](const Environment&, uint64_t seed) {
-                      return json{{"agent", Dqn("state+reference", seed)}};
-                    }});
-  Agent trained{"dqn-ref-trained",
-                "dqn-ref after " + std::to_string(kDqnTrainingEpisodes) +
-                    " training episodes in the same session; scored greedily",
-                Agent::Driver::kSession, [](const Environment&, uint64_t seed) {
-                  return json{{"agent", Dqn("state+reference", seed)}};
-                }};
+  agents.push_back(dqn("dqn-ref", "DQN observing the state and the cost's reference, online",
+                       "state+reference"));
+  Agent trained = dqn("dqn-ref-trained",
+                      "dqn-ref after " + std::to_string(kDqnTrainingEpisodes) +
+                          " training episodes in the same session; scored greedily",
+                      "state+reference");
   trained.act_options = {{"greedy", true}};
   trained.training_episodes = kDqnTrainingEpisodes;
   agents.push_back(trained);
 
   agents.push_back({"oracle", "the true dynamics inside the core's planner, client side",
                     Agent::Driver::kOracle, nullptr});
-  agents.push_back({"zero", "u = 0 throughout", Agent::Driver::kZero, nullptr});
+  Agent zero{"zero", "u = 0 throughout", Agent::Driver::kZero, nullptr};
+  zero.plans = false;
+  agents.push_back(zero);
   return agents;
 }
 
@@ -142,21 +139,42 @@ const Agent& FindAgent(const std::string& name) {
   throw std::invalid_argument("unknown agent '" + name + "'; expected one of: " + known);
 }
 
-json SessionBody(const Agent& agent, const Environment& env, uint64_t seed) {
+json SessionBody(const Agent& agent, const Environment& env, uint64_t seed,
+                 const PlannerOptions& planner) {
   json body = env.SessionProblem();
-  if (agent.session) body.update(agent.session(env, seed));
+  if (agent.session) body.update(agent.session(env, seed, PlannerJson(planner)));
   body["name"] = env.name() + "-" + agent.name + "-seed" + std::to_string(seed);
   return body;
 }
 
-PlannerOptions AgentPlannerOptions(const Environment& env, uint64_t seed) {
+PlannerOptions AgentPlannerOptions(const Environment& env, std::optional<PlannerOptions::Kind> kind,
+                                   uint64_t seed) {
   const EnvDefaults d = env.defaults();
-  PlannerOptions p;
-  p.kind = PlannerOptions::Kind::kRandomShooting;
-  p.horizon = d.horizon;
-  p.population = d.population;
+  PlannerOptions p =
+      kind.value_or(d.planner) == PlannerOptions::Kind::kCem ? d.cem : d.random_shooting;
   p.seed = seed;
   return p;
+}
+
+json PlannerJson(const PlannerOptions& p) {
+  json planner = {{"kind", PlannerKindName(p.kind)},
+                  {"horizon", p.horizon},
+                  {"population", p.population},
+                  {"seed", p.seed}};
+  if (p.kind == PlannerOptions::Kind::kCem) {
+    planner["iterations"] = p.iterations;
+    planner["elites"] = p.elites;
+    planner["alpha"] = p.alpha;
+    planner["init_std"] = p.init_std;
+    planner["min_std"] = p.min_std;
+  }
+  return planner;
+}
+
+std::optional<PlannerOptions::Kind> ParsePlannerKind(const std::string& name) {
+  if (name == "random_shooting") return PlannerOptions::Kind::kRandomShooting;
+  if (name == "cem") return PlannerOptions::Kind::kCem;
+  return std::nullopt;
 }
 
 }  // namespace sindyrl

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,8 +23,12 @@ struct Agent {
   std::string description;
   Driver driver = Driver::kSession;
   // kSession: the agent's part of the session body (model, refit, planner, agent), merged over
-  // the environment's problem.
-  std::function<nlohmann::json(const Environment& env, uint64_t seed)> session;
+  // the environment's problem; planner is the run's planner object (PlannerJson).
+  std::function<nlohmann::json(const Environment& env, uint64_t seed,
+                               const nlohmann::json& planner)>
+      session;
+  // Whether a planner chooses its actions (false: the DQNs and the zero action).
+  bool plans = true;
   // Before the episode: collect env.defaults().offline_transitions noise-free transitions under
   // uniform random actions from the initial-state distribution, push them, refit once.
   bool offline = false;
@@ -40,9 +45,16 @@ const std::vector<Agent>& Agents();
 const Agent& FindAgent(const std::string& name);
 
 // The whole POST /v1/sessions body for this agent on this environment.
-nlohmann::json SessionBody(const Agent& agent, const Environment& env, uint64_t seed);
+nlohmann::json SessionBody(const Agent& agent, const Environment& env, uint64_t seed,
+                           const PlannerOptions& planner);
 
-// The random-shooting planner settings every planning agent shares (the oracle too).
-PlannerOptions AgentPlannerOptions(const Environment& env, uint64_t seed);
+// The planner every planning agent shares on env (the oracle too): the environment's settings
+// for `kind` (default: the environment's kind) with the run's seed.
+PlannerOptions AgentPlannerOptions(const Environment& env, std::optional<PlannerOptions::Kind> kind,
+                                   uint64_t seed);
+// The session body's planner object.
+nlohmann::json PlannerJson(const PlannerOptions& planner);
+// "random_shooting" or "cem"; nothing otherwise.
+std::optional<PlannerOptions::Kind> ParsePlannerKind(const std::string& name);
 
 }  // namespace sindyrl

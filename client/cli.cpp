@@ -1,6 +1,7 @@
 #include "cli.hpp"
 
 #include <CLI/CLI.hpp>
+#include <cctype>
 #include <cmath>
 #include <csignal>
 #include <iostream>
@@ -82,16 +83,22 @@ CliCommand ParseCli(const std::vector<std::string>& args) {
   std::string env, seed = "0", init, noise, steps, seeds = "5", jobs = "0";
 
   auto* sim = app.add_subcommand("simulate", "open-loop run of the true simulator, CSV on stdout");
-  sim->add_option("ENV", env, "pendulum, oscillator or gym-pendulum")->required()->type_name("ENV");
+  sim->add_option("ENV", env, "pendulum, oscillator, gym-pendulum or cartpole")
+      ->required()
+      ->type_name("ENV");
   sim->add_option("--actions", cmd.simulate.actions_path, "one action per line ('-': stdin)")
       ->required()
       ->type_name("FILE");
-  sim->add_option("--init", init, "initial state A,B (θ,θ̇ or p,v); default: the seeded draw")
-      ->type_name("A,B");
+  sim->add_option("--init", init,
+                  "initial true state: THETA,THETADOT, P,V or X,XDOT,THETA,THETADOT (cartpole); "
+                  "default: the seeded draw")
+      ->type_name("A,B,...");
   sim->add_option("--seed", seed, "seed of the initial draw (default 0)")->type_name("UINT");
 
   auto* run = app.add_subcommand("run", "one closed-loop episode against sindyrld");
-  run->add_option("ENV", env, "pendulum, oscillator or gym-pendulum")->required()->type_name("ENV");
+  run->add_option("ENV", env, "pendulum, oscillator, gym-pendulum or cartpole")
+      ->required()
+      ->type_name("ENV");
   std::string agents_help;
   for (const Agent& a : Agents()) agents_help += (agents_help.empty() ? "" : ", ") + a.name;
   run->add_option("--agent", cmd.run.agent, agents_help)->required()->type_name("AGENT");
@@ -101,10 +108,20 @@ CliCommand ParseCli(const std::vector<std::string>& args) {
       ->type_name("SIGMA");
   run->add_option("--server", cmd.run.server, "http://HOST:PORT; default: an embedded sindyrld")
       ->type_name("URL");
-  run->add_option("--out", cmd.run_out, "write trajectory.csv, summary.json, model_history.json")
+  run->add_option("--out", cmd.run_out,
+                  "write trajectory.csv (trajectory_epE.csv per episode when several), "
+                  "summary.json, model_history.json")
       ->type_name("DIR");
   run->add_flag("--json", cmd.run_json, "print a one-line JSON summary last");
   run->add_option("--steps", steps, "episode length (default: the environment's)")->type_name("N");
+  std::string episodes, planner;
+  run->add_option("--episodes", episodes,
+                  "episodes in one session, the model carried over (default 1)")
+      ->type_name("N");
+  run->add_option("--planner", planner,
+                  "random_shooting or cem, with the environment's settings for it (default: the "
+                  "environment's choice)")
+      ->type_name("KIND");
   std::string offline;
   run->add_option("--offline", offline,
                   "sindy-offline: transitions in the offline dataset (default: the env's)")
@@ -166,8 +183,17 @@ CliCommand ParseCli(const std::vector<std::string>& args) {
     cmd.simulate.env = env;
     cmd.simulate.seed = ParseUnsigned(seed, "--seed", 0, UINT64_MAX);
     if (!init.empty() || sim->count("--init")) {
+      // The names as the help writes them: theta_dot → THETADOT.
+      std::vector<std::string> names;
+      for (std::string n : MakeEnvironment(env)->state_names()) {
+        std::string upper;
+        for (char c : n) {
+          if (c != '_') upper += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+        }
+        names.push_back(upper);
+      }
       try {
-        cmd.simulate.init = ParsePair(init, "--init");
+        cmd.simulate.init = ParseValues(init, "--init", names);
       } catch (const std::invalid_argument& e) {
         throw UsageError(e.what());
       }
@@ -201,6 +227,18 @@ CliCommand ParseCli(const std::vector<std::string>& args) {
     }
     if (run->count("--steps")) {
       cmd.run.steps = static_cast<int>(ParseUnsigned(steps, "--steps", 1, kMaxSteps));
+    }
+    if (run->count("--episodes")) {
+      cmd.run.episodes = static_cast<int>(ParseUnsigned(episodes, "--episodes", 1, 10000));
+    }
+    if (run->count("--planner")) {
+      cmd.run.planner = ParsePlannerKind(planner);
+      if (!cmd.run.planner) {
+        throw UsageError("--planner: expected random_shooting or cem, got '" + planner + "'");
+      }
+      if (!FindAgent(cmd.run.agent).plans) {
+        throw UsageError("--planner: agent " + cmd.run.agent + " does not plan");
+      }
     }
     if (run->count("--server")) CheckServer(cmd.run.server);
     for (const std::string& s : sets) {
@@ -259,6 +297,15 @@ std::string HumanSummary(const nlohmann::ordered_json& s) {
     if (s.contains(key)) out << ", " << key << " " << s[key].dump();
   }
   out << "\n";
+  if (s.contains("episodes")) {
+    for (const auto& e : s["episodes"]) {
+      out << "  episode " << e["episode"] << ":";
+      for (const char* key : {"tracking_mse", "success", "upright_from_step", "return"}) {
+        if (e.contains(key)) out << " " << key << " " << e[key].dump() << ",";
+      }
+      out << " env_steps " << e["env_steps"] << ", model_version " << e["model_version"] << "\n";
+    }
+  }
   for (const auto& line : s["final_equations"]) out << "  " << line.get<std::string>() << "\n";
   return out.str();
 }
@@ -282,10 +329,11 @@ int Execute(CliCommand& cmd) {
         board = std::make_unique<ProgressBoard>(stderr, true);
         slot = board->Begin(
             cmd.run.env + " " + cmd.run.agent + " seed " + std::to_string(cmd.run.seed),
-            cmd.run.steps.value_or(MakeEnvironment(cmd.run.env)->episode_steps()));
+            cmd.run.steps.value_or(MakeEnvironment(cmd.run.env)->episode_steps()) *
+                cmd.run.episodes);
         cmd.run.progress = [&](int done, int) { board->Update(slot, done); };
       }
-      RunResult r = RunEpisode(cmd.run);
+      RunResult r = RunAgent(cmd.run);
       if (board) {
         board->End(slot, "finished");
         board.reset();

@@ -99,13 +99,31 @@ Eigen::VectorXd AngleObservation(const Eigen::VectorXd& x) {
   return o;
 }
 
-// The pendulum and gym-pendulum share their experiment settings (docs/experiments.md); only
-// the default observation noise differs.
+PlannerOptions RandomShooting(int population, int horizon) {
+  PlannerOptions p;
+  p.kind = PlannerOptions::Kind::kRandomShooting;
+  p.population = population;
+  p.horizon = horizon;
+  return p;
+}
+
+// CEM with the core's smoothing and initial spread; warm-started by construction.
+PlannerOptions CemPlanner(int population, int horizon, int iterations) {
+  PlannerOptions p;
+  p.kind = PlannerOptions::Kind::kCem;
+  p.population = population;
+  p.horizon = horizon;
+  p.iterations = iterations;
+  return p;
+}
+
+// The study's pendulum settings (docs/experiments.md); gym-pendulum starts from them.
 EnvDefaults AngleEnvDefaults(double noise) {
   EnvDefaults d;
   d.noise = noise;
-  d.horizon = 30;
-  d.population = 500;
+  d.planner = PlannerOptions::Kind::kRandomShooting;
+  d.random_shooting = RandomShooting(500, 30);
+  d.cem = CemPlanner(200, 30, 5);  // the benchmark definition's reference figure
   d.library_degree = 2;
   d.threshold = 0.05;
   d.refit_every = 10;
@@ -194,8 +212,9 @@ class Oscillator : public Environment {
   EnvDefaults defaults() const override {
     EnvDefaults d;
     d.noise = 0.0;
-    d.horizon = 20;
-    d.population = 500;
+    d.planner = PlannerOptions::Kind::kRandomShooting;
+    d.random_shooting = RandomShooting(500, 20);
+    d.cem = CemPlanner(200, 20, 5);  // the benchmark definition's reference figure
     d.library_degree = 2;
     d.threshold = 0.05;
     d.refit_every = 10;
@@ -290,7 +309,12 @@ class GymPendulum : public Environment {
   std::vector<std::string> observation_names() const override {
     return {"cos_th", "sin_th", "thdot"};
   }
-  EnvDefaults defaults() const override { return AngleEnvDefaults(0.0); }
+  // CEM by default (docs/experiments.md: chosen on seeds 100–109).
+  EnvDefaults defaults() const override {
+    EnvDefaults d = AngleEnvDefaults(0.0);
+    d.planner = PlannerOptions::Kind::kCem;
+    return d;
+  }
 
   Eigen::VectorXd InitialState(Rng* rng) const override {
     Eigen::VectorXd x(2);
@@ -335,6 +359,158 @@ class GymPendulum : public Environment {
   }
 };
 
+// ---- cartpole (PILCO's cart-pole swing-up) ----
+
+constexpr double kCartMass = 0.5, kPoleMass = 0.5, kPoleLength = 0.5, kCartG = 9.82,
+                 kCartFriction = 0.1, kCartForce = 10.0;
+
+// The true RHS in observation coordinates (x, ẋ, cos θ, sin θ, θ̇), for the oracle.
+class CartpoleModel : public DynamicsModel {
+ public:
+  std::string kind() const override { return "true"; }
+  int state_dim() const override { return 5; }
+  int action_dim() const override { return 1; }
+  void Derivative(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, double t,
+                  Eigen::MatrixXd* xdot, ModelScratch* scratch) const override {
+    (void)t, (void)scratch;
+    xdot->resize(x.rows(), 5);
+    for (Eigen::Index i = 0; i < x.rows(); ++i) {
+      const CartpoleAccel a = CartpoleAcceleration(x(i, 1), x(i, 2), x(i, 3), x(i, 4), u(i, 0));
+      (*xdot)(i, 0) = x(i, 1);
+      (*xdot)(i, 1) = a.xddot;
+      (*xdot)(i, 2) = -x(i, 3) * x(i, 4);
+      (*xdot)(i, 3) = x(i, 2) * x(i, 4);
+      (*xdot)(i, 4) = a.thddot;
+    }
+  }
+};
+
+class Cartpole : public Environment {
+ public:
+  std::string name() const override { return "cartpole"; }
+  double dt() const override { return 0.05; }
+  int episode_steps() const override { return 400; }
+  double u_low() const override { return -kCartForce; }
+  double u_high() const override { return kCartForce; }
+  std::vector<std::string> state_names() const override {
+    return {"x", "x_dot", "theta", "theta_dot"};
+  }
+  std::vector<std::string> observation_names() const override {
+    return {"x", "xdot", "cos_th", "sin_th", "thdot"};
+  }
+  EnvDefaults defaults() const override;
+
+  Eigen::VectorXd InitialState(Rng* rng) const override {
+    Eigen::VectorXd x(4);
+    for (int i = 0; i < 4; ++i) x(i) = rng->Uniform(-0.1, 0.1);
+    return x;
+  }
+  Eigen::VectorXd Step(const Eigen::VectorXd& x, double u, double t) const override {
+    using V4 = Eigen::Matrix<double, 4, 1>;
+    auto f = [&](double, const V4& y) {
+      const CartpoleAccel a = CartpoleAcceleration(y(1), std::cos(y(2)), std::sin(y(2)), y(3), u);
+      return V4(y(1), a.xddot, y(3), a.thddot);
+    };
+    return Rk4(f, V4(x(0), x(1), x(2), x(3)), t, dt(), kSubsteps);
+  }
+  Eigen::VectorXd Observe(const Eigen::VectorXd& x) const override {
+    Eigen::VectorXd o(5);
+    o << x(0), x(1), std::cos(x(2)), std::sin(x(2)), x(3);
+    return o;
+  }
+  double StageCost(const Eigen::VectorXd& x, double u, double) const override {
+    const double e = WrapAngle(x(2) - M_PI);
+    return e * e + 0.1 * x(0) * x(0) + 0.01 * x(3) * x(3) + 0.001 * u * u;
+  }
+
+  json SessionProblem() const override {
+    return {
+        {"name", "cartpole"},
+        {"state_names", {"x", "xdot", "cos_th", "sin_th", "thdot"}},
+        {"action_names", {"u"}},
+        {"dt", dt()},
+        {"action_bounds", Bounds(-kCartForce, kCartForce)},
+        {"angles", {{{"cos", "cos_th"}, {"sin", "sin_th"}}}},
+        {"cost",
+         {{"terms",
+           {{{"angle", {{"cos", "cos_th"}, {"sin", "sin_th"}}}, {"target", M_PI}, {"weight", 1.0}},
+            {{"state", "x"}, {"target", 0.0}, {"weight", 0.1}},
+            {{"state", "thdot"}, {"target", 0.0}, {"weight", 0.01}},
+            {{"action", "u"}, {"weight", 0.001}}}}}},
+    };
+  }
+  ControlProblem Problem() const override {
+    ControlProblem p;
+    p.dt = dt();
+    p.u_low = Eigen::VectorXd::Constant(1, -kCartForce);
+    p.u_high = Eigen::VectorXd::Constant(1, kCartForce);
+    p.angles = {AnglePair{2, 3}};
+    CostTerm angle;
+    angle.kind = CostTerm::Kind::kAngle;
+    angle.index = 2;
+    angle.sin_index = 3;
+    angle.target = M_PI;
+    angle.weight = 1.0;
+    CostTerm position;
+    position.kind = CostTerm::Kind::kState;
+    position.index = 0;
+    position.weight = 0.1;
+    CostTerm speed;
+    speed.kind = CostTerm::Kind::kState;
+    speed.index = 4;
+    speed.weight = 0.01;
+    CostTerm effort;
+    effort.kind = CostTerm::Kind::kAction;
+    effort.index = 0;
+    effort.weight = 0.001;
+    p.cost = Cost({angle, position, speed, effort});
+    return p;
+  }
+  ModelPtr TrueModel() const override { return std::make_shared<CartpoleModel>(); }
+
+  // Over the states reached after each action, x_1..x_T, as for the pendulum; the return
+  // sums −ℓ over the steps (the state before each action), as gym-pendulum's does.
+  json Metrics(const Trajectory& tr) const override {
+    const int n = tr.steps();
+    auto error = [&](int k) { return std::abs(WrapAngle(tr.x[k](2) - M_PI)); };
+    auto up = [&](int k) { return error(k) < 0.3 && std::abs(tr.x[k](0)) < 2.4; };
+    const int tail = std::min(100, n);
+    bool success = n > 0;
+    double tail_max = 0.0;
+    for (int k = n - tail + 1; k <= n; ++k) {
+      success = success && up(k);
+      tail_max = std::max(tail_max, error(k));
+    }
+    json from = nullptr;
+    if (n > 0 && up(n)) {
+      int k = n;
+      while (k > 1 && up(k - 1)) --k;
+      from = k;
+    }
+    double ret = 0.0;
+    for (int k = 0; k < n; ++k) ret -= StageCost(tr.x[k], tr.u[k], tr.t[k]);
+    return {{"success", success},
+            {"upright_from_step", from},
+            {"last100_max_error", tail_max},
+            {"return", ret}};
+  }
+};
+
+EnvDefaults Cartpole::defaults() const {
+  EnvDefaults d;
+  d.noise = 0.0;
+  d.planner = PlannerOptions::Kind::kCem;
+  d.random_shooting = RandomShooting(500, 30);
+  d.cem = CemPlanner(300, 40, 5);  // holds the true model up from step ~30
+  d.library_degree = 2;
+  d.threshold = 0.05;
+  d.refit_every = 10;
+  d.refit_window = 400;
+  d.min_samples = 50;
+  d.offline_transitions = 100;
+  return d;
+}
+
 }  // namespace
 
 double Environment::Clip(double u) const { return std::clamp(u, u_low(), u_high()); }
@@ -366,6 +542,19 @@ double OscillatorGamma(double t) {
 
 double OscillatorReference(double t) { return std::sin(2.0 * M_PI * t / 10.0); }
 
+CartpoleAccel CartpoleAcceleration(double xdot, double cos_th, double sin_th, double thdot,
+                                   double u) {
+  const double M = kCartMass, m = kPoleMass, l = kPoleLength, g = kCartG, b = kCartFriction;
+  const double c2 = cos_th * cos_th, w2 = thdot * thdot;
+  CartpoleAccel a;
+  a.xddot = (2.0 * m * l * w2 * sin_th + 3.0 * m * g * sin_th * cos_th + 4.0 * u - 4.0 * b * xdot) /
+            (4.0 * (M + m) - 3.0 * m * c2);
+  a.thddot = (-3.0 * m * l * w2 * sin_th * cos_th - 6.0 * (M + m) * g * sin_th -
+              6.0 * (u - b * xdot) * cos_th) /
+             (4.0 * l * (M + m) - 3.0 * m * l * c2);
+  return a;
+}
+
 double GymNormalize(double a) {
   const double m = 2.0 * M_PI;
   double r = std::fmod(a + M_PI, m);
@@ -381,12 +570,14 @@ std::unique_ptr<Environment> MakeEnvironment(const std::string& name) {
   if (name == "pendulum") return std::make_unique<Pendulum>(PendulumParams{});
   if (name == "oscillator") return std::make_unique<Oscillator>();
   if (name == "gym-pendulum") return std::make_unique<GymPendulum>();
+  if (name == "cartpole") return std::make_unique<Cartpole>();
   throw std::invalid_argument("unknown environment '" + name +
-                              "'; expected one of: pendulum, oscillator, gym-pendulum");
+                              "'; expected one of: pendulum, oscillator, gym-pendulum, cartpole");
 }
 
 const std::vector<std::string>& EnvironmentNames() {
-  static const std::vector<std::string> names = {"pendulum", "oscillator", "gym-pendulum"};
+  static const std::vector<std::string> names = {"pendulum", "oscillator", "gym-pendulum",
+                                                 "cartpole"};
   return names;
 }
 

@@ -1,7 +1,7 @@
 #pragma once
 // The benchmark environments, exactly as the project's benchmark definition fixes them
-// (restated in docs/environments.md): the true simulator, the observation, the cost, the metrics, and the
-// pieces a session or the client-side oracle needs (names, bounds, angle pairs, true RHS).
+// (restated in docs/environments.md): the true simulator, the observation, the cost, the metrics,
+// and the pieces a session or the client-side oracle needs (names, bounds, angle pairs, true RHS).
 //
 // Seeds: one Rng per episode draws the initial state first (in state order), then, when σ > 0,
 // the observation noise of x_0, x_1, ... (one normal per observed component, in order).
@@ -22,16 +22,20 @@ namespace sindyrl {
 
 // Per-environment settings of the experiments (docs/experiments.md gives the reasons).
 struct EnvDefaults {
-  double noise = 0.0;             // observation σ of `run` when --noise is not given
-  int horizon = 20;               // planner horizon (random shooting)
-  int population = 500;           // sequences per plan
-  int library_degree = 2;         // polynomial library of the sindy/ls models
-  double threshold = 0.05;        // STLSQ threshold
-  double stlsq_alpha = 1e-4;      // STLSQ ridge α
-  int64_t refit_every = 25;       // online SINDy-RL
-  int64_t refit_window = 400;     // online SINDy-RL sliding window
-  int64_t min_samples = 100;      // exploration before the first fit
-  int offline_transitions = 100;  // sindy-offline dataset size
+  double noise = 0.0;  // observation σ of `run` when --noise is not given
+  // The planner every planning agent (and the oracle) uses unless told otherwise, and the
+  // settings of each kind on this environment (the seed is the run's).
+  PlannerOptions::Kind planner = PlannerOptions::Kind::kRandomShooting;
+  PlannerOptions random_shooting;
+  PlannerOptions cem;
+  int library_degree = 2;                  // polynomial library of the sindy/ls models
+  std::vector<std::string> library_terms;  // explicit terms after the polynomial ones
+  double threshold = 0.05;                 // STLSQ threshold
+  double stlsq_alpha = 1e-4;               // STLSQ ridge α
+  int64_t refit_every = 25;                // online SINDy-RL
+  int64_t refit_window = 400;              // online SINDy-RL sliding window
+  int64_t min_samples = 100;               // exploration before the first fit
+  int offline_transitions = 100;           // sindy-offline dataset size
 };
 
 // One episode's true trajectory: x[k] at t[k] = k·dt (k = 0..T), u[k] applied over step k.
@@ -53,6 +57,7 @@ class Environment {
   virtual double u_high() const = 0;
   // CSV names of the true state ("theta", "theta_dot") and the observation (session state names).
   virtual std::vector<std::string> state_names() const = 0;
+  int state_dim() const { return static_cast<int>(state_names().size()); }
   virtual std::vector<std::string> observation_names() const = 0;
   virtual EnvDefaults defaults() const = 0;
 
@@ -91,8 +96,8 @@ struct PendulumParams {
   double b = 0.1;
 };
 
-// Builds "pendulum", "oscillator" or "gym-pendulum". Throws std::invalid_argument naming the
-// known environments otherwise.
+// Builds "pendulum", "oscillator", "gym-pendulum" or "cartpole". Throws std::invalid_argument
+// naming the known environments otherwise.
 std::unique_ptr<Environment> MakeEnvironment(const std::string& name);
 std::unique_ptr<Environment> MakePendulum(const PendulumParams& params);
 const std::vector<std::string>& EnvironmentNames();
@@ -104,21 +109,28 @@ double OscillatorGamma(double t);
 double OscillatorReference(double t);  // p_ref(t) = sin(2π·t/10)
 
 // Classic RK4 over one control step of dt in `substeps` equal substeps; f(t, y) is evaluated at
-// each stage's own time.
-template <typename F>
-Eigen::Vector2d Rk4(const F& f, const Eigen::Vector2d& y0, double t0, double dt, int substeps) {
+// each stage's own time. V is a fixed-size Eigen vector.
+template <typename F, typename V>
+V Rk4(const F& f, const V& y0, double t0, double dt, int substeps) {
   const double h = dt / substeps;
-  Eigen::Vector2d y = y0;
+  V y = y0;
   for (int j = 0; j < substeps; ++j) {
     const double t = t0 + j * h;
-    const Eigen::Vector2d k1 = f(t, y);
-    const Eigen::Vector2d k2 = f(t + 0.5 * h, (y + 0.5 * h * k1).eval());
-    const Eigen::Vector2d k3 = f(t + 0.5 * h, (y + 0.5 * h * k2).eval());
-    const Eigen::Vector2d k4 = f(t + h, (y + h * k3).eval());
+    const V k1 = f(t, y);
+    const V k2 = f(t + 0.5 * h, (y + 0.5 * h * k1).eval());
+    const V k3 = f(t + 0.5 * h, (y + 0.5 * h * k2).eval());
+    const V k4 = f(t + h, (y + h * k3).eval());
     y += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
   }
   return y;
 }
+
+// PILCO's cart-pole: (ẍ, θ̈) at (ẋ, cos θ, sin θ, θ̇) under the force u.
+struct CartpoleAccel {
+  double xddot = 0.0, thddot = 0.0;
+};
+CartpoleAccel CartpoleAcceleration(double xdot, double cos_th, double sin_th, double thdot,
+                                   double u);
 
 // Gymnasium's angle_normalize: ((a + π) mod 2π) − π with Python's floor modulo.
 double GymNormalize(double a);

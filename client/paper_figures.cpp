@@ -169,7 +169,7 @@ std::vector<Figure> MakeFigures(const fs::path& out, const std::vector<Job>& job
       WriteFile(out / "figures/fig3_estimates.csv", est.str());
       std::ostringstream sched;
       double t_end = 0;
-      for (const Job* j : runs) t_end = std::max(t_end, j->result->rows.back().t);
+      for (const Job* j : runs) t_end = std::max(t_end, j->result->rows().back().t);
       for (int k = 0; k * 0.05 <= t_end + 1e-9; ++k) {
         const double t = k * 0.05;
         sched << FormatNumber(t) << ',' << FormatNumber(OscillatorOmega2(t)) << ','

@@ -82,7 +82,7 @@ void RunJobs(const PaperOptions& options, const fs::path& root, int jobs_at_once
                                    options.steps.value_or(MakeEnvironment(e.env)->episode_steps()));
       ro.progress = [&board, slot](int done, int) { board.Update(slot, done); };
       try {
-        RunResult r = RunEpisode(ro);
+        RunResult r = RunAgent(ro);
         WriteRunFiles(r, (root / job.dir).string());
         const std::string outcome = Outcome(r.summary);
         job.result = std::move(r);

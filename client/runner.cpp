@@ -43,6 +43,15 @@ void ApplyOverride(json* body, const std::string& path, const json& value) {
 
 uint64_t ExplorationSeed(uint64_t seed) { return seed ^ 0xd1b54a32d192ed03ULL; }
 
+std::string TrajectoryFile(int episode, int episodes) {
+  return episodes == 1 ? "trajectory.csv" : "trajectory_ep" + std::to_string(episode) + ".csv";
+}
+
+uint64_t EpisodeSeed(uint64_t seed, int episode) {
+  if (episode == 1) return seed;
+  return (seed ^ 0x2545f4914f6cdd1dULL) + 0xbf58476d1ce4e5b9ULL * static_cast<uint64_t>(episode);
+}
+
 uint64_t TrainingSeed(uint64_t seed, int episode) {
   return (seed ^ 0x8cb92ba72f3d8dd7ULL) + 0x9e3779b97f4a7c15ULL * static_cast<uint64_t>(episode);
 }
@@ -55,7 +64,8 @@ class Session {
  public:
   Session(const RunOptions& options, const Agent& agent, const Environment& env)
       : http_(options.server) {
-    json body = SessionBody(agent, env, options.seed);
+    json body = SessionBody(agent, env, options.seed,
+                            AgentPlannerOptions(env, options.planner, options.seed));
     for (const auto& [path, value] : options.overrides) ApplyOverride(&body, path, value);
     const json created = http_.Post("/v1/sessions", body);
     if (!created.is_object() || !created.contains("id") || !created["id"].is_string()) {
@@ -120,7 +130,7 @@ class Session {
 
 }  // namespace
 
-RunResult RunEpisode(const RunOptions& options) {
+RunResult RunAgent(const RunOptions& options) {
   const auto env = MakeEnvironment(options.env);
   const Agent& agent = FindAgent(options.agent);
   const EnvDefaults defaults = env->defaults();
@@ -130,11 +140,15 @@ RunResult RunEpisode(const RunOptions& options) {
   }
   const int steps = options.steps.value_or(env->episode_steps());
   if (steps < 1) throw std::invalid_argument("--steps must be at least 1");
+  if (options.episodes < 1) throw std::invalid_argument("--episodes must be at least 1");
   if (options.offline_transitions && !agent.offline) {
     throw std::invalid_argument("--offline applies to sindy-offline only, not " + agent.name);
   }
   if (!options.overrides.empty() && agent.driver != Agent::Driver::kSession) {
     throw std::invalid_argument("--set applies to session agents only, not " + agent.name);
+  }
+  if (options.planner && !agent.plans) {
+    throw std::invalid_argument("--planner: agent " + agent.name + " does not plan");
   }
   const auto started = std::chrono::steady_clock::now();
 
@@ -167,33 +181,59 @@ RunResult RunEpisode(const RunOptions& options) {
       break;
     }
     case Agent::Driver::kOracle:
-      controller =
-          std::make_unique<OracleController>(*env, AgentPlannerOptions(*env, options.seed));
+      controller = std::make_unique<OracleController>(
+          *env, AgentPlannerOptions(*env, options.planner, options.seed));
       break;
     case Agent::Driver::kZero:
       controller = std::make_unique<ZeroController>();
       break;
   }
 
+  // Every environment step the agent learned from or acted in: the offline dataset, the
+  // training episodes, the scored episodes so far.
+  int64_t env_steps = 0;
   if (agent.offline) {
-    session_controller->set_model_version(session->FitOffline(
-        *env, options.seed, options.offline_transitions.value_or(defaults.offline_transitions)));
+    const int n = options.offline_transitions.value_or(defaults.offline_transitions);
+    session_controller->set_model_version(session->FitOffline(*env, options.seed, n));
+    env_steps += n;
   }
 
-  // agent.training_episodes: whole episodes through the session before the scored one, each
-  // from its own stream, so the scored episode sees the same start and noise as every agent.
+  // agent.training_episodes: whole episodes through the session before the scored ones, each
+  // from its own stream, so the scored episodes see the same starts and noise as every agent's.
   for (int e = 1; e <= agent.training_episodes; ++e) {
     Rng train(TrainingSeed(options.seed, e));
     controller->BeginEpisode(false);
     RunOneEpisode(*env, controller.get(), &train, sigma, steps, nullptr);
+    env_steps += steps;
   }
 
-  // The episode's own stream: initial state, then observation noise (envs.hpp).
-  Rng rng(options.seed);
-  controller->BeginEpisode(true);
-  EpisodeRecord episode =
-      RunOneEpisode(*env, controller.get(), &rng, sigma, steps, options.progress);
-  result.rows = std::move(episode.rows);
+  const int total = steps * options.episodes;
+  json metrics;  // the last episode's
+  for (int e = 1; e <= options.episodes; ++e) {
+    const auto episode_started = std::chrono::steady_clock::now();
+    // The episode's own stream: initial state, then observation noise (envs.hpp).
+    Rng rng(EpisodeSeed(options.seed, e));
+    controller->BeginEpisode(true);
+    std::function<void(int, int)> progress;
+    if (options.progress) {
+      const int before = steps * (e - 1);
+      progress = [&options, before, total](int done, int) {
+        options.progress(before + done, total);
+      };
+    }
+    EpisodeRecord episode = RunOneEpisode(*env, controller.get(), &rng, sigma, steps, progress);
+    env_steps += steps;
+    metrics = env->Metrics(episode.trajectory);
+    EpisodeResult r;
+    r.rows = std::move(episode.rows);
+    r.summary["episode"] = e;
+    for (const auto& [k, v] : metrics.items()) r.summary[k] = v;
+    r.summary["env_steps"] = env_steps;
+    r.summary["model_version"] = controller->model_version();
+    r.summary["wall_seconds"] =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - episode_started).count();
+    result.episodes.push_back(std::move(r));
+  }
 
   json equations = json::array();
   json agent_report = nullptr;
@@ -208,7 +248,6 @@ RunResult RunEpisode(const RunOptions& options) {
   s["seed"] = options.seed;
   s["steps"] = steps;
   s["noise"] = sigma;
-  const json metrics = env->Metrics(episode.trajectory);  // named: a temporary would dangle
   for (const auto& [k, v] : metrics.items()) s[k] = v;
   s["final_equations"] = equations;
   s["model_version"] = controller->model_version();
@@ -216,16 +255,23 @@ RunResult RunEpisode(const RunOptions& options) {
   if (!agent_report.is_null()) s["agent_report"] = agent_report;
   s["wall_seconds"] =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  if (options.episodes > 1) {
+    ordered_json list = ordered_json::array();
+    for (const EpisodeResult& r : result.episodes) list.push_back(r.summary);
+    s["episodes"] = list;
+  }
   return result;
 }
 
-std::string TrajectoryCsv(const RunResult& result) {
+std::string TrajectoryCsv(const RunResult& result, std::optional<size_t> index) {
+  const std::vector<RunRow>& rows =
+      index ? result.episodes.at(*index).rows : result.episodes.back().rows;
   std::ostringstream csv;
   csv << "t";
   for (const auto& n : result.state_names) csv << ',' << n;
   for (const auto& n : result.observation_names) csv << ",obs_" << n;
   csv << ",u,cost,model_version\n";
-  for (const RunRow& r : result.rows) {
+  for (const RunRow& r : rows) {
     csv << FormatNumber(r.t);
     for (Eigen::Index i = 0; i < r.x.size(); ++i) csv << ',' << FormatNumber(r.x(i));
     for (Eigen::Index i = 0; i < r.obs.size(); ++i) csv << ',' << FormatNumber(r.obs(i));
@@ -247,7 +293,8 @@ void WriteRunFiles(const RunResult& result, const std::string& dir) {
     out << text;
     if (!out) throw std::runtime_error("cannot write '" + p.string() + "'");
   };
-  write("trajectory.csv", TrajectoryCsv(result));
+  const int n = static_cast<int>(result.episodes.size());
+  for (int e = 1; e <= n; ++e) write(TrajectoryFile(e, n), TrajectoryCsv(result, e - 1));
   write("summary.json", result.summary.dump(2) + "\n");
   if (!result.model_history.is_null()) {
     write("model_history.json", result.model_history.dump(2) + "\n");

@@ -40,18 +40,32 @@ bool ParseFiniteNumber(std::string_view text, double* value, std::string* why) {
   return true;
 }
 
-std::array<double, 2> ParsePair(const std::string& text, const std::string& field) {
-  const auto comma = text.find(',');
-  if (comma == std::string::npos || text.find(',', comma + 1) != std::string::npos) {
-    throw std::invalid_argument(field + ": expected two numbers A,B, got '" + text + "'");
+std::vector<double> ParseValues(const std::string& text, const std::string& field,
+                                const std::vector<std::string>& names) {
+  static const char* const kCounts[] = {"no", "one", "two", "three", "four", "five"};
+  static const char* const kOrdinals[] = {"first", "second", "third", "fourth", "fifth"};
+  const size_t n = names.size();
+  std::vector<std::string_view> parts;
+  for (size_t start = 0;;) {
+    const size_t comma = text.find(',', start);
+    parts.push_back(std::string_view(text).substr(start, comma - start));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
   }
-  std::array<double, 2> out{};
-  std::string why;
-  if (!ParseFiniteNumber(std::string_view(text).substr(0, comma), &out[0], &why)) {
-    throw std::invalid_argument(field + ": first value " + why);
+  if (parts.size() != n) {
+    std::string list;
+    for (const auto& name : names) list += (list.empty() ? "" : ",") + name;
+    const std::string count = n < 6 ? kCounts[n] : std::to_string(n);
+    throw std::invalid_argument(field + ": expected " + count + " numbers " + list + ", got '" +
+                                text + "'");
   }
-  if (!ParseFiniteNumber(std::string_view(text).substr(comma + 1), &out[1], &why)) {
-    throw std::invalid_argument(field + ": second value " + why);
+  std::vector<double> out(n);
+  for (size_t i = 0; i < n; ++i) {
+    std::string why;
+    if (!ParseFiniteNumber(parts[i], &out[i], &why)) {
+      const std::string which = i < 5 ? kOrdinals[i] : "value " + std::to_string(i + 1);
+      throw std::invalid_argument(field + ": " + which + (i < 5 ? " value " : " ") + why);
+    }
   }
   return out;
 }
@@ -91,9 +105,13 @@ void Simulate(const SimulateOptions& options, std::ostream& out) {
   const auto env = MakeEnvironment(options.env);
   const std::vector<double> actions = ReadActions(options.actions_path);
 
-  Eigen::VectorXd x(2);
+  Eigen::VectorXd x(env->state_dim());
   if (options.init) {
-    x << (*options.init)[0], (*options.init)[1];
+    if (static_cast<int>(options.init->size()) != env->state_dim()) {
+      throw std::invalid_argument("--init: " + env->name() + "'s state has " +
+                                  std::to_string(env->state_dim()) + " values");
+    }
+    for (int i = 0; i < env->state_dim(); ++i) x(i) = (*options.init)[i];
   } else {
     Rng rng(options.seed);
     x = env->InitialState(&rng);

@@ -14,8 +14,9 @@ namespace sindyrl {
 
 struct SimulateOptions {
   std::string env;
-  std::string actions_path;                   // "-": standard input
-  std::optional<std::array<double, 2>> init;  // (θ, θ̇) or (p, v); else the seeded draw
+  std::string actions_path;                 // "-": standard input
+  std::optional<std::vector<double>> init;  // the true state (θ, θ̇ / p, v / x, ẋ, θ, θ̇), else
+                                            // the seeded draw
   uint64_t seed = 0;
 };
 
@@ -23,8 +24,10 @@ struct SimulateOptions {
 // sets *why ("not a number", "out of range", "not finite").
 bool ParseFiniteNumber(std::string_view text, double* value, std::string* why);
 
-// "A,B" → two finite numbers. Throws std::invalid_argument naming `field`.
-std::array<double, 2> ParsePair(const std::string& text, const std::string& field);
+// "A,B,..." → names.size() finite numbers, names saying what each is in the message ("--init:
+// expected two numbers THETA,THETADOT, got '1'"). Throws std::invalid_argument naming `field`.
+std::vector<double> ParseValues(const std::string& text, const std::string& field,
+                                const std::vector<std::string>& names);
 
 // One action per line; a final newline is optional. Throws std::runtime_error
 // "<path> line N: ..." for an unreadable file, an empty line or a bad number.

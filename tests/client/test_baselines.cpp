@@ -35,14 +35,17 @@ RunOptions Oscillator(const std::string& agent, int steps, uint64_t seed = 2) {
 
 TEST_CASE("baseline session bodies carry the run's seed", "[baselines]") {
   const auto env = MakeEnvironment("oscillator");
-  const json nn = SessionBody(FindAgent("nn"), *env, 7);
+  const json nn = SessionBody(FindAgent("nn"), *env, 7, AgentPlannerOptions(*env, std::nullopt, 7));
   CHECK(nn["model"]["kind"] == "nn");
   CHECK(nn["model"]["nn"]["seed"] == 7);
   CHECK(nn["planner"]["seed"] == 7);
   CHECK_FALSE(nn["model"].contains("library"));
-  const json dqn = SessionBody(FindAgent("dqn"), *env, 7);
+  const json dqn =
+      SessionBody(FindAgent("dqn"), *env, 7, AgentPlannerOptions(*env, std::nullopt, 7));
   CHECK(dqn["agent"] == json({{"kind", "dqn"}, {"observation", "state"}, {"seed", 7}}));
-  CHECK(SessionBody(FindAgent("dqn-ref"), *env, 7)["agent"]["observation"] == "state+reference");
+  CHECK(SessionBody(FindAgent("dqn-ref"), *env, 7,
+                    AgentPlannerOptions(*env, std::nullopt, 7))["agent"]["observation"] ==
+        "state+reference");
   const Agent& trained = FindAgent("dqn-ref-trained");
   CHECK(trained.training_episodes == 5);
   CHECK(trained.act_options == json({{"greedy", true}}));
@@ -50,7 +53,9 @@ TEST_CASE("baseline session bodies carry the run's seed", "[baselines]") {
   HttpClient http(Daemon().url());
   for (const char* name : {"nn", "dqn", "dqn-ref", "dqn-ref-trained"}) {
     CAPTURE(name);
-    const json created = http.Post("/v1/sessions", SessionBody(FindAgent(name), *env, 3));
+    const json created = http.Post(
+        "/v1/sessions",
+        SessionBody(FindAgent(name), *env, 3, AgentPlannerOptions(*env, std::nullopt, 3)));
     CHECK(created["name"] == "oscillator-" + std::string(name) + "-seed3");
     http.Delete("/v1/sessions/" + created["id"].get<std::string>());
   }
@@ -59,7 +64,7 @@ TEST_CASE("baseline session bodies carry the run's seed", "[baselines]") {
 TEST_CASE("the nn agent plans through the daemon's network", "[baselines]") {
   RunOptions o = Oscillator("nn", 40);
   o.record_models = true;
-  const RunResult r = RunEpisode(o);
+  const RunResult r = RunAgent(o);
   const auto& s = r.summary;
   CHECK(s["tracking_mse"].is_number());
   CHECK(s["final_equations"] == json::array());  // a network has none
@@ -69,20 +74,20 @@ TEST_CASE("the nn agent plans through the daemon's network", "[baselines]") {
   CHECK(m["kind"] == "nn");
   CHECK(m["coefficients"].is_null());
   CHECK(m["network"]["architecture"] == "3-64-64-2 relu, linear output");
-  CHECK(r.rows[0].model_version == 0);
-  CHECK(r.rows[39].model_version > 0);
-  for (const RunRow& row : r.rows) {
+  CHECK(r.rows()[0].model_version == 0);
+  CHECK(r.rows()[39].model_version > 0);
+  for (const RunRow& row : r.rows()) {
     if (row.u) CHECK(std::abs(*row.u) <= 4.0);
   }
   // Same seed, same episode through the daemon's training and planning.
   o.record_models = false;
-  CHECK(TrajectoryCsv(RunEpisode(o)) == TrajectoryCsv(r));
+  CHECK(TrajectoryCsv(RunAgent(o)) == TrajectoryCsv(r));
 }
 
 TEST_CASE("the dqn agents act on the grid and learn every step", "[baselines]") {
   for (const char* name : {"dqn", "dqn-ref"}) {
     CAPTURE(name);
-    const RunResult r = RunEpisode(Oscillator(name, 40));
+    const RunResult r = RunAgent(Oscillator(name, 40));
     const json& a = r.summary["agent_report"];
     CHECK(a["transitions"] == 40);
     CHECK(a["gradient_steps"] == 40 - 31);  // from the 32nd transition (one minibatch) on
@@ -91,7 +96,7 @@ TEST_CASE("the dqn agents act on the grid and learn every step", "[baselines]") 
     CHECK(a["epsilon"].get<double>() == Approx(std::pow(0.995, 40)).epsilon(1e-12));
     CHECK(r.summary["model_version"] == 0);
     CHECK_FALSE(r.summary.contains("training_episodes"));
-    for (const RunRow& row : r.rows) {
+    for (const RunRow& row : r.rows()) {
       if (!row.u) continue;
       const double k = (*row.u + 4.0) / 0.8;  // 11 actions from −4 to 4
       CHECK(std::abs(k - std::round(k)) < 1e-9);
@@ -100,16 +105,16 @@ TEST_CASE("the dqn agents act on the grid and learn every step", "[baselines]") 
 }
 
 TEST_CASE("dqn-ref-trained learns from its training episodes first", "[baselines]") {
-  const RunResult online = RunEpisode(Oscillator("dqn-ref", 20, 4));
-  const RunResult trained = RunEpisode(Oscillator("dqn-ref-trained", 20, 4));
+  const RunResult online = RunAgent(Oscillator("dqn-ref", 20, 4));
+  const RunResult trained = RunAgent(Oscillator("dqn-ref-trained", 20, 4));
   CHECK(trained.summary["training_episodes"] == 5);
   const json& a = trained.summary["agent_report"];
   CHECK(a["transitions"] == 6 * 20);
   CHECK(a["gradient_steps"] == 6 * 20 - 31);
   // The training episodes draw from their own stream: the scored one starts where every
   // agent's episode of this seed starts.
-  CHECK(trained.rows[0].x == online.rows[0].x);
-  CHECK(trained.rows.size() == 21);
+  CHECK(trained.rows()[0].x == online.rows()[0].x);
+  CHECK(trained.rows().size() == 21);
 }
 
 TEST_CASE("dqn-ref on a task without a reference is refused naming the field", "[baselines]") {
@@ -118,6 +123,6 @@ TEST_CASE("dqn-ref on a task without a reference is refused naming the field", "
   o.agent = "dqn-ref";
   o.steps = 5;
   o.server = Daemon().url();
-  CHECK_THROWS_WITH(RunEpisode(o), Catch::Contains("agent.observation state+reference"));
+  CHECK_THROWS_WITH(RunAgent(o), Catch::Contains("agent.observation state+reference"));
   CHECK(HttpClient(Daemon().url()).Get("/v1/sessions")["sessions"].empty());
 }

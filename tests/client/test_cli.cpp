@@ -26,6 +26,8 @@ TEST_CASE("cli parses simulate, run and paper", "[cli]") {
   CHECK((*sim.simulate.init)[0] == 0.5);
   CHECK((*sim.simulate.init)[1] == -1e-3);
   CHECK(sim.simulate.seed == UINT64_MAX);
+  const auto cart = Parse({"simulate", "cartpole", "--actions", "a", "--init", "0,0.5,3,-1"});
+  CHECK(cart.simulate.init == std::vector<double>{0.0, 0.5, 3.0, -1.0});
 
   auto run = Parse({"run", "pendulum", "--agent", "sindy", "--seed", "3", "--noise", "0.02",
                     "--server", "http://127.0.0.1:8080", "--out", "d", "--json", "--steps", "50",
@@ -78,8 +80,15 @@ TEST_CASE("cli usage errors name the option", "[cli]") {
       {{}, "subcommand"},
       {{"fly"}, "fly"},
       {{"simulate", "pendulum"}, "--actions"},
-      {{"simulate", "cartpole", "--actions", "a"}, "unknown environment 'cartpole'"},
-      {{"simulate", "pendulum", "--actions", "a", "--init", "1"}, "--init: expected two numbers"},
+      {{"simulate", "moon", "--actions", "a"}, "unknown environment 'moon'"},
+      {{"simulate", "pendulum", "--actions", "a", "--init", "1"},
+       "--init: expected two numbers THETA,THETADOT, got '1'"},
+      {{"simulate", "oscillator", "--actions", "a", "--init", "1"},
+       "--init: expected two numbers P,V"},
+      {{"simulate", "cartpole", "--actions", "a", "--init", "1,2"},
+       "--init: expected four numbers X,XDOT,THETA,THETADOT, got '1,2'"},
+      {{"simulate", "cartpole", "--actions", "a", "--init", "1,2,3,y"},
+       "--init: fourth value 'y' is not a number"},
       {{"simulate", "pendulum", "--actions", "a", "--init", "1,2,3"}, "--init"},
       {{"simulate", "pendulum", "--actions", "a", "--init", "x,2"}, "--init: first value 'x'"},
       {{"simulate", "pendulum", "--actions", "a", "--init", "0,nan"},
@@ -146,13 +155,13 @@ TEST_CASE("help names the token and --server only where they apply", "[cli]") {
 TEST_CASE("help shows each option's kind of value, not TEXT for numbers", "[cli]") {
   // option → the value name its help line shows.
   const std::vector<std::tuple<std::string, std::string, std::string>> cases = {
-      {"simulate", "--seed", "UINT"},  {"simulate", "--init", "A,B"},
-      {"run", "--seed", "UINT"},       {"run", "--noise", "SIGMA"},
-      {"run", "--steps", "N"},         {"run", "--offline", "N"},
-      {"run", "--server", "URL"},      {"run", "--out", "DIR"},
-      {"run", "--set", "PATH=JSON"},   {"run", "--agent", "AGENT"},
-      {"paper", "--seeds", "N"},       {"paper", "--jobs", "N"},
-      {"paper", "--steps", "N"},       {"paper", "--server", "URL"},
+      {"simulate", "--seed", "UINT"}, {"simulate", "--init", "A,B,..."},
+      {"run", "--seed", "UINT"},      {"run", "--noise", "SIGMA"},
+      {"run", "--steps", "N"},        {"run", "--offline", "N"},
+      {"run", "--server", "URL"},     {"run", "--out", "DIR"},
+      {"run", "--set", "PATH=JSON"},  {"run", "--agent", "AGENT"},
+      {"paper", "--seeds", "N"},      {"paper", "--jobs", "N"},
+      {"paper", "--steps", "N"},      {"paper", "--server", "URL"},
       {"paper", "--out", "DIR"},
   };
   for (const auto& [command, option, value] : cases) {

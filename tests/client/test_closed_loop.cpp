@@ -63,9 +63,9 @@ TEST_CASE("online SINDy-RL closes the loop on the oscillator", "[closed_loop]") 
     CHECK(total == 80);
     last_progress = done;
   };
-  const RunResult r = RunEpisode(o);
+  const RunResult r = RunAgent(o);
   CHECK(last_progress == 80);
-  REQUIRE(r.rows.size() == 81);
+  REQUIRE(r.rows().size() == 81);
   const auto& s = r.summary;
   CHECK(s["env"] == "oscillator");
   CHECK(s["agent"] == "sindy");
@@ -78,15 +78,15 @@ TEST_CASE("online SINDy-RL closes the loop on the oscillator", "[closed_loop]") 
   CHECK(r.models.size() == s["model_version"].get<size_t>());
   CHECK(r.model_history["models"].is_array());
   // Once planning, every action is within bounds and the true states follow the simulator.
-  for (const RunRow& row : r.rows) {
+  for (const RunRow& row : r.rows()) {
     if (row.u) CHECK(std::abs(*row.u) <= 4.0);
   }
-  CHECK(r.rows[0].model_version == 0);
-  CHECK(r.rows[79].model_version > 0);
+  CHECK(r.rows()[0].model_version == 0);
+  CHECK(r.rows()[79].model_version > 0);
 
   // The same seed gives the same episode, bit for bit.
   o.progress = nullptr;
-  const RunResult again = RunEpisode(o);
+  const RunResult again = RunAgent(o);
   CHECK(TrajectoryCsv(again) == TrajectoryCsv(r));
 }
 
@@ -97,13 +97,13 @@ TEST_CASE("the pendulum agent sees noisy observations of the true state", "[clos
   o.seed = 1;
   o.steps = 60;
   o.server = Daemon().url();
-  const RunResult r = RunEpisode(o);
+  const RunResult r = RunAgent(o);
   CHECK(r.summary["noise"] == 0.01);
   CHECK(r.summary.contains("success"));
   CHECK(r.summary.contains("upright_from_step"));
   double sum = 0;
   int n = 0;
-  for (const RunRow& row : r.rows) {
+  for (const RunRow& row : r.rows()) {
     const double e = row.obs(2) - row.x(1);
     sum += e * e;
     ++n;
@@ -117,9 +117,9 @@ TEST_CASE("oracle and zero agents run client side, offline SINDy fits once", "[c
   o.env = "oscillator";
   o.steps = 200;
   o.agent = "zero";
-  const double zero = RunEpisode(o).summary["tracking_mse"].get<double>();
+  const double zero = RunAgent(o).summary["tracking_mse"].get<double>();
   o.agent = "oracle";
-  const double oracle = RunEpisode(o).summary["tracking_mse"].get<double>();
+  const double oracle = RunAgent(o).summary["tracking_mse"].get<double>();
   CHECK(oracle < 0.2 * zero);  // the true model tracks; doing nothing does not
 
   RunOptions off;
@@ -128,10 +128,10 @@ TEST_CASE("oracle and zero agents run client side, offline SINDy fits once", "[c
   off.noise = 0.0;
   off.steps = 40;
   off.server = Daemon().url();
-  const RunResult r = RunEpisode(off);
+  const RunResult r = RunAgent(off);
   CHECK(r.summary["model_version"] == 1);  // refit.every = 0: the one offline fit
   CHECK(r.summary["final_equations"].size() == 3);
-  for (const RunRow& row : r.rows) CHECK(row.model_version == 1);
+  for (const RunRow& row : r.rows()) CHECK(row.model_version == 1);
 }
 
 TEST_CASE("a daemon's refusal surfaces with its field, and no session is left", "[closed_loop]") {
@@ -141,15 +141,15 @@ TEST_CASE("a daemon's refusal surfaces with its field, and no session is left", 
   o.steps = 5;
   o.server = Daemon().url();
   o.overrides = {{"refit.window", "many"}};
-  CHECK_THROWS_WITH(RunEpisode(o), Catch::Contains("refit.window"));
+  CHECK_THROWS_WITH(RunAgent(o), Catch::Contains("refit.window"));
   HttpClient http(Daemon().url());
   const json before = http.Get("/v1/sessions");
   o.overrides.clear();
-  RunEpisode(o);
+  RunAgent(o);
   CHECK(http.Get("/v1/sessions")["sessions"].size() == before["sessions"].size());
 
   o.server = "http://127.0.0.1:1";
-  CHECK_THROWS_WITH(RunEpisode(o), Catch::Contains("cannot connect"));
+  CHECK_THROWS_WITH(RunAgent(o), Catch::Contains("cannot connect"));
 }
 
 TEST_CASE("cannot connect names the URL and the reason", "[closed_loop][cli]") {

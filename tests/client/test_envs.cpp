@@ -249,6 +249,139 @@ TEST_CASE("the oracle's model is the true right-hand side", "[envs]") {
 }
 
 TEST_CASE("unknown environment names are refused with the list", "[envs]") {
-  CHECK_THROWS_WITH(MakeEnvironment("cartpole"),
-                    Catch::Contains("cartpole") && Catch::Contains("gym-pendulum"));
+  CHECK_THROWS_WITH(MakeEnvironment("moon"), Catch::Contains("'moon'") &&
+                                                 Catch::Contains("gym-pendulum") &&
+                                                 Catch::Contains("cartpole"));
+}
+
+TEST_CASE("cartpole: the RHS conserves energy up to the force's and the friction's work",
+          "[envs][cartpole]") {
+  // A uniform pole of length l hinged on the cart (θ = 0 hanging): E = ½(M+m)ẋ² + ½·m·l·ẋ·θ̇·cos θ
+  // + m·l²·θ̇²/6 − m·g·(l/2)·cos θ, and dE/dt = (u − b·ẋ)·ẋ. A check of the two accelerations
+  // that does not restate their formulas.
+  const double M = 0.5, m = 0.5, l = 0.5, g = 9.82, b = 0.1;
+  Rng rng(5);
+  for (int i = 0; i < 200; ++i) {
+    const double xd = rng.Uniform(-4, 4), th = rng.Uniform(-7, 7), thd = rng.Uniform(-12, 12);
+    const double u = rng.Uniform(-10, 10);
+    const CartpoleAccel a = CartpoleAcceleration(xd, std::cos(th), std::sin(th), thd, u);
+    const double dE = (M + m) * xd * a.xddot +
+                      0.5 * m * l *
+                          (a.xddot * thd * std::cos(th) + xd * a.thddot * std::cos(th) -
+                           xd * thd * thd * std::sin(th)) +
+                      m * l * l / 3.0 * thd * a.thddot + m * g * (l / 2) * std::sin(th) * thd;
+    CAPTURE(xd, th, thd, u);
+    CHECK(dE == Approx((u - b * xd) * xd).margin(1e-9));
+  }
+}
+
+TEST_CASE("cartpole: bounds, equilibria, the step and the observation", "[envs][cartpole]") {
+  const auto env = MakeEnvironment("cartpole");
+  CHECK(env->Clip(12.0) == 10.0);
+  CHECK(env->Clip(-10.5) == -10.0);
+  CHECK(env->episode_steps() == 400);
+  CHECK(env->dt() == 0.05);
+  CHECK(env->state_names() == std::vector<std::string>{"x", "x_dot", "theta", "theta_dot"});
+  CHECK(env->observation_names() ==
+        std::vector<std::string>{"x", "xdot", "cos_th", "sin_th", "thdot"});
+
+  Eigen::VectorXd rest = Eigen::VectorXd::Zero(4);
+  CHECK(env->Step(rest, 0.0, 0.0) == rest);  // hanging at rest stays there exactly
+  // Upright is an unstable equilibrium: a small tilt grows, away from upright.
+  Eigen::VectorXd up(4);
+  up << 0, 0, M_PI + 1e-3, 0;
+  Eigen::VectorXd y = up;
+  for (int k = 0; k < 10; ++k) y = env->Step(y, 0.0, k * 0.05);
+  CHECK(y(2) - M_PI > 10 * 1e-3);
+  // A push moves the cart its way and swings a hanging pole the other way.
+  const Eigen::VectorXd pushed = env->Step(rest, 10.0, 0.0);
+  CHECK(pushed(1) > 0);
+  CHECK(pushed(3) < 0);
+
+  // RK4 with 4 substeps against 1000 substeps of the same RHS, from a fast state.
+  Eigen::VectorXd x(4);
+  x << 0.3, -1.0, 2.0, 6.0;
+  using V4 = Eigen::Matrix<double, 4, 1>;
+  auto f = [](double, const V4& s) {
+    const CartpoleAccel a = CartpoleAcceleration(s(1), std::cos(s(2)), std::sin(s(2)), s(3), 3.0);
+    return V4(s(1), a.xddot, s(3), a.thddot);
+  };
+  const V4 fine = Rk4(f, V4(x(0), x(1), x(2), x(3)), 0.0, 0.05, 1000);
+  CHECK((env->Step(x, 3.0, 0.0) - Eigen::VectorXd(fine)).norm() < 1e-6);
+
+  const Eigen::VectorXd o = env->Observe(x);
+  REQUIRE(o.size() == 5);
+  CHECK(o(0) == 0.3);
+  CHECK(o(1) == -1.0);
+  CHECK(o(2) == std::cos(2.0));
+  CHECK(o(3) == std::sin(2.0));
+  CHECK(o(4) == 6.0);
+
+  // ℓ = wrap(θ − π)² + 0.1·x² + 0.01·θ̇² + 0.001·u².
+  Eigen::VectorXd c(4);
+  c << 2.0, 5.0, M_PI + 0.5, -3.0;
+  CHECK(env->StageCost(c, 4.0, 0.0) == Approx(0.25 + 0.4 + 0.09 + 0.016));
+  c(2) = -M_PI + 0.5;  // the same angle one turn lower
+  CHECK(env->StageCost(c, 4.0, 0.0) == Approx(0.25 + 0.4 + 0.09 + 0.016));
+
+  // Seeds: x, ẋ, θ, θ̇ each U(−0.1, 0.1), in that order.
+  Rng a(3), b(3);
+  const Eigen::VectorXd x0 = env->InitialState(&a);
+  for (int i = 0; i < 4; ++i) CHECK(x0(i) == b.Uniform(-0.1, 0.1));
+}
+
+TEST_CASE("cartpole metrics: success needs the pole up and the cart on the track",
+          "[envs][cartpole]") {
+  const auto env = MakeEnvironment("cartpole");
+  Trajectory tr;
+  const int n = 400;
+  auto state = [](double x, double th) {
+    Eigen::VectorXd s(4);
+    s << x, 0.0, th, 0.0;
+    return s;
+  };
+  for (int k = 0; k <= n; ++k) {
+    tr.t.push_back(k * 0.05);
+    tr.x.push_back(k < 200 ? state(0.0, 0.1) : state(1.0, 3 * M_PI - 0.2));
+    if (k < n) tr.u.push_back(1.0);
+  }
+  auto m = env->Metrics(tr);
+  CHECK(m["success"] == true);
+  CHECK(m["upright_from_step"] == 200);
+  CHECK(m["last100_max_error"].get<double>() == Approx(0.2));
+  // The return sums −ℓ over the states before each action.
+  double ret = 0.0;
+  for (int k = 0; k < n; ++k) ret -= env->StageCost(tr.x[k], 1.0, tr.t[k]);
+  CHECK(m["return"].get<double>() == Approx(ret));
+  // Off the track (|x| ≥ 2.4) at step 390: no success, and upright only from 391.
+  tr.x[390](0) = 2.4;
+  m = env->Metrics(tr);
+  CHECK(m["success"] == false);
+  CHECK(m["upright_from_step"] == 391);
+}
+
+TEST_CASE("cartpole: the oracle's model is the true RHS in observation coordinates",
+          "[envs][cartpole]") {
+  const auto env = MakeEnvironment("cartpole");
+  Eigen::MatrixXd x(1, 5), u(1, 1), xdot;
+  const double th = 2.5;
+  x << 0.4, -0.7, std::cos(th), std::sin(th), 1.5;
+  u << -6.0;
+  ModelScratch scratch;
+  env->TrueModel()->Derivative(x, u, 0.0, &xdot, &scratch);
+  const CartpoleAccel a = CartpoleAcceleration(-0.7, std::cos(th), std::sin(th), 1.5, -6.0);
+  CHECK(xdot(0, 0) == -0.7);
+  CHECK(xdot(0, 1) == a.xddot);
+  CHECK(xdot(0, 2) == Approx(-std::sin(th) * 1.5));
+  CHECK(xdot(0, 3) == Approx(std::cos(th) * 1.5));
+  CHECK(xdot(0, 4) == a.thddot);
+  const ControlProblem p = env->Problem();
+  REQUIRE(p.angles.size() == 1);
+  CHECK(p.angles[0].cos_index == 2);
+  CHECK(p.angles[0].sin_index == 3);
+  // The planner's cost equals the environment's on the observation.
+  Eigen::VectorXd s(4);
+  s << 0.5, 1.0, 2.0, -2.0;
+  CHECK(p.cost.Evaluate(env->Observe(s), Eigen::VectorXd::Constant(1, 3.0), 0.0) ==
+        Approx(env->StageCost(s, 3.0, 0.0)));
 }

@@ -33,7 +33,7 @@ std::vector<std::string> Fields(const std::string& line) {
 }
 
 std::string SimulateText(const std::string& env, const std::string& actions,
-                         std::optional<std::array<double, 2>> init, uint64_t seed = 0) {
+                         std::optional<std::vector<double>> init, uint64_t seed = 0) {
   TempDir dir;
   WriteText(dir.path() / "a.txt", actions);
   SimulateOptions o;
@@ -49,7 +49,8 @@ std::string SimulateText(const std::string& env, const std::string& actions,
 }  // namespace
 
 TEST_CASE("simulate writes a header, one row per action and the final state", "[simulate]") {
-  const auto lines = Lines(SimulateText("pendulum", "0.5\n9\n-1e1\n", std::array{0.1, -0.2}));
+  const auto lines =
+      Lines(SimulateText("pendulum", "0.5\n9\n-1e1\n", std::vector<double>{0.1, -0.2}));
   REQUIRE(lines.size() == 5);
   CHECK(lines[0] == "t,theta,theta_dot,u");
   CHECK(lines[1] == "0,0.10000000000000001,-0.20000000000000001,0.5");
@@ -73,7 +74,7 @@ TEST_CASE("simulate writes a header, one row per action and the final state", "[
 }
 
 TEST_CASE("simulate's oscillator and gym-pendulum columns", "[simulate]") {
-  const auto osc = Lines(SimulateText("oscillator", "1\n2\n", std::array{0.0, 0.0}));
+  const auto osc = Lines(SimulateText("oscillator", "1\n2\n", std::vector<double>{0.0, 0.0}));
   REQUIRE(osc.size() == 4);
   CHECK(osc[0] == "t,p,v,u,p_ref,omega2,gamma");
   CHECK(osc[1] == "0,0,0,1,0,1,0.5");
@@ -84,7 +85,7 @@ TEST_CASE("simulate's oscillator and gym-pendulum columns", "[simulate]") {
   CHECK(std::stod(final_row[5]) == OscillatorOmega2(0.1));
   CHECK(std::stod(final_row[6]) == OscillatorGamma(0.1));
 
-  const auto gym = Lines(SimulateText("gym-pendulum", "3\n", std::array{3.0, 7.9}));
+  const auto gym = Lines(SimulateText("gym-pendulum", "3\n", std::vector<double>{3.0, 7.9}));
   REQUIRE(gym.size() == 3);
   CHECK(gym[0] == "t,theta,theta_dot,u,reward");
   const auto first = Fields(gym[1]);
@@ -109,8 +110,8 @@ TEST_CASE("simulate draws the initial state from the seed", "[simulate]") {
 }
 
 TEST_CASE("simulate accepts an empty action file and a missing final newline", "[simulate]") {
-  CHECK(Lines(SimulateText("pendulum", "", std::array{0.0, 0.0})).size() == 2);
-  CHECK(Lines(SimulateText("pendulum", " 1.5 \r\n+2", std::array{0.0, 0.0})).size() == 4);
+  CHECK(Lines(SimulateText("pendulum", "", std::vector<double>{0.0, 0.0})).size() == 2);
+  CHECK(Lines(SimulateText("pendulum", " 1.5 \r\n+2", std::vector<double>{0.0, 0.0})).size() == 4);
 }
 
 TEST_CASE("simulate names the line of a bad number", "[simulate]") {
@@ -123,7 +124,7 @@ TEST_CASE("simulate names the line of a bad number", "[simulate]") {
            {"1 2\n", "line 1: '1 2' is not a number"},
        }) {
     CAPTURE(text);
-    CHECK_THROWS_WITH(SimulateText("pendulum", text, std::array{0.0, 0.0}),
+    CHECK_THROWS_WITH(SimulateText("pendulum", text, std::vector<double>{0.0, 0.0}),
                       Catch::Contains(reason));
   }
   SimulateOptions o;
@@ -144,9 +145,9 @@ TEST_CASE("the simulate command: output and exit codes", "[simulate][cli]") {
   CHECK(Lines(ok.out).size() == 4);
   CHECK(ok.err.empty());
 
-  auto bad_env = RunClient("simulate cartpole --actions '" + actions + "'");
+  auto bad_env = RunClient("simulate moon --actions '" + actions + "'");
   CHECK(bad_env.code == 2);
-  CHECK_THAT(bad_env.err, Catch::Contains("unknown environment 'cartpole'"));
+  CHECK_THAT(bad_env.err, Catch::Contains("unknown environment 'moon'"));
   CHECK(bad_env.out.empty());
 
   auto missing = RunClient("simulate pendulum --actions /nonexistent/file");
@@ -162,9 +163,24 @@ TEST_CASE("the simulate command: output and exit codes", "[simulate][cli]") {
 
   auto bad_init = RunClient("simulate pendulum --actions '" + actions + "' --init 1");
   CHECK(bad_init.code == 2);
-  CHECK_THAT(bad_init.err, Catch::Contains("--init: expected two numbers A,B"));
+  CHECK_THAT(bad_init.err, Catch::Contains("--init: expected two numbers THETA,THETADOT"));
 
   auto from_stdin = RunClient("simulate gym-pendulum --actions - --init 0,0");
   CHECK(from_stdin.code == 0);
   CHECK(Lines(from_stdin.out).size() == 2);  // no actions: header and the initial state
+}
+
+TEST_CASE("simulate's cartpole columns and its four-value --init", "[simulate][cartpole]") {
+  const auto rows = Lines(SimulateText("cartpole", "12\n-3\n", std::vector<double>{0.1, 0, 3, 0}));
+  REQUIRE(rows.size() == 4);
+  CHECK(rows[0] == "t,x,x_dot,theta,theta_dot,u");
+  CHECK(rows[1] == "0,0.10000000000000001,0,3,0,10");  // clipped to 10 N
+  CHECK(Fields(rows[3]).size() == 6);
+  CHECK(Fields(rows[3])[5].empty());
+  // A state of the wrong size is refused with the environment's dimension.
+  CHECK_THROWS_WITH(SimulateText("cartpole", "0\n", std::vector<double>{0.0, 0.0}),
+                    Catch::Contains("cartpole's state has 4 values"));
+  auto cli = RunClient("simulate cartpole --actions - --init 0,0,0.5,0");
+  CHECK(cli.code == 0);
+  CHECK(cli.out == "t,x,x_dot,theta,theta_dot,u\n0,0,0,0.5,0,\n");
 }

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """An independent implementation of the benchmark definition's simulators (plain Python), and a
-check that `sindyrl simulate` matches it to 1e-9 for all three environments, clipping included.
+check that `sindyrl simulate` matches it to 1e-9 for all four environments, clipping included.
 
     benchmarks_reference.py --check PATH/TO/sindyrl
 
@@ -59,6 +59,21 @@ def oscillator_rhs(t, x, u):
     return [v, -w2 * p - g * v + u]
 
 
+# The cart-pole swing-up (PILCO's): cart M, pole m, length l, gravity g, cart friction b.
+CART_M, POLE_M, POLE_L, CART_G, CART_B = 0.5, 0.5, 0.5, 9.82, 0.1
+
+
+def cartpole_rhs(_t, state, u):
+    _x, xd, th, thd = state
+    s, c = math.sin(th), math.cos(th)
+    M, m, l, g, b = CART_M, POLE_M, POLE_L, CART_G, CART_B
+    xdd = (2 * m * l * thd ** 2 * s + 3 * m * g * s * c + 4 * u - 4 * b * xd) / (
+        4 * (M + m) - 3 * m * c ** 2)
+    thdd = (-3 * m * l * thd ** 2 * s * c - 6 * (M + m) * g * s - 6 * (u - b * xd) * c) / (
+        4 * l * (M + m) - 3 * m * l * c ** 2)
+    return [xd, xdd, thd, thdd]
+
+
 def clip(a, lo, hi):
     return min(max(a, lo), hi)
 
@@ -108,6 +123,17 @@ def simulate(env, actions, init=None, seed=0):
             w2 = clip(w + (3 * 10.0 / 2 * math.sin(th) + 3.0 * u) * DT, -8, 8)
             x = [th + w2 * DT, w2]
         rows.append([len(actions) * DT, x[0], x[1], None, None])
+    elif env == "cartpole":
+        x = list(init) if init else None
+        if x is None:
+            r = Rng(seed)
+            x = [r.uniform(-0.1, 0.1) for _ in range(4)]  # x, x_dot, theta, theta_dot
+        for k, a in enumerate(actions):
+            t = k * DT
+            u = clip(a, -10, 10)
+            rows.append([t] + x + [u])
+            x = rk4(cartpole_rhs, t, x, u, DT)
+        rows.append([len(actions) * DT] + x + [None])
     else:
         raise ValueError(env)
     return rows
@@ -122,19 +148,27 @@ HEADERS = {
     "pendulum": "t,theta,theta_dot,u",
     "oscillator": "t,p,v,u,p_ref,omega2,gamma",
     "gym-pendulum": "t,theta,theta_dot,u,reward",
+    "cartpole": "t,x,x_dot,theta,theta_dot,u",
+}
+
+INITS = {
+    "pendulum": (3.0, -0.5),
+    "oscillator": (0.05, 0.2),
+    "gym-pendulum": (3.0, -0.5),
+    "cartpole": (0.3, -0.2, 3.0, -0.5),
 }
 
 
 def check(binary):
     rng = random.Random(20261214)
     cases = []
-    for env, n, bound in (("pendulum", 400, 4), ("oscillator", 1000, 4), ("gym-pendulum", 200, 2)):
+    for env, n, bound in (("pendulum", 400, 4), ("oscillator", 1000, 4), ("gym-pendulum", 200, 2),
+                          ("cartpole", 400, 10)):
         # Actions reach 1.5× the bounds, so clipping is exercised on about a third of the steps.
         actions = [rng.uniform(-1.5 * bound, 1.5 * bound) for _ in range(n)]
         cases.append((env, actions, None, 0))
         cases.append((env, actions, None, 7))
-        init = (3.0, -0.5) if env != "oscillator" else (0.05, 0.2)
-        cases.append((env, actions, init, 0))
+        cases.append((env, actions, INITS[env], 0))
     worst = 0.0
     with tempfile.TemporaryDirectory() as tmp:
         for env, actions, init, seed in cases:
@@ -143,7 +177,7 @@ def check(binary):
                 f.write("\n".join(repr(a) for a in actions) + "\n")
             cmd = [binary, "simulate", env, "--actions", path, "--seed", str(seed)]
             if init:
-                cmd += ["--init", "%r,%r" % init]
+                cmd += ["--init", ",".join(repr(v) for v in init)]
             out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
             header, got = parse_csv(out)
             want = simulate(env, actions, init, seed)

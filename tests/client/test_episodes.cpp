@@ -1,0 +1,189 @@
+// Several episodes in one session (`run --episodes N`): episode 1 is the single-episode run,
+// the model and the buffer carry over, every agent supports it, and the files per episode.
+
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "agents.hpp"
+#include "cli.hpp"
+#include "daemon.hpp"
+#include "http_client.hpp"
+#include "process.hpp"
+#include "runner.hpp"
+
+using namespace sindyrl;
+using nlohmann::json;
+using sindyrl::test::ReadText;
+using sindyrl::test::RunClient;
+using sindyrl::test::TempDir;
+
+namespace {
+
+EmbeddedDaemon& Daemon() {
+  static std::unique_ptr<EmbeddedDaemon> daemon = EmbeddedDaemon::Start(SINDYRLD_PATH);
+  return *daemon;
+}
+
+RunOptions Options(const std::string& env, const std::string& agent, int steps, int episodes,
+                   uint64_t seed = 3) {
+  RunOptions o;
+  o.env = env;
+  o.agent = agent;
+  o.seed = seed;
+  o.steps = steps;
+  o.episodes = episodes;
+  o.server = Daemon().url();
+  return o;
+}
+
+}  // namespace
+
+TEST_CASE("episode 1 of a multi-episode run is the one-episode run, bit for bit", "[episodes]") {
+  for (const auto& [env, agent] :
+       std::vector<std::pair<std::string, std::string>>{{"oscillator", "sindy"},
+                                                        {"gym-pendulum", "sindy"},
+                                                        {"cartpole", "oracle"},
+                                                        {"pendulum", "nn"}}) {
+    CAPTURE(env, agent);
+    const int steps = agent == "oracle" ? 15 : 60;
+    const RunResult one = RunAgent(Options(env, agent, steps, 1));
+    const RunResult three = RunAgent(Options(env, agent, steps, 3));
+    REQUIRE(three.episodes.size() == 3);
+    CHECK(TrajectoryCsv(three, 0) == TrajectoryCsv(one));
+    CHECK_FALSE(one.summary.contains("episodes"));
+    // Each episode starts from its own draw.
+    CHECK(three.episodes[1].rows[0].x != three.episodes[0].rows[0].x);
+    CHECK(three.episodes[2].rows[0].x != three.episodes[1].rows[0].x);
+    // The summary's keys are the last episode's; "episodes" lists all three.
+    const json& list = three.summary["episodes"];
+    REQUIRE(list.size() == 3);
+    for (int e = 0; e < 3; ++e) {
+      CHECK(list[e]["episode"] == e + 1);
+      CHECK(list[e]["env_steps"] == steps * (e + 1));
+      CHECK(list[e]["wall_seconds"].get<double>() >= 0);
+    }
+    const json metrics = list[2];
+    for (const auto& [k, v] : metrics.items()) {
+      if (k == "episode" || k == "env_steps" || k == "wall_seconds") continue;
+      CAPTURE(k);
+      CHECK(three.summary[k] == v);
+    }
+  }
+}
+
+TEST_CASE("the model and the buffer carry over from episode to episode", "[episodes]") {
+  const RunResult r = RunAgent(Options("oscillator", "sindy", 40, 3));
+  const auto& eps = r.episodes;
+  // Refits every 10 once 10 are stored: episode 2 starts with the model episode 1 left.
+  CHECK(eps[0].rows.front().model_version == 0);
+  CHECK(eps[1].rows.front().model_version == eps[0].rows.back().model_version);
+  CHECK(eps[1].rows.front().model_version > 0);
+  CHECK(eps[2].summary["model_version"].get<int>() > eps[1].summary["model_version"].get<int>());
+  // Every action came from the daemon's planner once the first episode had fitted.
+  for (const RunRow& row : eps[2].rows) {
+    if (row.u) CHECK(std::abs(*row.u) <= 4.0);
+  }
+}
+
+TEST_CASE("every agent runs several episodes in one session", "[episodes]") {
+  for (const Agent& agent : Agents()) {
+    CAPTURE(agent.name);
+    const RunResult r = RunAgent(Options("oscillator", agent.name, 20, 2));
+    REQUIRE(r.episodes.size() == 2);
+    const json& list = r.summary["episodes"];
+    REQUIRE(list.size() == 2);
+    // env_steps counts everything the agent learned from: the offline dataset and the
+    // training episodes too.
+    const int64_t before =
+        (agent.offline ? 100 : 0) + static_cast<int64_t>(agent.training_episodes) * 20;
+    CHECK(list[0]["env_steps"] == before + 20);
+    CHECK(list[1]["env_steps"] == before + 40);
+    CHECK(list[1]["tracking_mse"].is_number());
+  }
+  CHECK(HttpClient(Daemon().url()).Get("/v1/sessions")["sessions"].empty());
+}
+
+TEST_CASE("the DQN keeps learning across episodes", "[episodes]") {
+  const RunResult r = RunAgent(Options("oscillator", "dqn", 40, 3));
+  const json& a = r.summary["agent_report"];
+  CHECK(a["transitions"] == 3 * 40);
+  CHECK(a["gradient_steps"] == 3 * 40 - 31);
+  CHECK(a["epsilon"].get<double>() == Approx(std::pow(0.995, 3 * 40)).epsilon(1e-12));
+}
+
+TEST_CASE("run --episodes writes a trajectory per episode and lists them", "[episodes][cli]") {
+  TempDir dir;
+  const auto out = dir.path() / "run";
+  auto r = RunClient("run gym-pendulum --agent zero --episodes 3 --steps 10 --json --out '" +
+                     out.string() + "'");
+  REQUIRE(r.code == 0);
+  const json s = json::parse(r.out);
+  REQUIRE(s["episodes"].size() == 3);
+  CHECK(s["episodes"][2]["env_steps"] == 30);
+  CHECK(s["return"] == s["episodes"][2]["return"]);
+  CHECK_FALSE(std::filesystem::exists(out / "trajectory.csv"));
+  for (int e = 1; e <= 3; ++e) {
+    const std::string csv = ReadText(out / ("trajectory_ep" + std::to_string(e) + ".csv"));
+    CHECK(std::count(csv.begin(), csv.end(), '\n') == 12);  // header, 10 steps, final state
+  }
+  CHECK(json::parse(ReadText(out / "summary.json")) == s);
+}
+
+TEST_CASE("run parses episodes and planner options", "[episodes][cli]") {
+  auto parse = [](std::vector<std::string> args) {
+    args.insert(args.begin(), "sindyrl");
+    return ParseCli(args);
+  };
+  const CliCommand c =
+      parse({"run", "cartpole", "--agent", "sindy", "--episodes", "4", "--planner", "cem"});
+  CHECK(c.run.episodes == 4);
+  CHECK(c.run.planner == PlannerOptions::Kind::kCem);
+  CHECK(
+      parse({"run", "cartpole", "--agent", "oracle", "--planner", "random_shooting"}).run.planner ==
+      PlannerOptions::Kind::kRandomShooting);
+  CHECK(parse({"run", "cartpole", "--agent", "sindy"}).run.episodes == 1);
+  for (const auto& [args, message] : std::vector<std::pair<std::vector<std::string>, std::string>>{
+           {{"run", "cartpole", "--agent", "sindy", "--episodes", "0"},
+            "--episodes: 0 is out of range"},
+           {{"run", "cartpole", "--agent", "sindy", "--planner", "mppi"},
+            "--planner: expected random_shooting or cem, got 'mppi'"},
+           {{"run", "oscillator", "--agent", "dqn", "--planner", "cem"},
+            "--planner: agent dqn does not plan"},
+           {{"run", "oscillator", "--agent", "zero", "--planner", "cem"},
+            "--planner: agent zero does not plan"}}) {
+    CAPTURE(args);
+    CHECK_THROWS_WITH(parse(args), Catch::Contains(message));
+  }
+}
+
+TEST_CASE("each environment's planner reaches the session and the oracle", "[episodes]") {
+  const auto cart = MakeEnvironment("cartpole");
+  const PlannerOptions cem = AgentPlannerOptions(*cart, std::nullopt, 9);
+  CHECK(cem.kind == PlannerOptions::Kind::kCem);
+  CHECK(cem.seed == 9);
+  const json body = SessionBody(FindAgent("sindy"), *cart, 9, cem);
+  CHECK(body["planner"]["kind"] == "cem");
+  CHECK(body["planner"]["population"] == cart->defaults().cem.population);
+  CHECK(body["planner"]["iterations"] == cart->defaults().cem.iterations);
+  CHECK(body["planner"]["seed"] == 9);
+  const json rs = SessionBody(FindAgent("sindy"), *cart, 9,
+                              AgentPlannerOptions(*cart, PlannerOptions::Kind::kRandomShooting, 9));
+  CHECK(rs["planner"] == json({{"kind", "random_shooting"},
+                               {"horizon", cart->defaults().random_shooting.horizon},
+                               {"population", cart->defaults().random_shooting.population},
+                               {"seed", 9}}));
+  // The study's environments keep random shooting.
+  for (const char* name : {"pendulum", "oscillator"}) {
+    CHECK(AgentPlannerOptions(*MakeEnvironment(name), std::nullopt, 0).kind ==
+          PlannerOptions::Kind::kRandomShooting);
+  }
+  // The daemon accepts the bodies as they are.
+  HttpClient http(Daemon().url());
+  for (const json& b : {body, rs}) {
+    const json created = http.Post("/v1/sessions", b);
+    CHECK(created["planner"]["kind"] == b["planner"]["kind"]);
+    http.Delete("/v1/sessions/" + created["id"].get<std::string>());
+  }
+}
