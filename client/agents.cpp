@@ -10,7 +10,8 @@ namespace {
 
 json Library(const Environment& env) {
   const EnvDefaults d = env.defaults();
-  json library = {{"polynomial_degree", d.library_degree}};
+  json library = json::object();
+  if (d.library_degree) library["polynomial_degree"] = *d.library_degree;
   if (!d.library_terms.empty()) library["terms"] = d.library_terms;
   return library;
 }
@@ -37,17 +38,19 @@ json OnlineRefit(const Environment& env) {
 constexpr int kDqnTrainingEpisodes = 5;
 
 // model.kind nn: the core's network and optimiser (the study's 2 × 64 ReLU layers, Adam 1e-3),
-// 400 gradient steps per refit, and the run's seed for its weights and minibatches. With a
-// refit every 5 transitions that is 80 steps per new transition: a network has no structure
-// to carry over, so it needs more training per new sample than STLSQ. Chosen on seeds
-// 100–104 (docs/experiments.md).
-json NnModel(uint64_t seed) { return {{"kind", "nn"}, {"nn", {{"steps", 400}, {"seed", seed}}}}; }
+// the environment's gradient steps per refit (400 on the study's systems: with a refit every 5
+// transitions that is 80 steps per new transition; a network has no structure to carry over,
+// so it needs more training per new sample than STLSQ; chosen on seeds 100–104,
+// docs/experiments.md), and the run's seed for its weights and minibatches.
+json NnModel(const Environment& env, uint64_t seed) {
+  return {{"kind", "nn"}, {"nn", {{"steps", env.defaults().nn_steps}, {"seed", seed}}}};
+}
 
 // SINDy-RL's window and exploration (the oscillator's drift sets the window either way), with
-// refits twice as often.
+// the environment's NN refit cadence.
 json NnRefit(const Environment& env) {
   const EnvDefaults d = env.defaults();
-  return {{"every", 5}, {"window", d.refit_window}, {"min_samples", d.min_samples}};
+  return {{"every", d.nn_refit_every}, {"window", d.refit_window}, {"min_samples", d.min_samples}};
 }
 
 // agent.kind dqn with the study's settings (the core's defaults) and the run's seed.
@@ -90,7 +93,7 @@ std::vector<Agent> BuildAgents() {
   agents.push_back(
       {"nn", "feed-forward network dynamics model (model.kind nn) in the planner",
        Agent::Driver::kSession, [](const Environment& env, uint64_t seed, const json& planner) {
-         return json{{"model", NnModel(seed)}, {"refit", NnRefit(env)}, {"planner", planner}};
+         return json{{"model", NnModel(env, seed)}, {"refit", NnRefit(env)}, {"planner", planner}};
        }});
 
   // The study's model-free baseline, learning online in the episode it is scored on. DQNs

@@ -313,6 +313,14 @@ class GymPendulum : public Environment {
   EnvDefaults defaults() const override {
     EnvDefaults d = AngleEnvDefaults(0.0);
     d.planner = PlannerOptions::Kind::kCem;
+    // Plan from the 15th transition (the degree-2 library's 15 features, the fewest a fit
+    // takes) and refit every 5: the exploration steps are most of what episode 1 loses.
+    d.min_samples = 15;
+    d.refit_every = 5;
+    // A quarter of the study's NN training per transition: 2,000 steps of learning curves
+    // at 80 gradient steps per transition would cost more than the whole paper's budget.
+    d.nn_refit_every = 10;
+    d.nn_steps = 200;
     return d;
   }
 
@@ -501,8 +509,17 @@ EnvDefaults Cartpole::defaults() const {
   d.noise = 0.0;
   d.planner = PlannerOptions::Kind::kCem;
   d.random_shooting = RandomShooting(500, 30);
-  d.cem = CemPlanner(300, 40, 5);  // holds the true model up from step ~30
-  d.library_degree = 2;
+  // 10 iterations from a narrow start (10% of the force range), no smoothing: the wide default
+  // start returns noisy first actions that shake the pole out of the success band.
+  d.cem = CemPlanner(300, 30, 10);
+  d.cem.init_std = 0.1;
+  d.cem.alpha = 0.0;
+  // The terms of the true accelerations' numerators (the rational 1/(4 − 1.5·cos²θ) left to
+  // the coefficients) and the kinematics; no polynomial terms (docs/experiments.md).
+  d.library_degree = std::nullopt;
+  d.library_terms = {
+      "xdot", "sin_th*thdot", "cos_th*thdot", "sin_th",         "sin_th*cos_th",
+      "u",    "u*cos_th",     "xdot*cos_th",  "sin_th*thdot^2", "cos_th*sin_th*thdot^2"};
   d.threshold = 0.05;
   d.refit_every = 10;
   d.refit_window = 400;

@@ -28,14 +28,18 @@ struct EnvDefaults {
   PlannerOptions::Kind planner = PlannerOptions::Kind::kRandomShooting;
   PlannerOptions random_shooting;
   PlannerOptions cem;
-  int library_degree = 2;                  // polynomial library of the sindy/ls models
-  std::vector<std::string> library_terms;  // explicit terms after the polynomial ones
-  double threshold = 0.05;                 // STLSQ threshold
-  double stlsq_alpha = 1e-4;               // STLSQ ridge α
-  int64_t refit_every = 25;                // online SINDy-RL
-  int64_t refit_window = 400;              // online SINDy-RL sliding window
-  int64_t min_samples = 100;               // exploration before the first fit
-  int offline_transitions = 100;           // sindy-offline dataset size
+  // The sindy/ls library: polynomial terms up to this degree (none: only the explicit terms),
+  // then the explicit terms (the daemon's term grammar, e.g. "sin_th*thdot^2").
+  std::optional<int> library_degree = 2;
+  std::vector<std::string> library_terms;
+  double threshold = 0.05;        // STLSQ threshold
+  double stlsq_alpha = 1e-4;      // STLSQ ridge α
+  int64_t refit_every = 25;       // online SINDy-RL
+  int64_t refit_window = 400;     // online SINDy-RL sliding window
+  int64_t min_samples = 100;      // exploration before the first fit
+  int offline_transitions = 100;  // sindy-offline dataset size
+  int64_t nn_refit_every = 5;     // the nn agent's refit cadence
+  int nn_steps = 400;             // the nn agent's gradient steps per refit
 };
 
 // One episode's true trajectory: x[k] at t[k] = k·dt (k = 0..T), u[k] applied over step k.
