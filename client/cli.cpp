@@ -139,6 +139,11 @@ CliCommand ParseCli(const std::vector<std::string>& args) {
       ->type_name("URL");
   paper->add_option("--jobs", jobs, "runs at a time (default: number of cores)")->type_name("N");
   paper->add_option("--steps", steps, "shorter episodes (smoke test)")->type_name("N");
+  paper
+      ->add_option("--only", cmd.paper.only,
+                   "run only these experiments (ids as in results.json, or a prefix and '*', "
+                   "e.g. cartpole-*)")
+      ->type_name("NAME");
   bool quick = false;
   paper->add_flag("--quick", quick,
                   "1 seed, 60-step episodes, unless --seeds/--steps say otherwise");
@@ -267,6 +272,11 @@ CliCommand ParseCli(const std::vector<std::string>& args) {
       cmd.paper.steps = static_cast<int>(ParseUnsigned(steps, "--steps", 1, kMaxSteps));
     }
     cmd.paper.jobs = static_cast<int>(ParseUnsigned(jobs, "--jobs", 0, 256));
+    try {
+      SelectExperiments(cmd.paper.only);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--only: ") + e.what());
+    }
     if (paper->count("--server")) {
       CheckServer(cmd.paper.server);
       cmd.paper.server_label = cmd.paper.server;

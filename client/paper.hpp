@@ -9,25 +9,33 @@
 #include <string>
 #include <vector>
 
+#include "planner/planner.hpp"
+
 namespace sindyrl {
 
 struct Experiment {
   std::string id;  // "oscillator-sindy"
   std::string env;
   std::string agent;
-  double noise = 0.0;  // observation σ
-  std::string title;   // for the report
+  double noise = 0.0;                           // observation σ
+  std::string title;                            // for the report
+  int episodes = 1;                             // in one session (run --episodes)
+  std::optional<PlannerOptions::Kind> planner;  // default: the environment's
 };
 
 const std::vector<Experiment>& Experiments();
+// The experiments `only` names (all when empty), in the table's order. A name is an id or a
+// prefix ending in '*' ("cartpole-*"). Throws std::invalid_argument naming an unknown one.
+std::vector<int> SelectExperiments(const std::vector<std::string>& only);
 
 struct PaperOptions {
   int seeds = 5;  // seeds 0..N-1
   std::string out = "results";
   std::string server;  // base URL of the daemon (the CLI starts one when not given)
   std::string server_label = "embedded";
-  int jobs = 0;              // runs at a time; 0: number of cores
-  std::optional<int> steps;  // shorter episodes (smoke tests); default the spec's
+  int jobs = 0;                   // runs at a time; 0: number of cores
+  std::optional<int> steps;       // shorter episodes (smoke tests); default the spec's
+  std::vector<std::string> only;  // --only: a subset of the experiments (ids or 'prefix*')
   bool live_progress = false;
 };
 

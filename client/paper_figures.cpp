@@ -2,10 +2,13 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdlib>
 #include <sstream>
 
 #include "envs.hpp"
+#include "paper_beyond.hpp"
+#include "paper_stats.hpp"
 #include "simulate.hpp"
 
 namespace sindyrl {
@@ -196,6 +199,108 @@ std::vector<Figure> MakeFigures(const fs::path& out, const std::vector<Job>& job
       }
       gp << "unset multiplot\n";
       scripts.push_back({"fig3_parameters", gp.str(), caption});
+    }
+  }
+
+  // Fig 8: Pendulum-v1 return per episode against cumulative environment steps, mean ± std
+  // over seeds, with the published anchors as reference lines.
+  {
+    std::ostringstream data, plot;
+    int blocks = 0;
+    for (const size_t i : ExperimentsIn(jobs)) {
+      const Experiment& e = Experiments()[i];
+      if (e.env != "gym-pendulum") continue;
+      const auto runs = ok_runs(e.id);
+      if (runs.empty()) continue;
+      const size_t n = runs[0]->result->episodes.size();
+      data << "# " << e.id << "\n";
+      for (size_t k = 0; k < n; ++k) {
+        double sum = 0, ss = 0;
+        int m = 0;
+        for (const Job* j : runs) {
+          if (j->result->episodes.size() <= k) continue;
+          sum += j->result->episodes[k].summary["return"].get<double>();
+          ++m;
+        }
+        const double mean = sum / m;
+        for (const Job* j : runs) {
+          if (j->result->episodes.size() <= k) continue;
+          const double d = j->result->episodes[k].summary["return"].get<double>() - mean;
+          ss += d * d;
+        }
+        data << runs[0]->result->episodes[k].summary["env_steps"].get<int64_t>() << ','
+             << FormatNumber(mean) << ',' << FormatNumber(m > 1 ? std::sqrt(ss / (m - 1)) : 0.0)
+             << '\n';
+      }
+      data << "\n\n";
+      plot << (blocks ? ", \\\n     " : "") << "'figures/fig8_learning.csv' index " << blocks
+           << " using 1:2:3 with yerrorlines lw 1.5 pt 7 ps 0.6 title " << GpQuote(e.title);
+      ++blocks;
+    }
+    if (blocks > 0) {
+      WriteFile(out / "figures/fig8_learning.csv", data.str());
+      const std::string caption =
+          "Pendulum-v1: return per episode (mean ± std over seeds) against cumulative "
+          "environment steps; dashed: SAC and TD3 after 20,000 steps (rl-baselines3-zoo)";
+      std::ostringstream gp;
+      gp << GpHeader("figures/fig8_pendulum_v1_learning.png", 1100, 550)
+         << "set title 'Pendulum-v1: return per episode, mean ± std over seeds' noenhanced\n"
+         << "set xlabel 'environment steps'\nset ylabel 'episode return'\n"
+         << "set yrange [*:0]\nset offsets graph 0.02, graph 0.02, 0, 0\n";
+      for (const Anchor& a : kPendulumAnchors) {
+        gp << "set arrow from graph 0, first " << a.mean << " to graph 1, first " << a.mean
+           << " nohead dt 2 lw 1.5 lc 'gray40'\n"
+           << "set label "
+           << GpQuote(std::string(a.algorithm) + " " + Fixed(a.mean, 0) + " ± " + Fixed(a.std, 0) +
+                      " (20,000 steps)")
+           << " at graph 0.01, first " << a.mean + (a.mean < -155 ? -12 : 12)
+           << " tc 'gray40' font 'Sans,8'\n";
+      }
+      gp << "plot " << plot.str() << "\n";
+      scripts.push_back({"fig8_pendulum_v1_learning", gp.str(), caption});
+    }
+  }
+
+  // Fig 9: the cart-pole's |wrap(θ − π)| and x over time, first seed, every episode of
+  // SINDy-RL beside the oracle and the zero action.
+  {
+    std::ostringstream lines_th, lines_x;
+    int curves = 0;
+    for (const char* id : {"cartpole-sindy", "cartpole-oracle", "cartpole-zero"}) {
+      const auto runs = ok_runs(id);
+      if (runs.empty()) continue;
+      const Job* j = runs[0];
+      const Experiment& e = Experiments()[j->experiment];
+      const size_t n = j->result->episodes.size();
+      for (size_t k = 0; k < n; ++k) {
+        const std::string file =
+            j->dir + "/" + TrajectoryFile(static_cast<int>(k + 1), static_cast<int>(n));
+        const std::string title = n > 1 ? e.title + ", episode " + std::to_string(k + 1) : e.title;
+        const std::string sep = curves ? ", \\\n     " : "";
+        lines_th << sep << GpQuote(file) << " every ::1 using 1:(abs(wrap($4 - pi))) with lines "
+                 << "lw 1.3 title " << GpQuote(title);
+        lines_x << sep << GpQuote(file) << " every ::1 using 1:2 with lines lw 1.3 title "
+                << GpQuote(title);
+        ++curves;
+      }
+    }
+    if (curves > 0) {
+      const std::string caption =
+          "Cart-pole swing-up, first seed: pole angle from upright and "
+          "cart position over each episode";
+      std::ostringstream gp;
+      gp << GpHeader("figures/fig9_cartpole.png", 1100, 800)
+         << "set multiplot layout 2,1 title 'Cart-pole swing-up, first seed' noenhanced\n"
+         << "wrap(a) = a - 2*pi*floor((a + pi)/(2*pi))\n"
+         << "set lmargin at screen 0.07\nset rmargin at screen 0.76\n"
+         << "set ylabel '|wrap({/Symbol q} - {/Symbol p})| (rad)'\nset yrange [0:3.3]\n"
+         << "set arrow 1 from graph 0, first 0.3 to graph 1, first 0.3 nohead dt 2 lc 'gray'\n"
+         << "plot " << lines_th.str() << "\n"
+         << "unset arrow 1\nset yrange [*:*]\nset ylabel 'x (m)'\nset xlabel 't (s)'\n"
+         << "set arrow 2 from graph 0, first 2.4 to graph 1, first 2.4 nohead dt 2 lc 'gray'\n"
+         << "set arrow 3 from graph 0, first -2.4 to graph 1, first -2.4 nohead dt 2 lc 'gray'\n"
+         << "plot " << lines_x.str() << "\nunset multiplot\n";
+      scripts.push_back({"fig9_cartpole", gp.str(), caption});
     }
   }
 

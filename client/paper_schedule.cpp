@@ -46,10 +46,10 @@ std::string Outcome(const nlohmann::ordered_json& s) {
 std::vector<Job> PlanJobs(const PaperOptions& options) {
   std::vector<Job> jobs;
   const auto& ex = Experiments();
-  for (size_t i = 0; i < ex.size(); ++i) {
+  for (int i : SelectExperiments(options.only)) {
     for (int s = 0; s < options.seeds; ++s) {
       Job j;
-      j.experiment = static_cast<int>(i);
+      j.experiment = i;
       j.seed = static_cast<uint64_t>(s);
       j.dir = RunDir(ex[i], j.seed);
       jobs.push_back(std::move(j));
@@ -76,10 +76,13 @@ void RunJobs(const PaperOptions& options, const fs::path& root, int jobs_at_once
       ro.seed = job.seed;
       ro.noise = e.noise;
       ro.steps = options.steps;
+      ro.episodes = e.episodes;
+      ro.planner = e.planner;
       ro.server = options.server;
       ro.record_models = true;
-      const int slot = board.Begin(e.id + " seed " + std::to_string(job.seed),
-                                   options.steps.value_or(MakeEnvironment(e.env)->episode_steps()));
+      const int slot =
+          board.Begin(e.id + " seed " + std::to_string(job.seed),
+                      options.steps.value_or(MakeEnvironment(e.env)->episode_steps()) * e.episodes);
       ro.progress = [&board, slot](int done, int) { board.Update(slot, done); };
       try {
         RunResult r = RunAgent(ro);
@@ -104,6 +107,15 @@ std::vector<const Job*> JobsOf(const std::vector<Job>& jobs, int experiment) {
   std::vector<const Job*> out;
   for (const Job& j : jobs) {
     if (j.experiment == experiment) out.push_back(&j);
+  }
+  return out;
+}
+
+std::vector<size_t> ExperimentsIn(const std::vector<Job>& jobs) {
+  std::vector<size_t> out;
+  for (const Job& j : jobs) {
+    const size_t e = static_cast<size_t>(j.experiment);
+    if (out.empty() || out.back() != e) out.push_back(e);
   }
   return out;
 }

@@ -34,6 +34,8 @@ void RunJobs(const PaperOptions& options, const std::filesystem::path& root, int
 
 // The jobs of one experiment, in seed order.
 std::vector<const Job*> JobsOf(const std::vector<Job>& jobs, int experiment);
+// The experiments the jobs run (indices into Experiments()), in the table's order.
+std::vector<size_t> ExperimentsIn(const std::vector<Job>& jobs);
 // The index of the experiment with this id in Experiments(), or −1.
 int ExperimentIndex(const std::string& id);
 

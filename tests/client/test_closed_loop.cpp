@@ -8,8 +8,10 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
+#include "cli.hpp"
 #include "daemon.hpp"
 #include "http_client.hpp"
+#include "paper.hpp"
 #include "process.hpp"
 #include "runner.hpp"
 
@@ -190,18 +192,34 @@ TEST_CASE("sindyrl run with the embedded daemon writes its files and a JSON line
 TEST_CASE("sindyrl paper --quick writes results, report and figures", "[closed_loop][cli]") {
   TempDir dir;
   const auto out = dir.path() / "results";
-  auto r = RunClient("paper --quick --steps 40 --jobs 2 --out '" + out.string() + "'");
+  auto r = RunClient("paper --quick --steps 20 --jobs 2 --out '" + out.string() + "'");
   INFO(r.err);
   REQUIRE(r.code == 0);
   CHECK_THAT(r.out, Catch::Contains("report: " + (out / "report.md").string()));
   const json results = json::parse(ReadText(out / "results.json"));
   CHECK(results["seeds"] == 1);
-  CHECK(results["steps"] == 40);
-  CHECK(results["experiments"].size() == 10);
-  for (const json& e : results["experiments"]) {
+  CHECK(results["steps"] == 20);
+  CHECK_FALSE(results.contains("only"));
+  REQUIRE(results["experiments"].size() == Experiments().size());
+  for (size_t i = 0; i < Experiments().size(); ++i) {
+    const json& e = results["experiments"][i];
+    const Experiment& x = Experiments()[i];
+    CAPTURE(x.id);
+    CHECK(e["id"] == x.id);
     REQUIRE(e["runs"].size() == 1);
     CHECK_FALSE(e["runs"][0].contains("error"));
-    CHECK(std::filesystem::exists(out / e["runs"][0]["dir"].get<std::string>() / "trajectory.csv"));
+    const auto dir_of = out / e["runs"][0]["dir"].get<std::string>();
+    if (x.episodes == 1) {
+      CHECK(std::filesystem::exists(dir_of / "trajectory.csv"));
+      CHECK_FALSE(e.contains("episodes"));
+    } else {
+      CHECK(e["episodes"] == x.episodes);
+      CHECK(e["runs"][0]["episodes"].size() == static_cast<size_t>(x.episodes));
+      CHECK(e["aggregate"]["per_episode"].size() == static_cast<size_t>(x.episodes));
+      CHECK(std::filesystem::exists(dir_of /
+                                    ("trajectory_ep" + std::to_string(x.episodes) + ".csv")));
+    }
+    CHECK(e["aggregate"]["cost"]["env_steps"].get<int>() >= 20 * x.episodes);
   }
   const std::string report = ReadText(out / "report.md");
   CHECK_THAT(report, Catch::Contains("Table 1") && Catch::Contains("0.18") &&
@@ -210,14 +228,59 @@ TEST_CASE("sindyrl paper --quick writes results, report and figures", "[closed_l
   // The baselines: trained-on column, and what their learners did.
   CHECK_THAT(report, Catch::Contains("`oscillator-nn`") &&
                          Catch::Contains("`oscillator-dqn-ref-trained`") &&
-                         Catch::Contains("240 (200 before the scored episode)") &&
+                         Catch::Contains("120 (100 before the scored episode)") &&
                          Catch::Contains("Baselines: what the learners did") &&
                          Catch::Contains("3-64-64-2 relu, linear output") &&
                          Catch::Contains("4-64-64-11 relu, linear output"));
-  for (const char* fig : {"fig3_parameters.png", "fig5_pendulum_online.png",
-                          "fig6_pendulum_offline.png", "fig7_oscillator_tracking.png"}) {
+  // Beyond the study: the learning curves with their anchors, the cart-pole, the costs.
+  CHECK_THAT(report, Catch::Contains("## Beyond the study") &&
+                         Catch::Contains("SAC -157 ± 89 and TD3 -152 ± 90 after 20,000") &&
+                         Catch::Contains("rl-baselines3-zoo") &&
+                         Catch::Contains("### Cart-pole swing-up") &&
+                         Catch::Contains("## What each experiment cost") &&
+                         Catch::Contains("| `cartpole-sindy` | 1 | 60 |"));
+  for (const char* fig :
+       {"fig3_parameters.png", "fig5_pendulum_online.png", "fig6_pendulum_offline.png",
+        "fig7_oscillator_tracking.png", "fig8_pendulum_v1_learning.png", "fig9_cartpole.png"}) {
     CAPTURE(fig);
     CHECK(std::filesystem::file_size(out / "figures" / fig) > 1000);
     CHECK_THAT(report, Catch::Contains(std::string("figures/") + fig));
   }
+}
+
+TEST_CASE("sindyrl paper --only runs a subset", "[closed_loop][cli]") {
+  TempDir dir;
+  const auto out = dir.path() / "results";
+  auto r = RunClient(
+      "paper --seeds 2 --steps 15 --jobs 2 --only 'cartpole-*' gym-pendulum-dqn "
+      "--out '" +
+      out.string() + "'");
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  const json results = json::parse(ReadText(out / "results.json"));
+  CHECK(results["only"] == json({"cartpole-*", "gym-pendulum-dqn"}));
+  std::vector<std::string> ids;
+  for (const json& e : results["experiments"]) {
+    ids.push_back(e["id"]);
+    CHECK(e["runs"].size() == 2);
+  }
+  // In the table's order, whatever the order on the command line.
+  CHECK(ids == std::vector<std::string>{"gym-pendulum-dqn", "cartpole-sindy", "cartpole-oracle",
+                                        "cartpole-zero"});
+  CHECK_FALSE(std::filesystem::exists(out / "runs" / "oscillator-sindy-seed0"));
+  const std::string report = ReadText(out / "report.md");
+  CHECK_THAT(report, Catch::Contains("--only cartpole-* gym-pendulum-dqn") &&
+                         Catch::Contains("## Beyond the study") && !Catch::Contains("Table 1") &&
+                         !Catch::Contains("## Pendulum swing-up"));
+
+  auto parse = [](std::vector<std::string> args) {
+    args.insert(args.begin(), "sindyrl");
+    return ParseCli(args);
+  };
+  CHECK(parse({"paper", "--only", "oscillator-sindy", "cartpole-*"}).paper.only ==
+        std::vector<std::string>{"oscillator-sindy", "cartpole-*"});
+  CHECK_THROWS_WITH(parse({"paper", "--only", "moon"}),
+                    Catch::Contains("--only: no experiment 'moon'") &&
+                        Catch::Contains("oscillator-sindy") && Catch::Contains("cartpole-zero"));
+  CHECK_THROWS_WITH(parse({"paper", "--only", "x*"}), Catch::Contains("no experiment 'x*'"));
 }
