@@ -6,7 +6,8 @@
 Passes when, for every experiment of the baseline:
 - results.json holds the same values as the baseline's, timings aside (every key named
   `wall_seconds`, anywhere), and
-- every runs/*/trajectory.csv of the baseline exists in NEW_DIR byte for byte.
+- every runs/*/trajectory*.csv of the baseline (trajectory_ep<E>.csv for runs of several
+  episodes) exists in NEW_DIR byte for byte.
 
 What the new output adds (experiments, keys, run files) is listed but passes, so a later
 version with more experiments can still be checked against an old baseline; `--strict` fails
@@ -82,17 +83,19 @@ def main(argv):
     csvs = 0
     runs = os.path.join(base_dir, "runs")
     for run in sorted(os.listdir(runs)) if os.path.isdir(runs) else []:
-        want = os.path.join(runs, run, "trajectory.csv")
-        if not os.path.isfile(want):
-            continue
-        got = os.path.join(new_dir, "runs", run, "trajectory.csv")
-        csvs += 1
-        if not os.path.isfile(got):
-            diffs.append("runs/%s/trajectory.csv: missing" % run)
-            continue
-        with open(want, "rb") as f, open(got, "rb") as g:
-            if f.read() != g.read():
-                diffs.append("runs/%s/trajectory.csv: differs" % run)
+        # trajectory.csv, or trajectory_ep<E>.csv per episode for runs of several episodes
+        names = sorted(n for n in os.listdir(os.path.join(runs, run))
+                       if n.startswith("trajectory") and n.endswith(".csv"))
+        for name in names:
+            want = os.path.join(runs, run, name)
+            got = os.path.join(new_dir, "runs", run, name)
+            csvs += 1
+            if not os.path.isfile(got):
+                diffs.append("runs/%s/%s: missing" % (run, name))
+                continue
+            with open(want, "rb") as f, open(got, "rb") as g:
+                if f.read() != g.read():
+                    diffs.append("runs/%s/%s: differs" % (run, name))
     new_runs = os.path.join(new_dir, "runs")
     for run in sorted(os.listdir(new_runs)) if os.path.isdir(new_runs) else []:
         if not os.path.isdir(os.path.join(runs, run)):
