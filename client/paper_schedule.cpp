@@ -1,12 +1,15 @@
 #include "paper_schedule.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <numeric>
 #include <stdexcept>
 #include <thread>
 
+#include "agents.hpp"
 #include "envs.hpp"
 
 namespace sindyrl {
@@ -41,6 +44,20 @@ std::string Outcome(const nlohmann::ordered_json& s) {
   return "";
 }
 
+// Rollout row-steps a run plans, roughly: steps × population × horizon (× iterations for
+// CEM), a network's row costing about 30 sparse ones; DQN and the zero action plan nothing.
+double EstimatedWork(const Experiment& e, const PaperOptions& options) {
+  const auto env = MakeEnvironment(e.env);
+  const Agent& agent = FindAgent(e.agent);
+  const double steps = static_cast<double>(options.steps.value_or(env->episode_steps())) *
+                       (e.episodes + agent.training_episodes);
+  if (!agent.plans) return steps;
+  const PlannerOptions p = AgentPlannerOptions(*env, e.planner, 0);
+  const double rows = static_cast<double>(p.population) * p.horizon *
+                      (p.kind == PlannerOptions::Kind::kCem ? p.iterations : 1);
+  return steps * rows * (e.agent == "nn" ? 30.0 : 1.0);
+}
+
 }  // namespace
 
 std::vector<Job> PlanJobs(const PaperOptions& options) {
@@ -65,10 +82,18 @@ void RunJobs(const PaperOptions& options, const fs::path& root, int jobs_at_once
   const auto& ex = Experiments();
   board.Log("paper: " + std::to_string(jobs.size()) + " runs, " + std::to_string(jobs_at_once) +
             " at a time, daemon " + options.server + ", output " + root.string());
+  // Longest first, so no long run starts last while the other workers have nothing left; the
+  // order changes no result (every run is its own session, deterministic).
+  std::vector<size_t> order(jobs.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return EstimatedWork(ex[jobs[a].experiment], options) >
+           EstimatedWork(ex[jobs[b].experiment], options);
+  });
   std::atomic<size_t> next{0};
   auto worker = [&] {
-    for (size_t i = next++; i < jobs.size(); i = next++) {
-      Job& job = jobs[i];
+    for (size_t n = next++; n < jobs.size(); n = next++) {
+      Job& job = jobs[order[n]];
       const Experiment& e = ex[job.experiment];
       RunOptions ro;
       ro.env = e.env;
