@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <sstream>
 
+#include "agents.hpp"
 #include "envs.hpp"
 #include "paper_beyond.hpp"
 #include "paper_stats.hpp"
@@ -203,9 +204,11 @@ std::vector<Figure> MakeFigures(const fs::path& out, const std::vector<Job>& job
   }
 
   // Fig 8: Pendulum-v1 return per episode against cumulative environment steps, mean ± std
-  // over seeds, with the published anchors as reference lines.
+  // over seeds, with the published anchors as reference lines. The planning agents above,
+  // DQN below (its returns are ten times lower and would flatten the others on one axis).
   {
-    std::ostringstream data, plot;
+    std::ostringstream data;
+    std::vector<std::string> panel_plots(2);
     int blocks = 0;
     for (const size_t i : ExperimentsIn(jobs)) {
       const Experiment& e = Experiments()[i];
@@ -215,26 +218,21 @@ std::vector<Figure> MakeFigures(const fs::path& out, const std::vector<Job>& job
       const size_t n = runs[0]->result->episodes.size();
       data << "# " << e.id << "\n";
       for (size_t k = 0; k < n; ++k) {
-        double sum = 0, ss = 0;
-        int m = 0;
+        std::vector<double> v;
         for (const Job* j : runs) {
-          if (j->result->episodes.size() <= k) continue;
-          sum += j->result->episodes[k].summary["return"].get<double>();
-          ++m;
+          if (j->result->episodes.size() > k) {
+            v.push_back(j->result->episodes[k].summary["return"].get<double>());
+          }
         }
-        const double mean = sum / m;
-        for (const Job* j : runs) {
-          if (j->result->episodes.size() <= k) continue;
-          const double d = j->result->episodes[k].summary["return"].get<double>() - mean;
-          ss += d * d;
-        }
+        const Stats st = Summarize(v);
         data << runs[0]->result->episodes[k].summary["env_steps"].get<int64_t>() << ','
-             << FormatNumber(mean) << ',' << FormatNumber(m > 1 ? std::sqrt(ss / (m - 1)) : 0.0)
-             << '\n';
+             << FormatNumber(st.mean) << ',' << FormatNumber(st.std) << '\n';
       }
       data << "\n\n";
-      plot << (blocks ? ", \\\n     " : "") << "'figures/fig8_learning.csv' index " << blocks
-           << " using 1:2:3 with yerrorlines lw 1.5 pt 7 ps 0.6 title " << GpQuote(e.title);
+      std::string& plot = panel_plots[FindAgent(e.agent).plans ? 0 : 1];
+      plot += (plot.empty() ? "" : ", \\\n     ") +
+              std::string("'figures/fig8_learning.csv' index ") + std::to_string(blocks) +
+              " using 1:2:3 with yerrorlines lw 1.5 pt 7 ps 0.6 title " + GpQuote(e.title);
       ++blocks;
     }
     if (blocks > 0) {
@@ -242,21 +240,31 @@ std::vector<Figure> MakeFigures(const fs::path& out, const std::vector<Job>& job
       const std::string caption =
           "Pendulum-v1: return per episode (mean ± std over seeds) against cumulative "
           "environment steps; dashed: SAC and TD3 after 20,000 steps (rl-baselines3-zoo)";
+      const int panels = (panel_plots[0].empty() ? 0 : 1) + (panel_plots[1].empty() ? 0 : 1);
       std::ostringstream gp;
-      gp << GpHeader("figures/fig8_pendulum_v1_learning.png", 1100, 550)
-         << "set title 'Pendulum-v1: return per episode, mean ± std over seeds' noenhanced\n"
-         << "set xlabel 'environment steps'\nset ylabel 'episode return'\n"
-         << "set yrange [*:0]\nset offsets graph 0.02, graph 0.02, 0, 0\n";
-      for (const Anchor& a : kPendulumAnchors) {
-        gp << "set arrow from graph 0, first " << a.mean << " to graph 1, first " << a.mean
-           << " nohead dt 2 lw 1.5 lc 'gray40'\n"
-           << "set label "
-           << GpQuote(std::string(a.algorithm) + " " + Fixed(a.mean, 0) + " ± " + Fixed(a.std, 0) +
-                      " (20,000 steps)")
-           << " at graph 0.01, first " << a.mean + (a.mean < -155 ? -12 : 12)
-           << " tc 'gray40' font 'Sans,8'\n";
+      gp << GpHeader("figures/fig8_pendulum_v1_learning.png", 1100, panels > 1 ? 850 : 550)
+         << "set multiplot layout " << panels
+         << ",1 title 'Pendulum-v1: return per episode, mean ± std over seeds' noenhanced\n"
+         << "set lmargin at screen 0.08\nset rmargin at screen 0.76\n"
+         << "set ylabel 'episode return'\nset offsets graph 0.02, graph 0.02, 0, 0\n";
+      int a = 0;
+      for (const Anchor& anchor : kPendulumAnchors) {
+        ++a;
+        gp << "set arrow " << a << " from graph 0, first " << anchor.mean << " to graph 1, first "
+           << anchor.mean << " nohead dt 2 lw 1.5 lc 'gray40'\n"
+           << "set label " << a << " "
+           << GpQuote(std::string(anchor.algorithm) + " " + Fixed(anchor.mean, 0) + " ± " +
+                      Fixed(anchor.std, 0) + " after 20,000 steps")
+           << " at graph 0.99, first " << anchor.mean << " right offset 0, "
+           << (a == 1 ? "-0.8" : "0.8") << " tc 'gray40' font 'Sans,8'\n";
       }
-      gp << "plot " << plot.str() << "\n";
+      int drawn = 0;
+      for (const std::string& plot : panel_plots) {
+        if (plot.empty()) continue;
+        if (++drawn == panels) gp << "set xlabel 'environment steps'\n";
+        gp << "plot " << plot << "\n";
+      }
+      gp << "unset multiplot\n";
       scripts.push_back({"fig8_pendulum_v1_learning", gp.str(), caption});
     }
   }
