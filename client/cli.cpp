@@ -109,7 +109,8 @@ CliCommand ParseCli(const std::vector<std::string>& args) {
   run->add_option("--server", cmd.run.server, "http://HOST:PORT; default: an embedded sindyrld")
       ->type_name("URL");
   run->add_option("--out", cmd.run_out,
-                  "write trajectory.csv (trajectory_epE.csv per episode when several), "
+                  "write trajectory.csv (the last episode; trajectory_epE.csv per episode when "
+                  "several), "
                   "summary.json, model_history.json")
       ->type_name("DIR");
   run->add_flag("--json", cmd.run_json, "print a one-line JSON summary last");

@@ -232,8 +232,8 @@ std::string Report(const PaperOptions& options, const std::vector<Job>& jobs,
      << " (" << options.server_label << "), in " << Fixed(seconds, 0)
      << " s. Environments, costs and metrics: `docs/environments.md`; settings and their "
         "reasons: `docs/experiments.md`. Every number is in `results.json`; each run's "
-        "trajectory is in `runs/<experiment>-seed<S>/trajectory.csv` "
-        "(`trajectory_ep<E>.csv` per episode for runs of several episodes).\n\n";
+        "trajectory is in `runs/<experiment>-seed<S>/trajectory.csv` (the last episode's; "
+        "`trajectory_ep<E>.csv` per episode for runs of several episodes).\n\n";
   if (!options.only.empty()) {
     md << "Only the experiments named by `--only`:";
     for (const auto& name : options.only) md << " `" << name << "`";

@@ -294,7 +294,9 @@ void WriteRunFiles(const RunResult& result, const std::string& dir) {
     if (!out) throw std::runtime_error("cannot write '" + p.string() + "'");
   };
   const int n = static_cast<int>(result.episodes.size());
-  for (int e = 1; e <= n; ++e) write(TrajectoryFile(e, n), TrajectoryCsv(result, e - 1));
+  // trajectory.csv is always the last episode's, as the summary's keys are.
+  write("trajectory.csv", TrajectoryCsv(result));
+  for (int e = 1; n > 1 && e <= n; ++e) write(TrajectoryFile(e, n), TrajectoryCsv(result, e - 1));
   write("summary.json", result.summary.dump(2) + "\n");
   if (!result.model_history.is_null()) {
     write("model_history.json", result.model_history.dump(2) + "\n");

@@ -65,8 +65,9 @@ void ApplyOverride(nlohmann::json* body, const std::string& path, const nlohmann
 // The session is deleted at the end, also on error.
 RunResult RunAgent(const RunOptions& options);
 
-// DIR/trajectory.csv (one episode) or DIR/trajectory_ep<E>.csv for E = 1..N (several),
-// DIR/summary.json, DIR/model_history.json and (record_models) DIR/models.json. Creates DIR.
+// DIR/trajectory.csv (the last episode's, as the summary's keys), with several episodes also
+// DIR/trajectory_ep<E>.csv for E = 1..N, DIR/summary.json, DIR/model_history.json and
+// (record_models) DIR/models.json. Creates DIR.
 void WriteRunFiles(const RunResult& result, const std::string& dir);
 // The trajectory file name of episode e (1-based) of a run of n episodes.
 std::string TrajectoryFile(int episode, int episodes);

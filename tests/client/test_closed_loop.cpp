@@ -209,8 +209,9 @@ TEST_CASE("sindyrl paper --quick writes results, report and figures", "[closed_l
     REQUIRE(e["runs"].size() == 1);
     CHECK_FALSE(e["runs"][0].contains("error"));
     const auto dir_of = out / e["runs"][0]["dir"].get<std::string>();
+    CHECK(std::filesystem::exists(dir_of / "trajectory.csv"));
     if (x.episodes == 1) {
-      CHECK(std::filesystem::exists(dir_of / "trajectory.csv"));
+      CHECK_FALSE(std::filesystem::exists(dir_of / "trajectory_ep1.csv"));
       CHECK_FALSE(e.contains("episodes"));
     } else {
       CHECK(e["episodes"] == x.episodes);

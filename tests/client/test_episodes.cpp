@@ -123,7 +123,8 @@ TEST_CASE("run --episodes writes a trajectory per episode and lists them", "[epi
   REQUIRE(s["episodes"].size() == 3);
   CHECK(s["episodes"][2]["env_steps"] == 30);
   CHECK(s["return"] == s["episodes"][2]["return"]);
-  CHECK_FALSE(std::filesystem::exists(out / "trajectory.csv"));
+  // trajectory.csv is the last episode's, as the summary's top-level keys are.
+  CHECK(ReadText(out / "trajectory.csv") == ReadText(out / "trajectory_ep3.csv"));
   for (int e = 1; e <= 3; ++e) {
     const std::string csv = ReadText(out / ("trajectory_ep" + std::to_string(e) + ".csv"));
     CHECK(std::count(csv.begin(), csv.end(), '\n') == 12);  // header, 10 steps, final state
