@@ -128,18 +128,20 @@ class Session {
   std::string base_;
 };
 
-}  // namespace
+// The run's settings once checked: observation σ and episode length.
+struct RunPlan {
+  double sigma = 0.0;
+  int steps = 0;
+};
 
-RunResult RunAgent(const RunOptions& options) {
-  const auto env = MakeEnvironment(options.env);
-  const Agent& agent = FindAgent(options.agent);
-  const EnvDefaults defaults = env->defaults();
-  const double sigma = options.noise.value_or(defaults.noise);
-  if (!std::isfinite(sigma) || sigma < 0.0) {
+RunPlan CheckOptions(const RunOptions& options, const Agent& agent, const Environment& env) {
+  RunPlan plan;
+  plan.sigma = options.noise.value_or(env.defaults().noise);
+  if (!std::isfinite(plan.sigma) || plan.sigma < 0.0) {
     throw std::invalid_argument("--noise must be a finite number ≥ 0");
   }
-  const int steps = options.steps.value_or(env->episode_steps());
-  if (steps < 1) throw std::invalid_argument("--steps must be at least 1");
+  plan.steps = options.steps.value_or(env.episode_steps());
+  if (plan.steps < 1) throw std::invalid_argument("--steps must be at least 1");
   if (options.episodes < 1) throw std::invalid_argument("--episodes must be at least 1");
   if (options.offline_transitions && !agent.offline) {
     throw std::invalid_argument("--offline applies to sindy-offline only, not " + agent.name);
@@ -150,51 +152,77 @@ RunResult RunAgent(const RunOptions& options) {
   if (options.planner && !agent.plans) {
     throw std::invalid_argument("--planner: agent " + agent.name + " does not plan");
   }
+  if (agent.driver == Agent::Driver::kSession && options.server.empty()) {
+    throw std::invalid_argument("agent " + agent.name + " needs a server");
+  }
+  return plan;
+}
+
+// What drives the episodes: the agent's controller, and its daemon session if it has one.
+struct Driver {
+  std::unique_ptr<Session> session;
+  std::unique_ptr<Controller> controller;
+  SessionController* session_controller = nullptr;  // controller, when it is a session's
+};
+
+// models: where record_models appends every new model version.
+Driver MakeDriver(const RunOptions& options, const Agent& agent, const Environment& env,
+                  json* models) {
+  Driver d;
+  switch (agent.driver) {
+    case Agent::Driver::kSession: {
+      d.session = std::make_unique<Session>(options, agent, env);
+      SessionController::ModelObserver record = nullptr;
+      if (options.record_models) {
+        Session* s = d.session.get();
+        record = [models, s](int64_t version, int64_t stored) {
+          models->push_back({{"version", version},
+                             {"step", stored},
+                             {"model", s->http()->Get(s->base() + "/model")}});
+        };
+      }
+      auto c = std::make_unique<SessionController>(d.session->http(), d.session->base(),
+                                                   agent.act_options, std::move(record));
+      d.session_controller = c.get();
+      d.controller = std::move(c);
+      break;
+    }
+    case Agent::Driver::kOracle:
+      d.controller = std::make_unique<OracleController>(
+          env, AgentPlannerOptions(env, options.planner, options.seed));
+      break;
+    case Agent::Driver::kZero:
+      d.controller = std::make_unique<ZeroController>();
+      break;
+  }
+  return d;
+}
+
+double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+}  // namespace
+
+RunResult RunAgent(const RunOptions& options) {
+  const auto env = MakeEnvironment(options.env);
+  const Agent& agent = FindAgent(options.agent);
+  const RunPlan plan = CheckOptions(options, agent, *env);
+  const int steps = plan.steps;
   const auto started = std::chrono::steady_clock::now();
 
   RunResult result;
   result.state_names = env->state_names();
   result.observation_names = env->observation_names();
-
-  std::unique_ptr<Session> session;
-  std::unique_ptr<Controller> controller;
-  SessionController* session_controller = nullptr;
-  switch (agent.driver) {
-    case Agent::Driver::kSession: {
-      if (options.server.empty()) {
-        throw std::invalid_argument("agent " + agent.name + " needs a server");
-      }
-      session = std::make_unique<Session>(options, agent, *env);
-      SessionController::ModelObserver record = nullptr;
-      if (options.record_models) {
-        Session* s = session.get();
-        record = [&result, s](int64_t version, int64_t stored) {
-          result.models.push_back({{"version", version},
-                                   {"step", stored},
-                                   {"model", s->http()->Get(s->base() + "/model")}});
-        };
-      }
-      auto c = std::make_unique<SessionController>(session->http(), session->base(),
-                                                   agent.act_options, std::move(record));
-      session_controller = c.get();
-      controller = std::move(c);
-      break;
-    }
-    case Agent::Driver::kOracle:
-      controller = std::make_unique<OracleController>(
-          *env, AgentPlannerOptions(*env, options.planner, options.seed));
-      break;
-    case Agent::Driver::kZero:
-      controller = std::make_unique<ZeroController>();
-      break;
-  }
+  Driver driver = MakeDriver(options, agent, *env, &result.models);
+  Controller* controller = driver.controller.get();
 
   // Every environment step the agent learned from or acted in: the offline dataset, the
   // training episodes, the scored episodes so far.
   int64_t env_steps = 0;
   if (agent.offline) {
-    const int n = options.offline_transitions.value_or(defaults.offline_transitions);
-    session_controller->set_model_version(session->FitOffline(*env, options.seed, n));
+    const int n = options.offline_transitions.value_or(env->defaults().offline_transitions);
+    driver.session_controller->set_model_version(driver.session->FitOffline(*env, options.seed, n));
     env_steps += n;
   }
 
@@ -203,7 +231,7 @@ RunResult RunAgent(const RunOptions& options) {
   for (int e = 1; e <= agent.training_episodes; ++e) {
     Rng train(TrainingSeed(options.seed, e));
     controller->BeginEpisode(false);
-    RunOneEpisode(*env, controller.get(), &train, sigma, steps, nullptr);
+    RunOneEpisode(*env, controller, &train, plan.sigma, steps, nullptr);
     env_steps += steps;
   }
 
@@ -221,7 +249,7 @@ RunResult RunAgent(const RunOptions& options) {
         options.progress(before + done, total);
       };
     }
-    EpisodeRecord episode = RunOneEpisode(*env, controller.get(), &rng, sigma, steps, progress);
+    EpisodeRecord episode = RunOneEpisode(*env, controller, &rng, plan.sigma, steps, progress);
     env_steps += steps;
     metrics = env->Metrics(episode.trajectory);
     EpisodeResult r;
@@ -230,16 +258,15 @@ RunResult RunAgent(const RunOptions& options) {
     for (const auto& [k, v] : metrics.items()) r.summary[k] = v;
     r.summary["env_steps"] = env_steps;
     r.summary["model_version"] = controller->model_version();
-    r.summary["wall_seconds"] =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - episode_started).count();
+    r.summary["wall_seconds"] = SecondsSince(episode_started);
     result.episodes.push_back(std::move(r));
   }
 
   json equations = json::array();
   json agent_report = nullptr;
-  if (session) {
-    session->Report(&equations, &agent_report);
-    result.model_history = session->http()->Get(session->base() + "/model/history");
+  if (driver.session) {
+    driver.session->Report(&equations, &agent_report);
+    result.model_history = driver.session->http()->Get(driver.session->base() + "/model/history");
   }
 
   ordered_json& s = result.summary;
@@ -247,14 +274,13 @@ RunResult RunAgent(const RunOptions& options) {
   s["agent"] = agent.name;
   s["seed"] = options.seed;
   s["steps"] = steps;
-  s["noise"] = sigma;
+  s["noise"] = plan.sigma;
   for (const auto& [k, v] : metrics.items()) s[k] = v;
   s["final_equations"] = equations;
   s["model_version"] = controller->model_version();
   if (agent.training_episodes > 0) s["training_episodes"] = agent.training_episodes;
   if (!agent_report.is_null()) s["agent_report"] = agent_report;
-  s["wall_seconds"] =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  s["wall_seconds"] = SecondsSince(started);
   if (options.episodes > 1) {
     ordered_json list = ordered_json::array();
     for (const EpisodeResult& r : result.episodes) list.push_back(r.summary);
