@@ -8,8 +8,10 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
+#include "cli.hpp"
 #include "daemon.hpp"
 #include "http_client.hpp"
+#include "paper.hpp"
 #include "process.hpp"
 #include "runner.hpp"
 
@@ -63,9 +65,9 @@ TEST_CASE("online SINDy-RL closes the loop on the oscillator", "[closed_loop]") 
     CHECK(total == 80);
     last_progress = done;
   };
-  const RunResult r = RunEpisode(o);
+  const RunResult r = RunAgent(o);
   CHECK(last_progress == 80);
-  REQUIRE(r.rows.size() == 81);
+  REQUIRE(r.rows().size() == 81);
   const auto& s = r.summary;
   CHECK(s["env"] == "oscillator");
   CHECK(s["agent"] == "sindy");
@@ -78,15 +80,15 @@ TEST_CASE("online SINDy-RL closes the loop on the oscillator", "[closed_loop]") 
   CHECK(r.models.size() == s["model_version"].get<size_t>());
   CHECK(r.model_history["models"].is_array());
   // Once planning, every action is within bounds and the true states follow the simulator.
-  for (const RunRow& row : r.rows) {
+  for (const RunRow& row : r.rows()) {
     if (row.u) CHECK(std::abs(*row.u) <= 4.0);
   }
-  CHECK(r.rows[0].model_version == 0);
-  CHECK(r.rows[79].model_version > 0);
+  CHECK(r.rows()[0].model_version == 0);
+  CHECK(r.rows()[79].model_version > 0);
 
   // The same seed gives the same episode, bit for bit.
   o.progress = nullptr;
-  const RunResult again = RunEpisode(o);
+  const RunResult again = RunAgent(o);
   CHECK(TrajectoryCsv(again) == TrajectoryCsv(r));
 }
 
@@ -97,13 +99,13 @@ TEST_CASE("the pendulum agent sees noisy observations of the true state", "[clos
   o.seed = 1;
   o.steps = 60;
   o.server = Daemon().url();
-  const RunResult r = RunEpisode(o);
+  const RunResult r = RunAgent(o);
   CHECK(r.summary["noise"] == 0.01);
   CHECK(r.summary.contains("success"));
   CHECK(r.summary.contains("upright_from_step"));
   double sum = 0;
   int n = 0;
-  for (const RunRow& row : r.rows) {
+  for (const RunRow& row : r.rows()) {
     const double e = row.obs(2) - row.x(1);
     sum += e * e;
     ++n;
@@ -117,9 +119,9 @@ TEST_CASE("oracle and zero agents run client side, offline SINDy fits once", "[c
   o.env = "oscillator";
   o.steps = 200;
   o.agent = "zero";
-  const double zero = RunEpisode(o).summary["tracking_mse"].get<double>();
+  const double zero = RunAgent(o).summary["tracking_mse"].get<double>();
   o.agent = "oracle";
-  const double oracle = RunEpisode(o).summary["tracking_mse"].get<double>();
+  const double oracle = RunAgent(o).summary["tracking_mse"].get<double>();
   CHECK(oracle < 0.2 * zero);  // the true model tracks; doing nothing does not
 
   RunOptions off;
@@ -128,10 +130,10 @@ TEST_CASE("oracle and zero agents run client side, offline SINDy fits once", "[c
   off.noise = 0.0;
   off.steps = 40;
   off.server = Daemon().url();
-  const RunResult r = RunEpisode(off);
+  const RunResult r = RunAgent(off);
   CHECK(r.summary["model_version"] == 1);  // refit.every = 0: the one offline fit
   CHECK(r.summary["final_equations"].size() == 3);
-  for (const RunRow& row : r.rows) CHECK(row.model_version == 1);
+  for (const RunRow& row : r.rows()) CHECK(row.model_version == 1);
 }
 
 TEST_CASE("a daemon's refusal surfaces with its field, and no session is left", "[closed_loop]") {
@@ -141,15 +143,26 @@ TEST_CASE("a daemon's refusal surfaces with its field, and no session is left", 
   o.steps = 5;
   o.server = Daemon().url();
   o.overrides = {{"refit.window", "many"}};
-  CHECK_THROWS_WITH(RunEpisode(o), Catch::Contains("refit.window"));
+  CHECK_THROWS_WITH(RunAgent(o), Catch::Contains("refit.window"));
   HttpClient http(Daemon().url());
   const json before = http.Get("/v1/sessions");
   o.overrides.clear();
-  RunEpisode(o);
+  RunAgent(o);
   CHECK(http.Get("/v1/sessions")["sessions"].size() == before["sessions"].size());
 
   o.server = "http://127.0.0.1:1";
-  CHECK_THROWS_WITH(RunEpisode(o), Catch::Contains("cannot connect"));
+  CHECK_THROWS_WITH(RunAgent(o), Catch::Contains("cannot connect"));
+}
+
+TEST_CASE("cannot connect names the URL and the reason", "[closed_loop][cli]") {
+  // Port 1 on loopback: nothing listens, so the kernel refuses at once.
+  HttpClient http("http://127.0.0.1:1/");
+  CHECK_THROWS_WITH(http.Get("/healthz"),
+                    Catch::Contains("GET /healthz: cannot connect to http://127.0.0.1:1: ") &&
+                        Catch::Contains("Connection refused"));
+  auto r = RunClient("run oscillator --agent sindy --steps 5 --server http://127.0.0.1:1");
+  CHECK(r.code == 1);
+  CHECK_THAT(r.err, Catch::Contains("cannot connect to http://127.0.0.1:1: Connection refused"));
 }
 
 TEST_CASE("sindyrl run with the embedded daemon writes its files and a JSON line",
@@ -179,25 +192,36 @@ TEST_CASE("sindyrl run with the embedded daemon writes its files and a JSON line
 TEST_CASE("sindyrl paper --quick writes results, report and figures", "[closed_loop][cli]") {
   TempDir dir;
   const auto out = dir.path() / "results";
-  auto r = RunClient("paper --quick --steps 40 --jobs 2 --out '" + out.string() + "'");
+  auto r = RunClient("paper --quick --steps 20 --jobs 2 --out '" + out.string() + "'");
   INFO(r.err);
   REQUIRE(r.code == 0);
   CHECK_THAT(r.out, Catch::Contains("report: " + (out / "report.md").string()));
   const json results = json::parse(ReadText(out / "results.json"));
   CHECK(results["seeds"] == 1);
-  CHECK(results["steps"] == 40);
-  int enabled = 0;
-  for (const json& e : results["experiments"]) {
-    if (!e["enabled"].get<bool>()) {
-      CHECK(e["runs"].empty());
-      continue;
-    }
-    ++enabled;
+  CHECK(results["steps"] == 20);
+  CHECK_FALSE(results.contains("only"));
+  REQUIRE(results["experiments"].size() == Experiments().size());
+  for (size_t i = 0; i < Experiments().size(); ++i) {
+    const json& e = results["experiments"][i];
+    const Experiment& x = Experiments()[i];
+    CAPTURE(x.id);
+    CHECK(e["id"] == x.id);
     REQUIRE(e["runs"].size() == 1);
     CHECK_FALSE(e["runs"][0].contains("error"));
-    CHECK(std::filesystem::exists(out / e["runs"][0]["dir"].get<std::string>() / "trajectory.csv"));
+    const auto dir_of = out / e["runs"][0]["dir"].get<std::string>();
+    CHECK(std::filesystem::exists(dir_of / "trajectory.csv"));
+    if (x.episodes == 1) {
+      CHECK_FALSE(std::filesystem::exists(dir_of / "trajectory_ep1.csv"));
+      CHECK_FALSE(e.contains("episodes"));
+    } else {
+      CHECK(e["episodes"] == x.episodes);
+      CHECK(e["runs"][0]["episodes"].size() == static_cast<size_t>(x.episodes));
+      CHECK(e["aggregate"]["per_episode"].size() == static_cast<size_t>(x.episodes));
+      CHECK(std::filesystem::exists(dir_of /
+                                    ("trajectory_ep" + std::to_string(x.episodes) + ".csv")));
+    }
+    CHECK(e["aggregate"]["cost"]["env_steps"].get<int>() >= 20 * x.episodes);
   }
-  CHECK(enabled == 10);
   const std::string report = ReadText(out / "report.md");
   CHECK_THAT(report, Catch::Contains("Table 1") && Catch::Contains("0.18") &&
                          Catch::Contains("0.17") && Catch::Contains("11.15") &&
@@ -205,14 +229,59 @@ TEST_CASE("sindyrl paper --quick writes results, report and figures", "[closed_l
   // The baselines: trained-on column, and what their learners did.
   CHECK_THAT(report, Catch::Contains("`oscillator-nn`") &&
                          Catch::Contains("`oscillator-dqn-ref-trained`") &&
-                         Catch::Contains("240 (200 before the scored episode)") &&
+                         Catch::Contains("120 (100 before the scored episode)") &&
                          Catch::Contains("Baselines: what the learners did") &&
                          Catch::Contains("3-64-64-2 relu, linear output") &&
                          Catch::Contains("4-64-64-11 relu, linear output"));
-  for (const char* fig : {"fig3_parameters.png", "fig5_pendulum_online.png",
-                          "fig6_pendulum_offline.png", "fig7_oscillator_tracking.png"}) {
+  // Beyond the study: the learning curves with their anchors, the cart-pole, the costs.
+  CHECK_THAT(report, Catch::Contains("## Beyond the study") &&
+                         Catch::Contains("SAC -157 ± 89 and TD3 -152 ± 90 after 20,000") &&
+                         Catch::Contains("rl-baselines3-zoo") &&
+                         Catch::Contains("### Cart-pole swing-up") &&
+                         Catch::Contains("## What each experiment cost") &&
+                         Catch::Contains("| `cartpole-sindy` | 1 | 60 |"));
+  for (const char* fig :
+       {"fig3_parameters.png", "fig5_pendulum_online.png", "fig6_pendulum_offline.png",
+        "fig7_oscillator_tracking.png", "fig8_pendulum_v1_learning.png", "fig9_cartpole.png"}) {
     CAPTURE(fig);
     CHECK(std::filesystem::file_size(out / "figures" / fig) > 1000);
     CHECK_THAT(report, Catch::Contains(std::string("figures/") + fig));
   }
+}
+
+TEST_CASE("sindyrl paper --only runs a subset", "[closed_loop][cli]") {
+  TempDir dir;
+  const auto out = dir.path() / "results";
+  auto r = RunClient(
+      "paper --seeds 2 --steps 15 --jobs 2 --only 'cartpole-*' gym-pendulum-dqn "
+      "--out '" +
+      out.string() + "'");
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  const json results = json::parse(ReadText(out / "results.json"));
+  CHECK(results["only"] == json({"cartpole-*", "gym-pendulum-dqn"}));
+  std::vector<std::string> ids;
+  for (const json& e : results["experiments"]) {
+    ids.push_back(e["id"]);
+    CHECK(e["runs"].size() == 2);
+  }
+  // In the table's order, whatever the order on the command line.
+  CHECK(ids == std::vector<std::string>{"gym-pendulum-dqn", "cartpole-sindy", "cartpole-oracle",
+                                        "cartpole-zero"});
+  CHECK_FALSE(std::filesystem::exists(out / "runs" / "oscillator-sindy-seed0"));
+  const std::string report = ReadText(out / "report.md");
+  CHECK_THAT(report, Catch::Contains("--only cartpole-* gym-pendulum-dqn") &&
+                         Catch::Contains("## Beyond the study") && !Catch::Contains("Table 1") &&
+                         !Catch::Contains("## Pendulum swing-up"));
+
+  auto parse = [](std::vector<std::string> args) {
+    args.insert(args.begin(), "sindyrl");
+    return ParseCli(args);
+  };
+  CHECK(parse({"paper", "--only", "oscillator-sindy", "cartpole-*"}).paper.only ==
+        std::vector<std::string>{"oscillator-sindy", "cartpole-*"});
+  CHECK_THROWS_WITH(parse({"paper", "--only", "moon"}),
+                    Catch::Contains("--only: no experiment 'moon'") &&
+                        Catch::Contains("oscillator-sindy") && Catch::Contains("cartpole-zero"));
+  CHECK_THROWS_WITH(parse({"paper", "--only", "x*"}), Catch::Contains("no experiment 'x*'"));
 }
