@@ -155,7 +155,8 @@ PlanCase EnsemblePendulumCase(int members) {
   fit.coefficients = mean;
   fit.support = (mean.array() != 0.0).matrix();
   fit.rmse = Eigen::VectorXd::Zero(3);
-  c.model = std::make_shared<const SparseModel>("sindy", truth.library(), 3, 1, std::move(fit),
+  c.model = std::make_shared<const SparseModel>(ModelKind::kSindy, truth.library(), 3, 1,
+                                                std::move(fit), std::vector<std::string>{},
                                                 ModelTime::kContinuous, m);
   c.name = "pendulum-ensemble" + std::to_string(members);
   c.flops_per_eval = KernelFlops(static_cast<const SparseModel&>(*c.model).sparse_member(0));
