@@ -45,6 +45,15 @@ json Config(const std::string& kind) {
                   {"nn", {{"hidden", {8}}, {"steps", 5}, {"first_steps", 20}, {"seed", 9}}}};
   } else if (kind == "dqn") {
     c["agent"] = {{"kind", "dqn"}, {"hidden", {8}}, {"batch_size", 4}, {"seed", 2}};
+  } else if (kind == "ensemble") {
+    c["model"]["derivative"] = "midpoint";
+    c["model"]["ensemble"] = {{"n_models", 5}, {"library_ensemble", true}, {"seed", 4}};
+    c["planner"]["uncertainty"] = {{"mode", "tsinf"}, {"particles", 5}};
+    c["refit"]["half_life"] = 50.0;
+  } else if (kind == "discrete") {
+    c["model"]["derivative"] = "discrete";
+    c["model"]["optimizer"]["threshold"] = 0.0025;
+    c["planner"]["integrator"] = "rk4";
   } else if (kind == "cem") {
     c["planner"] = {{"kind", "cem"},   {"horizon", 6}, {"population", 16},
                     {"iterations", 2}, {"elites", 4},  {"seed", 3}};
@@ -81,7 +90,7 @@ std::vector<Transition> Pendulum(int n, uint64_t seed) {
 }
 
 TEST_CASE("every kind's configuration goes to JSON and back unchanged", "[codec]") {
-  const std::string kind = GENERATE("sindy", "ls", "nn", "dqn", "cem");
+  const std::string kind = GENERATE("sindy", "ls", "nn", "dqn", "cem", "ensemble", "discrete");
   CAPTURE(kind);
   const SessionConfig first = ParseSessionConfig(Config(kind), ConfigSource::kRequest);
   const json written = SessionConfigToJson(first);
@@ -190,7 +199,7 @@ TEST_CASE("a repeated key in a body is refused with its path", "[codec]") {
 
 TEST_CASE("every model kind goes through the store's codec and back, bit for bit",
           "[codec][store]") {
-  const std::string kind = GENERATE("sindy", "ls", "nn");
+  const std::string kind = GENERATE("sindy", "ls", "nn", "ensemble", "discrete");
   CAPTURE(kind);
   const SessionConfig config = ParseSessionConfig(Config(kind), ConfigSource::kRequest);
   Session a("a", config, 1.0);
@@ -203,7 +212,8 @@ TEST_CASE("every model kind goes through the store's codec and back, bit for bit
   CHECK(back->version == fitted->version);
   CHECK(back->at_transition == fitted->at_transition);
   CHECK(back->kind() == fitted->kind());
-  CHECK(ModelSnapshotToJson(*back, config) == ModelSnapshotToJson(*fitted, config));
+  CHECK(ModelSnapshotToJson(*back, config, true) == ModelSnapshotToJson(*fitted, config, true));
+  if (kind == "ensemble") CHECK(back->sparse()->ensemble_size() == 5);
   CHECK(store::EncodeModel(*back) == bytes);
   // The same predictions, to the bit.
   Eigen::MatrixXd u(4, 1);
