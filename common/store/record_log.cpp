@@ -12,6 +12,7 @@
 namespace sindyrl {
 namespace {
 
+// Reading (start-up): a failure there stops the daemon, so it is no request's storage error.
 [[noreturn]] void ThrowIo(const std::string& what, const std::string& path, int err = errno) {
   throw Error(ErrorCode::kInternal, what + " " + path + ": " + std::strerror(err));
 }
@@ -74,6 +75,26 @@ std::string Describe(std::string_view data, size_t pos) {
 }
 
 }  // namespace
+
+IoError::IoError(const std::string& operation, const std::string& path, int err)
+    : Error(ErrorCode::kStorageUnavailable, operation + " " + path + ": " + std::strerror(err)),
+      err_(err) {}
+
+std::string StorageProblem(int err) {
+  const std::string why = std::string(" (") + std::strerror(err) + ")";
+  switch (err) {
+    case ENOSPC:
+      return "the data directory is full" + why;
+    case EDQUOT:
+      return "the data directory is over its disk quota" + why;
+    case EIO:
+      return "the data directory's disk failed" + why;
+    case EROFS:
+      return "the data directory is read-only" + why;
+    default:
+      return "the data directory cannot be written" + why;
+  }
+}
 
 const char* FsyncPolicyName(FsyncPolicy policy) {
   switch (policy) {
@@ -266,116 +287,129 @@ ScanResult ScanRecords(const std::string& path, std::string_view magic,
   return r;
 }
 
-RecordLog::RecordLog(std::string path, int fd, uint64_t size)
-    : path_(std::move(path)), fd_(fd), size_(size) {}
+RecordLog::RecordLog(std::string path, int fd, uint64_t size, FileOps* ops)
+    : path_(std::move(path)), fd_(fd), size_(size), ops_(ops) {}
 
 RecordLog::~RecordLog() {
-  if (fd_ >= 0) close(fd_);
+  if (fd_ >= 0) ops_->Close(fd_);
 }
 
+namespace {
+
+// Writes all of data at offset; 0 or the errno (a write that makes no progress is ENOSPC).
+int WriteAll(FileOps& ops, int fd, std::string_view data, uint64_t offset) {
+  size_t done = 0;
+  while (done < data.size()) {
+    const ssize_t n =
+        ops.Write(fd, data.data() + done, data.size() - done, static_cast<off_t>(offset + done));
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) return errno;
+    if (n == 0) return ENOSPC;
+    done += static_cast<size_t>(n);
+  }
+  return 0;
+}
+
+}  // namespace
+
 std::unique_ptr<RecordLog> RecordLog::Create(const std::string& path, std::string_view magic,
-                                             bool sync) {
-  const int fd = open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
-  if (fd < 0) ThrowIo("cannot create", path);
-  std::unique_ptr<RecordLog> log(new RecordLog(path, fd, 0));
+                                             bool sync, FileOps& ops) {
+  const int fd = ops.Open(path, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0) throw IoError("cannot create", path, errno);
+  std::unique_ptr<RecordLog> log(new RecordLog(path, fd, 0, &ops));
   const std::string head(magic.substr(0, kFileMagicBytes));
-  if (::write(fd, head.data(), head.size()) != static_cast<ssize_t>(head.size())) {
-    ThrowIo("cannot write", path);
+  int err = WriteAll(ops, fd, head, 0);
+  if (err == 0 && sync && ops.DataSync(fd) != 0) err = errno;
+  if (err != 0) {
+    log.reset();
+    ops.Unlink(path);
+    throw IoError("cannot write", path, err);
   }
   log->size_ = head.size();
-  if (sync) log->Sync();
   return log;
 }
 
-std::unique_ptr<RecordLog> RecordLog::OpenAt(const std::string& path, uint64_t valid_bytes) {
-  const int fd = open(path.c_str(), O_WRONLY | O_CLOEXEC);
-  if (fd < 0) ThrowIo("cannot open", path);
-  std::unique_ptr<RecordLog> log(new RecordLog(path, fd, valid_bytes));
+std::unique_ptr<RecordLog> RecordLog::OpenAt(const std::string& path, uint64_t valid_bytes,
+                                             FileOps& ops) {
+  const int fd = ops.Open(path, O_WRONLY | O_CLOEXEC, 0);
+  if (fd < 0) throw IoError("cannot open", path, errno);
+  std::unique_ptr<RecordLog> log(new RecordLog(path, fd, valid_bytes, &ops));
   struct stat st {};
-  if (fstat(fd, &st) != 0) ThrowIo("cannot stat", path);
+  if (fstat(fd, &st) != 0) throw IoError("cannot stat", path, errno);
   if (static_cast<uint64_t>(st.st_size) != valid_bytes) {
-    if (ftruncate(fd, static_cast<off_t>(valid_bytes)) != 0) ThrowIo("cannot truncate", path);
+    if (ops.Truncate(fd, static_cast<off_t>(valid_bytes)) != 0) {
+      throw IoError("cannot truncate", path, errno);
+    }
     log->Sync();
   }
-  if (lseek(fd, 0, SEEK_END) < 0) ThrowIo("cannot seek", path);
   return log;
 }
 
 void RecordLog::Append(uint8_t type, std::string_view payload, bool sync) {
-  if (broken_) {
-    throw Error(ErrorCode::kInternal,
-                path_ + " could not be repaired after a failed write; restart the daemon");
+  if (broken()) {
+    throw Error(ErrorCode::kStorageUnavailable,
+                path_ + " is not written to since an earlier failure; it is replaced first");
   }
   std::string framed;
   framed.reserve(kRecordHeaderBytes + payload.size());
   AppendRecord(&framed, type, payload);
-  size_t done = 0;
-  int err = 0;
-  while (done < framed.size()) {
-    const ssize_t n = ::write(fd_, framed.data() + done, framed.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      err = n < 0 ? errno : ENOSPC;
-      break;
-    }
-    done += static_cast<size_t>(n);
-  }
-  if (done == framed.size() && sync && fdatasync(fd_) != 0) err = errno;
+  int err = WriteAll(*ops_, fd_, framed, size_);
+  const bool wrote = err == 0;
+  if (wrote && sync && ops_->DataSync(fd_) != 0) err = errno;
   if (err != 0) {
     // Cut the partial record off, so the log stays a sequence of good records.
-    if (ftruncate(fd_, static_cast<off_t>(size_)) != 0 ||
-        lseek(fd_, static_cast<off_t>(size_), SEEK_SET) < 0) {
-      broken_ = true;
+    if (ops_->Truncate(fd_, static_cast<off_t>(size_)) != 0 || wrote) {
+      broken_.store(true, std::memory_order_release);
     }
-    ThrowIo("cannot append to", path_, err);
+    throw IoError(wrote ? "cannot sync" : "cannot append to", path_, err);
   }
   size_ += framed.size();
 }
 
 void RecordLog::Sync() {
-  if (fdatasync(fd_) != 0) ThrowIo("cannot sync", path_);
+  if (ops_->DataSync(fd_) != 0) {
+    const int err = errno;
+    broken_.store(true, std::memory_order_release);
+    throw IoError("cannot sync", path_, err);
+  }
 }
 
-void SyncDirectory(const std::string& dir) {
-  const int fd = open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd < 0) ThrowIo("cannot open the directory", dir);
-  const int rc = fsync(fd);
+void SyncDirectory(const std::string& dir, FileOps& ops) {
+  const int fd = ops.Open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC, 0);
+  if (fd < 0) throw IoError("cannot open the directory", dir, errno);
+  const int rc = ops.Sync(fd);
   const int err = errno;
-  close(fd);
-  if (rc != 0) ThrowIo("cannot sync the directory", dir, err);
+  ops.Close(fd);
+  if (rc != 0) throw IoError("cannot sync the directory", dir, err);
 }
 
-void WriteFileAtomically(const std::string& path, std::string_view data, bool sync) {
+void WriteSyncedFile(const std::string& path, std::string_view data, bool sync, FileOps& ops) {
+  const int fd = ops.Open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw IoError("cannot create", path, errno);
+  int err = WriteAll(ops, fd, data, 0);
+  const char* what = "cannot write";
+  if (err == 0 && sync && ops.Sync(fd) != 0) {
+    err = errno;
+    what = "cannot sync";
+  }
+  if (ops.Close(fd) != 0 && err == 0) err = errno;  // NFS reports write-back errors here
+  if (err != 0) {
+    ops.Unlink(path);
+    throw IoError(what, path, err);
+  }
+}
+
+void WriteFileAtomically(const std::string& path, std::string_view data, bool sync, FileOps& ops) {
   const std::string tmp = path + ".tmp";
-  const int fd = open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) ThrowIo("cannot create", tmp);
-  size_t done = 0;
-  while (done < data.size()) {
-    const ssize_t n = ::write(fd, data.data() + done, data.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const int err = n < 0 ? errno : ENOSPC;
-      close(fd);
-      std::remove(tmp.c_str());
-      ThrowIo("cannot write", tmp, err);
-    }
-    done += static_cast<size_t>(n);
-  }
-  if (sync && fsync(fd) != 0) {
+  WriteSyncedFile(tmp, data, sync, ops);
+  if (ops.Rename(tmp, path) != 0) {
     const int err = errno;
-    close(fd);
-    std::remove(tmp.c_str());
-    ThrowIo("cannot sync", tmp, err);
-  }
-  close(fd);
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const int err = errno;
-    std::remove(tmp.c_str());
-    ThrowIo("cannot rename " + tmp + " to", path, err);
+    ops.Unlink(tmp);
+    throw IoError("cannot rename " + tmp + " to", path, err);
   }
   if (sync) {
     const size_t slash = path.find_last_of('/');
-    SyncDirectory(slash == std::string::npos ? "." : path.substr(0, slash == 0 ? 1 : slash));
+    SyncDirectory(slash == std::string::npos ? "." : path.substr(0, slash == 0 ? 1 : slash), ops);
   }
 }
 

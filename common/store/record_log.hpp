@@ -1,7 +1,6 @@
 #pragma once
 // An append-only file of checksummed records, and the small binary codec its users write
-// payloads with. No knowledge of sessions here (server/persistence.cpp maps sessions onto
-// files).
+// payloads with. No knowledge of sessions here (server/store/ maps sessions onto files).
 //
 // File: an 8-byte magic naming its kind, then records, each
 //   [u32 marker][u32 length][u32 crc32c][u8 type][length bytes of payload]
@@ -11,6 +10,7 @@
 // in the middle of the log, which a scan refuses (throws) rather than silently losing the
 // records behind it.
 
+#include <atomic>
 #include <bit>
 #include <cstdint>
 #include <cstring>
@@ -22,6 +22,7 @@
 #include <string_view>
 
 #include "core/error.hpp"
+#include "store/file_ops.hpp"
 
 namespace sindyrl {
 
@@ -45,6 +46,24 @@ inline constexpr size_t kRecordHeaderBytes = 13;
 inline constexpr uint32_t kMaxRecordBytes = 1u << 30;
 inline constexpr size_t kFileMagicBytes = 8;
 
+// A file operation that failed while durable state was being written: Error(kStorageUnavailable)
+// whose message names the operation and the file ("cannot append to DIR/log-0.bin: No space
+// left on device"), for the log; callers tell clients StorageProblem(err()) without the path.
+class IoError : public Error {
+ public:
+  IoError(const std::string& operation, const std::string& path, int err);
+  int err() const { return err_; }
+
+ private:
+  int err_;
+};
+
+// What a failed write's errno means for the data directory, as the start of a sentence: "the
+// data directory is full (No space left on device)", "... is over its disk quota ...", "the
+// data directory's disk failed (Input/output error)", "... is read-only ...", else "the
+// data directory cannot be written (...)".
+std::string StorageProblem(int err);
+
 // Appends one framed record to `out`.
 void AppendRecord(std::string* out, uint8_t type, std::string_view payload);
 
@@ -64,38 +83,54 @@ ScanResult ScanRecords(const std::string& path, std::string_view magic,
                        const std::function<void(uint8_t type, std::string_view payload)>& visit);
 
 // One open log, appended by one writer at a time (the caller serialises); Sync may run
-// concurrently from a flusher thread.
+// concurrently from a flusher thread. Every change goes through `ops`.
 class RecordLog {
  public:
-  // Creates `path` (which must not exist) holding only the magic; synced when `sync`.
+  // Creates `path` (which must not exist) holding only the magic; synced when `sync`. Throws
+  // IoError (and removes what it created).
   static std::unique_ptr<RecordLog> Create(const std::string& path, std::string_view magic,
-                                           bool sync);
+                                           bool sync, FileOps& ops = SystemFileOps());
   // Opens an existing log for appending after its first `valid_bytes` (a torn tail beyond
   // them is cut off, and the cut synced).
-  static std::unique_ptr<RecordLog> OpenAt(const std::string& path, uint64_t valid_bytes);
+  static std::unique_ptr<RecordLog> OpenAt(const std::string& path, uint64_t valid_bytes,
+                                           FileOps& ops = SystemFileOps());
   ~RecordLog();
   RecordLog(const RecordLog&) = delete;
   RecordLog& operator=(const RecordLog&) = delete;
 
   // Writes the whole record (then fdatasync when `sync`). On failure the file is cut back to
-  // where it was and Error(kInternal) thrown; if even that fails, every later Append throws.
+  // where it was and IoError thrown. The log is then broken() when the cut failed too, or
+  // when what failed was the sync.
   void Append(uint8_t type, std::string_view payload, bool sync);
-  void Sync();  // fdatasync; throws Error(kInternal)
+  // fdatasync; throws IoError, and the log is broken() from then on.
+  void Sync();
+  // A broken log refuses every Append: its file may hold what was never acknowledged (a cut
+  // that failed), or may miss what was (after a failed fsync the kernel may drop the pages
+  // it could not write and not say so again, so a second fsync proves nothing). Its owner
+  // replaces it with a file written afresh from what it knows.
+  bool broken() const { return broken_.load(std::memory_order_acquire); }
   uint64_t bytes() const { return size_; }
   const std::string& path() const { return path_; }
 
  private:
-  RecordLog(std::string path, int fd, uint64_t size);
+  RecordLog(std::string path, int fd, uint64_t size, FileOps* ops);
   std::string path_;
   int fd_ = -1;
   uint64_t size_ = 0;
-  bool broken_ = false;
+  FileOps* ops_;
+  std::atomic<bool> broken_{false};
 };
 
 // Writes `data` to path + ".tmp", syncs it, renames it over `path` and syncs the directory
 // (sync false: no fsyncs, the rename still makes it all-or-nothing for a process crash).
-void WriteFileAtomically(const std::string& path, std::string_view data, bool sync);
-void SyncDirectory(const std::string& dir);          // throws Error(kInternal)
+// Throws IoError; a failure before the rename leaves `path` as it was and no .tmp behind.
+void WriteFileAtomically(const std::string& path, std::string_view data, bool sync,
+                         FileOps& ops = SystemFileOps());
+// The two halves of it, for callers that must know which one failed: WriteSyncedFile writes
+// and (when `sync`) fsyncs `path` whole, removing it on failure.
+void WriteSyncedFile(const std::string& path, std::string_view data, bool sync,
+                     FileOps& ops = SystemFileOps());
+void SyncDirectory(const std::string& dir, FileOps& ops = SystemFileOps());  // throws IoError
 std::string ReadWholeFile(const std::string& path);  // throws Error(kInternal)
 
 // ---- payload codec: fixed-width little-endian fields ----

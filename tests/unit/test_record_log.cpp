@@ -10,6 +10,7 @@
 #include <fstream>
 #include <vector>
 
+#include "../support/faulty_file_ops.hpp"
 #include "learner/dqn_learner.hpp"
 #include "learner/sparse_learner.hpp"
 #include "session/session.hpp"
@@ -192,6 +193,119 @@ TEST_CASE("WriteFileAtomically replaces the whole file", "[store]") {
   WriteFileAtomically(path, "second", false);
   CHECK(ReadWholeFile(path) == "second");
   CHECK_FALSE(fs::exists(path + ".tmp"));
+}
+
+// ---- failing writes (tests/support/faulty_file_ops.hpp) ----
+
+using sindyrl_test::FaultOf;
+using sindyrl_test::FaultyFileOps;
+using sindyrl_test::Op;
+
+uint64_t FileSize(const std::string& path) { return fs::file_size(path); }
+
+TEST_CASE("a failed append is cut off, says what failed, and the log goes on", "[store][faults]") {
+  // ENOSPC at once, a short write then ENOSPC, EDQUOT, EIO: each leaves the log as it was.
+  const auto [err, short_bytes, words] =
+      GENERATE(std::make_tuple(ENOSPC, size_t{0}, "the data directory is full"),
+               std::make_tuple(ENOSPC, size_t{17}, "the data directory is full"),
+               std::make_tuple(EDQUOT, size_t{0}, "over its disk quota"),
+               std::make_tuple(EIO, size_t{5}, "disk failed"));
+  CAPTURE(err, short_bytes);
+  TempDir dir;
+  const std::string path = dir.path + "/log";
+  FaultyFileOps ops;
+  auto log = RecordLog::Create(path, "TESTLOG1", true, ops);
+  log->Append(1, Payload(0), true);
+  const uint64_t before = log->bytes();
+  ops.Add(FaultOf(Op::kWrite, err, "", 0, 1, short_bytes));
+  try {
+    log->Append(2, Payload(1), true);
+    FAIL("the append succeeded");
+  } catch (const IoError& e) {
+    CHECK(e.code() == ErrorCode::kStorageUnavailable);
+    CHECK(e.err() == err);
+    CHECK_THAT(e.what(), Catch::Contains("cannot append to " + path));
+    CHECK_THAT(StorageProblem(e.err()), Catch::Contains(words));
+  }
+  CHECK(log->bytes() == before);
+  CHECK(FileSize(path) == before);  // the short write's bytes were cut off
+  CHECK_FALSE(log->broken());
+  log->Append(3, Payload(2), true);
+  const Seen seen = Scan(path);
+  CHECK_FALSE(seen.scan.torn());
+  REQUIRE(seen.records.size() == 2);
+  CHECK(seen.records[1] == std::make_pair(uint8_t{3}, Payload(2)));
+}
+
+TEST_CASE("a failed sync or a failed cut leaves the log broken: it takes no more appends",
+          "[store][faults]") {
+  TempDir dir;
+  const std::string path = dir.path + "/log";
+  FaultyFileOps ops;
+  auto log = RecordLog::Create(path, "TESTLOG1", true, ops);
+  log->Append(1, Payload(0), true);
+  const uint64_t before = log->bytes();
+  SECTION("fdatasync fails: the record is cut off, the log broken") {
+    ops.Add(FaultOf(Op::kDataSync, EIO));
+    CHECK_THROWS_AS(log->Append(2, Payload(1), true), IoError);
+    CHECK(FileSize(path) == before);
+  }
+  SECTION("the write fails and so does the cut: the partial record stays, the log broken") {
+    ops.Add(FaultOf(Op::kWrite, ENOSPC, "", 0, 1, 9));
+    ops.Add(FaultOf(Op::kTruncate, EIO));
+    CHECK_THROWS_AS(log->Append(2, Payload(1), true), IoError);
+    CHECK(FileSize(path) == before + 9);
+    CHECK(Scan(path).scan.torn());  // a restart would drop it as a torn tail
+  }
+  SECTION("a background Sync fails") {
+    log->Append(2, Payload(1), false);
+    ops.Add(FaultOf(Op::kDataSync, EIO));
+    CHECK_THROWS_AS(log->Sync(), IoError);
+  }
+  CHECK(log->broken());
+  try {
+    log->Append(3, Payload(2), true);
+    FAIL("a broken log took an append");
+  } catch (const Error& e) {
+    CHECK(e.code() == ErrorCode::kStorageUnavailable);
+  }
+}
+
+TEST_CASE("WriteFileAtomically leaves the old file whole when a step before the rename fails",
+          "[store][faults]") {
+  TempDir dir;
+  const std::string path = dir.path + "/f";
+  FaultyFileOps ops;
+  WriteFileAtomically(path, "first", true, ops);
+  const Op op = GENERATE(Op::kCreate, Op::kWrite, Op::kSync, Op::kRename);
+  CAPTURE(sindyrl_test::OpName(op));
+  ops.Add(FaultOf(op, op == Op::kWrite ? ENOSPC : EIO));
+  CHECK_THROWS_AS(WriteFileAtomically(path, "second, longer", true, ops), IoError);
+  CHECK(ReadWholeFile(path) == "first");
+  CHECK_FALSE(fs::exists(path + ".tmp"));
+  ops.Clear();
+  WriteFileAtomically(path, "third", true, ops);
+  CHECK(ReadWholeFile(path) == "third");
+}
+
+TEST_CASE("a failed directory sync after the rename is reported", "[store][faults]") {
+  TempDir dir;
+  const std::string path = dir.path + "/f";
+  FaultyFileOps ops;
+  ops.Add(
+      FaultOf(Op::kSync, EIO, dir.path + "", 1));  // the file's fsync passes, the directory's fails
+  CHECK_THROWS_AS(WriteFileAtomically(path, "data", true, ops), IoError);
+  CHECK(ReadWholeFile(path) == "data");  // renamed: the caller must not assume the old file
+}
+
+TEST_CASE("a log whose creation fails leaves no file behind", "[store][faults]") {
+  TempDir dir;
+  const std::string path = dir.path + "/log";
+  FaultyFileOps ops;
+  const Op op = GENERATE(Op::kWrite, Op::kDataSync);
+  ops.Add(FaultOf(op, ENOSPC));
+  CHECK_THROWS_AS(RecordLog::Create(path, "TESTLOG1", true, ops), IoError);
+  CHECK_FALSE(fs::exists(path));
 }
 
 // ---- the session's journal ----
