@@ -65,6 +65,7 @@ PushResult Session::AddTransitions(const std::vector<Transition>& batch,
     t = timed[i].t;
   }
   learner_->Check(timed);
+  MaybeSnapshotLocked();  // a journal that lost track of its files rewrites them first
   if (journal_) journal_->Transitions(timed);
   const auto pushed = static_cast<int64_t>(timed.size());
   learner_->Retire(buffer_, pushed);
@@ -92,6 +93,7 @@ PushResult Session::AddTransitions(const std::vector<Transition>& batch,
 SnapshotPtr Session::Refit(std::optional<int64_t> window) {
   RequireModel("model to refit");
   std::lock_guard lock(data_mu_);
+  MaybeSnapshotLocked();  // as in AddTransitions: before the fit, which may be long
   SnapshotPtr snapshot = FitLocked(window.value_or(config_.refit.window), false);
   MaybeSnapshotLocked();
   return snapshot;

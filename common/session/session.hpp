@@ -37,7 +37,9 @@ class SessionJournal {
   virtual void Transitions(std::span<const Transition> batch) = 0;
   // A fit about to be published (version and at_transition set).
   virtual void Model(const ModelSnapshot& snapshot) = 0;
-  // Asked after a change was applied; true: call Snapshot now.
+  // Asked after a change was applied, and before one is journaled; true: call Snapshot now.
+  // (Before: a journal whose files may no longer match what was acknowledged, after a failed
+  // sync, refuses changes until Snapshot has rewritten them from memory.)
   virtual bool WantsSnapshot() const = 0;
   // The whole state after the changes so far (buffer contents and counters, model history
   // oldest first). A failure is the journal's to report: the changes are already in its log.

@@ -327,9 +327,14 @@ class MemoryJournal : public SessionJournal {
     if (refuse_models) throw Error(ErrorCode::kInternal, "disk full");
     models.push_back(std::make_shared<ModelSnapshot>(snapshot));
   }
-  bool WantsSnapshot() const override { return false; }
-  void Snapshot(const ReplayBuffer&, const std::vector<SnapshotPtr>&) noexcept override {
+  bool wants_snapshot = false;
+  std::vector<int64_t> snapshot_sizes;  // the buffer's size at each Snapshot
+
+  bool WantsSnapshot() const override { return wants_snapshot; }
+  void Snapshot(const ReplayBuffer& buffer, const std::vector<SnapshotPtr>&) noexcept override {
     ++snapshots;
+    snapshot_sizes.push_back(buffer.size());
+    wants_snapshot = false;
   }
 
   SessionRestore State(int nx, int nu) const {
@@ -428,6 +433,24 @@ TEST_CASE("a journal that refuses a model: refit fails, an automatic refit is sk
   CHECK(s.AddTransitions(Batch(1, 2), {}).refit);
   CHECK(s.model_version() == 1);
   CHECK(journal->models.size() == 1);
+}
+
+TEST_CASE("a journal that must rewrite its files gets the state before the next change",
+          "[store][session]") {
+  // A journal whose log failed a sync refuses changes until it has rewritten the state: the
+  // session must offer it the state as it was acknowledged, before the change, not after.
+  Session s("s", SmallConfig("sindy", "mbrl"), 1.0);
+  auto journal = std::make_shared<MemoryJournal>();
+  s.set_journal(journal);
+  s.AddTransitions(Batch(10, 1), {});
+  journal->wants_snapshot = true;
+  s.AddTransitions(Batch(5, 2), {});
+  CHECK(journal->snapshot_sizes == std::vector<int64_t>{10});
+  s.AddTransitions(Batch(30, 3), {});
+  journal->wants_snapshot = true;
+  s.Refit();
+  CHECK(journal->snapshot_sizes == std::vector<int64_t>{10, 45});
+  CHECK(journal->transitions.size() == 45);
 }
 
 TEST_CASE("a session restored from its journal is the same session", "[store][session]") {
