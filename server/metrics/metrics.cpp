@@ -6,6 +6,7 @@
 
 #include "registry/session_registry.hpp"
 #include "spdlog/fmt/fmt.h"
+#include "store/storage_failures.hpp"
 
 namespace sindyrl {
 namespace {
@@ -178,6 +179,17 @@ std::string Metrics::Render(const SessionRegistry& registry) const {
   Header(out, "sindyrld_fit_seconds_total", "counter",
          "Wall time spent in those fits, as each fit reports it.");
   Sample(out, "sindyrld_fit_seconds_total", "", fit_seconds);
+  Header(out, "sindyrld_storage_failures_total", "counter",
+         "Writes or syncs to --data-dir that failed, by what the store was doing (append: a "
+         "request's record, answered 507; flush: a --fsync batch sync; snapshot; create; "
+         "delete).");
+  const auto storage = store::StorageFailureCounts();
+  for (int i = 0; i < store::kStorageOperations; ++i) {
+    Sample(out, "sindyrld_storage_failures_total",
+           std::string("operation=\"") +
+               store::StorageOperationName(static_cast<store::StorageOperation>(i)) + "\"",
+           static_cast<double>(storage[static_cast<size_t>(i)]));
+  }
 
   const ConnectionCounters& c = connections_;
   Header(out, "sindyrld_connections_open", "gauge", "Open client connections.");

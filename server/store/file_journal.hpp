@@ -2,6 +2,14 @@
 // One session's journal in its directory (store_format.hpp): every change appended to the
 // current log before it reaches memory (Session calls it so), and now and then the whole state
 // written as a snapshot that replaces the log.
+//
+// A failed write fails its request with Error(kStorageUnavailable) and leaves the files as they
+// were (the log cuts the partial record off). When the files can no longer be trusted to hold
+// exactly what was acknowledged (a failed sync, a cut that failed, a snapshot renamed into place
+// whose directory sync failed), the journal refuses every change until it has rewritten the
+// whole state from memory (which holds exactly what was acknowledged) as a new snapshot: it
+// asks Session for that through WantsSnapshot(), before the next change. So a session heals by
+// itself once the disk takes writes again, without a restart, losing and duplicating nothing.
 
 #include <cstdint>
 #include <memory>
@@ -22,22 +30,31 @@ struct JournalOptions {
 class FileJournal final : public SessionJournal {
  public:
   // `log` is generation `generation`'s open log; snapshot_bytes the size of that generation's
-  // snapshot (0 when none). flusher: --fsync batch only.
+  // snapshot (0 when none). flusher: --fsync batch only. `ops` outlives the journal.
   FileJournal(std::string dir, std::string id, const SessionConfig& config, JournalOptions options,
               std::shared_ptr<LogFlusher> flusher, uint64_t generation,
-              std::shared_ptr<RecordLog> log, uint64_t snapshot_bytes);
+              std::shared_ptr<RecordLog> log, uint64_t snapshot_bytes,
+              FileOps& ops = SystemFileOps());
 
+  // Error(kStorageUnavailable) when the record cannot be stored (nothing of it is), or while
+  // the files wait to be rewritten; Error(kNotFound) once the session was deleted.
   void Transitions(std::span<const Transition> batch) override;
   void Model(const ModelSnapshot& snapshot) override;
+  // Also true while the files must be rewritten before the next change.
   bool WantsSnapshot() const override;
   void Snapshot(const ReplayBuffer& buffer,
                 const std::vector<SnapshotPtr>& history) noexcept override;
 
-  // Waits for a write in progress; every later one is refused.
+  // Waits for a write in progress; every later one is refused (404) until Reopen.
   void Close();
+  // The session's directory is `dir` again and takes writes (a DELETE that failed).
+  void Reopen();
+  // Whether the next change must first rewrite the whole state (for tests and the log).
+  bool needs_rewrite() const;
 
  private:
   void Append(uint8_t type, const std::string& payload);
+  bool NeedsRewriteLocked() const;
   // Compact once the log outgrows the floor, the last snapshot and a full buffer's rows: a
   // session that never fills its buffer is never rewritten, and start-up reads at most about
   // twice a full session's state.
@@ -48,10 +65,14 @@ class FileJournal final : public SessionJournal {
   const JournalOptions options_;
   const std::shared_ptr<LogFlusher> flusher_;
   const uint64_t full_buffer_bytes_;
+  FileOps& ops_;
   mutable std::mutex mu_;
   bool closed_ = false;
   uint64_t generation_;
-  std::shared_ptr<RecordLog> log_;
+  std::shared_ptr<RecordLog> log_;  // null: none since a compaction failed half-way
+  // The files may not hold exactly what was acknowledged: rewrite before the next change.
+  bool rewrite_ = false;
+  int rewrite_err_ = 0;  // the errno of the last failure, for the refusals' message
   uint64_t next_snapshot_at_ = 0;
 };
 

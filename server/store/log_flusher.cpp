@@ -3,6 +3,7 @@
 #include <chrono>
 
 #include "spdlog/spdlog.h"
+#include "store/storage_failures.hpp"
 
 namespace sindyrl::store {
 
@@ -32,7 +33,12 @@ void LogFlusher::FlushNow() {
     try {
       log->Sync();
     } catch (const std::exception& e) {
-      spdlog::error("{}", e.what());
+      // The log is broken now: its session rewrites its files before its next change.
+      CountStorageFailure(StorageOperation::kFlush);
+      spdlog::error(
+          "{}; the changes acknowledged since the last sync are durable once the "
+          "session's files are rewritten, before its next change",
+          e.what());
     }
   }
 }

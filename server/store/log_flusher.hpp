@@ -1,5 +1,7 @@
 #pragma once
-// --fsync batch: syncs the logs written since its last pass, every period_ms.
+// --fsync batch: syncs the logs written since its last pass, every period_ms. A sync that fails
+// leaves its log broken() (record_log.hpp): its journal rewrites the session's files from
+// memory before it takes another change.
 
 #include <condition_variable>
 #include <map>

@@ -1,7 +1,9 @@
 #include "store/session_store.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -9,6 +11,7 @@
 #include "core/error.hpp"
 #include "spdlog/spdlog.h"
 #include "store/model_codec.hpp"
+#include "store/storage_failures.hpp"
 #include "store/store_format.hpp"
 
 namespace sindyrl {
@@ -25,10 +28,10 @@ bool ValidId(const std::string& id) {
   });
 }
 
-void RemoveTree(const std::string& path) {
-  std::error_code ec;
-  fs::remove_all(path, ec);
-  if (ec) Fail("cannot remove " + path + ": " + ec.message());
+void RemoveTreeOrFail(FileOps& ops, const std::string& path) {
+  if (const int err = RemoveTree(ops, path)) {
+    Fail("cannot remove " + path + ": " + std::strerror(err));
+  }
 }
 
 bool EndsWith(const std::string& name, const std::string& suffix) {
@@ -70,7 +73,7 @@ struct Generations {
   bool has_snapshot = false;
 };
 
-Generations CurrentGeneration(const std::string& dir) {
+Generations CurrentGeneration(const std::string& dir, FileOps& ops) {
   Generations g;
   std::vector<std::string> names;
   for (const auto& entry : fs::directory_iterator(dir)) names.push_back(entry.path().filename());
@@ -83,12 +86,17 @@ Generations CurrentGeneration(const std::string& dir) {
   for (const std::string& name : names) {
     const auto gs = Generation(name, "snapshot-");
     const auto gl = Generation(name, "log-");
-    if (gl && *gl > g.current) {
+    // A compaction creates log G only after snapshot G is renamed into place, and appends to it
+    // only after both are synced; after a power loss that kept the log but not the rename, the
+    // log is empty (magic at most) and stands for nothing.
+    const bool empty_newer_log =
+        gl && *gl > g.current && fs::file_size(dir + "/" + name) <= kFileMagicBytes;
+    if (gl && *gl > g.current && !empty_newer_log) {
       Fail(dir + "/" + name + " is newer than every snapshot: the directory was changed by hand");
     }
-    if (EndsWith(name, ".tmp") || (gs && *gs < g.current) || (gl && *gl < g.current)) {
-      std::error_code ec;
-      fs::remove(dir + "/" + name, ec);
+    if (EndsWith(name, ".tmp") || (gs && *gs < g.current) || (gl && *gl < g.current) ||
+        empty_newer_log) {
+      ops.Unlink(dir + "/" + name);
     }
   }
   return g;
@@ -179,8 +187,8 @@ uint64_t ReadSnapshot(const std::string& path, uint64_t generation, Replay* repl
 // The log after the snapshot into `replay`, opened for appending after its last good record
 // (a torn tail is dropped with a warning); created empty when absent.
 std::shared_ptr<RecordLog> ReadLog(const std::string& path, const std::string& id, bool sync,
-                                   Replay* replay, LoadReport* report) {
-  if (!fs::exists(path)) return RecordLog::Create(path, kLogMagic, sync);
+                                   Replay* replay, LoadReport* report, FileOps& ops) {
+  if (!fs::exists(path)) return RecordLog::Create(path, kLogMagic, sync, ops);
   // About one double per 8 bytes of log, at most what the trimming keeps.
   replay->state.rows.reserve(
       replay->state.rows.size() +
@@ -205,16 +213,18 @@ std::shared_ptr<RecordLog> ReadLog(const std::string& path, const std::string& i
         id, scan.file_bytes - scan.valid_bytes, scan.valid_bytes, path, scan.tail_problem);
   }
   if (scan.valid_bytes < kFileMagicBytes) {
-    fs::remove(path);
-    return RecordLog::Create(path, kLogMagic, sync);
+    if (ops.Unlink(path) != 0) throw IoError("cannot remove", path, errno);
+    return RecordLog::Create(path, kLogMagic, sync, ops);
   }
-  return RecordLog::OpenAt(path, scan.valid_bytes);
+  return RecordLog::OpenAt(path, scan.valid_bytes, ops);
 }
 
 }  // namespace
 
 SessionStore::SessionStore(StoreOptions options)
-    : options_(std::move(options)), sessions_dir_(options_.dir + "/sessions") {
+    : options_(std::move(options)),
+      ops_(options_.file_ops ? *options_.file_ops : SystemFileOps()),
+      sessions_dir_(options_.dir + "/sessions") {
   if (options_.dir.empty()) Fail("the data directory is empty");
   std::error_code ec;
   fs::create_directories(sessions_dir_, ec);
@@ -228,7 +238,7 @@ SessionStore::SessionStore(StoreOptions options)
            "' data directories");
     }
   } else {
-    WriteFileAtomically(format, std::string(kFormatLine) + "\n", true);
+    WriteFileAtomically(format, std::string(kFormatLine) + "\n", true, ops_);
   }
   if (options_.fsync == FsyncPolicy::kBatch) {
     flusher_ = std::make_shared<LogFlusher>(std::max(1, options_.batch_ms));
@@ -246,7 +256,7 @@ void SessionStore::Attach(Session* session, uint64_t generation, std::shared_ptr
   auto journal =
       std::make_shared<FileJournal>(SessionDir(session->id()), session->id(), session->config(),
                                     JournalOptions{options_.fsync, options_.snapshot_min_bytes},
-                                    flusher_, generation, std::move(log), snapshot_bytes);
+                                    flusher_, generation, std::move(log), snapshot_bytes, ops_);
   session->set_journal(journal);
   std::lock_guard lock(mu_);
   journals_[session->id()] = std::move(journal);
@@ -261,29 +271,35 @@ void SessionStore::Create(Session* session, const std::string& tenant) {
   std::shared_ptr<RecordLog> log;
   bool renamed = false;
   try {
-    RemoveTree(staging);
-    std::error_code ec;
-    fs::create_directory(staging, ec);
-    if (ec) Fail("cannot create " + staging + ": " + ec.message());
+    RemoveTreeOrFail(ops_, staging);
+    if (ops_.MakeDirectory(staging, 0755) != 0) throw IoError("cannot create", staging, errno);
     const json config = {{"format", kConfigFormat},
                          {"id", id},
                          {"tenant", tenant},
                          {"created_at", session->created_at()},
                          {"config", SessionConfigToJson(session->config())}};
-    WriteFileAtomically(staging + "/config.json", config.dump(1) + "\n", sync);
-    RecordLog::Create(staging + "/" + LogName(0), kLogMagic, sync);
-    if (sync) SyncDirectory(staging);
+    WriteFileAtomically(staging + "/config.json", config.dump(1) + "\n", sync, ops_);
+    RecordLog::Create(staging + "/" + LogName(0), kLogMagic, sync, ops_);
+    if (sync) SyncDirectory(staging, ops_);
     if (fs::exists(dir)) Fail("the session directory " + dir + " exists already");
-    fs::rename(staging, dir, ec);
-    if (ec) Fail("cannot rename " + staging + " to " + dir + ": " + ec.message());
+    if (ops_.Rename(staging, dir) != 0)
+      throw IoError("cannot rename " + staging + " to", dir, errno);
     renamed = true;
-    log = RecordLog::OpenAt(dir + "/" + LogName(0), kFileMagicBytes);
-    if (sync) SyncDirectory(sessions_dir_);
+    log = RecordLog::OpenAt(dir + "/" + LogName(0), kFileMagicBytes, ops_);
+    if (sync) SyncDirectory(sessions_dir_, ops_);
   } catch (const std::exception& e) {
-    std::error_code ec;
-    fs::remove_all(staging, ec);
-    if (renamed) fs::remove_all(dir, ec);
+    // Undone by a rename where it was renamed (atomic: a restart removes a *.deleted), then
+    // removed; what cannot be removed now is removed at start-up.
+    if (renamed && ops_.Rename(dir, dir + ".deleted") == 0) RemoveTree(ops_, dir + ".deleted");
+    if (renamed) RemoveTree(ops_, dir);
+    RemoveTree(ops_, staging);
     spdlog::error("cannot store the new session {}: {}", id, e.what());
+    if (const auto* io = dynamic_cast<const IoError*>(&e)) {
+      CountStorageFailure(StorageOperation::kCreate);
+      throw Error(ErrorCode::kStorageUnavailable,
+                  StorageProblem(io->err()) +
+                      ": the new session's files could not be written; no session was created");
+    }
     Fail(std::string("cannot store the new session: ") + e.what());
   }
   Attach(session, 0, std::move(log), 0);
@@ -294,23 +310,54 @@ void SessionStore::Remove(const std::string& id) {
   {
     std::lock_guard lock(mu_);
     const auto it = journals_.find(id);
-    if (it != journals_.end()) {
-      journal = std::move(it->second);
-      journals_.erase(it);
-    }
+    if (it != journals_.end()) journal = it->second;
   }
+  // A request still holding the session writes no more from here (or waits for this).
   if (journal) journal->Close();
   const std::string dir = SessionDir(id);
   const std::string doomed = dir + ".deleted";
+  const auto refuse = [&](const IoError& e, bool renamed) {
+    CountStorageFailure(StorageOperation::kDelete);
+    spdlog::error("session {}: cannot delete: {}", id, e.what());
+    if (renamed && ops_.Rename(doomed, dir) != 0) {
+      // Neither name can be made durable: in this process the session is gone (a restart
+      // removes *.deleted), so it goes from memory too; a power loss may bring it back.
+      spdlog::error(
+          "session {}: cannot undo the deletion either ({}); deleted, but a power loss "
+          "may bring the session back",
+          id, std::strerror(errno));
+      return;
+    }
+    if (journal) journal->Reopen();
+    throw Error(ErrorCode::kStorageUnavailable,
+                StorageProblem(e.err()) + ": session " + id +
+                    "'s files could not be removed; the session is kept as it was");
+  };
   std::error_code ec;
   if (!fs::exists(dir, ec)) return;
-  RemoveTree(doomed);
-  fs::rename(dir, doomed, ec);
-  if (ec) Fail("cannot remove the session directory " + dir + ": " + ec.message());
+  RemoveTree(ops_,
+             doomed);  // a leftover of a deletion that could not finish (else the rename fails)
+  if (ops_.Rename(dir, doomed) != 0) {
+    refuse(IoError("cannot rename " + dir + " to", doomed, errno), false);
+    return;
+  }
   // The rename is the deletion: once it is on disk, a restart does not see the session.
-  if (options_.fsync != FsyncPolicy::kNever) SyncDirectory(sessions_dir_);
-  fs::remove_all(doomed, ec);
-  if (ec) spdlog::warn("session {}: cannot remove {}: {}", id, doomed, ec.message());
+  if (options_.fsync != FsyncPolicy::kNever) {
+    try {
+      SyncDirectory(sessions_dir_, ops_);
+    } catch (const IoError& e) {
+      refuse(e, true);
+      return;
+    }
+  }
+  {
+    std::lock_guard lock(mu_);
+    journals_.erase(id);
+  }
+  if (const int err = RemoveTree(ops_, doomed)) {
+    spdlog::warn("session {}: cannot remove {}: {} (removed at the next start)", id, doomed,
+                 std::strerror(err));
+  }
 }
 
 StoredSession SessionStore::LoadOne(const std::string& id, LoadReport* report) {
@@ -323,15 +370,16 @@ StoredSession SessionStore::LoadOne(const std::string& id, LoadReport* report) {
     Fail(dir + "/config.json: " + e.what());
   }
   const SessionConfig& c = session->config();
-  const Generations g = CurrentGeneration(dir);
+  const Generations g = CurrentGeneration(dir, ops_);
   Replay replay(c);
   uint64_t snapshot_bytes = 0;
   if (g.has_snapshot) {
     snapshot_bytes = ReadSnapshot(dir + "/" + SnapshotName(g.current), g.current, &replay);
     report->bytes += snapshot_bytes;
   }
-  std::shared_ptr<RecordLog> log = ReadLog(dir + "/" + LogName(g.current), id,
-                                           options_.fsync != FsyncPolicy::kNever, &replay, report);
+  std::shared_ptr<RecordLog> log =
+      ReadLog(dir + "/" + LogName(g.current), id, options_.fsync != FsyncPolicy::kNever, &replay,
+              report, ops_);
   replay.DecodeModels(*session);
   // Models are stored in fit order; the newest is current.
   for (size_t i = 1; i < replay.state.history.size(); ++i) {
@@ -359,7 +407,7 @@ std::vector<StoredSession> SessionStore::LoadAll(LoadReport* report) {
     const std::string name = entry.path().filename();
     if (EndsWith(name, ".new") || EndsWith(name, ".deleted")) {
       // A creation that never became visible, or a deletion already decided.
-      RemoveTree(entry.path());
+      RemoveTreeOrFail(ops_, entry.path());
       continue;
     }
     if (!entry.is_directory() || !ValidId(name)) {

@@ -26,6 +26,7 @@ struct StoreOptions {
   FsyncPolicy fsync = FsyncPolicy::kAlways;
   int batch_ms = 20;                       // --fsync batch: how often dirty logs are synced
   uint64_t snapshot_min_bytes = 1u << 20;  // a log smaller than this is never compacted; 0: never
+  FileOps* file_ops = nullptr;             // null: the system's; tests fail or stop chosen calls
 };
 
 struct LoadReport {
@@ -53,10 +54,11 @@ class SessionStore final : public SessionPersistence {
   SessionStore& operator=(const SessionStore&) = delete;
 
   // Writes a new session's files and attaches its journal: call before it is visible.
-  // Error(kInternal) when a file cannot be written (nothing is left behind).
+  // Error(kStorageUnavailable) when a file cannot be written (nothing is left behind).
   void Create(Session* session, const std::string& tenant) override;
   // Deletes a session's files for good before returning (a journal still held by a request
-  // refuses its writes from here on). Error(kInternal) when they cannot be removed.
+  // refuses its writes from here on). Error(kStorageUnavailable) when the deletion cannot be
+  // made durable: the session is then kept as it was, journal and all.
   void Remove(const std::string& id) override;
   // Reads every stored session back, in creation order, each with its journal attached (a
   // torn last log record is dropped with a warning). Error(kInternal) naming the file when a
@@ -72,6 +74,7 @@ class SessionStore final : public SessionPersistence {
               uint64_t snapshot_bytes);
 
   StoreOptions options_;
+  FileOps& ops_;
   std::string sessions_dir_;
   std::shared_ptr<store::LogFlusher> flusher_;  // --fsync batch only
   std::mutex mu_;

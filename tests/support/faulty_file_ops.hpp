@@ -94,6 +94,8 @@ class FaultyFileOps : public sindyrl::FileOps {
     fail_err_ = err;
   }
   int boundaries() const { return boundaries_; }
+  // Whether a fault has failed a call yet.
+  bool Fired() const { return fired_ > 0; }
   // One line per boundary ("write sessions/x/log-0.bin"), when tracing.
   bool trace = false;
   std::vector<std::string> log;
@@ -167,6 +169,7 @@ class FaultyFileOps : public sindyrl::FileOps {
     if (fail_at_ > 0 && boundaries_ + 1 == fail_at_) {
       ++boundaries_;  // a failed call is a boundary passed too: FailAt(n) fails exactly one
       fail_at_ = 0;
+      ++fired_;
       if (trace) {
         std::lock_guard lock(mu_);
         log.push_back(std::string("FAILED ") + OpName(op) + " " + path);
@@ -188,6 +191,7 @@ class FaultyFileOps : public sindyrl::FileOps {
         return false;
       }
       if (f.times > 0) --f.times;
+      ++fired_;
       errno = f.err;
       return true;
     }
@@ -209,6 +213,7 @@ class FaultyFileOps : public sindyrl::FileOps {
   std::atomic<int> boundaries_{0};
   int kill_at_ = 0;
   Kill kill_how_ = Kill::kNone;
+  std::atomic<int> fired_{0};
   int fail_at_ = 0;
   int fail_err_ = EIO;
 };
