@@ -27,15 +27,23 @@ if(CLIENT_TEST_SOURCES AND TARGET sindyrl_client_lib AND TARGET sindyrld)
   catch_discover_tests(client_tests TEST_PREFIX "client/")
 endif()
 
+# The crash-point test's child: the daemon's store, registry and router without sockets, which
+# kills itself at a chosen file operation (tests/integration/test_crash_points.cpp).
+if(TARGET sindyrld_lib)
+  add_executable(store_crash_child ${CMAKE_CURRENT_SOURCE_DIR}/server/crash_child/crash_child.cpp)
+  target_link_libraries(store_crash_child PRIVATE sindyrld_lib)
+endif()
+
 file(GLOB INTEGRATION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/integration/*.cpp)
-if(INTEGRATION_SOURCES AND TARGET sindyrld)
+if(INTEGRATION_SOURCES AND TARGET sindyrld AND TARGET store_crash_child)
   add_executable(integration_tests ${INTEGRATION_SOURCES})
   target_link_libraries(integration_tests PRIVATE Catch2::Catch2WithMain
     nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads)
   target_compile_definitions(integration_tests PRIVATE
     SINDYRLD_PATH="$<TARGET_FILE:sindyrld>"
+    SINDYRL_CRASH_CHILD_PATH="$<TARGET_FILE:store_crash_child>"
     SINDYRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  add_dependencies(integration_tests sindyrld)
+  add_dependencies(integration_tests sindyrld store_crash_child)
   catch_discover_tests(integration_tests TEST_PREFIX "integration/")
 endif()
 

@@ -330,7 +330,7 @@ std::unique_ptr<RecordLog> RecordLog::Create(const std::string& path, std::strin
 }
 
 std::unique_ptr<RecordLog> RecordLog::OpenAt(const std::string& path, uint64_t valid_bytes,
-                                             FileOps& ops) {
+                                             bool sync, FileOps& ops) {
   const int fd = ops.Open(path, O_WRONLY | O_CLOEXEC, 0);
   if (fd < 0) throw IoError("cannot open", path, errno);
   std::unique_ptr<RecordLog> log(new RecordLog(path, fd, valid_bytes, &ops));
@@ -340,7 +340,7 @@ std::unique_ptr<RecordLog> RecordLog::OpenAt(const std::string& path, uint64_t v
     if (ops.Truncate(fd, static_cast<off_t>(valid_bytes)) != 0) {
       throw IoError("cannot truncate", path, errno);
     }
-    log->Sync();
+    if (sync) log->Sync();
   }
   return log;
 }

@@ -91,9 +91,9 @@ class RecordLog {
   static std::unique_ptr<RecordLog> Create(const std::string& path, std::string_view magic,
                                            bool sync, FileOps& ops = SystemFileOps());
   // Opens an existing log for appending after its first `valid_bytes` (a torn tail beyond
-  // them is cut off, and the cut synced).
+  // them is cut off, and the cut synced unless `sync` is false: --fsync never).
   static std::unique_ptr<RecordLog> OpenAt(const std::string& path, uint64_t valid_bytes,
-                                           FileOps& ops = SystemFileOps());
+                                           bool sync = true, FileOps& ops = SystemFileOps());
   ~RecordLog();
   RecordLog(const RecordLog&) = delete;
   RecordLog& operator=(const RecordLog&) = delete;

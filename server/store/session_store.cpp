@@ -216,7 +216,7 @@ std::shared_ptr<RecordLog> ReadLog(const std::string& path, const std::string& i
     if (ops.Unlink(path) != 0) throw IoError("cannot remove", path, errno);
     return RecordLog::Create(path, kLogMagic, sync, ops);
   }
-  return RecordLog::OpenAt(path, scan.valid_bytes, ops);
+  return RecordLog::OpenAt(path, scan.valid_bytes, sync, ops);
 }
 
 }  // namespace
@@ -285,7 +285,7 @@ void SessionStore::Create(Session* session, const std::string& tenant) {
     if (ops_.Rename(staging, dir) != 0)
       throw IoError("cannot rename " + staging + " to", dir, errno);
     renamed = true;
-    log = RecordLog::OpenAt(dir + "/" + LogName(0), kFileMagicBytes, ops_);
+    log = RecordLog::OpenAt(dir + "/" + LogName(0), kFileMagicBytes, sync, ops_);
     if (sync) SyncDirectory(sessions_dir_, ops_);
   } catch (const std::exception& e) {
     // Undone by a rename where it was renamed (atomic: a restart removes a *.deleted), then

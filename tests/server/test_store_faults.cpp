@@ -32,7 +32,10 @@ using sindyrl_test::Op;
 struct TempDir {
   std::string path;
   TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "sindyrl-faults-XXXXXX").string();
+    // In memory where there is a tmpfs: these tests are about what the store writes, not
+    // about the disk (tests/integration/test_disk_full.cpp is), and copy it a thousand times.
+    const fs::path base = fs::is_directory("/dev/shm") ? "/dev/shm" : fs::temp_directory_path();
+    std::string tmpl = (base / "sindyrl-faults-XXXXXX").string();
     REQUIRE(mkdtemp(tmpl.data()) != nullptr);
     path = tmpl;
   }
@@ -119,6 +122,7 @@ std::map<std::string, View> Restart(const std::string& dir) {
   fs::copy(dir, copy.path, fs::copy_options::recursive | fs::copy_options::overwrite_existing);
   StoreOptions o;
   o.dir = copy.path;
+  o.fsync = FsyncPolicy::kNever;  // what is loaded does not depend on it; the test's time does
   SessionStore store(o);
   LoadReport report;
   std::map<std::string, View> out;
