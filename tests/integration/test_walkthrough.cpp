@@ -1,12 +1,21 @@
-// The documentation cannot drift from the code: api/examples/walkthrough.sh runs against a
-// live daemon and must print the statuses and the equations that api/examples/README.md shows.
+// The documentation cannot drift from the code: the commands of api/examples/README.md and of
+// the README's "Using the daemon", pasted in order from the repository root, print what the
+// pages show; api/examples/walkthrough.sh runs the same steps; the OpenAPI file lists every
+// route the daemon serves.
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <catch2/catch.hpp>
 #include <cctype>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
 #include <map>
 #include <regex>
 #include <set>
@@ -18,12 +27,15 @@ using namespace sindyrl_test;
 
 namespace {
 
-const std::string kExamples = std::string(SINDYRL_SOURCE_DIR) + "/api/examples";
+namespace fs = std::filesystem;
 
-// Runs a shell command; returns its exit status and stdout (+ stderr).
-int Run(const std::string& command, std::string* output) {
+const std::string kSource = SINDYRL_SOURCE_DIR;
+const std::string kExamples = kSource + "/api/examples";
+
+// Runs a shell command; returns its exit status and stdout (+ stderr unless `stdout_only`).
+int Run(const std::string& command, std::string* output, bool stdout_only = false) {
   output->clear();
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  FILE* pipe = popen((command + (stdout_only ? "" : " 2>&1")).c_str(), "r");
   REQUIRE(pipe != nullptr);
   char buf[4096];
   size_t n = 0;
@@ -32,22 +44,198 @@ int Run(const std::string& command, std::string* output) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
-std::vector<std::string> Matching(const std::string& text, const std::regex& pattern) {
+std::vector<std::string> Lines(const std::string& text) {
   std::vector<std::string> out;
   std::istringstream in(text);
   std::string line;
-  while (std::getline(in, line)) {
+  while (std::getline(in, line)) out.push_back(line);
+  return out;
+}
+
+std::vector<std::string> Matching(const std::string& text, const std::regex& pattern) {
+  std::vector<std::string> out;
+  for (const std::string& line : Lines(text)) {
     if (std::regex_search(line, pattern)) out.push_back(line);
   }
   return out;
 }
 
-const std::regex kStatusLine("^== ");
 const std::regex kEquationLine(R"(^\([A-Za-z_][A-Za-z0-9_]*\)' = )");
+
+// A ```bash block of a Markdown page, the heading it is under, and the plain ``` block right
+// after it (what the page says it prints), if any.
+struct Block {
+  std::string heading;
+  std::vector<std::string> code;
+  std::vector<std::string> shown;
+  bool has_shown = false;
+};
+
+std::vector<Block> BashBlocks(const std::string& page) {
+  std::vector<Block> blocks;
+  std::string heading;
+  const std::vector<std::string> lines = Lines(page);
+  for (size_t i = 0; i < lines.size(); ++i) {
+    if (std::regex_search(lines[i], std::regex("^#{1,4} "))) heading = lines[i];
+    if (lines[i].rfind("```", 0) != 0) continue;
+    if (lines[i] != "```bash") {  // another fence: skip it whole
+      for (++i; i < lines.size() && lines[i] != "```"; ++i) {
+      }
+      continue;
+    }
+    Block b;
+    b.heading = heading;
+    for (++i; i < lines.size() && lines[i] != "```"; ++i) b.code.push_back(lines[i]);
+    if (i + 1 < lines.size() && lines[i + 1] == "```") {
+      b.has_shown = true;
+      for (i += 2; i < lines.size() && lines[i] != "```"; ++i) b.shown.push_back(lines[i]);
+    }
+    blocks.push_back(b);
+  }
+  return blocks;
+}
+
+std::string Fmt6(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+// A line as compared: a session id is {id}; in JSON, what differs from run to run or build to
+// build (an id, a time, a planned action and its cost) is "*" and numbers keep 6 digits.
+std::string Normalized(std::string line) {
+  line = std::regex_replace(line, std::regex("[0-9a-f]{16}"), "{id}");
+  json j = json::parse(line, nullptr, false);
+  if (j.is_discarded() || !(j.is_object() || j.is_array())) return line;
+  std::function<void(json&)> walk = [&](json& v) {
+    if (v.is_object()) {
+      for (auto& [key, value] : v.items()) {
+        if (key == "u" || key == "expected_cost" || key == "created_at" || key == "seconds") {
+          value = "*";
+        } else {
+          walk(value);
+        }
+      }
+    } else if (v.is_array()) {
+      for (json& e : v) walk(e);
+    } else if (v.is_number_float()) {
+      v = std::stod(Fmt6(v.get<double>()));
+    }
+  };
+  walk(j);
+  return j.dump();
+}
+
+// Free loopback ports for the pages' 8080 and 8081 (the pages' own would clash with other
+// tests and with anything else on the machine).
+int FreePort() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  REQUIRE(bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0);
+  socklen_t len = sizeof addr;
+  getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+  close(fd);
+  return ntohs(addr.sin_port);
+}
+
+// A directory that looks like the repository root to the pages' commands: api/ and
+// build/server/sindyrld as the test was built with them (files the commands write, such as
+// the tokens file, land there and not in the source tree).
+struct FakeRoot {
+  std::string path = MakeTempDir();
+  FakeRoot() {
+    fs::create_symlink(kSource + "/api", path + "/api");
+    fs::create_directories(path + "/build/server");
+    fs::create_symlink(SINDYRLD_PATH, path + "/build/server/sindyrld");
+  }
+  ~FakeRoot() { RemoveDir(path); }
+};
+
+// The pages' commands as one bash script, pasted in order: the build step left out (this is a
+// built tree), ports 8080 and 8081 moved, and after a daemon started in the background a wait
+// for its /healthz (a person pasting line by line waits without noticing). Each block's
+// output follows a line "@@ N".
+std::string PasteInOrder(const std::vector<Block>& blocks, int port_a, int port_b) {
+  std::string script = "set -euo pipefail\n";
+  for (size_t i = 0; i < blocks.size(); ++i) {
+    script += "echo '@@ " + std::to_string(i) + "'\n";
+    for (std::string line : blocks[i].code) {
+      if (line.rfind("./scripts/build.sh", 0) == 0) continue;
+      line = std::regex_replace(line, std::regex("8080"), std::to_string(port_a));
+      line = std::regex_replace(line, std::regex("8081"), std::to_string(port_b));
+      script += line + "\n";
+      std::smatch m;
+      if (std::regex_search(line, m, std::regex(R"(^build/server/sindyrld .*--port (\d+).*&)"))) {
+        script += "for _ in $(seq 200); do curl -sf localhost:" + m[1].str() +
+                  "/healthz >/dev/null && break; sleep 0.05; done\n";
+      }
+    }
+  }
+  return script + "kill $(jobs -p) 2>/dev/null || true\nwait 2>/dev/null || true\n";
+}
+
+// What the script printed, by block.
+std::map<size_t, std::vector<std::string>> ByBlock(const std::string& output) {
+  std::map<size_t, std::vector<std::string>> out;
+  size_t current = 0;
+  for (const std::string& line : Lines(output)) {
+    if (line.rfind("@@ ", 0) == 0) {
+      current = std::stoul(line.substr(3));
+      out[current];
+    } else {
+      out[current].push_back(line);
+    }
+  }
+  return out;
+}
+
+std::vector<std::string> NormalizedAll(const std::vector<std::string>& lines) {
+  std::vector<std::string> out;
+  for (const std::string& l : lines) out.push_back(Normalized(l));
+  return out;
+}
+
+std::string RunScript(const FakeRoot& root, const std::string& script, int* status) {
+  const std::string file = root.path + "/paste.sh";
+  std::ofstream(file) << script;
+  std::string output;
+  // A command that never returns (a daemon started in the foreground) fails, not hangs.
+  *status = Run("cd '" + root.path + "' && timeout 120 bash paste.sh", &output, true);
+  return output;
+}
 
 }  // namespace
 
-TEST_CASE("the curl walkthrough gives the answers api/examples/README.md documents",
+TEST_CASE("api/examples/README.md pasted in order from the root prints what the page shows",
+          "[walkthrough]") {
+  const std::string page = ReadFile(kExamples + "/README.md");
+  const std::vector<Block> blocks = BashBlocks(page);
+  REQUIRE(blocks.size() >= 12);  // the daemon, ten steps, the stop
+  FakeRoot root;
+  int status = 0;
+  const std::string output = RunScript(root, PasteInOrder(blocks, FreePort(), FreePort()), &status);
+  INFO(output);
+  REQUIRE(status == 0);
+  const auto printed = ByBlock(output);
+  int compared = 0;
+  for (size_t i = 0; i < blocks.size(); ++i) {
+    CAPTURE(blocks[i].heading);
+    const std::vector<std::string> got =
+        printed.count(i) ? printed.at(i) : std::vector<std::string>{};
+    if (!blocks[i].has_shown) {
+      CHECK(got.empty());
+      continue;
+    }
+    CHECK(NormalizedAll(got) == NormalizedAll(blocks[i].shown));
+    ++compared;
+  }
+  CHECK(compared == 10);
+  CHECK(Matching(output, kEquationLine).size() == 3);
+}
+
+TEST_CASE("api/examples/walkthrough.sh runs the page's steps and prints what it shows",
           "[walkthrough]") {
   Daemon d;
   std::string output;
@@ -55,14 +243,54 @@ TEST_CASE("the curl walkthrough gives the answers api/examples/README.md documen
       Run("BASE_URL=" + d.base_url() + " bash '" + kExamples + "/walkthrough.sh'", &output);
   INFO(output);
   REQUIRE(status == 0);
-  const std::string readme = ReadFile(kExamples + "/README.md");
-  REQUIRE(!readme.empty());
-  const auto statuses = Matching(output, kStatusLine);
-  CHECK(statuses.size() >= 10);
-  CHECK(statuses == Matching(readme, kStatusLine));
-  const auto equations = Matching(output, kEquationLine);
-  CHECK(equations.size() == 3);
-  CHECK(equations == Matching(readme, kEquationLine));
+  // "== N. TITLE" and the lines after it: the step's output.
+  std::map<std::string, std::vector<std::string>> steps;
+  std::string current;
+  for (const std::string& line : Lines(output)) {
+    if (line.rfind("== ", 0) == 0) {
+      current = "## " + line.substr(3);
+      steps[current];
+    } else {
+      steps[current].push_back(line);
+    }
+  }
+  int compared = 0;
+  for (const Block& b : BashBlocks(ReadFile(kExamples + "/README.md"))) {
+    if (!std::regex_search(b.heading, std::regex(R"(^## \d+\.)"))) continue;
+    CAPTURE(b.heading);
+    REQUIRE(steps.count(b.heading) == 1);
+    CHECK(NormalizedAll(steps[b.heading]) == NormalizedAll(b.shown));
+    ++compared;
+  }
+  CHECK(compared == 10);
+}
+
+TEST_CASE("the README's daemon commands work pasted in order from the root", "[walkthrough]") {
+  // Its "Using the daemon" section: a daemon, the curl lines, a second daemon with tokens. A
+  // comment-only line shows what the command above it prints.
+  const std::string readme = ReadFile(kSource + "/README.md");
+  const size_t from = readme.find("## Using the daemon");
+  REQUIRE(from != std::string::npos);
+  const std::string section = readme.substr(from, readme.find("\n## ", from + 1) - from);
+  const std::vector<Block> blocks = BashBlocks(section);
+  REQUIRE(blocks.size() == 3);
+  FakeRoot root;
+  int status = 0;
+  const std::string output = RunScript(root, PasteInOrder(blocks, FreePort(), FreePort()), &status);
+  INFO(output);
+  REQUIRE(status == 0);
+  const auto printed = ByBlock(output);
+  for (size_t i = 0; i < blocks.size(); ++i) {
+    std::vector<std::string> shown;
+    for (const std::string& line : blocks[i].code) {
+      if (line.rfind("# ", 0) == 0) shown.push_back(line.substr(2));
+    }
+    CAPTURE(i);
+    const std::vector<std::string> got =
+        printed.count(i) ? printed.at(i) : std::vector<std::string>{};
+    CHECK(NormalizedAll(got) == NormalizedAll(shown));
+  }
+  CHECK(Matching(output, kEquationLine).size() == 3);
 }
 
 TEST_CASE("pendulum_transitions.json is what its committed generator writes", "[walkthrough]") {
