@@ -11,8 +11,9 @@ info:
     model inside the same planner, and `agent.kind: dqn`, a model-free DQN that learns from
     the transitions' costs and chooses actions itself (docs/baselines.md).
 
-    This file agrees with the contract shared/spec/api-v1.md; it adds to it (response fields,
-    the history object, transport errors) and renames or drops nothing.
+    This file is the project's contract. It adds to the API v1 contract it was written
+    against (response fields, the history object, transport errors) and renames or drops
+    nothing of it.
 
     General rules:
     - Bodies are JSON. Any Content-Type is accepted when the body parses as JSON (curl -d
@@ -30,6 +31,11 @@ info:
     - Every status >= 400 carries `{"error": {"code", "message"}}`; the message is one
       sentence naming the offending field. A failing request changes nothing: a batch of
       transitions is stored whole or not at all.
+    - Storage: with `--data-dir`, a request that writes (creating or deleting a session,
+      transitions, step, refit) and whose write or fsync fails (a full disk, a disk error) is
+      507 `storage_unavailable`, the message saying what failed; nothing of it is stored, in
+      memory or on disk, and reads go on. The daemon takes writes again by itself once the
+      disk does (docs/operations.md, "A full disk and failing writes").
     - Responses contain only finite numbers; a value that is not finite (a diverged
       rollout, for example) is null.
     - A known path with a method it does not serve is 405 `method_not_allowed` with an Allow
@@ -175,6 +181,7 @@ paths:
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "429": {$ref: "#/components/responses/ResourceExhausted"}
+        "507": {$ref: "#/components/responses/StorageUnavailable"}
     get:
       operationId: listSessions
       summary: All sessions, in creation order
@@ -218,6 +225,7 @@ paths:
         "204": {description: Deleted.}
         "404": {$ref: "#/components/responses/NotFound"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "507": {$ref: "#/components/responses/StorageUnavailable"}
   /v1/sessions/{id}/transitions:
     parameters:
       - {$ref: "#/components/parameters/SessionId"}
@@ -300,6 +308,7 @@ paths:
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "507": {$ref: "#/components/responses/StorageUnavailable"}
   /v1/sessions/{id}/refit:
     parameters:
       - {$ref: "#/components/parameters/SessionId"}
@@ -344,6 +353,7 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Error"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "507": {$ref: "#/components/responses/StorageUnavailable"}
   /v1/sessions/{id}/model:
     parameters:
       - {$ref: "#/components/parameters/SessionId"}
@@ -436,8 +446,10 @@ paths:
       summary: Roll the current model forward under given actions
       description: |
         Euler steps x + dt·f(x, u) of the current model (sparse or nn), angle pairs put back
-        on the unit circle after every step: the planner's rollout. A dqn session has no model:
-        400 invalid_argument naming agent.kind.
+        on the unit circle after every step: the planner's rollout. Each action is first
+        clipped to the session's action_bounds, as `act`'s answers and the environments'
+        actions are (u = [[9]] with bounds [-4, 4] predicts what [[4]] does). A dqn session
+        has no model: 400 invalid_argument naming agent.kind.
       requestBody:
         required: true
         content:
@@ -453,6 +465,7 @@ paths:
                   minItems: 1
                   maxItems: 100000
                   items: {$ref: "#/components/schemas/Action"}
+                  description: The actions, one per step; each is clipped to action_bounds.
                 t: {type: number, default: 0, description: Time of x.}
       responses:
         "414": {$ref: "#/components/responses/UriTooLong"}
@@ -483,8 +496,11 @@ paths:
       description: |
         Exactly what `transitions` with that one transition followed by `act` at x_next and
         time t would answer; an automatic refit, when due, happens before the action is
-        planned. The whole body is validated first: if anything is invalid nothing is stored
-        and no action is returned.
+        planned. `t` (the time of x_next) defaults to transition.t + dt, so it is required
+        when the transition has no `t`: without both, the answer is 400 invalid_argument
+        ("t is required when transition.t is not given") and nothing is stored. The whole
+        body is validated first: if anything is invalid nothing is stored and no action is
+        returned.
       requestBody:
         required: true
         content:
@@ -520,6 +536,7 @@ paths:
         "400": {$ref: "#/components/responses/BadRequest"}
         "404": {$ref: "#/components/responses/NotFound"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "507": {$ref: "#/components/responses/StorageUnavailable"}
 components:
   securitySchemes:
     bearer:
@@ -531,8 +548,10 @@ components:
       name: id
       in: path
       required: true
-      description: The session id (16 lowercase hex digits, random).
-      schema: {type: string, pattern: "^[0-9a-f]{16}$"}
+      description: |
+        The session id: 16 lowercase hex digits (random), after `NAME-` when the daemon runs
+        with `--node-id NAME` (letters and digits, at most 32).
+      schema: {type: string, pattern: "^([A-Za-z0-9]{1,32}-)?[0-9a-f]{16}$"}
   responses:
     BadRequest:
       description: invalid_json (the body is not JSON, is empty where an object is needed, or nests deeper than 64 levels), invalid_argument (a field is missing, of the wrong type or shape, out of range, unknown, or not finite) or bad_request (the HTTP framing is invalid; the connection is closed).
@@ -595,6 +614,16 @@ components:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
           example: {error: {code: unauthorized, message: "this daemon requires a bearer token: send Authorization: Bearer TOKEN"}}
+    StorageUnavailable:
+      description: storage_unavailable, with --data-dir the write or fsync this request needed failed (a full disk, a disk error); nothing of the request was stored, in memory or on disk. Reads go on; writes succeed again once the disk takes them, without a restart.
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+          examples:
+            full:
+              value: {error: {code: storage_unavailable, message: "the data directory is full (No space left on device): session 1f89fe954c5d0f66's log could not be written; nothing of this request was stored"}}
+            create:
+              value: {error: {code: storage_unavailable, message: "the data directory is full (No space left on device): the new session's files could not be written; no session was created"}}
     ResourceExhausted:
       description: resource_exhausted, a configured limit would be passed (sessions in all or per tenant, buffer capacity, planning budget, history length); the message names the field and the daemon flag.
       content:
@@ -620,15 +649,16 @@ components:
               type: string
               enum: [invalid_json, invalid_argument, bad_request, unauthorized, not_found,
                      method_not_allowed, request_timeout, not_ready, length_required,
-                     payload_too_large, unsupported_media_type, resource_exhausted, internal,
-                     unavailable]
+                     payload_too_large, unsupported_media_type, resource_exhausted,
+                     storage_unavailable, internal, unavailable]
               description: |
                 invalid_json 400, invalid_argument 400, bad_request 400 (414 for a long
                 target, 431 for a large header section: the HTTP framing is invalid and the
                 connection is closed), unauthorized 401, not_found 404,
                 method_not_allowed 405, request_timeout 408, not_ready 409, length_required 411,
                 payload_too_large 413, unsupported_media_type 415, resource_exhausted 429,
-                internal 500 (a bug: the daemon logs it, keeps serving, and the message says
+                storage_unavailable 507 (with --data-dir: this request's write or fsync
+                failed, nothing of it was stored), internal 500 (a bug: the daemon logs it, keeps serving, and the message says
                 nothing more), unavailable 503 (too many open connections: retry).
             message:
               type: string
@@ -928,7 +958,7 @@ components:
           required: [id, buffer_size, model_version, created_at, name, angles, model, buffer,
                      refit, planner, agent, history_limit]
           properties:
-            id: {type: string, pattern: "^[0-9a-f]{16}$"}
+            id: {type: string, pattern: "^([A-Za-z0-9]{1,32}-)?[0-9a-f]{16}$"}
             buffer_size: {type: integer, description: Transitions stored.}
             model_version: {type: integer, description: 0 before the first fit.}
             created_at: {type: string, format: date-time, example: "2024-05-01T12:34:56.789Z", description: ISO 8601 UTC.}

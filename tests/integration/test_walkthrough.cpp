@@ -361,3 +361,65 @@ TEST_CASE("api/openapi.yaml documents every route and method the daemon serves",
     CHECK(served == methods);
   }
 }
+
+TEST_CASE("api/openapi.yaml lists 507 on every request that writes, and only there",
+          "[walkthrough]") {
+  const std::string yaml = ReadFile(kSource + "/api/openapi.yaml");
+  // "METHOD path" → the statuses its responses list.
+  std::map<std::string, std::set<int>> statuses;
+  std::string path, operation;
+  bool in_paths = false;
+  const std::regex path_key(R"(^  (/\S*):\s*$)");
+  const std::regex method_key(R"(^    (get|post|delete):\s*$)");
+  const std::regex status_key(R"re(^        "(\d{3})":)re");
+  std::smatch m;
+  for (const std::string& line : Lines(yaml)) {
+    if (line == "paths:") {
+      in_paths = true;
+    } else if (!line.empty() && line[0] != ' ') {
+      in_paths = false;
+    } else if (in_paths && std::regex_match(line, m, path_key)) {
+      path = m[1];
+    } else if (in_paths && std::regex_match(line, m, method_key)) {
+      std::string method = m[1];
+      std::transform(method.begin(), method.end(), method.begin(), ::toupper);
+      operation = method + " " + path;
+      statuses[operation];
+    } else if (in_paths && std::regex_search(line, m, status_key)) {
+      statuses[operation].insert(std::stoi(m[1]));
+    }
+  }
+  const std::set<std::string> writes = {
+      "POST /v1/sessions", "DELETE /v1/sessions/{id}", "POST /v1/sessions/{id}/transitions",
+      "POST /v1/sessions/{id}/refit", "POST /v1/sessions/{id}/step"};
+  REQUIRE(statuses.size() >= 13);
+  for (const auto& [op, codes] : statuses) {
+    CAPTURE(op);
+    CHECK(codes.count(507) == writes.count(op));
+  }
+  CHECK(yaml.find("storage_unavailable 507") != std::string::npos);
+}
+
+TEST_CASE("api/openapi.yaml's session id pattern matches the ids the daemon makes",
+          "[walkthrough]") {
+  // The SessionId parameter's and Session.id's patterns: the ones that end in 16 hex digits.
+  const std::string yaml = ReadFile(kSource + "/api/openapi.yaml");
+  std::vector<std::string> patterns;
+  const std::regex id_pattern(R"re(pattern: "(\^[^"]*\{16\}\$)")re");
+  std::smatch m;
+  for (const std::string& line : Lines(yaml)) {
+    if (std::regex_search(line, m, id_pattern)) patterns.push_back(m[1]);
+  }
+  REQUIRE(patterns.size() == 2);
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{}, std::vector<std::string>{"--node-id", "node1"},
+        std::vector<std::string>{"--node-id", "Rack7B"}}) {
+    Daemon d(args);
+    const std::string id = d.CreateSession(LinearConfig());
+    CAPTURE(id);
+    for (const std::string& pattern : patterns) {
+      CAPTURE(pattern);
+      CHECK(std::regex_match(id, std::regex(pattern)));
+    }
+  }
+}
