@@ -1,5 +1,5 @@
 #pragma once
-// The benchmarks' fixed problems: the pendulum and oscillator of spec/benchmarks.md with the
+// The benchmarks' fixed problems: the pendulum and oscillator of docs/environments.md with the
 // models a good fit gives, an NN model trained on pendulum data, and fit data sets of the
 // issue's sizes. Everything is drawn from seeded Rngs, so a run is reproducible and the NumPy
 // peers can be fed exactly the same numbers (WriteMatrix).

@@ -1,7 +1,9 @@
 #pragma once
-// The HTTP benchmark's transport: one keep-alive loopback connection with TCP_NODELAY (see
-// NOTES.md), raw bodies in and out, so the client spends as little of the two cores as it
-// can. Only bench_transport.cpp includes httplib.h. Not thread-safe: one per thread.
+// The HTTP benchmark's transport: one keep-alive loopback connection with TCP_NODELAY (without
+// it each small request waits ~40 ms on Nagle and delayed ACKs: docs/design.md, "Dependency
+// pitfalls"), raw bodies in and out, so the client spends as little of the two cores as it
+// can. Only bench_transport.cpp includes httplib.h (its <resolv.h> defines a macro `_res`
+// that breaks Eigen). Not thread-safe: one per thread.
 
 #include <memory>
 #include <string>

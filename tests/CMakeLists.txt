@@ -66,7 +66,8 @@ else()
   message(STATUS "no python3: the fixture drift check is not registered")
 endif()
 
-# `sindyrl simulate` against an independent implementation of shared/spec/benchmarks.md.
+# `sindyrl simulate` against an independent implementation of the benchmark environments
+# (docs/environments.md restates their definition).
 if(SINDYRL_REFERENCE_PYTHON AND TARGET sindyrl)
   add_test(NAME "reference/simulate matches an independent implementation of the spec"
     COMMAND ${SINDYRL_REFERENCE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/reference/benchmarks_reference.py

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Writes pendulum_transitions.json, the body of the walkthrough's
 POST /v1/sessions/{id}/transitions: noise-free transitions of the true pendulum of
-shared/spec/benchmarks.md (θ̈ = −0.1·θ̇ − 9.81·sin θ + u; classic RK4, 4 substeps per control
+the benchmark (docs/environments.md; θ̈ = −0.1·θ̇ − 9.81·sin θ + u; classic RK4, 4 substeps per control
 step of dt = 0.05; observation [cos θ, sin θ, θ̇]) under i.i.d. uniform actions in [−4, 4].
 
 Six episodes of 50 steps, each from θ ~ U(−π, π), θ̇ ~ U(−1, 1): starting all round the circle

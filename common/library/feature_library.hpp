@@ -24,7 +24,7 @@ namespace sindyrl {
 
 struct LibraryOptions {
   // All monomials up to this degree; nullopt: no polynomial part. When neither a degree nor
-  // terms are given, MakeLibrary uses degree 2.
+  // terms are given, degree() is kDefaultDegree.
   std::optional<int> polynomial_degree;
   bool include_bias = true;
   std::vector<std::string> terms;

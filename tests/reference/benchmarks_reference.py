@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""An independent implementation of shared/spec/benchmarks.md's simulators (plain Python), and a
-check that `sindyrl simulate` matches it to 1e-9 for all three environments, clipping included.
+"""An independent implementation of the benchmark's simulators (plain Python; docs/environments.md
+restates their definition), and a check that `sindyrl simulate` matches it to 1e-9 for all three
+environments, clipping included.
 
     benchmarks_reference.py --check PATH/TO/sindyrl
 

@@ -43,7 +43,7 @@ NAMES_FILE = "library_names.json"
 MIN_THRESHOLD_MARGIN = 1e-6
 MIN_ROUNDING_MARGIN = 1e-4
 
-# ---- simulators (benchmarks.md: RK4, 4 substeps per control step, zero-order hold) -----------
+# ---- simulators (docs/environments.md: RK4, 4 substeps per control step, zero-order hold) ----
 
 
 def rk4_step(f, state, u, dt, substeps=4):
