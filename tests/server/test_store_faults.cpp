@@ -362,7 +362,7 @@ TEST_CASE("a creation that fails at any of its file operations leaves nothing be
   }
 }
 
-TEST_CASE("a deletion that cannot be made durable keeps the session; one that can is final",
+TEST_CASE("a deletion that cannot be made durable keeps the session, and one that can is final",
           "[store][faults]") {
   int boundaries = 0;
   {

@@ -169,7 +169,7 @@ TEST_CASE("a damaged record followed by good ones is refused, naming file and of
   CHECK(message.find("truncate -s " + std::to_string(bad)) != std::string::npos);
 }
 
-TEST_CASE("a file shorter than its magic is an empty torn log; a wrong magic is refused",
+TEST_CASE("a file shorter than its magic is an empty torn log, and a wrong magic is refused",
           "[store]") {
   TempDir dir;
   const std::string path = dir.path + "/a.log";
