@@ -34,7 +34,7 @@ std::optional<AngleIdentities> ParseAngleIdentities(std::string_view name);
 
 struct LibraryOptions {
   // All monomials up to this degree; nullopt: no polynomial part. When neither a degree nor
-  // terms are given, the library uses kDefaultDegree.
+  // terms are given, degree() is kDefaultDegree.
   std::optional<int> polynomial_degree;
   bool include_bias = true;
   std::vector<std::string> terms;
