@@ -50,7 +50,8 @@ info:
       agent.batch_size × parameters 10^8 (one gradient step per transition);
       agent.buffer_capacity × observation size 2·10^7.
     - Tenants: a daemon started with `--tokens FILE` (lines `TOKEN TENANT`) requires
-      `Authorization: Bearer TOKEN` on every request but `GET /healthz`, /metrics included;
+      `Authorization: Bearer TOKEN` on every request but `GET /healthz` and the dashboard's
+      static files (`/ui`, `/ui/sessions/{id}`, `/ui/assets/{name}`), /metrics included;
       without one, or with one that matches no tenant, the answer is 401 `unauthorized` with
       `WWW-Authenticate: Bearer realm="sindyrld"` (plus `error="invalid_token"` when a token
       was sent), before anything else is checked. A session belongs to the tenant that created
@@ -333,6 +334,22 @@ paths:
                   minimum: 0
                   maximum: 10000000
                   description: Fit on the most recent this many transitions; 0 the whole buffer.
+                ensemble:
+                  type: object
+                  additionalProperties: false
+                  description: |
+                    Explicit ensemble draws, to reproduce another tool's ensemble exactly (a
+                    session with model.ensemble only). Either list may be omitted (then drawn
+                    from model.ensemble.seed); each list's length must equal n_models.
+                  properties:
+                    rows:
+                      type: array
+                      description: Per member, row indices into the fit window (oldest = 0), repeats allowed.
+                      items: {type: array, minItems: 1, items: {type: integer, minimum: 0}}
+                    features:
+                      type: array
+                      description: Per member, the library feature indices it keeps.
+                      items: {type: array, items: {type: integer, minimum: 0}}
       responses:
         "414": {$ref: "#/components/responses/UriTooLong"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
@@ -365,6 +382,12 @@ paths:
         coefficients and equations are null and `note` says why), the network's architecture
         and the fit's training loss and sample count. A dqn session answers 200 from the start
         with its Q-network and training state (DqnReport): it has no fitted model.
+      parameters:
+        - name: members
+          in: query
+          required: false
+          schema: {type: string, enum: ["true", "false"], default: "false"}
+          description: "true adds `members`, every ensemble member's coefficients (a session with model.ensemble)."
       responses:
         "414": {$ref: "#/components/responses/UriTooLong"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
@@ -537,6 +560,124 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "507": {$ref: "#/components/responses/StorageUnavailable"}
+  /v1/sessions/{id}/events:
+    parameters:
+      - {$ref: "#/components/parameters/SessionId"}
+      - name: Last-Event-ID
+        in: header
+        required: false
+        description: |
+          The id of the last event a reader saw (TOTAL:VERSION, as the events' `id` fields):
+          the stream then starts with what changed since, and sends nothing until something
+          does when nothing has. Without it the stream starts with the current state. Anything
+          else is 400 `invalid_argument`.
+        schema: {type: string, pattern: "^[0-9]{1,18}:[0-9]{1,18}$", example: "1200:14"}
+    get:
+      operationId: sessionEvents
+      summary: The session's changes as server-sent events
+      description: |
+        A `text/event-stream` (WHATWG HTML, server-sent events), chunked, that stays open:
+
+            retry: 3000
+
+            id: 1200:13
+            event: transitions
+            data: {"buffer_size": 1200, "total_pushed": 1200, "model_version": 14}
+
+            id: 1200:14
+            event: refit
+            data: {"model_version": 14, "refit_at": "2024-05-01T12:34:56.789Z",
+                   "at_transition": 1200, "samples": 400, "rmse": [0.01, 0.2], "nonzero": 5,
+                   "iterations": 3, "seconds": 0.0001}
+
+            : keep-alive
+
+            event: end
+            data: {"reason": "deleted"}
+
+        (each data field is one line; wrapped here). `transitions`: transitions were stored;
+        the session's counts and its current model version. `refit`: a model was published
+        (a refit, automatic or asked for); `model_version` and the model's `fit` fields, as in
+        GET .../model, and `refit_at`. An event's id is the state the reader is at after it
+        (transitions ever stored : model version it has been told of), so a reader that
+        reconnects with Last-Event-ID gets exactly what it missed, also from a daemon
+        restarted on its --data-dir.
+
+        Coalesced: the stream sends the latest state, never a queue. Changes while it writes
+        or within 0.1 s of its last frame are sent as one transitions event (the latest
+        counts) and at most one refit event (the latest model: GET .../model/history has any
+        between). The first frames are the current state (a transitions event, and a refit
+        event once there is a model), or, with Last-Event-ID, only what changed since.
+
+        A comment (`: keep-alive`) is sent after `--event-keep-alive` seconds (default 5)
+        without a frame. The stream ends with an `end` event when the session is deleted,
+        and without one when the daemon stops (within about 0.1 s) or the client goes.
+        Each open stream holds a connection (and its thread) of the daemon: at most
+        `--max-event-streams` (default 64) in all and `--max-event-streams-per-tenant`
+        (default 16) per tenant; past either, 429 `resource_exhausted` naming the flag. The
+        same tenant rules as every session route: a token when tokens are on, another
+        tenant's session is 404. No query parameters (one is 400).
+      responses:
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
+        "200":
+          description: The stream (Cache-Control no-store, X-Accel-Buffering no).
+          content:
+            text/event-stream:
+              schema: {type: string}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "429": {$ref: "#/components/responses/ResourceExhausted"}
+  /ui:
+    get:
+      operationId: dashboard
+      summary: The dashboard page (the session list)
+      description: |
+        A static page built into the daemon; its script reads the API with the token the user
+        gives it (kept in the tab's sessionStorage, sent as a bearer header) and follows a
+        session through its events stream. Served without a token (it holds nothing of a
+        tenant's), as are /ui/sessions/{id} and /ui/assets/{name}, each with
+        `Content-Security-Policy: default-src 'none'; script-src 'self'; style-src 'self';
+        img-src 'self'; connect-src 'self'; base-uri 'none'; form-action 'none';
+        frame-ancestors 'none'`, `X-Content-Type-Options: nosniff`,
+        `Referrer-Policy: no-referrer`, `X-Frame-Options: DENY`, `Cache-Control: no-store`.
+      security: []
+      responses:
+        "200":
+          description: index.html
+          content:
+            text/html: {schema: {type: string}}
+  /ui/sessions/{id}:
+    parameters:
+      - {$ref: "#/components/parameters/SessionId"}
+    get:
+      operationId: dashboardSession
+      summary: The dashboard page of one session (the same page; its script reads the path)
+      description: |
+        Always 200: whether the session exists (for the token's tenant) is for the API to say,
+        and the page shows its answer.
+      security: []
+      responses:
+        "200":
+          description: index.html
+          content:
+            text/html: {schema: {type: string}}
+  /ui/assets/{name}:
+    parameters:
+      - name: name
+        in: path
+        required: true
+        description: a file of the page (app.mjs, app.css, uPlot.iife.min.js, ...)
+        schema: {type: string}
+    get:
+      operationId: dashboardAsset
+      summary: A script, style sheet or image of the page
+      security: []
+      responses:
+        "200":
+          description: The file, with its content type.
+        "404": {$ref: "#/components/responses/NotFound"}
 components:
   securitySchemes:
     bearer:
@@ -719,6 +860,41 @@ components:
             optional integer power (`thdot^2`, 1 to 10) or `sin(name)` / `cos(name)`.
             Duplicates (also of polynomial terms) are refused.
           example: ["sin_th*thdot", "cos(thdot)"]
+        angle_identities:
+          type: string
+          enum: [reduce, keep]
+          description: |
+            Default reduce when `angles` is not empty, keep otherwise. With reduce, for each
+            declared pair (c, s), a monomial m·s^k with k ≥ 2 is left out when m·s^(k−2) and
+            m·c²·s^(k−2) are both in the library (c² + s² = 1 makes the three collinear, so
+            their coefficients would be arbitrary). keep leaves the library as it is.
+        dropped:
+          type: array
+          readOnly: true
+          items: {type: string}
+          description: "In the session object: the features that reduce left out (empty for keep). Ignored in a request."
+          example: ["sin_th^2"]
+    Ensemble:
+      type: object
+      additionalProperties: false
+      description: |
+        E-SINDy with PySINDy's EnsembleOptimizer semantics (model.kind sindy and ls): each
+        member is fit with the session's optimizer on bagged rows and/or a library with
+        features dropped at random; the served coefficients are the element-wise aggregate.
+      properties:
+        n_models: {type: integer, minimum: 1, maximum: 1000, default: 20}
+        bagging: {type: boolean, default: true, description: Draw rows per member.}
+        replace: {type: boolean, default: true, description: Draw rows with replacement.}
+        n_subset:
+          type: integer
+          minimum: 1
+          nullable: true
+          default: null
+          description: "Rows per member; null: all n with replacement, ⌊0.6·n⌋ without."
+        library_ensemble: {type: boolean, default: false, description: Drop features per member.}
+        n_candidates_to_drop: {type: integer, minimum: 1, maximum: 1000, default: 1}
+        aggregate: {type: string, enum: [median, mean], default: median}
+        seed: {type: integer, minimum: 0, maximum: 18446744073709551615, default: 0, description: The members' draws.}
     SindyOptimizer:
       type: object
       additionalProperties: false
@@ -768,6 +944,17 @@ components:
           type: string
           enum: [sindy, ls, nn]
           default: sindy
+        derivative:
+          type: string
+          enum: [forward, midpoint, discrete]
+          default: forward
+          description: |
+            forward: target (x_next − x)/dt, library at (x, u). midpoint: the same target,
+            library at ((x + x_next)/2, u), a declared angle pair's midpoint taken on the
+            circle (the average (c, s) over its norm); removes the forward difference's
+            O(dt) bias. discrete: target x_next, library at (x, u); the model is a map,
+            rollouts iterate it and its equations are PySINDy's discrete print lines. sindy
+            and ls only.
         library: {$ref: "#/components/schemas/Library"}
         optimizer:
           description: The fields of the chosen kind only.
@@ -775,6 +962,7 @@ components:
             - {$ref: "#/components/schemas/SindyOptimizer"}
             - {$ref: "#/components/schemas/LsOptimizer"}
         nn: {$ref: "#/components/schemas/NnOptions"}
+        ensemble: {$ref: "#/components/schemas/Ensemble"}
     AgentOptions:
       type: object
       additionalProperties: false
@@ -831,6 +1019,30 @@ components:
         alpha: {type: number, minimum: 0, exclusiveMaximum: true, maximum: 1, default: 0.1, description: "Smoothing: new = alpha·old + (1 − alpha)·elite statistic."}
         init_std: {type: number, exclusiveMinimum: true, minimum: 0, default: 0.5, description: Initial std as a fraction of (high − low).}
         min_std: {type: number, minimum: 0, default: 0, description: Floor on the std, in action units.}
+        integrator:
+          type: string
+          enum: [euler, rk4]
+          default: euler
+          description: How rollouts step a continuous model; ignored for model.derivative discrete.
+        uncertainty:
+          type: object
+          additionalProperties: false
+          description: |
+            How the planner uses an ensemble. aggregate: plan with the served coefficients.
+            tsinf: each candidate is rolled out as `particles` particles, particle j with
+            member j mod n_models for the whole horizon; cost = the particles' mean. ts1: as
+            tsinf, but every particle draws a member at each step. mean_std: every member
+            rolls out each candidate; cost = mean + kappa·std over members. Without
+            model.ensemble only aggregate is valid.
+          properties:
+            mode: {type: string, enum: [aggregate, tsinf, ts1, mean_std], default: aggregate}
+            particles: {type: integer, minimum: 1, maximum: 1000, default: 20}
+            kappa: {type: number, minimum: 0, default: 1.0}
+            divergence:
+              type: string
+              enum: [any, drop]
+              default: any
+              description: "A particle whose rollout leaves the finite numbers: any makes the candidate's cost +∞; drop scores the finite ones (+∞ only if none is)."
     CostTerm:
       description: |
         Exactly one of state, angle, action. ℓ(x, u, t) is the sum of the terms:
@@ -916,6 +1128,11 @@ components:
             every: {type: integer, minimum: 0, default: 25, description: "Refit automatically after this many new transitions; 0: only on POST .../refit."}
             window: {type: integer, minimum: 0, maximum: 10000000, default: 400, description: "Fit on the most recent this many transitions; 0: the whole buffer."}
             min_samples: {type: integer, minimum: 0, maximum: 10000000, default: 100, description: No automatic refit below this buffer size.}
+            half_life:
+              type: number
+              exclusiveMinimum: true
+              minimum: 0
+              description: "Forgetting (transitions; absent: none): rows of the window are weighted 2^(−age/half_life), age 0 for the newest, in every least-squares step."
         planner: {$ref: "#/components/schemas/PlannerOptions"}
         cost:
           type: object
@@ -973,6 +1190,26 @@ components:
         buffer_size: {type: integer}
         model_version: {type: integer}
         created_at: {type: string, format: date-time}
+        last_refit_at:
+          type: string
+          format: date-time
+          nullable: true
+          description: |
+            When this daemon process last published a model of the session (a refit,
+            automatic or asked for); null before the first, and after a restart until the next
+            (a stored model's time is not kept).
+        act_latency:
+          type: object
+          description: |
+            The time act and step took to choose an action (planning, or the DQN's policy),
+            in seconds, as the daemon measured it (not the HTTP round trip). Null values
+            while count is 0.
+          required: [count, last, recent_mean, recent_max]
+          properties:
+            count: {type: integer, description: actions timed since the daemon started}
+            last: {type: number, nullable: true}
+            recent_mean: {type: number, nullable: true, description: mean of the latest 64}
+            recent_max: {type: number, nullable: true, description: largest of the latest 64}
     Model:
       type: object
       description: |
@@ -1026,7 +1263,28 @@ components:
             rmse:
               type: array
               items: {type: number, nullable: true}
-              description: Per state, of the model's derivative against the forward differences (x_next − x)/dt.
+              description: "Per state, of the model against the fit's targets: the forward differences (x_next − x)/dt, or x_next for model.derivative discrete."
+        ensemble:
+          type: object
+          description: "A session with model.ensemble only; the same layout as coefficients."
+          required: [n_models, aggregate, coefficients_std, inclusion_probability]
+          properties:
+            n_models: {type: integer}
+            aggregate: {type: string, enum: [median, mean]}
+            coefficients_std:
+              type: array
+              items: {type: array, items: {type: number}}
+              description: The members' standard deviation, element by element.
+            inclusion_probability:
+              type: array
+              items: {type: array, items: {type: number, minimum: 0, maximum: 1}}
+              description: The fraction of members whose coefficient is nonzero.
+        members:
+          type: array
+          description: "?members=true only: every member's coefficients."
+          items:
+            type: array
+            items: {type: array, items: {type: number}}
             nonzero: {type: integer, description: sindy, ls.}
             seconds: {type: number, description: Wall time of the fit.}
             iterations: {type: integer, description: "STLSQ thresholding passes (0 for ls); sindy, ls."}

@@ -12,6 +12,8 @@ packages=(
   nginx-light  # tests/deploy runs docker/nginx.conf in front of three daemons
   python3-venv python3-wheel python3-wheel-whl  # client/python: the offline venv install test
   clang-14 libclang-rt-14-dev  # scripts/fuzz.sh: clang with libFuzzer, ASan, UBSan runtimes
+  chromium  # tests/browser: the dashboard in headless Chromium (over the DevTools pipe)
+  nodejs    # tests/ui: the page's scripts under node --test
 )
 
 missing=()

@@ -3,6 +3,8 @@
 file(GLOB_RECURSE SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(FILTER SERVER_SOURCES EXCLUDE REGEX ".*/server/main\\.cpp$")
 add_library(sindyrld_lib STATIC ${SERVER_SOURCES})
+include(${CMAKE_CURRENT_SOURCE_DIR}/ui/ui_assets.cmake)
+sindyrl_add_ui_assets(sindyrld_lib)
 target_include_directories(sindyrld_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(sindyrld_lib PUBLIC sindyrl_core nlohmann_json::nlohmann_json
   spdlog::spdlog CLI11::CLI11 Threads::Threads)

@@ -76,6 +76,19 @@ std::optional<int> ParseFlags(int argc, char** argv, Flags* f) {
                  "Seconds an idle connection stays open between requests (less under pressure)")
       ->check(CLI::Range(1, 3600))
       ->capture_default_str();
+  app.add_option("--max-event-streams", f->router.events.max_streams,
+                 "Event streams (GET .../events) open at once; each holds a connection and its "
+                 "thread (more: 429)")
+      ->check(CLI::Range(1, 4096))
+      ->capture_default_str();
+  app.add_option("--max-event-streams-per-tenant", f->router.events.max_streams_per_tenant,
+                 "Event streams open at once per tenant (more: 429)")
+      ->check(CLI::Range(1, 4096))
+      ->capture_default_str();
+  app.add_option("--event-keep-alive", f->router.events.keep_alive,
+                 "Seconds an event stream may stay silent before a keep-alive comment is sent")
+      ->check(CLI::Range(0.05, 300.0))
+      ->capture_default_str();
   app.add_option("--log-level", f->log_level, "trace, debug, info, warn, error, critical or off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}))
       ->capture_default_str();

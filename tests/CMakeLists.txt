@@ -126,3 +126,26 @@ if(SINDYRL_REFERENCE_PYTHON AND TARGET sindyrld)
   # Two venvs and two pip builds: ~20 s alone, over 2 minutes beside a parallel build.
   set_tests_properties("python/offline install in a fresh venv" PROPERTIES TIMEOUT 900)
 endif()
+
+# The dashboard (server/ui): its scripts' logic under node's test runner, and the page in a
+# real browser, Debian's headless Chromium driven over the DevTools pipe, against a real
+# daemon (tests/browser/test_dashboard.py, ~5 s). Neither is skipped when its tool is missing:
+# scripts/install-deps.sh installs both, and CI must run them.
+find_program(SINDYRL_NODE node)
+if(SINDYRL_NODE)
+  add_test(NAME "ui/page scripts: SSE parser and what the page computes (node --test)"
+    COMMAND ${SINDYRL_NODE} --test ${CMAKE_CURRENT_SOURCE_DIR}/ui/test_sse.mjs
+            ${CMAKE_CURRENT_SOURCE_DIR}/ui/test_format.mjs)
+else()
+  add_test(NAME "ui/page scripts: SSE parser and what the page computes (node --test)"
+    COMMAND sh -c "echo 'node is not installed: run scripts/install-deps.sh' >&2; exit 1")
+endif()
+set_tests_properties("ui/page scripts: SSE parser and what the page computes (node --test)"
+  PROPERTIES TIMEOUT 60 LABELS ui)
+if(SINDYRL_REFERENCE_PYTHON AND TARGET sindyrld)
+  add_test(NAME "browser/the dashboard in headless Chromium against a daemon with tokens"
+    COMMAND ${SINDYRL_REFERENCE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/browser/test_dashboard.py
+            test --sindyrld $<TARGET_FILE:sindyrld>)
+  set_tests_properties("browser/the dashboard in headless Chromium against a daemon with tokens"
+    PROPERTIES TIMEOUT 120 LABELS "browser;ui" ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
+endif()

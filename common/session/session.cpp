@@ -71,6 +71,7 @@ PushResult Session::AddTransitions(const std::vector<Transition>& batch,
   learner_->Retire(buffer_, pushed);
   for (const Transition& tr : timed) buffer_.Push(tr);
   stored_.store(buffer_.size(), std::memory_order_relaxed);
+  activity_.TransitionsStored(buffer_.total_pushed(), buffer_.size());
   learner_->Admit(buffer_, timed);
 
   PushResult r;
@@ -131,6 +132,7 @@ SnapshotPtr Session::FitLocked(int64_t window, bool automatic, const EnsembleDra
   current_ = snapshot;
   history_.push_back(snapshot);
   while (static_cast<int>(history_.size()) > config_.history_limit) history_.pop_front();
+  activity_.ModelPublished(snapshot->version);
   return snapshot;
 }
 
@@ -228,6 +230,7 @@ void Session::Restore(SessionRestore state) {
     current_ = history_.empty() ? nullptr : history_.back();
     since_refit_ = buffer_.total_pushed() - (current_ ? current_->at_transition : 0);
   }
+  activity_.Restored(buffer_.total_pushed(), buffer_.size(), current_ ? current_->version : 0);
   learner_->Restore(buffer_, current_.get());
 }
 

@@ -22,6 +22,7 @@
 #include "learner/model_snapshot.hpp"
 #include "planner/planner.hpp"
 #include "replay/replay_buffer.hpp"
+#include "session/session_activity.hpp"
 #include "session/session_config.hpp"
 
 namespace sindyrl {
@@ -110,6 +111,9 @@ class Session {
   TransitionPage ReadTransitions(int64_t start, int64_t limit) const;
   int64_t total_pushed() const;
 
+  // What the session did lately (stores, publishes), for watchers; never blocks the session.
+  SessionActivity& activity() const { return activity_; }
+
   // Persistence. Set the journal before the session is shared; null: in memory only.
   void set_journal(std::shared_ptr<SessionJournal> journal);
   // Loads a stored state into a fresh session (before it is shared; no journal calls): the
@@ -142,6 +146,8 @@ class Session {
   mutable std::mutex plan_mu_;        // planner_, explore_rng_ (taken after data_mu_ if both)
   std::unique_ptr<Planner> planner_;  // null without a dynamics model
   Rng explore_rng_;
+
+  mutable SessionActivity activity_;
 };
 
 }  // namespace sindyrl

@@ -1,6 +1,7 @@
 #include "api/api.hpp"
 
 #include <algorithm>
+#include <chrono>
 
 #include "codec/request_codec.hpp"
 #include "codec/session_config_codec.hpp"
@@ -36,6 +37,16 @@ std::string ShownId(const std::string& id) {
     }
   }
   return out.size() > 64 ? out.substr(0, 61) + "..." : out;
+}
+
+// Session::Act, its time reported to the session's activity (the session list shows it).
+ActResult TimedAct(Session& session, const Eigen::VectorXd& x, double t,
+                   const ActOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  ActResult r = session.Act(x, t, options);
+  session.activity().ActTimed(
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  return r;
 }
 
 }  // namespace
@@ -183,7 +194,7 @@ ApiResponse Api::GetModelHistory(const std::string& tenant, const std::string& i
 ApiResponse Api::Act(const std::string& tenant, const std::string& id, const json& body) {
   auto session = Get(tenant, id);
   const ActRequest req = ParseActRequest(body, session->config());
-  return Ok(ActResultToJson(session->Act(req.x, req.t, req.options)));
+  return Ok(ActResultToJson(TimedAct(*session, req.x, req.t, req.options)));
 }
 
 ApiResponse Api::Predict(const std::string& tenant, const std::string& id, const json& body) const {
@@ -198,7 +209,7 @@ ApiResponse Api::Step(const std::string& tenant, const std::string& id, const js
   const StepRequest req = ParseStepRequest(body, session->config());
   const PushResult push = session->AddTransitions(req.transition.batch, req.transition.has_t);
   CountPush(push, *session);
-  const ActResult act = session->Act(req.transition.batch[0].x_next, req.t, req.options);
+  const ActResult act = TimedAct(*session, req.transition.batch[0].x_next, req.t, req.options);
   return Ok(StepResultToJson(push, act));
 }
 

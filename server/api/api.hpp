@@ -53,10 +53,11 @@ class Api {
                       const nlohmann::json& body) const;
   ApiResponse Step(const std::string& tenant, const std::string& id, const nlohmann::json& body);
 
- private:
-  // Error(kNotFound) when there is no such session of this tenant.
+  // The session; Error(kNotFound) when there is no such session of this tenant, with the
+  // message of every session route (the event streams find sessions through it too).
   std::shared_ptr<Session> Get(const std::string& tenant, const std::string& id) const;
 
+ private:
   // Counts a push's transitions and, when it refit, the fit.
   void CountPush(const PushResult& push, const Session& session) const;
   void CountFit(const ModelSnapshot* snapshot) const;

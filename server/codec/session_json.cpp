@@ -51,13 +51,22 @@ json SessionToJson(const Session& s) {
 }
 
 json SessionSummaryToJson(const Session& s) {
+  const double refit_at = s.activity().Latest().refit_at;
+  const ActLatency act = s.activity().act_latency();
+  const auto seconds = [&](double v) { return act.count > 0 ? json(v) : json(nullptr); };
   return {{"id", s.id()},
           {"name", s.config().name},
           {"kind", ModelKindName(s.config().model.kind)},
           {"agent", AgentKindName(s.config().agent.kind)},
           {"buffer_size", s.buffer_size()},
           {"model_version", s.model_version()},
-          {"created_at", FormatTimestamp(s.created_at())}};
+          {"created_at", FormatTimestamp(s.created_at())},
+          {"last_refit_at", refit_at > 0 ? json(FormatTimestamp(refit_at)) : json(nullptr)},
+          {"act_latency",
+           {{"count", act.count},
+            {"last", seconds(act.last)},
+            {"recent_mean", seconds(act.recent)},
+            {"recent_max", seconds(act.recent_max)}}}};
 }
 
 json ModelSnapshotToJson(const ModelSnapshot& m, const SessionConfig& c, bool members) {

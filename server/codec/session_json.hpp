@@ -17,7 +17,8 @@ std::string FormatTimestamp(double seconds_since_epoch);
 // created_at.
 nlohmann::json SessionToJson(const Session& session);
 // The list entry: id, name, kind (model.kind), agent (agent.kind), buffer_size, model_version,
-// created_at.
+// created_at, last_refit_at (null: no fit published since the daemon started), act_latency
+// (seconds: count, last, recent_mean and recent_max of the latest SessionActivity::kRecentActs).
 nlohmann::json SessionSummaryToJson(const Session& session);
 
 // version, kind, state_names, action_names, features, coefficients, equations, fit{...}, as

@@ -3,6 +3,7 @@
 #include <string>
 
 #include "registry/session_registry.hpp"
+#include "ui/ui_assets.hpp"
 
 namespace sindyrl {
 namespace {
@@ -38,6 +39,8 @@ RequestCheck AuthenticationCheck(std::shared_ptr<const Authenticator> auth, Metr
       return std::nullopt;
     }
     if (request.path == "/healthz") return std::nullopt;  // no tenant: it touches no session
+    // The page's files hold nothing of a tenant's; the page asks for the token itself.
+    if (IsUiPath(request.path)) return std::nullopt;
     const size_t given = request.HeaderCount("authorization");
     if (given == 1) {
       if (auto tenant = auth->Authenticate(*request.Header("authorization"))) {

@@ -28,8 +28,9 @@ class RequestGate {
   std::vector<RequestCheck> checks_;
 };
 
-// 401 without a valid bearer token (GET /healthz excepted); sets request.tenant. A null
-// `auth`: every request is the anonymous tenant's. `metrics` (may be null) counts failures.
+// 401 without a valid bearer token (GET /healthz and the page's files, /ui..., excepted); sets
+// request.tenant. A null `auth`: every request is the anonymous tenant's. `metrics` (may be null)
+// counts failures.
 RequestCheck AuthenticationCheck(std::shared_ptr<const Authenticator> auth, Metrics* metrics);
 // 415 for a Content-Encoding other than identity: a compressed body could inflate past the
 // size limit, which is checked on Content-Length.

@@ -5,6 +5,7 @@
 
 #include "codec/json_body.hpp"
 #include "spdlog/spdlog.h"
+#include "ui/ui_assets.hpp"
 
 namespace sindyrl {
 namespace {
@@ -55,7 +56,7 @@ int HttpStatusOf(ErrorCode code) {
 
 std::string RouterOptions::Validate() const {
   if (threads < 1) return "threads must be at least 1, not " + std::to_string(threads);
-  return "";
+  return events.Validate();
 }
 
 HttpResponse ToHttpResponse(const ApiResponse& r) {
@@ -74,12 +75,15 @@ HttpResponse ToHttpResponse(const ApiResponse& r) {
 
 Router::Router(Api* api, const Metrics* metrics, const SessionRegistry* registry,
                RouterOptions options)
-    : slots_(std::max(1, options.threads)) {
+    : slots_(std::max(1, options.threads)),
+      events_(
+          [api](const std::string& tenant, const std::string& id) { return api->Get(tenant, id); },
+          options.events) {
   Api* a = api;
   Add("/healthz", {{"GET", [a](const RouteCall&) { return a->Health(); }}});
-  Add("/metrics", {{"GET", [metrics, registry](const RouteCall&) {
+  Add("/metrics", {{"GET", [metrics, registry, this](const RouteCall&) {
                       ApiResponse r;
-                      r.text = metrics->Render(*registry);
+                      r.text = metrics->Render(*registry) + events_.RenderMetrics();
                       r.content_type = "text/plain; version=0.0.4; charset=utf-8";
                       return r;
                     }}});
@@ -106,9 +110,28 @@ Router::Router(Api* api, const Metrics* metrics, const SessionRegistry* registry
       {{"POST", [a](const RouteCall& c) { return a->Predict(c.tenant, c.id, Body(c.body)); }}});
   Add("/v1/sessions/{id}/step",
       {{"POST", [a](const RouteCall& c) { return a->Step(c.tenant, c.id, Body(c.body)); }}});
+  EventStreams* events = &events_;
+  AddHttp("/v1/sessions/{id}/events", {{"GET", [events](const RouteCall& c) {
+                                          return events->Open(c.tenant, c.id, c.query,
+                                                              c.request.Header("last-event-id"));
+                                        }}});
+  // The page: no session work, no token (ui/ui_assets.hpp).
+  AddHttp("/ui", {{"GET", [](const RouteCall&) { return UiPage(); }}});
+  AddHttp("/ui/sessions/{id}", {{"GET", [](const RouteCall&) { return UiPage(); }}});
+  AddHttp("/ui/assets/{id}", {{"GET", [](const RouteCall& c) { return UiAssetResponse(c.id); }}});
 }
 
 void Router::Add(std::string name, std::vector<std::pair<std::string, RouteHandler>> methods) {
+  std::vector<std::pair<std::string, HttpRouteHandler>> http;
+  for (auto& [method, handler] : methods) {
+    http.emplace_back(
+        method, [h = std::move(handler)](const RouteCall& c) { return ToHttpResponse(h(c)); });
+  }
+  AddHttp(std::move(name), std::move(http));
+}
+
+void Router::AddHttp(std::string name,
+                     std::vector<std::pair<std::string, HttpRouteHandler>> methods) {
   Route r;
   r.segments = SplitPath(name);
   for (size_t i = 0; i < r.segments.size(); ++i) {
@@ -163,7 +186,7 @@ std::string Router::Allow(int route) const {
   return allow;
 }
 
-const RouteHandler* Router::Find(const Route& route, std::string_view method) const {
+const HttpRouteHandler* Router::Find(const Route& route, std::string_view method) const {
   const std::string_view m = method == "HEAD" ? std::string_view("GET") : method;
   for (const auto& [name, handler] : route.methods) {
     if (name == m) return &handler;
@@ -188,7 +211,7 @@ HttpResponse Router::Handle(const HttpRequest& request) {
     r.headers.emplace_back("Allow", Allow(request.route) + ", OPTIONS");
     return r;
   }
-  const RouteHandler* handler = Find(route, request.method);
+  const HttpRouteHandler* handler = Find(route, request.method);
   if (!handler) {
     HttpResponse r = ErrorResponse(405, "method_not_allowed",
                                    request.method + " is not allowed on " +
@@ -199,19 +222,20 @@ HttpResponse Router::Handle(const HttpRequest& request) {
   return Run(route, *handler, request);
 }
 
-HttpResponse Router::Run(const Route& route, const RouteHandler& handler,
+HttpResponse Router::Run(const Route& route, const HttpRouteHandler& handler,
                          const HttpRequest& request) {
   try {
     const std::string id = SessionId(request);
-    const RouteCall call{request.tenant, id, request.query, request.body};
-    if (!route.session_work) return ToHttpResponse(handler(call));
+    const RouteCall call{request.tenant, id, request.query, request.body, request};
+    if (!route.session_work) return handler(call);
     // Session work waits for a request slot; health, version and metrics never do.
     slots_.acquire();
     struct Release {
       std::counting_semaphore<>* s;
       ~Release() { s->release(); }
     } release{&slots_};
-    return ToHttpResponse(handler(call));
+    // A streamed answer (events) holds its slot only while it is set up, not while it runs.
+    return handler(call);
   } catch (const InvalidJson& e) {
     return ErrorResponse(400, "invalid_json", e.what());
   } catch (const Error& e) {

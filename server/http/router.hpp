@@ -15,6 +15,7 @@
 
 #include "api/api.hpp"
 #include "core/error.hpp"
+#include "events/event_streams.hpp"
 #include "http/http_message.hpp"
 #include "metrics/metrics.hpp"
 #include "registry/session_registry.hpp"
@@ -27,6 +28,7 @@ int HttpStatusOf(ErrorCode code);
 
 struct RouterOptions {
   int threads = 8;               // session requests worked on at once (--threads); the others wait
+  EventStreamOptions events;     // GET .../events
   std::string Validate() const;  // empty when valid, else why not
 };
 
@@ -37,8 +39,11 @@ struct RouteCall {
   const std::string& id;  // decoded; empty for routes without {id}
   const std::multimap<std::string, std::string>& query;
   const std::string& body;
+  const HttpRequest& request;  // the rest (headers) for the routes that read it
 };
 using RouteHandler = std::function<ApiResponse(const RouteCall&)>;
+// A route that answers HTTP itself: a streamed answer, the page's files.
+using HttpRouteHandler = std::function<HttpResponse(const RouteCall&)>;
 
 class Router {
  public:
@@ -62,6 +67,8 @@ class Router {
   std::string Allow(int route) const;
   // Whether route `route` serves `method` (HEAD where GET).
   bool Serves(int route, std::string_view method) const;
+  // The event streams open now (GET .../events), for metrics and tests.
+  const EventStreams& events() const { return events_; }
 
  private:
   struct Route {
@@ -69,14 +76,16 @@ class Router {
     std::vector<std::string> segments;  // {"v1", "sessions", "{id}", "act"}
     int id_segment = -1;                // index of "{id}" in segments, -1: none
     bool session_work = false;          // waits for one of the --threads slots
-    std::vector<std::pair<std::string, RouteHandler>> methods;
+    std::vector<std::pair<std::string, HttpRouteHandler>> methods;
   };
   void Add(std::string name, std::vector<std::pair<std::string, RouteHandler>> methods);
-  const RouteHandler* Find(const Route& route, std::string_view method) const;
-  HttpResponse Run(const Route& route, const RouteHandler& handler, const HttpRequest& request);
+  void AddHttp(std::string name, std::vector<std::pair<std::string, HttpRouteHandler>> methods);
+  const HttpRouteHandler* Find(const Route& route, std::string_view method) const;
+  HttpResponse Run(const Route& route, const HttpRouteHandler& handler, const HttpRequest& request);
 
   std::vector<Route> routes_;
   std::counting_semaphore<> slots_;
+  EventStreams events_;
 };
 
 // An ApiResponse as the connection sends it (JSON body, or `text` with its content type).

@@ -127,6 +127,7 @@ bool SessionRegistry::Remove(const std::string& id, const std::string& tenant) {
   removed = std::move(it->second.session);
   if (--per_tenant_[tenant] == 0) per_tenant_.erase(tenant);
   sessions_.erase(it);
+  removed->activity().Close();  // its event streams end
   return true;
 }
 

@@ -8,6 +8,8 @@ if(SINDYRL_FUZZ)
   list(FILTER FUZZ_SERVER_SOURCES EXCLUDE REGEX
     ".*/server/(main\\.cpp|http/(http_server|connection)\\.cpp)$")
   add_library(sindyrl_fuzz_server STATIC ${FUZZ_SERVER_SOURCES})
+  include(${PROJECT_SOURCE_DIR}/server/ui/ui_assets.cmake)
+  sindyrl_add_ui_assets(sindyrl_fuzz_server)
   target_include_directories(sindyrl_fuzz_server PUBLIC ${PROJECT_SOURCE_DIR}/server)
   target_link_libraries(sindyrl_fuzz_server PUBLIC sindyrl_core nlohmann_json::nlohmann_json
     spdlog::spdlog)

@@ -54,6 +54,13 @@ def main():
     files["options"] = req("OPTIONS", "/v1/sessions/{0}/act")
     files["wrong_method"] = req("PUT", "/v1/sessions/{0}", "{}")
     files["unknown_session"] = req("GET", "/v1/sessions/fuzz-0123456789abcdef/model")
+    # The dashboard's files and the event stream (answered, not run: the harness drops it).
+    files["ui_page"] = seq(req("GET", "/ui"), req("GET", "/ui/sessions/{0}"),
+                           req("GET", "/ui/assets/app.mjs"), req("HEAD", "/ui/assets/nothing"))
+    files["events"] = seq(req("GET", "/v1/sessions/{0}/events"),
+                          req("GET", "/v1/sessions/{0}/events as=other"),
+                          req("GET", "/v1/sessions/{0}/events?x=1"),
+                          req("DELETE", "/v1/sessions/{0}"), req("GET", "/v1/sessions/{0}/events"))
 
     for i, (nx, nu, kind) in enumerate(FIXTURES):
         sid = "{%d}" % i

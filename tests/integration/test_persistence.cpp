@@ -131,7 +131,17 @@ TEST_CASE("a restarted daemon serves every session as it was", "[persistence]") 
 
   Daemon d(Args(dir, fsync));
   CHECK(d.log().find("4 sessions restored (") != std::string::npos);
-  CHECK(d.Get("/v1/sessions").body == list);
+  // The list as it was, but for what this process saw happen (refit times, act latencies).
+  const auto durable = [](json l) {
+    for (json& s : l["sessions"]) {
+      s.erase("last_refit_at");
+      s.erase("act_latency");
+    }
+    return l;
+  };
+  const json restored = d.Get("/v1/sessions").body;
+  CHECK(durable(restored) == durable(list));
+  for (const json& s : restored["sessions"]) CHECK(s["last_refit_at"].is_null());
   for (const auto& kind : kinds) {
     CAPTURE(kind);
     const json after = View(d, ids[kind], kind);

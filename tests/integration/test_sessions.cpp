@@ -189,7 +189,9 @@ TEST_CASE("list and get and delete", "[sessions]") {
   CHECK(first["model_version"] == 0);
   CHECK(first["created_at"].is_string());
   CHECK(first["agent"] == "mbrl");
-  CHECK(first.size() == 7);
+  CHECK(first["last_refit_at"].is_null());
+  CHECK(first["act_latency"]["count"] == 0);
+  CHECK(first.size() == 9);
   CHECK(list.body["sessions"][1]["kind"] == "ls");
 
   const Reply got = d.Get("/v1/sessions/" + id_b);

@@ -105,8 +105,8 @@ std::string Fmt6(double v) {
 // build (an id, a time, a planned action and its cost) is "*" and numbers keep 6 digits.
 std::string Normalized(std::string line) {
   // Not inside a number: 16 decimal digits of a double's fraction are hex digits too.
-  line = std::regex_replace(line, std::regex("(^|[^0-9a-f.])[0-9a-f]{16}(?=[^0-9a-f]|$)"),
-                            "$1{id}");
+  line =
+      std::regex_replace(line, std::regex("(^|[^0-9a-f.])[0-9a-f]{16}(?=[^0-9a-f]|$)"), "$1{id}");
   json j = json::parse(line, nullptr, false);
   if (j.is_discarded() || !(j.is_object() || j.is_array())) return line;
   std::function<void(json&)> walk = [&](json& v) {
@@ -342,7 +342,11 @@ TEST_CASE("api/openapi.yaml documents every route and method the daemon serves",
                                           "/v1/sessions/{id}/model/history",
                                           "/v1/sessions/{id}/act",
                                           "/v1/sessions/{id}/predict",
-                                          "/v1/sessions/{id}/step"};
+                                          "/v1/sessions/{id}/step",
+                                          "/v1/sessions/{id}/events",
+                                          "/ui",
+                                          "/ui/sessions/{id}",
+                                          "/ui/assets/{name}"};
   std::set<std::string> paths;
   for (const auto& [path, methods] : documented) paths.insert(path);
   CHECK(paths == contract);
@@ -350,7 +354,7 @@ TEST_CASE("api/openapi.yaml documents every route and method the daemon serves",
   Daemon d;
   for (const auto& [path, methods] : documented) {
     CAPTURE(path);
-    const std::string concrete = std::regex_replace(path, std::regex(R"(\{id\})"), "abc");
+    const std::string concrete = std::regex_replace(path, std::regex(R"(\{[a-z]+\})"), "abc");
     const Reply r = d.Send("OPTIONS", concrete);
     CHECK(r.status == 204);
     std::set<std::string> served;
