@@ -137,9 +137,14 @@ TEST_CASE("SIGTERM during traffic: requests in flight complete and the daemon ex
   const std::string heavy = d.CreateSession(HeavyConfig());
   REQUIRE(d.Post(S(heavy, "/transitions"), HeavyTransitions(400, 1)).status == 200);
   REQUIRE(d.Post(S(heavy, "/refit"), json::object()).status == 200);
-  const auto t_act = Clock::now();
-  REQUIRE(d.Post(S(heavy, "/act"), {{"x", {0.1, 0.2, 0.3, 0.4}}}).status == 200);
-  const double act_seconds = Since(t_act);
+  // The first act of a session also allocates its planner's scratch and starts its helper
+  // thread, several times a warm act's cost: time warm acts, the kind the test sends.
+  double act_seconds = 1e9;
+  for (int i = 0; i < 3; ++i) {
+    const auto t_act = Clock::now();
+    REQUIRE(d.Post(S(heavy, "/act"), {{"x", {0.1, 0.2, 0.3, 0.4}}}).status == 200);
+    act_seconds = std::min(act_seconds, Since(t_act));
+  }
   // A second session takes the large transition batches and refits.
   const std::string bulk = d.CreateSession(HeavyConfig());
   const json big_batch = HeavyTransitions(20000, 2);  // ~2.5 MB of JSON
