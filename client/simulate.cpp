@@ -25,15 +25,15 @@ bool ParseFiniteNumber(std::string_view text, double* value, std::string* why) {
   double v = 0.0;
   const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
   if (ec == std::errc::result_out_of_range) {
-    *why = "'" + std::string(text) + "' is out of range";
+    *why = std::string("'").append(text).append("' is out of range");
     return false;
   }
   if (ec != std::errc() || end != text.data() + text.size()) {
-    *why = "'" + std::string(text) + "' is not a number";
+    *why = std::string("'").append(text).append("' is not a number");
     return false;
   }
   if (!std::isfinite(v)) {
-    *why = "'" + std::string(text) + "' is not finite";
+    *why = std::string("'").append(text).append("' is not finite");
     return false;
   }
   *value = v;

@@ -175,7 +175,7 @@ Term ParseTerm(const std::string& text, const std::vector<std::string>& variable
   const std::string whole = Trim(text, &start);
   if (whole.empty()) TermError(field, text, 0, "the term is empty");
   if (whole == "1") {
-    term.name = "1";
+    term.name.assign(1, '1');  // not = "1": GCC 12 warns falsely (-Wrestrict, its bug 105329)
     return term;
   }
   size_t pos = start;

@@ -55,7 +55,7 @@ class PathTracker {
       if (f.array) {
         // The innermost array has not counted the element that failed yet.
         const long index = i + 1 == frames_.size() ? f.index + 1 : f.index;
-        path += "[" + std::to_string(index) + "]";
+        path.append("[").append(std::to_string(index)).append("]");
       } else if (!f.key.empty()) {
         path += (path.empty() ? "" : ".") + f.key;
       }

@@ -26,7 +26,10 @@ WeightInit ParseInit(const json& v, const std::string& field) {
 
 std::string Architecture(const std::vector<int>& layers) {
   std::string s;
-  for (size_t i = 0; i < layers.size(); ++i) s += (i ? "-" : "") + std::to_string(layers[i]);
+  for (size_t i = 0; i < layers.size(); ++i) {
+    if (i) s += '-';  // not ("-" + ...): GCC 12 warns falsely there (-Wrestrict, bug 105329)
+    s += std::to_string(layers[i]);
+  }
   return s + " relu, linear output";
 }
 

@@ -14,10 +14,10 @@
 
 #include "api/api.hpp"
 #include "codec/json_body.hpp"
+#include "codec/request_codec.hpp"
 #include "core/error.hpp"
 #include "http/request_parser.hpp"
 #include "http/router.hpp"
-#include "codec/request_codec.hpp"
 #include "learner/dqn_learner.hpp"
 #include "limits/budget.hpp"
 #include "metrics/metrics.hpp"
@@ -262,12 +262,18 @@ void ParseOnly(const std::string& path, const std::string& body, const SessionCo
 // ---------------------------------------------------------------------------------------------
 // The harness state: one registry for the process, fixtures rebuilt when touched.
 
+sindyrl::RouterOptions RouterOptionsWithThreads(int threads) {
+  sindyrl::RouterOptions o;
+  o.threads = threads;
+  return o;
+}
+
 class Harness {
  public:
   Harness()
       : registry_(Options()),
         api_(&registry_, &metrics_, sindyrl::SessionLimits{}),
-        router_(&api_, &metrics_, &registry_, sindyrl::RouterOptions{1}) {
+        router_(&api_, &metrics_, &registry_, RouterOptionsWithThreads(1)) {
     // One rollout thread: the same answers, and coverage that does not depend on timing.
     sindyrl::SetRolloutThreads(1);
     ids_.resize(kFixtures.size());
