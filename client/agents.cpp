@@ -13,6 +13,7 @@ json Library(const Environment& env) {
   json library = json::object();
   if (d.library_degree) library["polynomial_degree"] = *d.library_degree;
   if (!d.library_terms.empty()) library["terms"] = d.library_terms;
+  if (d.angle_identities) library["angle_identities"] = *d.angle_identities;
   return library;
 }
 

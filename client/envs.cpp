@@ -147,7 +147,12 @@ class Pendulum : public Environment {
   std::vector<std::string> observation_names() const override {
     return {"cos_th", "sin_th", "thdot"};
   }
-  EnvDefaults defaults() const override { return AngleEnvDefaults(0.01); }
+  EnvDefaults defaults() const override {
+    EnvDefaults d = AngleEnvDefaults(0.01);
+    // The study's rows reproduce the study's method: the full library, 1, cos² and sin² together.
+    d.angle_identities = "keep";
+    return d;
+  }
 
   Eigen::VectorXd InitialState(Rng* rng) const override {
     Eigen::VectorXd x(2);

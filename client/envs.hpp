@@ -32,6 +32,8 @@ struct EnvDefaults {
   // then the explicit terms (the daemon's term grammar, e.g. "sin_th*thdot^2").
   std::optional<int> library_degree = 2;
   std::vector<std::string> library_terms;
+  // model.library.angle_identities; none: the daemon's default (reduce when angles are declared).
+  std::optional<std::string> angle_identities;
   double threshold = 0.05;        // STLSQ threshold
   double stlsq_alpha = 1e-4;      // STLSQ ridge α
   int64_t refit_every = 25;       // online SINDy-RL

@@ -37,10 +37,50 @@ Experiment E(std::string id, std::string env, std::string agent, double noise, s
   return e;
 }
 
-}  // namespace
+// The coefficient additions' settings (docs/experiments.md, "Recovered parameters").
+Experiment Midpoint(Experiment e) {
+  return e.With("model.derivative", "midpoint").With("model.library.angle_identities", "reduce");
+}
 
-const std::vector<Experiment>& Experiments() {
-  static const std::vector<Experiment> experiments = {
+// Coefficients of a map are per step: the threshold scales with dt (0.05 on ẋ is 0.0025 on
+// x_next at dt = 0.05).
+Experiment Discrete(Experiment e) {
+  return e.With("model.derivative", "discrete")
+      .With("model.library.angle_identities", "reduce")
+      .With("model.optimizer.threshold", 0.0025);
+}
+
+Experiment Ensemble(Experiment e, const std::string& mode) {
+  e = e.With("model.ensemble", {{"n_models", 20}});
+  if (mode != "aggregate") e = e.With("planner.uncertainty", {{"mode", mode}, {"particles", 20}});
+  return e;
+}
+
+// Forgetting inside the oscillator's 100-transition window; chosen on seeds 10–14.
+constexpr double kOscillatorHalfLife = 10;
+
+// The offline short-data pendulum under each uncertainty mode: forward and midpoint, 50 and
+// 100 clean transitions, an ensemble of 20.
+void AddUncertaintyRows(std::vector<Experiment>* out) {
+  for (const char* target : {"forward", "midpoint"}) {
+    for (const int n : {50, 100}) {
+      for (const char* mode : {"aggregate", "tsinf", "ts1", "mean_std"}) {
+        const std::string id = std::string("pendulum-offline") + std::to_string(n) + "-" + target +
+                               "-" + (std::string(mode) == "mean_std" ? "mean-std" : mode);
+        Experiment e = E(id, "pendulum", "sindy-offline", 0.0,
+                         std::string("E-SINDy offline, ") + std::to_string(n) + " transitions, " +
+                             target + ", " + mode)
+                           .Offline(n)
+                           .With("model.derivative", target)
+                           .With("model.library.angle_identities", "reduce");
+        out->push_back(Ensemble(e, mode));
+      }
+    }
+  }
+}
+
+std::vector<Experiment> AllExperiments() {
+  std::vector<Experiment> ex = {
       E("pendulum-sindy", "pendulum", "sindy", 0.01, "SINDy-RL online"),
       E("pendulum-sindy-offline", "pendulum", "sindy-offline", 0.0, "SINDy offline"),
       E("oscillator-sindy", "oscillator", "sindy", 0.0, "SINDy-RL online"),
@@ -52,6 +92,41 @@ const std::vector<Experiment>& Experiments() {
       E("oscillator-ls", "oscillator", "ls", 0.0, "LS (ridge α = 1e-4)"),
       E("oscillator-oracle", "oscillator", "oracle", 0.0, "oracle (true model; spec ≈ 0.010)"),
       E("oscillator-zero", "oscillator", "zero", 0.0, "zero action (spec 0.50)"),
+      // Beyond the study: the coefficient additions on the study's problems.
+      Midpoint(E("pendulum-sindy-midpoint", "pendulum", "sindy", 0.01,
+                 "SINDy-RL online, midpoint, reduce")),
+      Midpoint(E("pendulum-sindy-midpoint-clean", "pendulum", "sindy", 0.0,
+                 "SINDy-RL online, clean observations, midpoint, reduce")),
+      Discrete(E("pendulum-sindy-discrete", "pendulum", "sindy", 0.01,
+                 "SINDy-RL online, discrete map, reduce")),
+      Midpoint(E("pendulum-sindy-offline-midpoint", "pendulum", "sindy-offline", 0.0,
+                 "SINDy offline, midpoint, reduce")),
+      Discrete(E("pendulum-sindy-offline-discrete", "pendulum", "sindy-offline", 0.0,
+                 "SINDy offline, discrete map, reduce")),
+      Ensemble(Midpoint(E("pendulum-ensemble", "pendulum", "sindy", 0.01,
+                          "E-SINDy online, midpoint, reduce, aggregate")),
+               "aggregate"),
+      Ensemble(Midpoint(E("pendulum-ensemble-tsinf", "pendulum", "sindy", 0.01,
+                          "E-SINDy online, midpoint, reduce, tsinf")),
+               "tsinf"),
+      Ensemble(Midpoint(E("pendulum-ensemble-ts1", "pendulum", "sindy", 0.01,
+                          "E-SINDy online, midpoint, reduce, ts1")),
+               "ts1"),
+      Ensemble(Midpoint(E("pendulum-ensemble-mean-std", "pendulum", "sindy", 0.01,
+                          "E-SINDy online, midpoint, reduce, mean_std")),
+               "mean_std"),
+      E("oscillator-sindy-midpoint", "oscillator", "sindy", 0.0, "SINDy-RL online, midpoint")
+          .With("model.derivative", "midpoint"),
+      E("oscillator-sindy-forget", "oscillator", "sindy", 0.0,
+        "SINDy-RL online, midpoint, half-life 10")
+          .With("model.derivative", "midpoint")
+          .With("refit.half_life", kOscillatorHalfLife),
+      E("oscillator-sindy-discrete", "oscillator", "sindy", 0.0, "SINDy-RL online, discrete map")
+          .With("model.derivative", "discrete")
+          .With("model.optimizer.threshold", 0.0025),
+  };
+  AddUncertaintyRows(&ex);
+  const std::vector<Experiment> beyond = {
       // Beyond the study: learning across episodes on Gymnasium's Pendulum-v1, and PILCO's
       // cart-pole swing-up (docs/experiments.md).
       E("gym-pendulum-sindy-rs", "gym-pendulum", "sindy", 0.0, "SINDy-RL, random shooting",
@@ -66,6 +141,34 @@ const std::vector<Experiment>& Experiments() {
       E("cartpole-oracle", "cartpole", "oracle", 0.0, "oracle (true model, same planner)"),
       E("cartpole-zero", "cartpole", "zero", 0.0, "zero action"),
   };
+  ex.insert(ex.end(), beyond.begin(), beyond.end());
+  return ex;
+}
+
+}  // namespace
+
+Experiment Experiment::With(const std::string& path, json value) const {
+  Experiment e = *this;
+  e.overrides.emplace_back(path, std::move(value));
+  return e;
+}
+
+Experiment Experiment::Offline(int transitions) const {
+  Experiment e = *this;
+  e.offline = transitions;
+  return e;
+}
+
+json Experiment::Setting(const std::string& path) const {
+  json out;
+  for (const auto& [p, v] : overrides) {
+    if (p == path) out = v;
+  }
+  return out;
+}
+
+const std::vector<Experiment>& Experiments() {
+  static const std::vector<Experiment> experiments = AllExperiments();
   return experiments;
 }
 

@@ -7,7 +7,10 @@
 #include <optional>
 #include <ostream>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "planner/planner.hpp"
 
@@ -21,6 +24,14 @@ struct Experiment {
   std::string title;                            // for the report
   int episodes = 1;                             // in one session (run --episodes)
   std::optional<PlannerOptions::Kind> planner;  // default: the environment's
+  // Session fields set over the agent's body (run --set), e.g. model.derivative.
+  std::vector<std::pair<std::string, nlohmann::json>> overrides;
+  std::optional<int> offline;  // sindy-offline's dataset size (run --offline)
+
+  Experiment With(const std::string& path, nlohmann::json value) const;
+  Experiment Offline(int transitions) const;
+  // An override's value, or null.
+  nlohmann::json Setting(const std::string& path) const;
 };
 
 const std::vector<Experiment>& Experiments();

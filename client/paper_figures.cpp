@@ -152,22 +152,28 @@ std::vector<Figure> MakeFigures(const fs::path& out, const std::vector<Job>& job
     }
   }
 
-  // Fig 3: the true ω²(t), γ(t) with SINDy-RL's online estimates over them.
+  // Fig 3: the true ω²(t), γ(t) with SINDy-RL's online estimates over them: the study's
+  // forward differences (points) and the midpoint target (dashed), when both ran.
   {
     const auto runs = ok_runs("oscillator-sindy");
     std::ostringstream est;
     int blocks = 0;
-    std::vector<uint64_t> seeds;
-    for (const Job* j : runs) {
-      const auto points = ParameterEstimates(*j->result, 0.05);
-      if (points.empty()) continue;
-      est << "# seed " << j->seed << "\n";
-      for (const auto& p : points) {
-        est << FormatNumber(p[0]) << ',' << FormatNumber(p[1]) << ',' << FormatNumber(p[2]) << '\n';
+    std::vector<std::string> titles;
+    for (const char* id : {"oscillator-sindy", "oscillator-sindy-midpoint"}) {
+      const bool midpoint = std::string(id) != "oscillator-sindy";
+      for (const Job* j : ok_runs(id)) {
+        const auto points = ParameterEstimates(*j->result, 0.05);
+        if (points.empty()) continue;
+        est << "# " << id << " seed " << j->seed << "\n";
+        for (const auto& p : points) {
+          est << FormatNumber(p[0]) << ',' << FormatNumber(p[1]) << ',' << FormatNumber(p[2])
+              << '\n';
+        }
+        est << "\n\n";
+        titles.push_back(std::string(midpoint ? "midpoint" : "forward") + " seed " +
+                         std::to_string(j->seed));
+        ++blocks;
       }
-      est << "\n\n";
-      seeds.push_back(j->seed);
-      ++blocks;
     }
     if (blocks > 0) {
       WriteFile(out / "figures/fig3_estimates.csv", est.str());
@@ -181,7 +187,8 @@ std::vector<Figure> MakeFigures(const fs::path& out, const std::vector<Job>& job
       }
       WriteFile(out / "figures/fig3_schedule.csv", sched.str());
       const std::string caption =
-          "Oscillator parameters: true schedule and online SINDy-RL estimates";
+          "Oscillator parameters: true schedule and online SINDy-RL estimates, forward differences "
+          "(points) and midpoint (dashed)";
       std::ostringstream gp;
       gp << GpHeader("figures/fig3_parameters.png", 1000, 700) << "set multiplot layout 2,1 title "
          << GpQuote(caption + " (each estimate at the time its fit became available)")
@@ -193,8 +200,10 @@ std::vector<Figure> MakeFigures(const fs::path& out, const std::vector<Job>& job
            << "plot 'figures/fig3_schedule.csv' using 1:" << col
            << " with lines lw 2.5 lc 'black' title 'true'";
         for (int b = 0; b < blocks; ++b) {
+          const bool midpoint = titles[b].rfind("midpoint", 0) == 0;
           gp << ", \\\n     'figures/fig3_estimates.csv' index " << b << " using 1:" << col
-             << " with linespoints pt 7 ps 0.5 title 'seed " << seeds[b] << "'";
+             << (midpoint ? " with lines dt 2 lw 1.5" : " with linespoints pt 7 ps 0.5")
+             << " title " << GpQuote(titles[b]);
         }
         gp << "\n";
       }

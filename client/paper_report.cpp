@@ -8,6 +8,7 @@
 
 #include "agents.hpp"
 #include "paper_beyond.hpp"
+#include "paper_parameters.hpp"
 #include "paper_stats.hpp"
 
 namespace sindyrl {
@@ -253,6 +254,7 @@ std::string Report(const PaperOptions& options, const std::vector<Job>& jobs,
   if (any_of_env("oscillator")) OscillatorTables(options, jobs, md);
   if (any_of_env("pendulum")) PendulumTable(jobs, md);
   if (any_of_env("pendulum") || any_of_env("oscillator")) StudyEquations(jobs, md);
+  WriteRecoveredParameters(jobs, md);
   WriteBeyondTheStudy(jobs, md);
   WriteCosts(jobs, md);
 
@@ -312,6 +314,7 @@ ordered_json ResultsJson(const PaperOptions& options, const std::vector<Job>& jo
       } else {
         ++ok;
         for (const auto& [k, v] : j->result->summary.items()) r[k] = v;
+        if (ordered_json p = RunParameters(e, *j->result); !p.is_null()) r["parameters"] = p;
         const auto& s = j->result->summary;
         if (s.contains("tracking_mse") && s["tracking_mse"].is_number()) {
           mse.push_back(s["tracking_mse"].get<double>());

@@ -53,7 +53,9 @@ double EstimatedWork(const Experiment& e, const PaperOptions& options) {
                        (e.episodes + agent.training_episodes);
   if (!agent.plans) return steps;
   const PlannerOptions p = AgentPlannerOptions(*env, e.planner, 0);
-  const double rows = static_cast<double>(p.population) * p.horizon *
+  // An uncertainty mode rolls every candidate out once per particle or member (20 by default).
+  const double copies = e.Setting("planner.uncertainty").is_null() ? 1.0 : 20.0;
+  const double rows = static_cast<double>(p.population) * p.horizon * copies *
                       (p.kind == PlannerOptions::Kind::kCem ? p.iterations : 1);
   return steps * rows * (e.agent == "nn" ? 30.0 : 1.0);
 }
@@ -103,6 +105,8 @@ void RunJobs(const PaperOptions& options, const fs::path& root, int jobs_at_once
       ro.steps = options.steps;
       ro.episodes = e.episodes;
       ro.planner = e.planner;
+      ro.overrides = e.overrides;
+      ro.offline_transitions = e.offline;
       ro.server = options.server;
       ro.record_models = true;
       const int slot =

@@ -1,0 +1,391 @@
+#include "paper_parameters.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <utility>
+
+#include "envs.hpp"
+#include "paper_stats.hpp"
+
+namespace sindyrl {
+
+using nlohmann::json;
+using nlohmann::ordered_json;
+
+namespace {
+
+constexpr double kDt = 0.05;  // both study environments
+constexpr double kRampEnd = 15.0, kSteadyFrom = 30.0;
+
+// (state, feature) of the terms the true dynamics have. A discrete map also carries each
+// state's own previous value (x[k+1] = x[k] + dt·ẋ).
+using Term = std::pair<std::string, std::string>;
+std::vector<Term> TrueTerms(const std::string& env, bool discrete) {
+  std::vector<Term> t;
+  if (env == "pendulum") {
+    t = {{"cos_th", "sin_th thdot"},
+         {"sin_th", "cos_th thdot"},
+         {"thdot", "sin_th"},
+         {"thdot", "thdot"},
+         {"thdot", "u"}};
+    if (discrete) t.insert(t.end(), {{"cos_th", "cos_th"}, {"sin_th", "sin_th"}});
+  } else {
+    t = {{"p", "v"}, {"v", "p"}, {"v", "v"}, {"v", "u"}};
+    if (discrete) t.push_back({"p", "p"});
+  }
+  return t;
+}
+
+bool IsSparse(const json& model) {
+  return model.is_object() && model.contains("features") && model["features"].is_array() &&
+         model.contains("coefficients") && model["coefficients"].is_array();
+}
+
+// Index of a name in a JSON array of strings, or -1.
+int IndexOf(const json& names, const std::string& name) {
+  for (size_t i = 0; i < names.size(); ++i) {
+    if (names[i].get<std::string>() == name) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+double Coefficient(const json& model, const std::string& state, const std::string& feature) {
+  const int s = IndexOf(model["state_names"], state);
+  const int f = IndexOf(model["features"], feature);
+  if (s < 0 || f < 0) return 0.0;
+  return model["coefficients"][static_cast<size_t>(s)][static_cast<size_t>(f)].get<double>();
+}
+
+// The physical pair of an equation's coefficients: a = −c(feature) and the damping −c(own
+// state); for a map, a = −c/dt and damping (1 − c)/dt.
+std::pair<double, double> Physics(const json& model, const std::string& state,
+                                  const std::string& stiffness_feature, bool discrete) {
+  const double a = -Coefficient(model, state, stiffness_feature);
+  const double d = Coefficient(model, state, state);
+  if (discrete) return {a / kDt, (1.0 - d) / kDt};
+  return {a, -d};
+}
+
+struct Spurious {
+  int count = 0;    // nonzero coefficients outside the true terms
+  int missing = 0;  // true terms that are zero
+  std::vector<std::pair<double, std::string>> by_inclusion;  // ensemble: (probability, term)
+  double min_true_inclusion = std::numeric_limits<double>::quiet_NaN();
+  int spurious_over_half = 0;
+};
+
+Spurious Terms(const json& model, const std::vector<Term>& truth) {
+  Spurious out;
+  const json& states = model["state_names"];
+  const json& features = model["features"];
+  const bool ensemble = model.contains("ensemble") && model["ensemble"].is_object();
+  for (size_t s = 0; s < states.size(); ++s) {
+    for (size_t f = 0; f < features.size(); ++f) {
+      const Term term{states[s].get<std::string>(), features[f].get<std::string>()};
+      const bool is_true = std::find(truth.begin(), truth.end(), term) != truth.end();
+      const bool nonzero = model["coefficients"][s][f].get<double>() != 0.0;
+      if (is_true && !nonzero) ++out.missing;
+      if (!is_true && nonzero) ++out.count;
+      if (!ensemble) continue;
+      const double p = model["ensemble"]["inclusion_probability"][s][f].get<double>();
+      if (is_true) {
+        out.min_true_inclusion =
+            std::isnan(out.min_true_inclusion) ? p : std::min(out.min_true_inclusion, p);
+      } else if (p > 0.0) {
+        if (p > 0.5) ++out.spurious_over_half;
+        out.by_inclusion.push_back({p, "(" + term.first + ")' " + term.second});
+      }
+    }
+  }
+  std::sort(out.by_inclusion.rbegin(), out.by_inclusion.rend());
+  return out;
+}
+
+// The time shift τ ∈ [0, 10] s that best aligns the ω² estimates of the start-up ramp with
+// the truth: argmin Σ (ω̂²(t) − ω²(t − τ))² over the fits available at t ≤ 15 s.
+double RampLag(const std::vector<std::pair<double, double>>& estimates) {
+  double best = std::numeric_limits<double>::infinity(), lag = 0.0;
+  for (int k = 0; k <= 200; ++k) {
+    const double tau = k * kDt;
+    double sse = 0.0;
+    for (const auto& [t, w2] : estimates) {
+      if (t > kRampEnd) continue;
+      const double e = w2 - OscillatorOmega2(std::max(0.0, t - tau));
+      sse += e * e;
+    }
+    if (sse < best) {
+      best = sse;
+      lag = tau;
+    }
+  }
+  return lag;
+}
+
+std::string DerivativeOf(const Experiment& e) {
+  const json d = e.Setting("model.derivative");
+  return d.is_string() ? d.get<std::string>() : "forward";
+}
+
+std::string ModeOf(const Experiment& e) {
+  const json u = e.Setting("planner.uncertainty");
+  return u.is_object() ? u.value("mode", "aggregate") : "aggregate";
+}
+
+bool HasEnsemble(const Experiment& e) { return !e.Setting("model.ensemble").is_null(); }
+
+bool IsSparseAgent(const Experiment& e) {
+  return (e.agent == "sindy" || e.agent == "sindy-offline" || e.agent == "ls") &&
+         (e.env == "pendulum" || e.env == "oscillator");
+}
+
+// "a / b / c" of a per-seed number from each run's parameters.
+std::string PerSeed(const std::vector<const Job*>& runs, const std::vector<ordered_json>& params,
+                    const char* key, int digits) {
+  std::string out;
+  for (size_t k = 0; k < runs.size(); ++k) {
+    if (!out.empty()) out += " / ";
+    const ordered_json& p = params[k];
+    out += p.is_object() && p.contains(key) && p[key].is_number()
+               ? Fixed(p[key].get<double>(), digits)
+               : "—";
+  }
+  return out;
+}
+
+std::string MeanOf(const std::vector<ordered_json>& params, const char* key, int digits) {
+  std::vector<double> v;
+  for (const ordered_json& p : params) {
+    if (p.is_object() && p.contains(key) && p[key].is_number()) v.push_back(p[key].get<double>());
+  }
+  const Stats s = Summarize(v);
+  return s.n ? Fixed(s.mean, digits) : "—";
+}
+
+struct Row {
+  size_t experiment;
+  std::vector<const Job*> runs;
+  std::vector<ordered_json> params;
+};
+
+std::vector<Row> Rows(const std::vector<Job>& jobs, const std::string& env) {
+  std::vector<Row> rows;
+  for (const size_t i : ExperimentsIn(jobs)) {
+    const Experiment& e = Experiments()[i];
+    if (e.env != env || !IsSparseAgent(e)) continue;
+    Row row{i, JobsOf(jobs, static_cast<int>(i)), {}};
+    for (const Job* j : row.runs) {
+      row.params.push_back(j->result ? RunParameters(e, *j->result) : ordered_json());
+    }
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
+int Successes(const std::vector<const Job*>& runs) {
+  int n = 0;
+  for (const Job* j : runs) n += j->result && j->result->summary.value("success", false);
+  return n;
+}
+
+double MeanWall(const std::vector<const Job*>& runs) {
+  std::vector<double> v;
+  for (const Job* j : runs) {
+    if (j->result && j->result->summary.contains("wall_seconds")) {
+      v.push_back(j->result->summary["wall_seconds"].get<double>());
+    }
+  }
+  return Summarize(v).mean;
+}
+
+void PendulumParameters(const std::vector<Row>& rows, std::ostream& md) {
+  md << "### Pendulum: g and b (truth 9.81 and 0.1)\n\n"
+     << "From each run's final model: g = −(coefficient of `sin_th` in `thdot`'), b = "
+        "−(coefficient of `thdot`); for a discrete map g = −c/dt and b = (1 − c)/dt. Spurious "
+        "terms: nonzero coefficients outside the five true ones (`sin_th thdot` in `cos_th`', "
+        "`cos_th thdot` in `sin_th`', `sin_th`, `thdot`, `u` in `thdot`'; a map's own "
+        "`x[k]` terms also count as true). Per seed 0, 1, …; the study's rows keep the full "
+        "library (`angle_identities` keep), so their 1, cos², sin² combinations count as "
+        "spurious.\n\n"
+     << "| experiment | σ | target | g per seed | b per seed | spurious terms per seed (mean) | "
+        "swing-ups |\n|---|---|---|---|---|---|---|\n";
+  for (const Row& r : rows) {
+    const Experiment& e = Experiments()[r.experiment];
+    if (e.offline && HasEnsemble(e)) continue;  // the uncertainty grid has its own table
+    md << "| " << e.title << " (`" << e.id << "`) | " << e.noise << " | " << DerivativeOf(e)
+       << " | " << PerSeed(r.runs, r.params, "g", 3) << " | " << PerSeed(r.runs, r.params, "b", 3)
+       << " | " << PerSeed(r.runs, r.params, "spurious_terms", 0) << " ("
+       << MeanOf(r.params, "spurious_terms", 1) << ") | " << Successes(r.runs) << " / "
+       << r.runs.size() << " |\n";
+  }
+  md << "\n";
+}
+
+void OscillatorParameters(const std::vector<Row>& rows, std::ostream& md) {
+  md << "### Oscillator: ω² and γ (steady phase: 2 and 0.3), and the lag on the ramp\n\n"
+     << "ω² = −(coefficient of `p` in `v`'), γ = −(coefficient of `v`) (a map: −c/dt and "
+        "(1 − c)/dt). Steady phase: the mean over the fits whose whole window lies in t ≥ 30 s. "
+        "Ramp lag: the shift τ that best aligns the ω² estimates with the truth over the "
+        "start-up ramp (0–15 s), each estimate at the time its fit became available. Per seed "
+        "0, 1, ….\n\n"
+     << "| experiment | target | ω² steady per seed | γ steady per seed | ramp lag (s) per seed "
+        "(mean) | spurious terms (mean) | tracking MSE (mean) |\n|---|---|---|---|---|---|---|\n";
+  for (const Row& r : rows) {
+    const Experiment& e = Experiments()[r.experiment];
+    std::vector<double> mse;
+    for (const Job* j : r.runs) {
+      if (j->result && j->result->summary.contains("tracking_mse")) {
+        mse.push_back(j->result->summary["tracking_mse"].get<double>());
+      }
+    }
+    const json hl = e.Setting("refit.half_life");
+    md << "| " << e.title << " (`" << e.id << "`) | " << DerivativeOf(e)
+       << (hl.is_number() ? ", half-life " + Fixed(hl.get<double>(), 0) : std::string()) << " | "
+       << PerSeed(r.runs, r.params, "omega2_steady", 4) << " | "
+       << PerSeed(r.runs, r.params, "gamma_steady", 4) << " | "
+       << PerSeed(r.runs, r.params, "omega2_ramp_lag_s", 2) << " ("
+       << MeanOf(r.params, "omega2_ramp_lag_s", 2) << ") | "
+       << MeanOf(r.params, "spurious_terms", 1) << " | " << Fixed(Summarize(mse).mean, 4) << " |\n";
+  }
+  md << "\n";
+}
+
+void EnsembleTable(const std::vector<Row>& rows, std::ostream& md) {
+  md << "### Ensembles: which terms the members agree on\n\n"
+     << "Inclusion probability: the fraction of the 20 members whose coefficient is nonzero "
+        "(final model). Per seed: the smallest over the true terms, and the number of spurious "
+        "terms above 0.5; then seed 0's three most included spurious terms.\n\n"
+     << "| experiment | min. true-term inclusion per seed | spurious > 0.5 per seed | seed 0's "
+        "most included spurious |\n|---|---|---|---|\n";
+  for (const Row& r : rows) {
+    const Experiment& e = Experiments()[r.experiment];
+    if (!HasEnsemble(e)) continue;
+    std::string top = "—";
+    if (!r.params.empty() && r.params[0].is_object() && r.params[0].contains("top_spurious")) {
+      top.clear();
+      for (const auto& t : r.params[0]["top_spurious"]) {
+        top += (top.empty() ? "" : ", ") + std::string("`") + t["term"].get<std::string>() + "` " +
+               Fixed(t["inclusion"].get<double>(), 2);
+      }
+      if (top.empty()) top = "none";
+    }
+    md << "| `" << e.id << "` | " << PerSeed(r.runs, r.params, "min_true_inclusion", 2) << " | "
+       << PerSeed(r.runs, r.params, "spurious_over_half", 0) << " | " << top << " |\n";
+  }
+  md << "\n";
+}
+
+// The uncertainty modes against the same rows planned with the served (median) model.
+void UncertaintyTable(const std::vector<Row>& rows, std::ostream& md) {
+  md << "### Uncertainty in the planner\n\n"
+     << "Each mode against the same ensemble planned with its median coefficients "
+        "(`aggregate`). Compute: the episode's wall time (planning, fits and the client's "
+        "simulation) over the aggregate row's, so it understates the planning multiple "
+        "alone.\n\n"
+     << "| experiment | mode | swing-ups | first upright step per seed | episode wall s "
+        "(mean) | compute × |\n|---|---|---|---|---|---|\n";
+  auto group_of = [](const Experiment& e) {
+    std::string id = e.id;
+    for (const char* suffix : {"-aggregate", "-tsinf", "-ts1", "-mean-std"}) {
+      const std::string s = suffix;
+      if (id.size() > s.size() && id.compare(id.size() - s.size(), s.size(), s) == 0) {
+        return id.substr(0, id.size() - s.size());
+      }
+    }
+    return id;
+  };
+  for (const Row& r : rows) {
+    const Experiment& e = Experiments()[r.experiment];
+    if (!HasEnsemble(e)) continue;
+    double base = std::numeric_limits<double>::quiet_NaN();
+    for (const Row& other : rows) {
+      const Experiment& o = Experiments()[other.experiment];
+      if (HasEnsemble(o) && ModeOf(o) == "aggregate" && group_of(o) == group_of(e)) {
+        base = MeanWall(other.runs);
+      }
+    }
+    std::string from;
+    for (const Job* j : r.runs) {
+      const ordered_json* v = j->result ? &j->result->summary : nullptr;
+      from += (from.empty() ? "" : ", ") +
+              (v && v->contains("upright_from_step") && (*v)["upright_from_step"].is_number()
+                   ? std::to_string((*v)["upright_from_step"].get<int64_t>())
+                   : std::string("—"));
+    }
+    const double wall = MeanWall(r.runs);
+    md << "| `" << e.id << "` | " << ModeOf(e) << " | " << Successes(r.runs) << " / "
+       << r.runs.size() << " | " << from << " | " << Fixed(wall, 3) << " | "
+       << Fixed(wall / base, 1) << " |\n";
+  }
+  md << "\n";
+}
+
+}  // namespace
+
+ordered_json RunParameters(const Experiment& e, const RunResult& r) {
+  if (!IsSparseAgent(e) || r.models.empty()) return nullptr;
+  const json& model = r.models.back()["model"];
+  if (!IsSparse(model)) return nullptr;
+  const bool discrete = DerivativeOf(e) == "discrete";
+  ordered_json out;
+  out["derivative"] = DerivativeOf(e);
+  const Spurious terms = Terms(model, TrueTerms(e.env, discrete));
+  if (e.env == "pendulum") {
+    const auto [g, b] = Physics(model, "thdot", "sin_th", discrete);
+    out["g"] = g;
+    out["b"] = b;
+  } else {
+    std::vector<std::pair<double, double>> omega2;
+    const int64_t window = MakeEnvironment(e.env)->defaults().refit_window;
+    double w_sum = 0, g_sum = 0;
+    int steady = 0;
+    for (const json& m : r.models) {
+      if (!IsSparse(m["model"])) continue;
+      const double t = m["step"].get<double>() * kDt;
+      const auto [w2, gamma] = Physics(m["model"], "v", "p", discrete);
+      omega2.push_back({t, w2});
+      if (t >= kSteadyFrom + static_cast<double>(window) * kDt) {
+        w_sum += w2;
+        g_sum += gamma;
+        ++steady;
+      }
+    }
+    out["omega2_steady"] = steady ? json(w_sum / steady) : json(nullptr);
+    out["gamma_steady"] = steady ? json(g_sum / steady) : json(nullptr);
+    out["omega2_ramp_lag_s"] = RampLag(omega2);
+    const auto [w2, gamma] = Physics(model, "v", "p", discrete);
+    out["omega2_final"] = w2;
+    out["gamma_final"] = gamma;
+  }
+  out["spurious_terms"] = terms.count;
+  out["missing_true_terms"] = terms.missing;
+  if (model.contains("ensemble") && model["ensemble"].is_object()) {
+    out["min_true_inclusion"] = terms.min_true_inclusion;
+    out["spurious_over_half"] = terms.spurious_over_half;
+    ordered_json top = ordered_json::array();
+    for (size_t k = 0; k < terms.by_inclusion.size() && k < 3; ++k) {
+      top.push_back(
+          {{"term", terms.by_inclusion[k].second}, {"inclusion", terms.by_inclusion[k].first}});
+    }
+    out["top_spurious"] = top;
+  }
+  return out;
+}
+
+void WriteRecoveredParameters(const std::vector<Job>& jobs, std::ostream& md) {
+  const std::vector<Row> pendulum = Rows(jobs, "pendulum");
+  const std::vector<Row> oscillator = Rows(jobs, "oscillator");
+  if (pendulum.empty() && oscillator.empty()) return;
+  md << "\n## Recovered parameters\n\n"
+     << "What the coefficients say about the physics under each derivative target "
+        "(`model.derivative`), the angle identity (`model.library.angle_identities`), "
+        "forgetting (`refit.half_life`) and ensembles (`model.ensemble`); settings and their "
+        "reasons in `docs/experiments.md`.\n\n";
+  if (!pendulum.empty()) PendulumParameters(pendulum, md);
+  if (!oscillator.empty()) OscillatorParameters(oscillator, md);
+  EnsembleTable(pendulum, md);
+  UncertaintyTable(pendulum, md);
+}
+
+}  // namespace sindyrl
