@@ -138,6 +138,17 @@ std::vector<Experiment> AllExperiments() {
       E("gym-pendulum-oracle", "gym-pendulum", "oracle", 0.0, "oracle (true model, CEM)",
         kLearningEpisodes),
       E("cartpole-sindy", "cartpole", "sindy", 0.0, "SINDy-RL", kCartpoleEpisodes),
+      // Midpoint targets with RK4 rollouts, and an ensemble of 20 on them (chosen on seeds
+      // 100–109, docs/experiments.md; ts1 there was worse at 40× the time, so it has no row).
+      E("cartpole-sindy-midpoint", "cartpole", "sindy", 0.0, "SINDy-RL, midpoint, RK4 rollouts",
+        kCartpoleEpisodes)
+          .With("model.derivative", "midpoint")
+          .With("planner.integrator", "rk4"),
+      Ensemble(E("cartpole-ensemble", "cartpole", "sindy", 0.0,
+                 "E-SINDy (20), midpoint, RK4, aggregate", kCartpoleEpisodes)
+                   .With("model.derivative", "midpoint")
+                   .With("planner.integrator", "rk4"),
+               "aggregate"),
       E("cartpole-oracle", "cartpole", "oracle", 0.0, "oracle (true model, same planner)"),
       E("cartpole-zero", "cartpole", "zero", 0.0, "zero action"),
   };

@@ -174,8 +174,8 @@ void Cartpole(const std::vector<Job>& jobs, std::ostream& md) {
         "|x| < 2.4. \"Stays upright from\": the environment steps until it first stays upright "
         "to the end of a successful episode (every step counted: exploration, earlier "
         "episodes). The return sums −ℓ over an episode's 400 steps. Each session runs its "
-        "episodes one after another, the model carried over. The ensemble rows wait for "
-        "ensembles in the daemon.\n\n"
+        "episodes one after another, the model carried over. The ensemble row plans with the "
+        "median of 20 members.\n\n"
      << "| seed | agent | success | stays upright from (environment steps) | return per "
         "episode |\n|---|---|---|---|---|\n";
   int seeds = 0;
@@ -200,20 +200,26 @@ void Cartpole(const std::vector<Job>& jobs, std::ostream& md) {
          << " |\n";
     }
   }
-  const int sindy = ExperimentIndex("cartpole-sindy");
-  if (sindy >= 0) {
-    int within = 0, n = 0;
-    for (const Job* j : JobsOf(jobs, sindy)) {
+  for (size_t i : ids) {
+    if (ex[i].agent != "sindy") continue;
+    int within = 0, pilco = 0, n = 0;
+    for (const Job* j : JobsOf(jobs, static_cast<int>(i))) {
       if (!j->result) continue;
       ++n;
       const int64_t up = StepsUntilUpright(*j->result);
       if (up >= 0 && up <= kCartpoleStepBudget) ++within;
+      if (up >= 0 && up <= kCartpolePilcoSteps) ++pilco;
     }
-    md << "\nSINDy-RL swings up and stays up within its first " << Count(kCartpoleStepBudget)
-       << " environment steps in " << within << " of " << n
-       << " seeds (target: at least 4 of 5).\n";
-    md << "\nFinal equations of SINDy-RL on the cart-pole (after its last episode):\n\n";
-    for (const Job* j : JobsOf(jobs, sindy)) {
+    md << "\n`" << ex[i].id << "` swings up and stays up within its first "
+       << Count(kCartpoleStepBudget) << " environment steps in " << within << " of " << n
+       << " seeds (target: at least 4 of 5), within " << kCartpolePilcoSteps
+       << " (PILCO's ~17.5 s) in " << pilco << ".\n";
+  }
+  for (const char* id : {"cartpole-sindy", "cartpole-sindy-midpoint"}) {
+    const int k = ExperimentIndex(id);
+    if (k < 0 || JobsOf(jobs, k).empty()) continue;
+    md << "\nFinal equations of `" << id << "` (after its last episode):\n\n";
+    for (const Job* j : JobsOf(jobs, k)) {
       md << "Seed " << j->seed << ":\n\n```\n";
       if (!j->result) {
         md << "(run failed: " << j->error << ")\n";

@@ -21,6 +21,8 @@ inline constexpr int64_t kAnchorSteps = 20000;
 
 // The cart-pole target: swung up and staying up within this many environment steps.
 inline constexpr int64_t kCartpoleStepBudget = 1000;
+// The moonshot: PILCO's reported ~17.5 s of interaction.
+inline constexpr int64_t kCartpolePilcoSteps = 350;
 
 // What one run cost: every environment step it took (offline data and training episodes
 // included), the model versions it published (refits), the DQN's gradient steps, wall time.

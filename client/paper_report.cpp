@@ -140,7 +140,8 @@ void OscillatorTables(const PaperOptions& options, const std::vector<Job>& jobs,
     const Stats st = Summarize(v);
     std::string ours = st.n ? Fixed(st.mean, 4) + " ± " + Fixed(st.std, 4) : "—";
     if (failed) ours += " (" + std::to_string(failed) + " failed)";
-    const auto study = kStudyMse.find(e.agent);
+    // The study's figure belongs to its method only, not to rows that change the settings.
+    const auto study = e.overrides.empty() ? kStudyMse.find(e.agent) : kStudyMse.end();
     md << "| " << e.title << " | `" << e.id << "` | " << ours << " | " << st.n << " | "
        << TrainedOn(e, JobsOf(jobs, static_cast<int>(i))) << " | "
        << (study != kStudyMse.end() ? Fixed(study->second, 2) : "—") << " |\n";
