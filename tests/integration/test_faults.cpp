@@ -11,6 +11,7 @@
 #include <atomic>
 #include <catch2/catch.hpp>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <map>
 #include <mutex>
@@ -129,6 +130,15 @@ bool NewConnectionAnswered(int port) {
   return static_cast<bool>(r);
 }
 
+// sindyrld_connections_accepted_total, read over `probe`'s own connection.
+double Accepted(httplib::Client& probe) {
+  const auto r = probe.Get("/metrics");
+  if (!r) return -1;
+  const std::string series = "\nsindyrld_connections_accepted_total ";
+  const size_t at = r->body.find(series);
+  return at == std::string::npos ? -1 : std::stod(r->body.substr(at + series.size()));
+}
+
 }  // namespace
 
 TEST_CASE("SIGTERM during traffic: requests in flight complete and the daemon exits 0",
@@ -158,13 +168,20 @@ TEST_CASE("SIGTERM during traffic: requests in flight complete and the daemon ex
     double sent_at = 0, answered_at = 0;  // seconds since `start`
   };
   std::vector<Outcome> outcomes;
-  for (int i = 0; i < 6; ++i) outcomes.push_back({"act", 0, "", 0, 0});
+  // Enough acts that planning them one after another takes ~0.2 s, whatever this machine's
+  // speed: the signal must find several of them still running or waiting for the session.
+  const int acts = std::clamp(static_cast<int>(std::ceil(0.2 / act_seconds)), 6, 40);
+  for (int i = 0; i < acts; ++i) outcomes.push_back({"act", 0, "", 0, 0});
   outcomes.push_back({"transitions", 0, "", 0, 0});
   outcomes.push_back({"refit", 0, "", 0, 0});
   // Serialised before the clock starts: on a loaded machine the dump alone can outlast the
   // 100 ms before SIGTERM, and the request would then meet a closed socket, not a stopping
   // daemon.
   const std::string big_body = big_batch.dump();
+  // One keep-alive connection that reads the accept counter; it is counted before the burst.
+  auto probe = NewClient(d.port());
+  probe->set_keep_alive(true);
+  const double accepted_before = Accepted(*probe);
   const auto start = Clock::now();
   std::vector<std::thread> clients;
   for (size_t i = 0; i < outcomes.size(); ++i) {
@@ -204,10 +221,16 @@ TEST_CASE("SIGTERM during traffic: requests in flight complete and the daemon ex
                          "Content-Length: " +
                          std::to_string(small_batch.size()) + "\r\n\r\n" + small_batch,
                      small_batch.size() / 2);
-  // Loopback delivers the requests within milliseconds; the acts (one session: they plan one
-  // after another) then take six times act_seconds. Signal while most of them still run.
-  std::this_thread::sleep_for(
-      std::chrono::duration<double>(std::clamp(2.0 * act_seconds, 0.02, 0.1)));
+  // Every request's connection accepted before the signal: a client thread that the scheduler
+  // held back until after it would meet a closed socket, not a stopping daemon (seen on a
+  // loaded CI machine). A connection accepted but not yet read has a grace period to arrive.
+  const int expected = static_cast<int>(outcomes.size()) + 4 + 1;  // + idle ones + the split one
+  const auto wait_accepts = Clock::now();
+  while (Accepted(*probe) < accepted_before + expected && Since(wait_accepts) < 10.0) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  REQUIRE(Accepted(*probe) >= accepted_before + expected);
+  // Signal while most of the acts still run (one session: they plan one after another).
   const double sigterm_at = Since(start);
   REQUIRE(kill(d.process().pid(), SIGTERM) == 0);
 
