@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <chrono>
+#include <optional>
 
+#include "codec/fast_transitions.hpp"
+#include "codec/json_body.hpp"
 #include "codec/request_codec.hpp"
 #include "codec/session_config_codec.hpp"
 #include "codec/session_json.hpp"
@@ -107,6 +110,19 @@ ApiResponse Api::AddTransitions(const std::string& tenant, const std::string& id
   const PushResult push = session->AddTransitions(req.batch, req.has_t);
   CountPush(push, *session);
   return Ok(PushResultToJson(push));
+}
+
+ApiResponse Api::AddTransitionsText(const std::string& tenant, const std::string& id,
+                                    const std::string& body) {
+  if (auto session = registry_->Find(id, tenant)) {
+    if (const std::optional<TransitionsRequest> req =
+            FastParseTransitions(body, session->config())) {
+      const PushResult push = session->AddTransitions(req->batch, req->has_t);
+      CountPush(push, *session);
+      return Ok(PushResultToJson(push));
+    }
+  }
+  return AddTransitions(tenant, id, ParseJsonBody(body, false));
 }
 
 namespace {

@@ -40,6 +40,10 @@ class Api {
   ApiResponse DeleteSession(const std::string& tenant, const std::string& id);
   ApiResponse AddTransitions(const std::string& tenant, const std::string& id,
                              const nlohmann::json& body);
+  // The same from the body's text: the hot path (codec/fast_transitions) when the body is
+  // plain and the session exists, else exactly AddTransitions(tenant, id, ParseJsonBody(body)).
+  ApiResponse AddTransitionsText(const std::string& tenant, const std::string& id,
+                                 const std::string& body);
   // GET .../transitions?start=S&limit=N: the stored transitions, oldest first.
   ApiResponse GetTransitions(const std::string& tenant, const std::string& id,
                              const std::multimap<std::string, std::string>& query) const;

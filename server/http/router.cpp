@@ -97,7 +97,7 @@ Router::Router(Api* api, const Metrics* metrics, const SessionRegistry* registry
   Add("/v1/sessions/{id}/transitions",
       {{"GET", [a](const RouteCall& c) { return a->GetTransitions(c.tenant, c.id, c.query); }},
        {"POST",
-        [a](const RouteCall& c) { return a->AddTransitions(c.tenant, c.id, Body(c.body)); }}});
+        [a](const RouteCall& c) { return a->AddTransitionsText(c.tenant, c.id, c.body); }}});
   Add("/v1/sessions/{id}/refit",
       {{"POST", [a](const RouteCall& c) { return a->Refit(c.tenant, c.id, Body(c.body, true)); }}});
   Add("/v1/sessions/{id}/model",

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <map>
 #include <memory>
 #include <optional>
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include "api/api.hpp"
+#include "codec/fast_transitions.hpp"
 #include "codec/json_body.hpp"
 #include "codec/request_codec.hpp"
 #include "core/error.hpp"
@@ -410,6 +412,10 @@ class Harness {
         return;
       }
     }
+    if (session && method == "POST" && req.path.size() > 12 &&
+        req.path.compare(req.path.size() - 12, 12, "/transitions") == 0) {
+      CheckFastTransitions(shown, req.body, session->config());
+    }
     const std::optional<SessionState> before =
         session ? std::optional<SessionState>(StateOf(*session)) : std::nullopt;
     const sindyrl::HttpResponse r = router_.Handle(req);
@@ -429,6 +435,38 @@ class Harness {
         Finding(shown, "a failed request changed its session: before " + before->Describe() +
                            ", after " + after.Describe() + "\nbody: " + body.substr(0, 2000));
       }
+    }
+  }
+
+  // The hot transitions parser accepts only what the general one accepts, with the same bits.
+  void CheckFastTransitions(const std::string& shown, const std::string& body,
+                            const SessionConfig& config) {
+    const std::optional<sindyrl::TransitionsRequest> fast =
+        sindyrl::FastParseTransitions(body, config);
+    if (!fast) return;
+    std::optional<sindyrl::TransitionsRequest> general;
+    try {
+      general = sindyrl::ParseTransitionsRequest(Body(body), config);
+    } catch (const std::exception& e) {
+      Finding(shown, std::string("the fast transitions parser accepted what the general one "
+                                 "refuses (") +
+                         e.what() + ")\nbody: " + body.substr(0, 2000));
+      return;
+    }
+    const auto same = [](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+      return a.size() == b.size() &&
+             std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<size_t>(a.size())) == 0;
+    };
+    bool equal = fast->batch.size() == general->batch.size() && fast->has_t == general->has_t;
+    for (size_t i = 0; equal && i < fast->batch.size(); ++i) {
+      const sindyrl::Transition& a = fast->batch[i];
+      const sindyrl::Transition& b = general->batch[i];
+      equal = same(a.x, b.x) && same(a.u, b.u) && same(a.x_next, b.x_next) &&
+              std::memcmp(&a.t, &b.t, sizeof(double)) == 0;
+    }
+    if (!equal) {
+      Finding(shown,
+              "the fast and the general transitions parsers differ\nbody: " + body.substr(0, 2000));
     }
   }
 
