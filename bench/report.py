@@ -423,7 +423,7 @@ class Report:
             if key in ("act_1client_500x20", "act_1client_100x10"):
                 o = r["overhead_p50_ms"]
                 self.targets.append((f"act over HTTP p50 − in-process plan p50, {r['population']} × {r['horizon']}",
-                                     fmt_ms(o), f"in process {fmt_ms(r['in_process']['p50_ms'])}", "–", "≤ 0.1 ms", o <= 0.1))
+                                     fmt_ms(o), f"in process {fmt_ms(r['in_process']['p50_ms'])}", "–", "≤ 0.05 ms", o <= 0.05))
         parts.append("Act, one client:\n\n" + table(["population × horizon", "HTTP p50", "HTTP p99", "in-process p50", "in-process p99",
                             "p50 overhead", "GET /healthz p50"], rows))
         rows = []
@@ -435,10 +435,10 @@ class Report:
             rows.append([f"{r['population']} × {r['horizon']}", f"{r['acts_per_second']:.0f}", fmt_ms(lat["p50_ms"]),
                          fmt_ms(lat["p99_ms"]), fmt_ms(lat["max_ms"]), lat["over_20ms"], lat["count"]])
             if key == "act_8clients_100x10":
-                ok = r["acts_per_second"] >= 5000 and lat["max_ms"] <= 20
+                ok = r["acts_per_second"] >= 20000 and lat["p99_ms"] <= 2 and lat["max_ms"] <= 20
                 self.targets.append(("8 concurrent clients, 100 × 10, on 2 cores",
-                                     f"{r['acts_per_second']:.0f} act/s, max {lat['max_ms']:.2f} ms", "–", "–",
-                                     "≥ 5,000 act/s, none over 20 ms", ok))
+                                     f"{r['acts_per_second']:.0f} act/s, p99 {lat['p99_ms']:.2f} ms, max {lat['max_ms']:.2f} ms",
+                                     "–", "–", "≥ 20,000 act/s, p99 ≤ 2 ms, max ≤ 20 ms", ok))
         parts.append("Act, eight concurrent clients (3 s):\n\n" + table(["population × horizon", "act/s (8 clients)", "p50", "p99", "max", "over 20 ms", "requests"], rows))
         rows = []
         for key in ("ingest_batch1", "ingest_batch1000"):
@@ -449,7 +449,7 @@ class Report:
                          fmt_ms(r["request"]["p99_ms"]), r["refits"], r["transitions"], r["body_bytes"]])
             if r["batch"] == 1000:
                 self.targets.append(("ingest, batches of 1,000", f"{r['transitions_per_second']:.0f} transitions/s",
-                                     "–", "–", "≥ 200,000/s", r["transitions_per_second"] >= 200000))
+                                     "–", "–", "≥ 1,000,000/s", r["transitions_per_second"] >= 1000000))
         parts.append("Ingest, one client, one session (refit every 25 on a window of 400):\n\n" + table(["batch", "transitions/s", "request p50", "request p99", "refits triggered",
                             "transitions", "body bytes"], rows))
         r = h.get("refit_200k")
