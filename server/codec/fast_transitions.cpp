@@ -11,9 +11,9 @@ namespace dom = simdjson::dom;
 namespace {
 
 // A JSON number as the general path reads it. nlohmann keeps an integer token as an integer
-// and converts it to double as simdjson rounds; "-0" is the integer 0 there (+0.0), "-0.0" is
-// −0.0, and simdjson's DOM does not tell the two apart, so −0.0 is left to the general path.
-// So is anything that is not a finite number.
+// and converts it to double as simdjson rounds. Signed zeros agree too ("-0" is the integer 0
+// in both), but the DOM keeps no token to check that against, so −0.0 is left to the general
+// path, as is anything that is not a finite number.
 bool ReadNumber(dom::element v, double* out) {
   double d = 0.0;
   if (v.get_double().get(d) || !std::isfinite(d)) return false;
