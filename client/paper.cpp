@@ -58,6 +58,7 @@ Experiment Ensemble(Experiment e, const std::string& mode) {
 
 // Forgetting inside the oscillator's 100-transition window; chosen on seeds 10–14.
 constexpr double kOscillatorHalfLife = 10;
+constexpr double kLinearHalfLife = 4;
 
 // The offline short-data pendulum under each uncertainty mode: forward and midpoint, 50 and
 // 100 clean transitions, an ensemble of 20.
@@ -121,6 +122,18 @@ std::vector<Experiment> AllExperiments() {
         "SINDy-RL online, midpoint, half-life 10")
           .With("model.derivative", "midpoint")
           .With("refit.half_life", kOscillatorHalfLife),
+      // The oscillator is linear: with the degree-1 library the short effective window of
+      // forgetting has no quadratic terms to lend the stiffness to (half-life chosen on
+      // seeds 10–14 among 3, 4, 5, 7).
+      E("oscillator-sindy-linear", "oscillator", "sindy", 0.0,
+        "SINDy-RL online, midpoint, degree-1 library")
+          .With("model.derivative", "midpoint")
+          .With("model.library.polynomial_degree", 1),
+      E("oscillator-sindy-linear-forget", "oscillator", "sindy", 0.0,
+        "SINDy-RL online, midpoint, degree-1 library, half-life 4")
+          .With("model.derivative", "midpoint")
+          .With("model.library.polynomial_degree", 1)
+          .With("refit.half_life", kLinearHalfLife),
       E("oscillator-sindy-discrete", "oscillator", "sindy", 0.0, "SINDy-RL online, discrete map")
           .With("model.derivative", "discrete")
           .With("model.optimizer.threshold", 0.0025),
