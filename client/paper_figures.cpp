@@ -187,11 +187,13 @@ std::vector<Figure> MakeFigures(const fs::path& out, const std::vector<Job>& job
       }
       WriteFile(out / "figures/fig3_schedule.csv", sched.str());
       const std::string caption =
-          "Oscillator parameters: true schedule and online SINDy-RL estimates, forward differences "
-          "(points) and midpoint (dashed)";
+          "Oscillator parameters: the true schedule and SINDy-RL's online estimates, each at the "
+          "time its fit became available (points: forward differences; dashed: midpoint)";
       std::ostringstream gp;
       gp << GpHeader("figures/fig3_parameters.png", 1000, 700) << "set multiplot layout 2,1 title "
-         << GpQuote(caption + " (each estimate at the time its fit became available)")
+         << GpQuote(
+                "Oscillator: true parameters and online estimates (points: forward, "
+                "dashed: midpoint)")
          << " noenhanced\n";
       for (int panel = 0; panel < 2; ++panel) {
         const int col = panel == 0 ? 2 : 3;
