@@ -87,6 +87,12 @@ std::string ReadFile(const std::string& path) {
   return ss.str();
 }
 
+double MetricValue(const std::string& text, const std::string& series) {
+  const size_t at = text.find("\n" + series + " ");
+  if (at == std::string::npos) return -1;
+  return std::stod(text.substr(at + series.size() + 2));
+}
+
 Process::Process(const std::vector<std::string>& args, const std::string& dir) {
   const std::string log = dir + "/stderr.log";
   pid_ = fork();

@@ -79,6 +79,10 @@ std::string MakeTempDir();
 void RemoveDir(const std::string& dir);
 std::string ReadFile(const std::string& path);
 
+// The value of an unlabelled or fully labelled sample line of a /metrics exposition
+// ("name{...} v"), or -1 when the series is not there.
+double MetricValue(const std::string& text, const std::string& series);
+
 // A small valid session: states p, v; action u in [-1, 1]; linear library (degree 1);
 // manual refits only.
 json LinearConfig();

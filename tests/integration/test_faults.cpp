@@ -133,10 +133,7 @@ bool NewConnectionAnswered(int port) {
 // sindyrld_connections_accepted_total, read over `probe`'s own connection.
 double Accepted(httplib::Client& probe) {
   const auto r = probe.Get("/metrics");
-  if (!r) return -1;
-  const std::string series = "\nsindyrld_connections_accepted_total ";
-  const size_t at = r->body.find(series);
-  return at == std::string::npos ? -1 : std::stod(r->body.substr(at + series.size()));
+  return r ? MetricValue(r->body, "sindyrld_connections_accepted_total") : -1;
 }
 
 }  // namespace

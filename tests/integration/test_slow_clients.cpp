@@ -103,13 +103,6 @@ class Hogs {
   std::atomic<long> bytes_{0};
 };
 
-// The value of an unlabelled or fully labelled sample line in the exposition ("name{...} v").
-double MetricValue(const std::string& text, const std::string& series) {
-  const size_t at = text.find("\n" + series + " ");
-  if (at == std::string::npos) return -1;
-  return std::stod(text.substr(at + series.size() + 2));
-}
-
 }  // namespace
 
 TEST_CASE("idle and slow connections do not starve an active client", "[slow_clients]") {
