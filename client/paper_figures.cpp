@@ -1,7 +1,6 @@
 #include "paper_figures.hpp"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
@@ -9,6 +8,7 @@
 #include "agents.hpp"
 #include "envs.hpp"
 #include "paper_beyond.hpp"
+#include "paper_parameters.hpp"
 #include "paper_stats.hpp"
 #include "simulate.hpp"
 
@@ -31,29 +31,6 @@ std::string GpQuote(const std::string& s) {
   std::string q = "'";
   for (char c : s) q += c == '\'' ? std::string("''") : std::string(1, c);
   return q + "'";
-}
-
-// ω² ≈ −(coefficient of p in v'), γ ≈ −(coefficient of v in v'), per recorded model.
-std::vector<std::array<double, 3>> ParameterEstimates(const RunResult& r, double dt) {
-  std::vector<std::array<double, 3>> out;
-  for (const json& m : r.models) {
-    const json& model = m["model"];
-    // nn models have null features and coefficients.
-    if (!model.contains("features") || !model["features"].is_array() ||
-        !model.contains("coefficients") || !model["coefficients"].is_array()) {
-      continue;
-    }
-    const auto features = model["features"].get<std::vector<std::string>>();
-    const auto states = model["state_names"].get<std::vector<std::string>>();
-    const auto fp = std::find(features.begin(), features.end(), "p");
-    const auto fv = std::find(features.begin(), features.end(), "v");
-    const auto sv = std::find(states.begin(), states.end(), "v");
-    if (fp == features.end() || fv == features.end() || sv == states.end()) continue;
-    const json& row = model["coefficients"][sv - states.begin()];
-    out.push_back({m["step"].get<double>() * dt, -row[fp - features.begin()].get<double>(),
-                   -row[fv - features.begin()].get<double>()});
-  }
-  return out;
 }
 
 std::string GpHeader(const std::string& png, int width, int height) {
@@ -162,11 +139,11 @@ std::vector<Figure> MakeFigures(const fs::path& out, const std::vector<Job>& job
     for (const char* id : {"oscillator-sindy", "oscillator-sindy-midpoint"}) {
       const bool midpoint = std::string(id) != "oscillator-sindy";
       for (const Job* j : ok_runs(id)) {
-        const auto points = ParameterEstimates(*j->result, 0.05);
+        const auto points = OscillatorEstimates(Experiments()[ExperimentIndex(id)], *j->result);
         if (points.empty()) continue;
         est << "# " << id << " seed " << j->seed << "\n";
-        for (const auto& p : points) {
-          est << FormatNumber(p[0]) << ',' << FormatNumber(p[1]) << ',' << FormatNumber(p[2])
+        for (const ParameterEstimate& p : points) {
+          est << FormatNumber(p.t) << ',' << FormatNumber(p.omega2) << ',' << FormatNumber(p.gamma)
               << '\n';
         }
         est << "\n\n";

@@ -16,7 +16,7 @@ using nlohmann::ordered_json;
 
 namespace {
 
-constexpr double kDt = 0.05;  // both study environments
+constexpr double kLagStep = 0.05;  // s, the resolution of the ramp lag's search
 constexpr double kRampEnd = 15.0, kSteadyFrom = 30.0;
 
 // (state, feature) of the terms the true dynamics have. A discrete map also carries each
@@ -61,10 +61,10 @@ double Coefficient(const json& model, const std::string& state, const std::strin
 // The physical pair of an equation's coefficients: a = −c(feature) and the damping −c(own
 // state); for a map, a = −c/dt and damping (1 − c)/dt.
 std::pair<double, double> Physics(const json& model, const std::string& state,
-                                  const std::string& stiffness_feature, bool discrete) {
+                                  const std::string& stiffness_feature, bool discrete, double dt) {
   const double a = -Coefficient(model, state, stiffness_feature);
   const double d = Coefficient(model, state, state);
-  if (discrete) return {a / kDt, (1.0 - d) / kDt};
+  if (discrete) return {a / dt, (1.0 - d) / dt};
   return {a, -d};
 }
 
@@ -105,14 +105,14 @@ Spurious Terms(const json& model, const std::vector<Term>& truth) {
 
 // The time shift τ ∈ [0, 10] s that best aligns the ω² estimates of the start-up ramp with
 // the truth: argmin Σ (ω̂²(t) − ω²(t − τ))² over the fits available at t ≤ 15 s.
-double RampLag(const std::vector<std::pair<double, double>>& estimates) {
+double RampLag(const std::vector<ParameterEstimate>& estimates) {
   double best = std::numeric_limits<double>::infinity(), lag = 0.0;
   for (int k = 0; k <= 200; ++k) {
-    const double tau = k * kDt;
+    const double tau = k * kLagStep;
     double sse = 0.0;
-    for (const auto& [t, w2] : estimates) {
-      if (t > kRampEnd) continue;
-      const double e = w2 - OscillatorOmega2(std::max(0.0, t - tau));
+    for (const ParameterEstimate& p : estimates) {
+      if (p.t > kRampEnd) continue;
+      const double e = p.omega2 - OscillatorOmega2(std::max(0.0, p.t - tau));
       sse += e * e;
     }
     if (sse < best) {
@@ -321,7 +321,26 @@ void UncertaintyTable(const std::vector<Row>& rows, std::ostream& md) {
   md << "\n";
 }
 
+bool Has(const json& names, const char* name) { return IndexOf(names, name) >= 0; }
+
 }  // namespace
+
+std::vector<ParameterEstimate> OscillatorEstimates(const Experiment& e, const RunResult& r) {
+  const bool discrete = DerivativeOf(e) == "discrete";
+  const double dt = MakeEnvironment(e.env)->dt();
+  std::vector<ParameterEstimate> out;
+  for (const json& m : r.models) {
+    const json& model = m["model"];
+    // nn models have null features and coefficients.
+    if (!IsSparse(model) || !Has(model["features"], "p") || !Has(model["features"], "v") ||
+        !Has(model["state_names"], "v")) {
+      continue;
+    }
+    const auto [w2, gamma] = Physics(model, "v", "p", discrete, dt);
+    out.push_back({m["step"].get<double>() * dt, w2, gamma});
+  }
+  return out;
+}
 
 ordered_json RunParameters(const Experiment& e, const RunResult& r) {
   if (!IsSparseAgent(e) || r.models.empty()) return nullptr;
@@ -332,29 +351,29 @@ ordered_json RunParameters(const Experiment& e, const RunResult& r) {
   out["derivative"] = DerivativeOf(e);
   const Spurious terms = Terms(model, TrueTerms(e.env, discrete));
   if (e.env == "pendulum") {
-    const auto [g, b] = Physics(model, "thdot", "sin_th", discrete);
+    const auto [g, b] = Physics(model, "thdot", "sin_th", discrete, MakeEnvironment(e.env)->dt());
     out["g"] = g;
     out["b"] = b;
   } else {
-    std::vector<std::pair<double, double>> omega2;
-    const int64_t window = MakeEnvironment(e.env)->defaults().refit_window;
+    const auto env = MakeEnvironment(e.env);
+    const json window_setting = e.Setting("refit.window");
+    const double window = window_setting.is_number()
+                              ? window_setting.get<double>()
+                              : static_cast<double>(env->defaults().refit_window);
+    const std::vector<ParameterEstimate> estimates = OscillatorEstimates(e, r);
     double w_sum = 0, g_sum = 0;
     int steady = 0;
-    for (const json& m : r.models) {
-      if (!IsSparse(m["model"])) continue;
-      const double t = m["step"].get<double>() * kDt;
-      const auto [w2, gamma] = Physics(m["model"], "v", "p", discrete);
-      omega2.push_back({t, w2});
-      if (t >= kSteadyFrom + static_cast<double>(window) * kDt) {
-        w_sum += w2;
-        g_sum += gamma;
+    for (const ParameterEstimate& p : estimates) {
+      if (p.t >= kSteadyFrom + window * env->dt()) {
+        w_sum += p.omega2;
+        g_sum += p.gamma;
         ++steady;
       }
     }
     out["omega2_steady"] = steady ? json(w_sum / steady) : json(nullptr);
     out["gamma_steady"] = steady ? json(g_sum / steady) : json(nullptr);
-    out["omega2_ramp_lag_s"] = RampLag(omega2);
-    const auto [w2, gamma] = Physics(model, "v", "p", discrete);
+    out["omega2_ramp_lag_s"] = RampLag(estimates);
+    const auto [w2, gamma] = Physics(model, "v", "p", discrete, env->dt());
     out["omega2_final"] = w2;
     out["gamma_final"] = gamma;
   }

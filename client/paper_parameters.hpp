@@ -14,6 +14,14 @@
 
 namespace sindyrl {
 
+// ω² = −(coefficient of p in v') and γ = −(coefficient of v) of each recorded sparse model
+// of an oscillator run (a map's: −c/dt and (1 − c)/dt), at t = the time its fit became
+// available. Figure 3 draws them; the steady-phase means and the ramp lag come from them.
+struct ParameterEstimate {
+  double t, omega2, gamma;
+};
+std::vector<ParameterEstimate> OscillatorEstimates(const Experiment& e, const RunResult& r);
+
 // One run's figures (results.json's "parameters"); null when the run has no sparse model of
 // the pendulum or the oscillator.
 nlohmann::ordered_json RunParameters(const Experiment& e, const RunResult& r);
