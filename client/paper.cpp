@@ -56,6 +56,22 @@ Experiment Ensemble(Experiment e, const std::string& mode) {
   return e;
 }
 
+// planner.uncertainty's modes, and each one's part of a row id ("mean_std" → "mean-std").
+constexpr const char* kModes[] = {"aggregate", "tsinf", "ts1", "mean_std"};
+std::string IdPart(const std::string& mode) { return mode == "mean_std" ? "mean-std" : mode; }
+
+// E-SINDy on the noisy online pendulum under each mode; the aggregate row is
+// "pendulum-ensemble".
+void AddOnlineEnsembleRows(std::vector<Experiment>* out) {
+  for (const std::string mode : kModes) {
+    const std::string id =
+        mode == "aggregate" ? "pendulum-ensemble" : "pendulum-ensemble-" + IdPart(mode);
+    out->push_back(Ensemble(
+        Midpoint(E(id, "pendulum", "sindy", 0.01, "E-SINDy online, midpoint, reduce, " + mode)),
+        mode));
+  }
+}
+
 // Forgetting inside the oscillator's 100-transition window; chosen on seeds 10–14.
 constexpr double kOscillatorHalfLife = 10;
 constexpr double kLinearHalfLife = 4;
@@ -65,9 +81,9 @@ constexpr double kLinearHalfLife = 4;
 void AddUncertaintyRows(std::vector<Experiment>* out) {
   for (const char* target : {"forward", "midpoint"}) {
     for (const int n : {50, 100}) {
-      for (const char* mode : {"aggregate", "tsinf", "ts1", "mean_std"}) {
-        const std::string id = std::string("pendulum-offline") + std::to_string(n) + "-" + target +
-                               "-" + (std::string(mode) == "mean_std" ? "mean-std" : mode);
+      for (const char* mode : kModes) {
+        const std::string id =
+            std::string("pendulum-offline") + std::to_string(n) + "-" + target + "-" + IdPart(mode);
         Experiment e = E(id, "pendulum", "sindy-offline", 0.0,
                          std::string("E-SINDy offline, ") + std::to_string(n) + " transitions, " +
                              target + ", " + mode)
@@ -104,18 +120,9 @@ std::vector<Experiment> AllExperiments() {
                  "SINDy offline, midpoint, reduce")),
       Discrete(E("pendulum-sindy-offline-discrete", "pendulum", "sindy-offline", 0.0,
                  "SINDy offline, discrete map, reduce")),
-      Ensemble(Midpoint(E("pendulum-ensemble", "pendulum", "sindy", 0.01,
-                          "E-SINDy online, midpoint, reduce, aggregate")),
-               "aggregate"),
-      Ensemble(Midpoint(E("pendulum-ensemble-tsinf", "pendulum", "sindy", 0.01,
-                          "E-SINDy online, midpoint, reduce, tsinf")),
-               "tsinf"),
-      Ensemble(Midpoint(E("pendulum-ensemble-ts1", "pendulum", "sindy", 0.01,
-                          "E-SINDy online, midpoint, reduce, ts1")),
-               "ts1"),
-      Ensemble(Midpoint(E("pendulum-ensemble-mean-std", "pendulum", "sindy", 0.01,
-                          "E-SINDy online, midpoint, reduce, mean_std")),
-               "mean_std"),
+  };
+  AddOnlineEnsembleRows(&ex);
+  const std::vector<Experiment> oscillator = {
       E("oscillator-sindy-midpoint", "oscillator", "sindy", 0.0, "SINDy-RL online, midpoint")
           .With("model.derivative", "midpoint"),
       E("oscillator-sindy-forget", "oscillator", "sindy", 0.0,
@@ -138,6 +145,7 @@ std::vector<Experiment> AllExperiments() {
           .With("model.derivative", "discrete")
           .With("model.optimizer.threshold", 0.0025),
   };
+  ex.insert(ex.end(), oscillator.begin(), oscillator.end());
   AddUncertaintyRows(&ex);
   const std::vector<Experiment> beyond = {
       // Beyond the study: learning across episodes on Gymnasium's Pendulum-v1, and PILCO's

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <tuple>
 #include <utility>
 
 #include "envs.hpp"
@@ -285,15 +286,11 @@ void UncertaintyTable(const std::vector<Row>& rows, std::ostream& md) {
         "alone.\n\n"
      << "| experiment | mode | swing-ups | first upright step per seed | episode wall s "
         "(mean) | compute × |\n|---|---|---|---|---|---|\n";
-  auto group_of = [](const Experiment& e) {
-    std::string id = e.id;
-    for (const char* suffix : {"-aggregate", "-tsinf", "-ts1", "-mean-std"}) {
-      const std::string s = suffix;
-      if (id.size() > s.size() && id.compare(id.size() - s.size(), s.size(), s) == 0) {
-        return id.substr(0, id.size() - s.size());
-      }
-    }
-    return id;
+  // The aggregate row of a mode's row: the same experiment without planner.uncertainty.
+  auto settings_but_mode = [](const Experiment& e) {
+    std::vector<std::pair<std::string, json>> rest = e.overrides;
+    std::erase_if(rest, [](const auto& o) { return o.first == "planner.uncertainty"; });
+    return std::make_tuple(e.env, e.agent, e.noise, e.offline, rest);
   };
   for (const Row& r : rows) {
     const Experiment& e = Experiments()[r.experiment];
@@ -301,7 +298,8 @@ void UncertaintyTable(const std::vector<Row>& rows, std::ostream& md) {
     double base = std::numeric_limits<double>::quiet_NaN();
     for (const Row& other : rows) {
       const Experiment& o = Experiments()[other.experiment];
-      if (HasEnsemble(o) && ModeOf(o) == "aggregate" && group_of(o) == group_of(e)) {
+      if (HasEnsemble(o) && ModeOf(o) == "aggregate" &&
+          settings_but_mode(o) == settings_but_mode(e)) {
         base = MeanWall(other.runs);
       }
     }
