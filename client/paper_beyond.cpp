@@ -5,6 +5,7 @@
 #include <string>
 
 #include "agents.hpp"
+#include "paper_report.hpp"
 #include "paper_stats.hpp"
 
 namespace sindyrl {
@@ -219,17 +220,7 @@ void Cartpole(const std::vector<Job>& jobs, std::ostream& md) {
     const int k = ExperimentIndex(id);
     if (k < 0 || JobsOf(jobs, k).empty()) continue;
     md << "\nFinal equations of `" << id << "` (after its last episode):\n\n";
-    for (const Job* j : JobsOf(jobs, k)) {
-      md << "Seed " << j->seed << ":\n\n```\n";
-      if (!j->result) {
-        md << "(run failed: " << j->error << ")\n";
-      } else {
-        const auto& eq = j->result->summary["final_equations"];
-        if (eq.empty()) md << "(no model fitted)\n";
-        for (const auto& line : eq) md << line.get<std::string>() << "\n";
-      }
-      md << "```\n\n";
-    }
+    WriteFinalEquations(JobsOf(jobs, k), md);
   }
 }
 

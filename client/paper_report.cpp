@@ -195,17 +195,7 @@ void StudyEquations(const std::vector<Job>& jobs, std::ostringstream& md) {
     if (e.agent != "sindy" && e.agent != "sindy-offline") continue;
     if (e.env != "pendulum" && e.env != "oscillator") continue;
     md << "### " << e.title << " (`" << e.id << "`)\n\n";
-    for (const Job* j : JobsOf(jobs, static_cast<int>(i))) {
-      md << "Seed " << j->seed << ":\n\n```\n";
-      if (!j->result) {
-        md << "(run failed: " << j->error << ")\n";
-      } else {
-        const auto& eq = j->result->summary["final_equations"];
-        if (eq.empty()) md << "(no model fitted)\n";
-        for (const auto& line : eq) md << line.get<std::string>() << "\n";
-      }
-      md << "```\n\n";
-    }
+    WriteFinalEquations(JobsOf(jobs, static_cast<int>(i)), md);
   }
 }
 
@@ -216,6 +206,20 @@ std::string OnlyFlag(const PaperOptions& options) {
 }
 
 }  // namespace
+
+void WriteFinalEquations(const std::vector<const Job*>& runs, std::ostream& md) {
+  for (const Job* j : runs) {
+    md << "Seed " << j->seed << ":\n\n```\n";
+    if (!j->result) {
+      md << "(run failed: " << j->error << ")\n";
+    } else {
+      const auto& eq = j->result->summary["final_equations"];
+      if (eq.empty()) md << "(no model fitted)\n";
+      for (const auto& line : eq) md << line.get<std::string>() << "\n";
+    }
+    md << "```\n\n";
+  }
+}
 
 std::string Report(const PaperOptions& options, const std::vector<Job>& jobs,
                    const std::vector<Figure>& figures, const json& daemon,
