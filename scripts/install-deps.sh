@@ -7,7 +7,7 @@ packages=(
   build-essential cmake pkg-config git ca-certificates
   libeigen3-dev libcpp-httplib-dev nlohmann-json3-dev libspdlog-dev catch2
   libcli11-dev libbenchmark-dev
-  libsimdjson-dev  # POST .../transitions without a DOM (server/codec/fast_transitions.cpp)
+  libsimdjson-dev  # POST .../transitions on the hot path (server/codec/fast_transitions.cpp)
   libsleef-dev  # the rollout kernel's vector atan2, sin/cos, hypot, log (common/planner)
   gnuplot-nox python3-numpy curl jq
   nginx-light  # tests/deploy runs docker/nginx.conf in front of three daemons
