@@ -83,20 +83,23 @@ CliCommand ParseCli(const std::vector<std::string>& args) {
   std::string env, seed = "0", init, noise, steps, seeds = "5", jobs = "0";
 
   auto* sim = app.add_subcommand("simulate", "open-loop run of the true simulator, CSV on stdout");
-  sim->add_option("ENV", env, "pendulum, oscillator, gym-pendulum or cartpole")
+  sim->add_option("ENV", env,
+                  "pendulum, oscillator, gym-pendulum, cartpole or cart-double-pendulum")
       ->required()
       ->type_name("ENV");
   sim->add_option("--actions", cmd.simulate.actions_path, "one action per line ('-': stdin)")
       ->required()
       ->type_name("FILE");
   sim->add_option("--init", init,
-                  "initial true state: THETA,THETADOT, P,V or X,XDOT,THETA,THETADOT (cartpole); "
-                  "default: the seeded draw")
+                  "initial true state: THETA,THETADOT, P,V, X,XDOT,THETA,THETADOT (cartpole) or "
+                  "X,XDOT,THETA1,THETA2,THETA1DOT,THETA2DOT (cart-double-pendulum); default: the "
+                  "seeded draw")
       ->type_name("A,B,...");
   sim->add_option("--seed", seed, "seed of the initial draw (default 0)")->type_name("UINT");
 
   auto* run = app.add_subcommand("run", "one closed-loop episode against sindyrld");
-  run->add_option("ENV", env, "pendulum, oscillator, gym-pendulum or cartpole")
+  run->add_option("ENV", env,
+                  "pendulum, oscillator, gym-pendulum, cartpole or cart-double-pendulum")
       ->required()
       ->type_name("ENV");
   std::string agents_help;

@@ -533,6 +533,210 @@ EnvDefaults Cartpole::defaults() const {
   return d;
 }
 
+// ---- cart-double-pendulum (PILCO's six-state swing-up) ----
+
+constexpr double kCdpForce = 20.0;
+// PILCO's constants: a 0.5 kg cart, two uniform 0.5 kg rods of 0.6 m, g = 9.82; and the mass
+// matrix's entries they give (the benchmark definition's M_t, a₁, a₂, J₁, J₂, k).
+constexpr double kCdpCart = 0.5, kCdpMass = 0.5, kCdpLink = 0.6, kCdpG = 9.82;
+constexpr double kCdpTotalMass = kCdpCart + 2.0 * kCdpMass;  // 1.5
+constexpr double kCdpA1 = 1.5 * kCdpMass * kCdpLink;         // 0.45: link 1, link 2 at its tip
+constexpr double kCdpA2 = 0.5 * kCdpMass * kCdpLink;         // 0.15
+constexpr double kCdpJ1 = (4.0 / 3.0) * kCdpMass * kCdpLink * kCdpLink;  // 0.24 about the cart
+constexpr double kCdpJ2 = kCdpMass * kCdpLink * kCdpLink / 3.0;          // 0.06 about the joint
+constexpr double kCdpK = 0.5 * kCdpMass * kCdpLink * kCdpLink;           // 0.09: the coupling
+
+// The true RHS in observation coordinates (x, ẋ, cos θ₁, sin θ₁, cos θ₂, sin θ₂, θ̇₁, θ̇₂), for
+// the oracle: the simulator's accelerations read at the pairs.
+class CartDoublePendulumModel : public DynamicsModel {
+ public:
+  explicit CartDoublePendulumModel(double b) : b_(b) {}
+  std::string kind() const override { return "true"; }
+  int state_dim() const override { return 8; }
+  int action_dim() const override { return 1; }
+  void Derivative(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, double t,
+                  Eigen::MatrixXd* xdot, ModelScratch* scratch) const override {
+    (void)t, (void)scratch;
+    xdot->resize(x.rows(), 8);
+    for (Eigen::Index i = 0; i < x.rows(); ++i) {
+      const CartDoublePendulumAccel a = CartDoublePendulumAcceleration(
+          x(i, 1), x(i, 2), x(i, 3), x(i, 4), x(i, 5), x(i, 6), x(i, 7), u(i, 0), b_);
+      (*xdot)(i, 0) = x(i, 1);
+      (*xdot)(i, 1) = a.xddot;
+      (*xdot)(i, 2) = -x(i, 3) * x(i, 6);
+      (*xdot)(i, 3) = x(i, 2) * x(i, 6);
+      (*xdot)(i, 4) = -x(i, 5) * x(i, 7);
+      (*xdot)(i, 5) = x(i, 4) * x(i, 7);
+      (*xdot)(i, 6) = a.th1ddot;
+      (*xdot)(i, 7) = a.th2ddot;
+    }
+  }
+
+ private:
+  double b_;
+};
+
+class CartDoublePendulum : public Environment {
+ public:
+  explicit CartDoublePendulum(const CartDoublePendulumParams& params) : params_(params) {}
+  std::string name() const override { return "cart-double-pendulum"; }
+  double dt() const override { return 0.05; }
+  int episode_steps() const override { return 400; }
+  double u_low() const override { return -kCdpForce; }
+  double u_high() const override { return kCdpForce; }
+  std::vector<std::string> state_names() const override {
+    return {"x", "x_dot", "theta1", "theta2", "theta1_dot", "theta2_dot"};
+  }
+  std::vector<std::string> observation_names() const override {
+    return {"x", "xdot", "cos_th1", "sin_th1", "cos_th2", "sin_th2", "th1dot", "th2dot"};
+  }
+  EnvDefaults defaults() const override;
+
+  // Independent Gaussians in state order: x, ẋ ~ N(0, 0.1²), θ₁, θ₂ ~ N(0, 0.01²), θ̇₁, θ̇₂ ~
+  // N(0, 0.1²).
+  Eigen::VectorXd InitialState(Rng* rng) const override {
+    static constexpr double kStd[6] = {0.1, 0.1, 0.01, 0.01, 0.1, 0.1};
+    Eigen::VectorXd x(6);
+    for (int i = 0; i < 6; ++i) x(i) = rng->Normal(0.0, kStd[i]);
+    return x;
+  }
+  Eigen::VectorXd Step(const Eigen::VectorXd& x, double u, double t) const override {
+    using V6 = Eigen::Matrix<double, 6, 1>;
+    auto f = [&](double, const V6& y) {
+      const CartDoublePendulumAccel a =
+          CartDoublePendulumAcceleration(y(1), std::cos(y(2)), std::sin(y(2)), std::cos(y(3)),
+                                         std::sin(y(3)), y(4), y(5), u, params_.b);
+      V6 d;
+      d << y(1), a.xddot, y(4), y(5), a.th1ddot, a.th2ddot;
+      return d;
+    };
+    V6 y0;
+    y0 << x(0), x(1), x(2), x(3), x(4), x(5);
+    return Rk4(f, y0, t, dt(), kSubsteps);
+  }
+  Eigen::VectorXd Observe(const Eigen::VectorXd& x) const override {
+    Eigen::VectorXd o(8);
+    o << x(0), x(1), std::cos(x(2)), std::sin(x(2)), std::cos(x(3)), std::sin(x(3)), x(4), x(5);
+    return o;
+  }
+  double StageCost(const Eigen::VectorXd& x, double u, double) const override {
+    const double e1 = WrapAngle(x(2) - M_PI), e2 = WrapAngle(x(3) - M_PI);
+    return e1 * e1 + e2 * e2 + 1.0 * x(0) * x(0) + 0.3 * x(1) * x(1) +
+           0.05 * (x(4) * x(4) + x(5) * x(5)) + 1e-4 * u * u;
+  }
+
+  json SessionProblem() const override {
+    const json pair1 = {{"cos", "cos_th1"}, {"sin", "sin_th1"}};
+    const json pair2 = {{"cos", "cos_th2"}, {"sin", "sin_th2"}};
+    return {
+        {"name", "cart-double-pendulum"},
+        {"state_names", observation_names()},
+        {"action_names", {"u"}},
+        {"dt", dt()},
+        {"action_bounds", Bounds(-kCdpForce, kCdpForce)},
+        {"angles", {pair1, pair2}},
+        {"cost",
+         {{"terms",
+           {{{"angle", pair1}, {"target", M_PI}, {"weight", 1.0}},
+            {{"angle", pair2}, {"target", M_PI}, {"weight", 1.0}},
+            {{"state", "x"}, {"target", 0.0}, {"weight", 1.0}},
+            {{"state", "xdot"}, {"target", 0.0}, {"weight", 0.3}},
+            {{"state", "th1dot"}, {"target", 0.0}, {"weight", 0.05}},
+            {{"state", "th2dot"}, {"target", 0.0}, {"weight", 0.05}},
+            {{"action", "u"}, {"weight", 1e-4}}}}}},
+    };
+  }
+  ControlProblem Problem() const override {
+    ControlProblem p;
+    p.dt = dt();
+    p.u_low = Eigen::VectorXd::Constant(1, -kCdpForce);
+    p.u_high = Eigen::VectorXd::Constant(1, kCdpForce);
+    p.angles = {AnglePair{2, 3}, AnglePair{4, 5}};
+    std::vector<CostTerm> terms;
+    for (int c : {2, 4}) {
+      CostTerm angle;
+      angle.kind = CostTerm::Kind::kAngle;
+      angle.index = c;
+      angle.sin_index = c + 1;
+      angle.target = M_PI;
+      angle.weight = 1.0;
+      terms.push_back(angle);
+    }
+    const std::pair<int, double> kStateWeights[] = {{0, 1.0}, {1, 0.3}, {6, 0.05}, {7, 0.05}};
+    for (const auto& [index, weight] : kStateWeights) {
+      CostTerm state;
+      state.kind = CostTerm::Kind::kState;
+      state.index = index;
+      state.weight = weight;
+      terms.push_back(state);
+    }
+    CostTerm effort;
+    effort.kind = CostTerm::Kind::kAction;
+    effort.index = 0;
+    effort.weight = 1e-4;
+    terms.push_back(effort);
+    p.cost = Cost(terms);
+    return p;
+  }
+  ModelPtr TrueModel() const override {
+    return std::make_shared<CartDoublePendulumModel>(params_.b);
+  }
+
+  // As the cart-pole's, both angles in the band; pilco_cost is the mean of PILCO's saturating
+  // cost over the states reached after each action (PILCO's rollout scores the next state).
+  json Metrics(const Trajectory& tr) const override {
+    const int n = tr.steps();
+    auto error = [&](int k) {
+      return std::max(std::abs(WrapAngle(tr.x[k](2) - M_PI)),
+                      std::abs(WrapAngle(tr.x[k](3) - M_PI)));
+    };
+    auto up = [&](int k) { return error(k) < 0.3 && std::abs(tr.x[k](0)) < 2.0; };
+    const int tail = std::min(100, n);
+    bool success = n > 0;
+    double tail_max = 0.0;
+    for (int k = n - tail + 1; k <= n; ++k) {
+      success = success && up(k);
+      tail_max = std::max(tail_max, error(k));
+    }
+    json from = nullptr;
+    if (n > 0 && up(n)) {
+      int k = n;
+      while (k > 1 && up(k - 1)) --k;
+      from = k;
+    }
+    double ret = 0.0, pilco = 0.0;
+    for (int k = 0; k < n; ++k) ret -= StageCost(tr.x[k], tr.u[k], tr.t[k]);
+    for (int k = 1; k <= n; ++k) pilco += CartDoublePendulumPilcoCost(tr.x[k]);
+    return {{"success", success},
+            {"upright_from_step", from},
+            {"last100_max_error", tail_max},
+            {"return", ret},
+            {"pilco_cost", n > 0 ? json(pilco / n) : json(nullptr)}};
+  }
+
+ private:
+  CartDoublePendulumParams params_;
+};
+
+EnvDefaults CartDoublePendulum::defaults() const {
+  EnvDefaults d;
+  d.noise = 0.0;
+  // CEM as the benchmark definition measured it with the true model (500 × 30, 5 iterations,
+  // warm start): random shooting does not hold the simpler cart-pole either.
+  d.planner = PlannerOptions::Kind::kCem;
+  d.random_shooting = RandomShooting(500, 30);
+  d.cem = CemPlanner(500, 30, 5);
+  // Degree 2 over the 9 variables with both angle pairs reduced (55 features before the
+  // identities): a start, not a fit; the accelerations are rational in c₁, c₂, c₁₂.
+  d.library_degree = 2;
+  d.threshold = 0.05;
+  d.refit_every = 10;
+  d.refit_window = 400;
+  d.min_samples = 100;
+  d.offline_transitions = 100;
+  return d;
+}
+
 }  // namespace
 
 double Environment::Clip(double u) const { return std::clamp(u, u_low(), u_high()); }
@@ -577,6 +781,33 @@ CartpoleAccel CartpoleAcceleration(double xdot, double cos_th, double sin_th, do
   return a;
 }
 
+CartDoublePendulumAccel CartDoublePendulumAcceleration(double xdot, double c1, double s1, double c2,
+                                                       double s2, double th1dot, double th2dot,
+                                                       double u, double b) {
+  const double c12 = c1 * c2 + s1 * s2, s12 = s1 * c2 - c1 * s2;  // cos, sin of θ₁ − θ₂
+  Eigen::Matrix3d m;
+  m << kCdpTotalMass, kCdpA1 * c1, kCdpA2 * c2,  //
+      kCdpA1 * c1, kCdpJ1, kCdpK * c12,          //
+      kCdpA2 * c2, kCdpK * c12, kCdpJ2;
+  const double w1 = th1dot * th1dot, w2 = th2dot * th2dot;
+  const Eigen::Vector3d r(u - b * xdot + kCdpA1 * w1 * s1 + kCdpA2 * w2 * s2,
+                          -kCdpA1 * kCdpG * s1 - kCdpK * w2 * s12,
+                          -kCdpA2 * kCdpG * s2 + kCdpK * w1 * s12);
+  // M is symmetric positive definite for every angle (the links' kinetic energy).
+  const Eigen::Vector3d q = m.llt().solve(r);
+  return {q(0), q(1), q(2)};
+}
+
+double CartDoublePendulumPilcoCost(const Eigen::VectorXd& x) {
+  const double s1 = std::sin(x(2)), c1 = std::cos(x(2)), s2 = std::sin(x(3)), c2 = std::cos(x(3));
+  const double dx = x(0) + kCdpLink * (s1 + s2), dy = -kCdpLink * (c1 + c2) - 2.0 * kCdpLink;
+  return 1.0 - std::exp(-(dx * dx + dy * dy) / (2.0 * 0.5 * 0.5));
+}
+
+std::unique_ptr<Environment> MakeCartDoublePendulum(const CartDoublePendulumParams& params) {
+  return std::make_unique<CartDoublePendulum>(params);
+}
+
 double GymNormalize(double a) {
   const double m = 2.0 * M_PI;
   double r = std::fmod(a + M_PI, m);
@@ -593,13 +824,17 @@ std::unique_ptr<Environment> MakeEnvironment(const std::string& name) {
   if (name == "oscillator") return std::make_unique<Oscillator>();
   if (name == "gym-pendulum") return std::make_unique<GymPendulum>();
   if (name == "cartpole") return std::make_unique<Cartpole>();
-  throw std::invalid_argument("unknown environment '" + name +
-                              "'; expected one of: pendulum, oscillator, gym-pendulum, cartpole");
+  if (name == "cart-double-pendulum") {
+    return std::make_unique<CartDoublePendulum>(CartDoublePendulumParams{});
+  }
+  throw std::invalid_argument(
+      "unknown environment '" + name +
+      "'; expected one of: pendulum, oscillator, gym-pendulum, cartpole, cart-double-pendulum");
 }
 
 const std::vector<std::string>& EnvironmentNames() {
   static const std::vector<std::string> names = {"pendulum", "oscillator", "gym-pendulum",
-                                                 "cartpole"};
+                                                 "cartpole", "cart-double-pendulum"};
   return names;
 }
 

@@ -102,10 +102,16 @@ struct PendulumParams {
   double b = 0.1;
 };
 
-// Builds "pendulum", "oscillator", "gym-pendulum" or "cartpole". Throws std::invalid_argument
-// naming the known environments otherwise.
+// Only the tests change it: b = 0 makes the energy a constant of the motion.
+struct CartDoublePendulumParams {
+  double b = 0.1;  // cart friction, N·s/m
+};
+
+// Builds "pendulum", "oscillator", "gym-pendulum", "cartpole" or "cart-double-pendulum". Throws
+// std::invalid_argument naming the known environments otherwise.
 std::unique_ptr<Environment> MakeEnvironment(const std::string& name);
 std::unique_ptr<Environment> MakePendulum(const PendulumParams& params);
+std::unique_ptr<Environment> MakeCartDoublePendulum(const CartDoublePendulumParams& params);
 const std::vector<std::string>& EnvironmentNames();
 
 // The oscillator's parameter schedule (three phases, smoothstep s(x) = 3x² − 2x³).
@@ -137,6 +143,19 @@ struct CartpoleAccel {
 };
 CartpoleAccel CartpoleAcceleration(double xdot, double cos_th, double sin_th, double thdot,
                                    double u);
+
+// PILCO's cart-double-pendulum: (ẍ, θ̈₁, θ̈₂) solving M(q)·q̈ = r at (ẋ, cos θ₁, sin θ₁, cos θ₂,
+// sin θ₂, θ̇₁, θ̇₂) under the force u with cart friction b. The simulator (at cos, sin of its
+// angles) and the oracle's model (at the observed pairs) both call it.
+struct CartDoublePendulumAccel {
+  double xddot = 0.0, th1ddot = 0.0, th2ddot = 0.0;
+};
+CartDoublePendulumAccel CartDoublePendulumAcceleration(double xdot, double c1, double s1, double c2,
+                                                       double s2, double th1dot, double th2dot,
+                                                       double u, double b);
+// PILCO's saturating cost of a true state: 1 − exp(−d²/(2·0.5²)), d the outer tip's distance
+// from the upright tip (0, 1.2).
+double CartDoublePendulumPilcoCost(const Eigen::VectorXd& x);
 
 // Gymnasium's angle_normalize: ((a + π) mod 2π) − π with Python's floor modulo.
 double GymNormalize(double a);

@@ -42,8 +42,8 @@ bool ParseFiniteNumber(std::string_view text, double* value, std::string* why) {
 
 std::vector<double> ParseValues(const std::string& text, const std::string& field,
                                 const std::vector<std::string>& names) {
-  static const char* const kCounts[] = {"no", "one", "two", "three", "four", "five"};
-  static const char* const kOrdinals[] = {"first", "second", "third", "fourth", "fifth"};
+  static const char* const kCounts[] = {"no", "one", "two", "three", "four", "five", "six"};
+  static const char* const kOrdinals[] = {"first", "second", "third", "fourth", "fifth", "sixth"};
   const size_t n = names.size();
   std::vector<std::string_view> parts;
   for (size_t start = 0;;) {
@@ -55,7 +55,7 @@ std::vector<double> ParseValues(const std::string& text, const std::string& fiel
   if (parts.size() != n) {
     std::string list;
     for (const auto& name : names) list += (list.empty() ? "" : ",") + name;
-    const std::string count = n < 6 ? kCounts[n] : std::to_string(n);
+    const std::string count = n < 7 ? kCounts[n] : std::to_string(n);
     throw std::invalid_argument(field + ": expected " + count + " numbers " + list + ", got '" +
                                 text + "'");
   }
@@ -63,8 +63,8 @@ std::vector<double> ParseValues(const std::string& text, const std::string& fiel
   for (size_t i = 0; i < n; ++i) {
     std::string why;
     if (!ParseFiniteNumber(parts[i], &out[i], &why)) {
-      const std::string which = i < 5 ? kOrdinals[i] : "value " + std::to_string(i + 1);
-      throw std::invalid_argument(field + ": " + which + (i < 5 ? " value " : " ") + why);
+      const std::string which = i < 6 ? kOrdinals[i] : "value " + std::to_string(i + 1);
+      throw std::invalid_argument(field + ": " + which + (i < 6 ? " value " : " ") + why);
     }
   }
   return out;

@@ -14,9 +14,9 @@ namespace sindyrl {
 
 struct SimulateOptions {
   std::string env;
-  std::string actions_path;                 // "-": standard input
-  std::optional<std::vector<double>> init;  // the true state (θ, θ̇ / p, v / x, ẋ, θ, θ̇), else
-                                            // the seeded draw
+  std::string actions_path;  // "-": standard input
+  // The true state in state_names() order, else the seeded draw.
+  std::optional<std::vector<double>> init;
   uint64_t seed = 0;
 };
 

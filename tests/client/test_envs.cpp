@@ -1,6 +1,7 @@
 // The simulators against known answers: conservation, RK4 order, the parameter schedule,
 // Gymnasium's clipping and reward, seeding, metrics and the oracle's RHS.
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
 
@@ -384,4 +385,248 @@ TEST_CASE("cartpole: the oracle's model is the true RHS in observation coordinat
   s << 0.5, 1.0, 2.0, -2.0;
   CHECK(p.cost.Evaluate(env->Observe(s), Eigen::VectorXd::Constant(1, 3.0), 0.0) ==
         Approx(env->StageCost(s, 3.0, 0.0)));
+}
+
+namespace {
+
+// The benchmark definition's energy of the cart-double-pendulum (true state x, ẋ, θ₁, θ₂, θ̇₁,
+// θ̇₂): E = M_t·ẋ²/2 + (J₁·θ̇₁² + J₂·θ̇₂²)/2 + a₁·ẋ·θ̇₁·c₁ + a₂·ẋ·θ̇₂·c₂ + k·θ̇₁·θ̇₂·c₁₂ − G₁c₁ − G₂c₂.
+constexpr double kMt = 1.5, kA1 = 0.45, kA2 = 0.15, kJ1 = 0.24, kJ2 = 0.06, kK = 0.09, kG = 9.82;
+
+double CdpEnergy(const Eigen::VectorXd& s) {
+  const double xd = s(1), w1 = s(4), w2 = s(5);
+  const double c1 = std::cos(s(2)), c2 = std::cos(s(3)), c12 = std::cos(s(2) - s(3));
+  return kMt * xd * xd / 2 + (kJ1 * w1 * w1 + kJ2 * w2 * w2) / 2 + kA1 * xd * w1 * c1 +
+         kA2 * xd * w2 * c2 + kK * w1 * w2 * c12 - kA1 * kG * c1 - kA2 * kG * c2;
+}
+
+using V6 = Eigen::Matrix<double, 6, 1>;
+
+// ṡ of the true state, from the accelerations every caller shares.
+V6 CdpRhs(const V6& s, double u, double b) {
+  const CartDoublePendulumAccel a = CartDoublePendulumAcceleration(
+      s(1), std::cos(s(2)), std::sin(s(2)), std::cos(s(3)), std::sin(s(3)), s(4), s(5), u, b);
+  V6 d;
+  d << s(1), a.xddot, s(4), s(5), a.th1ddot, a.th2ddot;
+  return d;
+}
+
+// Eigenvalues of ∂ṡ/∂s at s (u = 0, b = 0.1) by central differences.
+Eigen::VectorXcd CdpLinearEigenvalues(const V6& s) {
+  Eigen::Matrix<double, 6, 6> a;
+  const double h = 1e-6;
+  for (int j = 0; j < 6; ++j) {
+    V6 e = V6::Zero();
+    e(j) = h;
+    a.col(j) = (CdpRhs(s + e, 0.0, 0.1) - CdpRhs(s - e, 0.0, 0.1)) / (2 * h);
+  }
+  return Eigen::EigenSolver<Eigen::Matrix<double, 6, 6>>(a).eigenvalues();
+}
+
+}  // namespace
+
+TEST_CASE("cart-double-pendulum: the energy's rate is the force's and the friction's work",
+          "[envs][cart-double-pendulum]") {
+  // dE/dt along the accelerations, by the chain rule on the definition's E; it must equal
+  // (u − b·ẋ)·ẋ at any state: a check of M(q)·q̈ = r that does not restate M or r.
+  Rng rng(11);
+  for (double b : {0.1, 0.0}) {
+    for (int i = 0; i < 300; ++i) {
+      const double xd = rng.Uniform(-4, 4), t1 = rng.Uniform(-7, 7), t2 = rng.Uniform(-7, 7);
+      const double w1 = rng.Uniform(-15, 15), w2 = rng.Uniform(-15, 15), u = rng.Uniform(-20, 20);
+      const double c1 = std::cos(t1), s1 = std::sin(t1), c2 = std::cos(t2), s2 = std::sin(t2);
+      const double c12 = std::cos(t1 - t2), s12 = std::sin(t1 - t2);
+      const CartDoublePendulumAccel a =
+          CartDoublePendulumAcceleration(xd, c1, s1, c2, s2, w1, w2, u, b);
+      const double dE =
+          kMt * xd * a.xddot + kJ1 * w1 * a.th1ddot + kJ2 * w2 * a.th2ddot +
+          kA1 * (a.xddot * w1 * c1 + xd * a.th1ddot * c1 - xd * w1 * w1 * s1) +
+          kA2 * (a.xddot * w2 * c2 + xd * a.th2ddot * c2 - xd * w2 * w2 * s2) +
+          kK * (a.th1ddot * w2 * c12 + w1 * a.th2ddot * c12 - w1 * w2 * (w1 - w2) * s12) +
+          kA1 * kG * s1 * w1 + kA2 * kG * s2 * w2;
+      CAPTURE(b, xd, t1, t2, w1, w2, u);
+      CHECK(dE == Approx((u - b * xd) * xd).margin(1e-9));
+    }
+  }
+}
+
+TEST_CASE("cart-double-pendulum: without friction or force the simulator keeps the energy",
+          "[envs][cart-double-pendulum]") {
+  const auto env = MakeCartDoublePendulum({0.0});
+  V6 start;
+  start << 0.0, 0.2, 1.0, 0.5, 1.0, -1.0;  // both links swinging, the outer to 13 rad/s: chaotic
+  const double e0 = CdpEnergy(Eigen::VectorXd(start));
+  Eigen::VectorXd x = start;
+  V6 fine = start;
+  auto f = [](double, const V6& y) { return CdpRhs(y, 0.0, 0.0); };
+  double drift = 0.0, fine_drift = 0.0;
+  for (int k = 0; k < 400; ++k) {  // one episode
+    x = env->Step(x, 0.0, k * env->dt());
+    fine = Rk4(f, fine, k * 0.05, 0.05, 16);
+    drift = std::max(drift, std::abs(CdpEnergy(x) - e0));
+    fine_drift = std::max(fine_drift, std::abs(CdpEnergy(Eigen::VectorXd(fine)) - e0));
+  }
+  CAPTURE(e0, drift, fine_drift);
+  // RK4's error, not the model's: measured 1.4e-3 at 4 substeps (|E| ≈ 3.6) and 1.5e-6 at 16,
+  // the h⁴ of the method; a wrong acceleration would not shrink with the step.
+  CHECK(drift < 3e-3);
+  CHECK(drift > 0.0);
+  CHECK(fine_drift < drift / 200);
+
+  // The environment the daemon sees has b = 0.1: friction takes energy out of the same swing.
+  const auto damped = MakeEnvironment("cart-double-pendulum");
+  Eigen::VectorXd y = start;
+  for (int k = 0; k < 400; ++k) y = damped->Step(y, 0.0, k * damped->dt());
+  CHECK(CdpEnergy(y) < e0 - 0.1);
+}
+
+TEST_CASE("cart-double-pendulum: the linearization's modes at hanging and upright",
+          "[envs][cart-double-pendulum]") {
+  // Hanging: two oscillations of 4.708 and 10.429 rad/s (lightly damped through the cart).
+  std::vector<double> freq;
+  for (const auto& ev : CdpLinearEigenvalues(V6::Zero())) {
+    if (ev.imag() > 1e-6) freq.push_back(ev.imag());
+    CHECK(ev.real() <= 1e-9);
+  }
+  std::sort(freq.begin(), freq.end());
+  REQUIRE(freq.size() == 2);
+  CHECK(freq[0] == Approx(4.708).margin(5e-4));
+  CHECK(freq[1] == Approx(10.429).margin(5e-4));
+
+  // Upright: two real unstable modes, +10.41 and +4.68 s⁻¹.
+  V6 up;
+  up << 0, 0, M_PI, M_PI, 0, 0;
+  std::vector<double> unstable;
+  for (const auto& ev : CdpLinearEigenvalues(up)) {
+    if (ev.real() > 1e-6) {
+      CHECK(std::abs(ev.imag()) < 1e-9);
+      unstable.push_back(ev.real());
+    }
+  }
+  std::sort(unstable.begin(), unstable.end());
+  REQUIRE(unstable.size() == 2);
+  CHECK(unstable[0] == Approx(4.68).margin(5e-3));
+  CHECK(unstable[1] == Approx(10.41).margin(5e-3));
+  // The fast one grows exp(10.41·0.05) = 1.68× per control step.
+  CHECK(std::exp(unstable[1] * 0.05) == Approx(1.68).margin(5e-3));
+}
+
+TEST_CASE("cart-double-pendulum: bounds, the step, the observation, the cost and the draw",
+          "[envs][cart-double-pendulum]") {
+  const auto env = MakeEnvironment("cart-double-pendulum");
+  CHECK(env->Clip(25.0) == 20.0);
+  CHECK(env->Clip(-20.5) == -20.0);
+  CHECK(env->episode_steps() == 400);
+  CHECK(env->dt() == 0.05);
+  CHECK(env->state_names() ==
+        std::vector<std::string>{"x", "x_dot", "theta1", "theta2", "theta1_dot", "theta2_dot"});
+  CHECK(env->observation_names() == std::vector<std::string>{"x", "xdot", "cos_th1", "sin_th1",
+                                                             "cos_th2", "sin_th2", "th1dot",
+                                                             "th2dot"});
+  Eigen::VectorXd rest = Eigen::VectorXd::Zero(6);
+  CHECK(env->Step(rest, 0.0, 0.0) == rest);
+  // A push moves the cart its way and swings the hanging links the other way.
+  const Eigen::VectorXd pushed = env->Step(rest, 20.0, 0.0);
+  CHECK(pushed(1) > 0);
+  CHECK(pushed(4) < 0);
+
+  // RK4 with 4 substeps (zero-order hold) against 1000 substeps of the same RHS.
+  V6 s;
+  s << 0.3, -1.0, 2.0, -0.5, 4.0, -3.0;
+  auto f = [](double, const V6& y) { return CdpRhs(y, 7.0, 0.1); };
+  const V6 fine = Rk4(f, s, 0.0, 0.05, 1000);
+  CHECK((env->Step(Eigen::VectorXd(s), 7.0, 0.0) - Eigen::VectorXd(fine)).norm() < 1e-5);
+  CHECK(env->Step(Eigen::VectorXd(s), 7.0, 0.0) == Eigen::VectorXd(Rk4(f, s, 0.0, 0.05, 4)));
+
+  const Eigen::VectorXd o = env->Observe(Eigen::VectorXd(s));
+  REQUIRE(o.size() == 8);
+  Eigen::VectorXd want(8);
+  want << 0.3, -1.0, std::cos(2.0), std::sin(2.0), std::cos(-0.5), std::sin(-0.5), 4.0, -3.0;
+  CHECK(o == want);
+
+  // ℓ = wrap(θ₁ − π)² + wrap(θ₂ − π)² + x² + 0.3·ẋ² + 0.05·(θ̇₁² + θ̇₂²) + 1e-4·u².
+  Eigen::VectorXd c(6);
+  c << 2.0, 1.0, M_PI + 0.5, -M_PI - 0.25, -2.0, 4.0;
+  const double cost = 0.25 + 0.0625 + 4.0 + 0.3 + 0.05 * 20.0 + 1e-4 * 100.0;
+  CHECK(env->StageCost(c, 10.0, 0.0) == Approx(cost));
+  c(2) += 2 * M_PI;  // one turn more: the same cost
+  CHECK(env->StageCost(c, 10.0, 0.0) == Approx(cost));
+
+  // The draw: independent normals in state order, σ = 0.1, 0.1, 0.01, 0.01, 0.1, 0.1.
+  Rng a(3), b(3);
+  const Eigen::VectorXd x0 = env->InitialState(&a);
+  const double sd[6] = {0.1, 0.1, 0.01, 0.01, 0.1, 0.1};
+  for (int i = 0; i < 6; ++i) CHECK(x0(i) == b.Normal(0.0, sd[i]));
+}
+
+TEST_CASE("cart-double-pendulum metrics: both links up, the cart on the track, PILCO's cost",
+          "[envs][cart-double-pendulum]") {
+  const auto env = MakeEnvironment("cart-double-pendulum");
+  // PILCO's cost: 0 at the upright tip, 1 − exp(−d²/0.5) elsewhere (hanging: d = 2.4).
+  Eigen::VectorXd s = Eigen::VectorXd::Zero(6);
+  CHECK(CartDoublePendulumPilcoCost(s) == Approx(1.0 - std::exp(-2.4 * 2.4 / 0.5)));
+  s(2) = s(3) = M_PI;
+  CHECK(CartDoublePendulumPilcoCost(s) == Approx(0.0).margin(1e-15));
+  s(0) = 0.3;  // the cart off centre moves the tip away from (0, 1.2)
+  CHECK(CartDoublePendulumPilcoCost(s) == Approx(1.0 - std::exp(-0.09 / 0.5)));
+
+  Trajectory tr;
+  const int n = 400;
+  auto state = [](double x, double t1, double t2) {
+    Eigen::VectorXd v = Eigen::VectorXd::Zero(6);
+    v << x, 0.0, t1, t2, 0.0, 0.0;
+    return v;
+  };
+  for (int k = 0; k <= n; ++k) {
+    tr.t.push_back(k * 0.05);
+    tr.x.push_back(k < 200 ? state(0.0, 0.1, 0.0) : state(1.5, M_PI - 0.2, -M_PI + 0.1));
+    if (k < n) tr.u.push_back(2.0);
+  }
+  auto m = env->Metrics(tr);
+  CHECK(m["success"] == true);
+  CHECK(m["upright_from_step"] == 200);
+  CHECK(m["last100_max_error"].get<double>() == Approx(0.2));
+  double ret = 0.0, pilco = 0.0;
+  for (int k = 0; k < n; ++k) ret -= env->StageCost(tr.x[k], 2.0, tr.t[k]);
+  for (int k = 1; k <= n; ++k) pilco += CartDoublePendulumPilcoCost(tr.x[k]);
+  CHECK(m["return"].get<double>() == Approx(ret));
+  CHECK(m["pilco_cost"].get<double>() == Approx(pilco / n));
+  // One link down at step 390, then the cart past 2.0 at step 395: no success, up from 396.
+  tr.x[390](3) = 0.0;
+  tr.x[395](0) = -2.0;
+  m = env->Metrics(tr);
+  CHECK(m["success"] == false);
+  CHECK(m["upright_from_step"] == 396);
+}
+
+TEST_CASE("cart-double-pendulum: the oracle's model is the simulator's RHS at the observation",
+          "[envs][cart-double-pendulum]") {
+  const auto env = MakeEnvironment("cart-double-pendulum");
+  V6 s;
+  s << 0.4, -0.7, 2.5, -1.0, 1.5, -2.5;
+  const Eigen::VectorXd o = env->Observe(Eigen::VectorXd(s));
+  Eigen::MatrixXd x = o.transpose(), u(1, 1), xdot;
+  u << -6.0;
+  ModelScratch scratch;
+  env->TrueModel()->Derivative(x, u, 0.0, &xdot, &scratch);
+  const V6 d = CdpRhs(s, -6.0, 0.1);
+  CHECK(xdot(0, 0) == d(0));
+  CHECK(xdot(0, 1) == Approx(d(1)).epsilon(1e-12));
+  CHECK(xdot(0, 2) == Approx(-std::sin(2.5) * 1.5));
+  CHECK(xdot(0, 3) == Approx(std::cos(2.5) * 1.5));
+  CHECK(xdot(0, 4) == Approx(-std::sin(-1.0) * -2.5));
+  CHECK(xdot(0, 5) == Approx(std::cos(-1.0) * -2.5));
+  CHECK(xdot(0, 6) == Approx(d(4)).epsilon(1e-12));
+  CHECK(xdot(0, 7) == Approx(d(5)).epsilon(1e-12));
+  const ControlProblem p = env->Problem();
+  REQUIRE(p.angles.size() == 2);
+  CHECK(p.angles[0].cos_index == 2);
+  CHECK(p.angles[0].sin_index == 3);
+  CHECK(p.angles[1].cos_index == 4);
+  CHECK(p.angles[1].sin_index == 5);
+  // The planner's cost equals the environment's on the observation, off the targets.
+  Eigen::VectorXd c(6);
+  c << 0.5, 1.0, 2.0, -2.0, 3.0, -1.0;
+  CHECK(p.cost.Evaluate(env->Observe(c), Eigen::VectorXd::Constant(1, 3.0), 0.0) ==
+        Approx(env->StageCost(c, 3.0, 0.0)));
 }

@@ -188,3 +188,21 @@ TEST_CASE("each environment's planner reaches the session and the oracle", "[epi
     http.Delete("/v1/sessions/" + created["id"].get<std::string>());
   }
 }
+
+TEST_CASE("cart-double-pendulum runs with the oracle and with a fitted SINDy model",
+          "[episodes][cart-double-pendulum]") {
+  // The oracle plans with the true dynamics client side (CEM 500 × 30, 5 iterations).
+  const RunResult oracle = RunAgent(Options("cart-double-pendulum", "oracle", 5, 1));
+  REQUIRE(oracle.episodes.size() == 1);
+  CHECK(oracle.summary["steps"] == 5);
+  CHECK(oracle.summary["pilco_cost"].is_number());
+  CHECK(oracle.summary["success"] == false);
+  for (const RunRow& row : oracle.episodes[0].rows) {
+    if (row.u) CHECK(std::abs(*row.u) <= 20.0);
+  }
+  // The daemon takes the session (two angle pairs, seven cost terms) and fits the library after
+  // the environment's 100 exploration steps; the first planned action follows.
+  const RunResult sindy = RunAgent(Options("cart-double-pendulum", "sindy", 102, 1));
+  CHECK(sindy.summary["model_version"].get<int>() >= 1);
+  CHECK(sindy.episodes[0].rows.back().model_version >= 1);
+}

@@ -184,3 +184,26 @@ TEST_CASE("simulate's cartpole columns and its four-value --init", "[simulate][c
   CHECK(cli.code == 0);
   CHECK(cli.out == "t,x,x_dot,theta,theta_dot,u\n0,0,0,0.5,0,\n");
 }
+
+TEST_CASE("simulate's cart-double-pendulum columns and its six-value --init",
+          "[simulate][cart-double-pendulum]") {
+  const auto rows = Lines(
+      SimulateText("cart-double-pendulum", "25\n-3\n", std::vector<double>{0.1, 0, 3, 2, 0, 0}));
+  REQUIRE(rows.size() == 4);
+  CHECK(rows[0] == "t,x,x_dot,theta1,theta2,theta1_dot,theta2_dot,u");
+  CHECK(rows[1] == "0,0.10000000000000001,0,3,2,0,0,20");  // clipped to 20 N
+  CHECK(Fields(rows[3]).size() == 8);
+  CHECK(Fields(rows[3])[7].empty());
+  CHECK_THROWS_WITH(SimulateText("cart-double-pendulum", "0\n", std::vector<double>{0, 0, 0, 0}),
+                    Catch::Contains("cart-double-pendulum's state has 6 values"));
+  auto cli = RunClient("simulate cart-double-pendulum --actions - --init 0,0,0.5,-0.5,0,1");
+  CHECK(cli.code == 0);
+  CHECK(cli.out == "t,x,x_dot,theta1,theta2,theta1_dot,theta2_dot,u\n0,0,0,0.5,-0.5,0,1,\n");
+  auto bad = RunClient("simulate cart-double-pendulum --actions - --init 0,0,0,0");
+  CHECK(bad.code == 2);
+  CHECK_THAT(bad.err, Catch::Contains("--init: expected six numbers "
+                                      "X,XDOT,THETA1,THETA2,THETA1DOT,THETA2DOT, got '0,0,0,0'"));
+  auto sixth = RunClient("simulate cart-double-pendulum --actions - --init 0,0,0,0,0,z");
+  CHECK(sixth.code == 2);
+  CHECK_THAT(sixth.err, Catch::Contains("--init: sixth value 'z' is not a number"));
+}

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """An independent implementation of the benchmark's simulators (plain Python; docs/environments.md
-restates their definition), and a check that `sindyrl simulate` matches it to 1e-9 for all four
+restates their definition), and a check that `sindyrl simulate` matches it to 1e-9 for all five
 environments, clipping included.
 
     benchmarks_reference.py --check PATH/TO/sindyrl
@@ -75,6 +75,38 @@ def cartpole_rhs(_t, state, u):
     return [xd, xdd, thd, thdd]
 
 
+# The cart-double-pendulum (PILCO's): the definition's derived constants, cart friction b.
+CDP_MT, CDP_A1, CDP_A2, CDP_J1, CDP_J2, CDP_K, CDP_G, CDP_B = 1.5, 0.45, 0.15, 0.24, 0.06, 0.09, 9.82, 0.1
+
+
+def solve3(m, r):
+    """Cramer's rule: the 3 x 3 system m q = r."""
+    def det(a):
+        return (a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
+                - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+                + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]))
+    d = det(m)
+    out = []
+    for j in range(3):
+        mj = [[r[i] if c == j else m[i][c] for c in range(3)] for i in range(3)]
+        out.append(det(mj) / d)
+    return out
+
+
+def cart_double_pendulum_rhs(_t, state, u):
+    _x, xd, t1, t2, w1, w2 = state
+    c1, s1, c2, s2 = math.cos(t1), math.sin(t1), math.cos(t2), math.sin(t2)
+    c12, s12 = math.cos(t1 - t2), math.sin(t1 - t2)
+    m = [[CDP_MT, CDP_A1 * c1, CDP_A2 * c2],
+         [CDP_A1 * c1, CDP_J1, CDP_K * c12],
+         [CDP_A2 * c2, CDP_K * c12, CDP_J2]]
+    r = [u - CDP_B * xd + CDP_A1 * w1 ** 2 * s1 + CDP_A2 * w2 ** 2 * s2,
+         -CDP_A1 * CDP_G * s1 - CDP_K * w2 ** 2 * s12,
+         -CDP_A2 * CDP_G * s2 + CDP_K * w1 ** 2 * s12]
+    xdd, t1dd, t2dd = solve3(m, r)
+    return [xd, xdd, w1, w2, t1dd, t2dd]
+
+
 def clip(a, lo, hi):
     return min(max(a, lo), hi)
 
@@ -135,6 +167,18 @@ def simulate(env, actions, init=None, seed=0):
             rows.append([t] + x + [u])
             x = rk4(cartpole_rhs, t, x, u, DT)
         rows.append([len(actions) * DT] + x + [None])
+    elif env == "cart-double-pendulum":
+        x = list(init) if init else None
+        if x is None:
+            r = Rng(seed)
+            # x, x_dot, theta1, theta2, theta1_dot, theta2_dot: independent normals
+            x = [r.normal(0, sd) for sd in (0.1, 0.1, 0.01, 0.01, 0.1, 0.1)]
+        for k, a in enumerate(actions):
+            t = k * DT
+            u = clip(a, -20, 20)
+            rows.append([t] + x + [u])
+            x = rk4(cart_double_pendulum_rhs, t, x, u, DT)
+        rows.append([len(actions) * DT] + x + [None])
     else:
         raise ValueError(env)
     return rows
@@ -150,6 +194,7 @@ HEADERS = {
     "oscillator": "t,p,v,u,p_ref,omega2,gamma",
     "gym-pendulum": "t,theta,theta_dot,u,reward",
     "cartpole": "t,x,x_dot,theta,theta_dot,u",
+    "cart-double-pendulum": "t,x,x_dot,theta1,theta2,theta1_dot,theta2_dot,u",
 }
 
 INITS = {
@@ -157,6 +202,7 @@ INITS = {
     "oscillator": (0.05, 0.2),
     "gym-pendulum": (3.0, -0.5),
     "cartpole": (0.3, -0.2, 3.0, -0.5),
+    "cart-double-pendulum": (0.3, -0.2, 3.0, 2.5, -0.5, 1.0),
 }
 
 
@@ -170,6 +216,15 @@ def check(binary):
         cases.append((env, actions, None, 0))
         cases.append((env, actions, None, 7))
         cases.append((env, actions, INITS[env], 0))
+    # The cart-double-pendulum is chaotic once the links swing over: two correct implementations
+    # that round differently (a 3 x 3 solve, cos(θ₁ − θ₂) or its expansion) part by 1e-9 after
+    # about 100 steps of full-force actions. So those cases run 60 steps (3 s: flips of both
+    # links, clipping on a third of them); a whole 400-step episode runs with actions of ±3 N,
+    # where the links stay near hanging and rounding does not grow.
+    actions = [rng.uniform(-30, 30) for _ in range(60)]
+    for init, seed in ((None, 0), (None, 7), (INITS["cart-double-pendulum"], 0)):
+        cases.append(("cart-double-pendulum", actions, init, seed))
+    cases.append(("cart-double-pendulum", [rng.uniform(-3, 3) for _ in range(400)], None, 0))
     worst = 0.0
     with tempfile.TemporaryDirectory() as tmp:
         for env, actions, init, seed in cases:
