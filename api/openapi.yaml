@@ -402,6 +402,48 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/NotReady"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+  /v1/sessions/{id}/model/code:
+    parameters:
+      - {$ref: "#/components/parameters/SessionId"}
+    get:
+      operationId: getModelCode
+      summary: The current model as code (C99, NumPy or LaTeX)
+      description: |
+        sindy and ls models (an ensemble: its served, aggregate coefficients), only the
+        nonzero terms, every library term kind (monomials, powers, sin/cos, products) with its
+        exact derivative. The leading comment gives the model version, the kind, whether the
+        model is continuous (f = dx/dt) or discrete (f is the next state x[k+1]), and the
+        state and action order. `c`: `void f(const double* x, const double* u, double t,
+        double* xdot)` and `void jacobian(const double* x, const double* u, double t, double*
+        dfdx, double* dfdu)`, dfdx row-major nx × nx (dfdx[i*nx + j] = ∂f_i/∂x_j), dfdu
+        row-major nx × nu; needs only `<math.h>`. `python`: NumPy, `f(x, u, t=0.0)` with x of
+        shape (n, nx) and u (n, nu) → (n, nx), `jacobian(x, u, t=0.0)` → (dfdx (n, nx, nx),
+        dfdu (n, nx, nu)); 1-D inputs are one row. `latex`: an `aligned` block, one equation
+        per state with the session's names, coefficients to 6 significant digits. An nn
+        model is refused (400 naming lang: it has no equations and evaluates in float32, so
+        no export would reproduce it; use predict), as is a dqn session (no model).
+      parameters:
+        - name: lang
+          in: query
+          required: true
+          schema: {type: string, enum: [c, python, latex]}
+          description: The language; missing, repeated or another value is 400 naming lang.
+      responses:
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
+        "200":
+          description: The code.
+          content:
+            text/plain:
+              schema: {type: string}
+        "400":
+          description: lang missing, repeated or unknown; another query parameter; an nn model or a dqn session (the message names lang and says why).
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Error"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/NotReady"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
   /v1/sessions/{id}/model/history:
     parameters:
       - {$ref: "#/components/parameters/SessionId"}

@@ -10,6 +10,7 @@
 #include "codec/session_config_codec.hpp"
 #include "codec/session_json.hpp"
 #include "core/error.hpp"
+#include "export/model_code.hpp"
 #include "limits/budget.hpp"
 
 namespace sindyrl {
@@ -196,6 +197,53 @@ ApiResponse Api::GetModel(const std::string& tenant, const std::string& id,
                 "this session has no fitted model yet; push transitions and refit first");
   }
   return Ok(ModelSnapshotToJson(*snapshot, session->config(), members));
+}
+
+ApiResponse Api::GetModelCode(const std::string& tenant, const std::string& id,
+                              const std::multimap<std::string, std::string>& query) const {
+  auto session = Get(tenant, id);
+  // lang is checked here, whatever the router checks: the request names one language.
+  std::optional<CodeLanguage> lang;
+  for (const auto& [key, value] : query) {
+    if (key != "lang") {
+      const std::string shown = key.size() > 24 ? key.substr(0, 21) + "..." : key;
+      ThrowInvalid("'" + shown + "' is not a query parameter of this endpoint (lang)");
+    }
+    if (lang) ThrowInvalid("lang is given twice; give one of c, python, latex");
+    lang = ParseCodeLanguage(value);
+    if (!lang) {
+      const std::string shown = value.size() > 24 ? value.substr(0, 21) + "..." : value;
+      ThrowInvalid("lang must be c, python or latex, not '" + shown + "'");
+    }
+  }
+  if (!lang) ThrowInvalid("lang is required: c, python or latex");
+  const std::string asked = std::string("lang=") + CodeLanguageName(*lang);
+  if (!session->learner().has_model()) {
+    ThrowInvalid(asked + ": " + session->learner().no_model_reason() +
+                 ", so it has no model to export");
+  }
+  const SnapshotPtr snapshot = session->current_model();
+  if (!snapshot) {
+    throw Error(ErrorCode::kNotReady,
+                "this session has no fitted model yet; push transitions and refit first");
+  }
+  // A network has no terms to write: its thousands of weights as code would be no more
+  // readable than predict, and it evaluates in float32, so no export would match it.
+  const SparseModel* sparse = snapshot->sparse();
+  if (!sparse) {
+    ThrowInvalid(asked + ": a model of kind " + std::string(ModelKindName(snapshot->kind())) +
+                 " has no equations to export; code export covers sindy and ls models (use "
+                 "predict to evaluate this one)");
+  }
+  ModelCodeInfo info;
+  info.version = snapshot->version;
+  if (const auto& ensemble = session->config().model.ensemble) {
+    info.aggregate = EnsembleAggregateName(ensemble->aggregate);
+  }
+  ApiResponse r;
+  r.text = ExportModelCode(*sparse, info, *lang);
+  r.content_type = "text/plain; charset=utf-8";
+  return r;
 }
 
 ApiResponse Api::GetModelHistory(const std::string& tenant, const std::string& id) const {

@@ -51,6 +51,10 @@ class Api {
   // GET .../model[?members=true]: an ensemble's members too when asked.
   ApiResponse GetModel(const std::string& tenant, const std::string& id,
                        const std::multimap<std::string, std::string>& query = {}) const;
+  // GET .../model/code?lang=c|python|latex: the current sparse model as code (text/plain);
+  // an nn model or a session without a model is refused naming lang.
+  ApiResponse GetModelCode(const std::string& tenant, const std::string& id,
+                           const std::multimap<std::string, std::string>& query) const;
   ApiResponse GetModelHistory(const std::string& tenant, const std::string& id) const;
   ApiResponse Act(const std::string& tenant, const std::string& id, const nlohmann::json& body);
   ApiResponse Predict(const std::string& tenant, const std::string& id,

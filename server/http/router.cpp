@@ -102,6 +102,8 @@ Router::Router(Api* api, const Metrics* metrics, const SessionRegistry* registry
       {{"POST", [a](const RouteCall& c) { return a->Refit(c.tenant, c.id, Body(c.body, true)); }}});
   Add("/v1/sessions/{id}/model",
       {{"GET", [a](const RouteCall& c) { return a->GetModel(c.tenant, c.id, c.query); }}});
+  Add("/v1/sessions/{id}/model/code",
+      {{"GET", [a](const RouteCall& c) { return a->GetModelCode(c.tenant, c.id, c.query); }}});
   Add("/v1/sessions/{id}/model/history",
       {{"GET", [a](const RouteCall& c) { return a->GetModelHistory(c.tenant, c.id); }}});
   Add("/v1/sessions/{id}/act",

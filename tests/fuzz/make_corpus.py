@@ -71,6 +71,7 @@ def main():
         files[f"f{i}_delete_then_get"] = seq(req("DELETE", p + tenant), req("GET", p + tenant))
         files[f"f{i}_model"] = req("GET", p + "/model" + tenant)
         files[f"f{i}_history"] = req("GET", p + "/model/history" + tenant)
+        files[f"f{i}_code"] = req("GET", p + "/model/code?lang=c" + tenant)
         files[f"f{i}_transitions_page"] = req("GET", p + "/transitions?start=2&limit=5" + tenant)
         batch = {"transitions": [transition(nx, nu, k, k != 1) for k in range(3)]}
         files[f"f{i}_transitions"] = req("POST", p + "/transitions" + tenant, d(batch))

@@ -268,14 +268,14 @@ TEST_CASE("api/examples/walkthrough.sh runs the page's steps and prints what it 
 }
 
 TEST_CASE("the README's daemon commands work pasted in order from the root", "[walkthrough]") {
-  // Its "Using the daemon" section: a daemon, the curl lines, a second daemon with tokens. A
-  // comment-only line shows what the command above it prints.
+  // Its "Using the daemon" section: a daemon, the curl lines, code export, a second daemon with
+  // tokens. A comment-only line shows what the command above it prints.
   const std::string readme = ReadFile(kSource + "/README.md");
   const size_t from = readme.find("## Using the daemon");
   REQUIRE(from != std::string::npos);
   const std::string section = readme.substr(from, readme.find("\n## ", from + 1) - from);
   const std::vector<Block> blocks = BashBlocks(section);
-  REQUIRE(blocks.size() == 3);
+  REQUIRE(blocks.size() == 4);
   FakeRoot root;
   int status = 0;
   const std::string output = RunScript(root, PasteInOrder(blocks, FreePort(), FreePort()), &status);
@@ -339,6 +339,7 @@ TEST_CASE("api/openapi.yaml documents every route and method the daemon serves",
                                           "/v1/sessions/{id}/transitions",
                                           "/v1/sessions/{id}/refit",
                                           "/v1/sessions/{id}/model",
+                                          "/v1/sessions/{id}/model/code",
                                           "/v1/sessions/{id}/model/history",
                                           "/v1/sessions/{id}/act",
                                           "/v1/sessions/{id}/predict",
