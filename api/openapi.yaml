@@ -22,7 +22,13 @@ info:
       than identity (gzip, br, ...) with 415 `unsupported_media_type`, both before the body is
       read (a compressed or chunked body could otherwise grow past the size limit). A body
       over the daemon's `--max-body-bytes` (default 16 MiB) is 413 `payload_too_large`. A
-      POST without Content-Length has an empty body.
+      POST without Content-Length has an empty body. A NUL byte anywhere in a body (JSON has
+      none, not even inside a string, where it is written `\u0000`) is 400 `invalid_json`:
+      nothing after it is ignored.
+    - Messages that echo client text (a name, a key, a term, an id, a query parameter) show
+      control characters escaped, so a message is always whole: `\u0000` for text from a body
+      (`state_names[0] ('c\u0000') must be a name ...`), `%00` for bytes from the target (ids,
+      query parameters).
     - Numbers must be finite: NaN, Infinity and literals beyond double range (1e400) are 400
       `invalid_argument` naming the field. Integers must be integral (3.0 is accepted as 3,
       3.7 is refused). Unknown fields are refused with their JSON path
@@ -695,7 +701,7 @@ components:
       schema: {type: string, pattern: "^([A-Za-z0-9]{1,32}-)?[0-9a-f]{16}$"}
   responses:
     BadRequest:
-      description: invalid_json (the body is not JSON, is empty where an object is needed, or nests deeper than 64 levels), invalid_argument (a field is missing, of the wrong type or shape, out of range, unknown, or not finite) or bad_request (the HTTP framing is invalid; the connection is closed).
+      description: invalid_json (the body is not JSON, holds a NUL byte, is empty where an object is needed, or nests deeper than 64 levels), invalid_argument (a field is missing, of the wrong type or shape, out of range, unknown, or not finite) or bad_request (the HTTP framing is invalid; the connection is closed).
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}

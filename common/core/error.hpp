@@ -33,6 +33,20 @@ class Error : public std::runtime_error {
 // Throws Error(kInvalidArgument, message).
 [[noreturn]] void ThrowInvalid(const std::string& message);
 
+// How ShownText writes the bytes it escapes.
+enum class Notation {
+  kPercent,  // every byte outside printable ASCII as %XX: text from a target or a header (ids)
+  kJson,     // control characters as \u00XX, as JSON writes them: text from a body (UTF-8 kept)
+};
+// Client text for a message or a log line, the one way every message echoes it: what() is a
+// C string, so a NUL would cut the message, and a newline would split a log line. Longer than
+// `max` bytes: cut before the escape or character that would pass max − 3, and "..." added.
+std::string ShownText(std::string_view text, size_t max = 64, Notation notation = Notation::kJson);
+// Where messages cut a name (a valid one, at most 64 characters of [A-Za-z0-9_], never is) and
+// a library term.
+inline constexpr size_t kShownName = 80;
+inline constexpr size_t kShownTerm = 200;
+
 // A configuration field that is wrong, named by a neutral id relative to whoever checks it
 // ("horizon", "hidden[2]"), with what is wrong ("must be an integer from 1 to 1000"). An
 // options struct reports its own fields; the session configuration puts them in their section

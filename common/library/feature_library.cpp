@@ -30,7 +30,7 @@ int FindVariable(const std::vector<std::string>& names, const std::string& name)
 [[noreturn]] void TermError(const std::string& field, const std::string& text, size_t pos,
                             const std::string& reason) {
   std::ostringstream os;
-  os << "('" << text << "') at position " << pos << ": " << reason;
+  os << "('" << ShownText(text, kShownTerm) << "') at position " << pos << ": " << reason;
   throw FieldError({field, os.str()});
 }
 
@@ -195,7 +195,8 @@ Term ParseTerm(const std::string& text, const std::vector<std::string>& variable
       const std::string name = Trim(f.substr(4, f.size() - 5), &npos);
       if (name.empty()) TermError(field, text, npos, "expected a variable name inside ()");
       factor.var = FindVariable(variable_names, name);
-      if (factor.var < 0) TermError(field, text, npos, "unknown variable '" + name + "'");
+      if (factor.var < 0)
+        TermError(field, text, npos, "unknown variable '" + ShownText(name) + "'");
     } else {
       const size_t caret = f.find('^');
       size_t npos = fpos;
@@ -205,7 +206,8 @@ Term ParseTerm(const std::string& text, const std::vector<std::string>& variable
       factor.var = FindVariable(variable_names, name);
       if (factor.var < 0) {
         TermError(field, text, npos,
-                  "unknown variable '" + name + "' (variables are the state and action names)");
+                  "unknown variable '" + ShownText(name) +
+                      "' (variables are the state and action names)");
       }
       if (caret != std::string::npos) {
         size_t ppos = fpos + caret + 1;
@@ -263,8 +265,9 @@ FeatureLibrary::FeatureLibrary(const LibraryOptions& options,
     Term term = ParseTerm(options.terms[i], variable_names_, field);
     const auto [it, inserted] = keys.emplace(CanonicalKey(term), terms_.size());
     if (!inserted) {
-      throw FieldError({field, "('" + options.terms[i] + "') duplicates the library term '" +
-                                   terms_[it->second].name + "'"});
+      throw FieldError({field, "('" + ShownText(options.terms[i], kShownTerm) +
+                                   "') duplicates the library term '" + terms_[it->second].name +
+                                   "'"});
     }
     terms_.push_back(std::move(term));
   }

@@ -23,7 +23,7 @@ Issue CheckNames(const std::vector<std::string>& names, const std::string& field
     }
     if (!IsVariableName(n)) {
       return FieldIssue{Indexed(field, i),
-                        "('" + n +
+                        "('" + ShownText(n, kShownName) +
                             "') must be a name of letters, digits and '_' that does not start "
                             "with a digit",
                         false};
@@ -155,7 +155,9 @@ Issue SessionConfig::ValidateNames() const {
         const bool state = i < state_names.size();
         return FieldIssue{
             state ? Indexed("state_names", i) : Indexed("action_names", i - state_names.size()),
-            "('" + all[i] + "') repeats a name; state and action names must be unique", false};
+            "('" + ShownText(all[i], kShownName) +
+                "') repeats a name; state and action names must be unique",
+            false};
       }
     }
   }

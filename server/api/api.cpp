@@ -24,24 +24,6 @@ ApiResponse Ok(json body, int status = 200) {
   return r;
 }
 
-// A client's id for a message: printable ASCII as is, any other byte as %XX (as it would be
-// sent in a path), so that a NUL cannot cut the message (what() is a C string) nor a newline
-// split a log line; longer than 64 characters: cut, with "...".
-std::string ShownId(const std::string& id) {
-  std::string out;
-  for (const char c : id) {
-    const auto u = static_cast<unsigned char>(c);
-    if (u >= 0x20 && u < 0x7f) {
-      out.push_back(c);
-    } else {
-      out.push_back('%');
-      out.push_back("0123456789ABCDEF"[u >> 4]);
-      out.push_back("0123456789ABCDEF"[u & 15]);
-    }
-  }
-  return out.size() > 64 ? out.substr(0, 61) + "..." : out;
-}
-
 // Session::Act, its time reported to the session's activity (the session list shows it).
 ActResult TimedAct(Session& session, const Eigen::VectorXd& x, double t,
                    const ActOptions& options) {
@@ -56,7 +38,9 @@ ActResult TimedAct(Session& session, const Eigen::VectorXd& x, double t,
 
 std::shared_ptr<Session> Api::Get(const std::string& tenant, const std::string& id) const {
   auto session = registry_->Find(id, tenant);
-  if (!session) throw Error(ErrorCode::kNotFound, "no session '" + ShownId(id) + "'");
+  if (!session) {
+    throw Error(ErrorCode::kNotFound, "no session '" + ShownText(id, 64, Notation::kPercent) + "'");
+  }
   return session;
 }
 

@@ -83,6 +83,8 @@ std::optional<TransitionsRequest> FastParseTransitions(std::string_view body,
   // picks the CPU's best implementation at run time (the On-Demand one is fixed at compile
   // time, and the portable build would get its scalar fallback).
   thread_local dom::parser parser;
+  // The general path refuses a NUL anywhere; simdjson is not relied on to agree.
+  if (body.find('\0') != std::string_view::npos) return std::nullopt;
   dom::element doc;
   if (parser.parse(body.data(), body.size()).get(doc)) return std::nullopt;
   dom::object root;

@@ -57,7 +57,8 @@ class PathTracker {
         const long index = i + 1 == frames_.size() ? f.index + 1 : f.index;
         path.append("[").append(std::to_string(index)).append("]");
       } else if (!f.key.empty()) {
-        path += (path.empty() ? "" : ".") + f.key;
+        // A key is the client's text: a NUL in it would cut the message.
+        path += (path.empty() ? "" : ".") + ShownText(f.key, 40);
       }
     }
     return path.empty() ? "the body" : path;
@@ -106,6 +107,12 @@ bool IsNonFiniteLiteral(std::string word) {
 }  // namespace
 
 json ParseJsonBody(const std::string& body, bool empty_is_object) {
+  // nlohmann's lexer takes a NUL for the end of the input (it reads C strings too), so what
+  // follows one would be ignored. JSON allows no NUL anywhere, not even inside a string.
+  if (const size_t nul = body.find('\0'); nul != std::string::npos) {
+    throw InvalidJson("the body is not valid JSON: a NUL byte at offset " + std::to_string(nul) +
+                      " (JSON text holds none, not even in a string)");
+  }
   const bool blank =
       std::all_of(body.begin(), body.end(), [](unsigned char c) { return std::isspace(c) != 0; });
   if (blank) {

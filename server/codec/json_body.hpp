@@ -19,7 +19,8 @@ inline constexpr int kMaxJsonDepth = 64;
 // InvalidJson. A NaN / Infinity literal or a number beyond double range throws
 // Error(kInvalidArgument) naming the field ("transitions[2].x[0] is NaN; ..."), since the
 // contract treats non-finite numbers as bad arguments; any other syntax error, and nesting
-// deeper than kMaxJsonDepth, throws InvalidJson with the position.
+// deeper than kMaxJsonDepth, throws InvalidJson with the position. A NUL byte anywhere is
+// InvalidJson (the parser would otherwise stop at it and ignore the rest).
 nlohmann::json ParseJsonBody(const std::string& body, bool empty_is_object);
 
 }  // namespace sindyrl

@@ -47,8 +47,7 @@ Fields::Fields(const json& v, std::string path, std::initializer_list<const char
     const bool known =
         std::any_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; });
     if (!known) {
-      std::string shown = key.size() > 40 ? key.substr(0, 37) + "..." : key;
-      ThrowInvalid(Join(path_, shown) + " is not a known field" + hint);
+      ThrowInvalid(Join(path_, ShownText(key, 40)) + " is not a known field" + hint);
     }
   }
 }

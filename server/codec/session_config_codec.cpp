@@ -38,7 +38,8 @@ int IndexOf(const std::vector<std::string>& names, const std::string& name) {
 int StateIndex(const json& v, const std::string& field, const SessionConfig& c) {
   const std::string name = String(v, field);
   const int i = IndexOf(c.state_names, name);
-  if (i < 0) ThrowInvalid(field + " ('" + name + "') is not one of state_names");
+  if (i < 0)
+    ThrowInvalid(field + " ('" + ShownText(name, kShownName) + "') is not one of state_names");
   return i;
 }
 
@@ -209,7 +210,8 @@ CostTerm ParseCostTerm(const json& v, const std::string& path, const SessionConf
     const std::string name = String(f.Need("action"), f.Path("action"));
     t.index = IndexOf(c.action_names, name);
     if (t.index < 0) {
-      ThrowInvalid(f.Path("action") + " ('" + name + "') is not one of action_names");
+      ThrowInvalid(f.Path("action") + " ('" + ShownText(name, kShownName) +
+                   "') is not one of action_names");
     }
     if (const json* w = f.Find("weight")) t.weight = Number(*w, f.Path("weight"));
   }

@@ -123,23 +123,4 @@ std::multimap<std::string, std::string> ParseQuery(std::string_view raw_query) {
   return out;
 }
 
-std::string Shown(std::string_view bytes, size_t max) {
-  std::string out;
-  for (const char c : bytes) {
-    if (out.size() >= max) {
-      out += "...";
-      break;
-    }
-    const auto u = static_cast<unsigned char>(c);
-    if (u >= 0x20 && u < 0x7f) {
-      out.push_back(c);
-    } else {
-      out.push_back('%');
-      out.push_back("0123456789ABCDEF"[u >> 4]);
-      out.push_back("0123456789ABCDEF"[u & 15]);
-    }
-  }
-  return out;
-}
-
 }  // namespace sindyrl

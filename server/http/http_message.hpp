@@ -13,6 +13,8 @@
 #include <utility>
 #include <vector>
 
+#include "core/error.hpp"
+
 namespace sindyrl {
 
 // Header fields in the order received; names lowercased (field names are case-insensitive).
@@ -83,9 +85,11 @@ std::string_view ReasonPhrase(int status);
 std::string PercentDecode(std::string_view text, bool plus_is_space);
 // "a=1&b=%20" → {a: 1, b: " "}; pairs without '=' have an empty value, empty pairs are skipped.
 std::multimap<std::string, std::string> ParseQuery(std::string_view raw_query);
-// Client-chosen bytes for a message or log line: printable ASCII as is, every other byte as
-// %XX (so a NUL or a newline cannot cut or split it), cut to about `max` characters with
-// "...".
-std::string Shown(std::string_view bytes, size_t max = 64);
+// Client-chosen bytes from the request line or a header, for a message or log line: printable
+// ASCII as is, every other byte as %XX (core's ShownText, so a NUL or a newline cannot cut or
+// split it), at most `max` characters.
+inline std::string Shown(std::string_view bytes, size_t max = 64) {
+  return ShownText(bytes, max, Notation::kPercent);
+}
 
 }  // namespace sindyrl

@@ -1,0 +1,98 @@
+// Input rules a hostile client tests, on a live daemon: a NUL in a body, client text echoed
+// in messages.
+
+#include <catch2/catch.hpp>
+#include <string>
+
+#include "daemon.hpp"
+
+using namespace sindyrl_test;
+
+namespace {
+
+std::string S(const std::string& id, const std::string& rest = "") {
+  return "/v1/sessions/" + id + rest;
+}
+
+void CheckInvalid(const Reply& r, const std::string& message) {
+  INFO(r.text);
+  CHECK(r.status == 400);
+  CHECK(r.Code() == "invalid_argument");
+  CHECK(r.Message() == message);
+}
+
+void CheckInvalidJson(const Reply& r) {
+  INFO(r.text);
+  CHECK(r.status == 400);
+  CHECK(r.Code() == "invalid_json");
+  CHECK(r.Message().find("NUL byte") != std::string::npos);
+}
+
+// The text with a NUL and then `tail` after it.
+std::string WithNul(const std::string& text, const std::string& tail) {
+  return text + std::string(1, '\0') + tail;
+}
+
+}  // namespace
+
+TEST_CASE("a NUL byte anywhere in a body is invalid_json and changes nothing", "[input]") {
+  Daemon d;
+  const std::string config = LinearConfig().dump();
+  CheckInvalidJson(d.PostText("/v1/sessions", WithNul(config, "garbage")));
+  CheckInvalidJson(d.PostText("/v1/sessions", WithNul(config, config)));
+  CHECK(d.Get("/v1/sessions").body["sessions"].empty());
+
+  const std::string id = d.CreateSession(LinearConfig());
+  const std::string two = EulerTransitions(2, 0.1, 1).dump();
+  // The simdjson fast path and the general path alike: a second object after the NUL too.
+  CheckInvalidJson(d.PostText(S(id, "/transitions"), WithNul(two, "garbage")));
+  CheckInvalidJson(d.PostText(S(id, "/transitions"), WithNul(two, two)));
+  CheckInvalidJson(d.PostText(S(id, "/transitions"), WithNul(" ", two)));
+  CHECK(d.Get(S(id)).body["buffer_size"] == 0);
+
+  CheckInvalidJson(d.PostText(S(id, "/act"), WithNul(R"({"x":[1,0]})", "garbage")));
+  CheckInvalidJson(d.PostText(S(id, "/predict"), WithNul(R"({"x":[1,0],"u":[[0]]})", "")));
+  CheckInvalidJson(d.PostText(S(id, "/refit"), WithNul("", "")));
+  // Inside a string, where JSON wants \u0000.
+  CheckInvalidJson(d.PostText("/v1/sessions", R"({"name": "a)" + WithNul("", R"(b"})")));
+  CHECK(d.Get("/v1/sessions").body["sessions"].size() == 1);
+  CHECK(d.Get(S(id)).body["buffer_size"] == 0);
+  // The same bodies without the NUL are what they always were.
+  CHECK(d.PostText(S(id, "/transitions"), two).status == 200);
+  CHECK(d.PostText(S(id, "/act"), R"({"x":[1,0]})").status == 200);
+}
+
+TEST_CASE("client text in a message is escaped, so it is whole", "[input]") {
+  Daemon d;
+  json c = LinearConfig();
+  c["state_names"] = {std::string("c\0", 2), "v"};
+  CheckInvalid(d.Post("/v1/sessions", c),
+               "state_names[0] ('c\\u0000') must be a name of letters, digits and '_' that does "
+               "not start with a digit");
+  c = LinearConfig();
+  c["state_names"] = {"p", std::string("v\n\x1f\x7f", 4)};
+  CheckInvalid(d.Post("/v1/sessions", c),
+               "state_names[1] ('v\\u000A\\u001F\\u007F') must be a name of letters, digits and "
+               "'_' that does not start with a digit");
+  c = LinearConfig();
+  c["cost"]["terms"][0]["state"] = std::string("p\0q", 3);
+  CheckInvalid(d.Post("/v1/sessions", c),
+               "cost.terms[0].state ('p\\u0000q') is not one of state_names");
+  c = LinearConfig();
+  c["model"]["library"]["terms"] = {std::string("p*w\0", 4)};
+  const Reply term = d.Post("/v1/sessions", c);
+  CHECK(term.status == 400);
+  CHECK(term.Message().find("('p*w\\u0000') at position") != std::string::npos);
+  // Keys: an unknown one, and one given twice.
+  c = LinearConfig();
+  c[std::string("a\0b", 3)] = 1;
+  CheckInvalid(d.Post("/v1/sessions", c), "a\\u0000b is not a known field");
+  CheckInvalid(d.PostText("/v1/sessions", R"({"x\u0000": 1, "x\u0000": 2})"),
+               "x\\u0000 is given more than once; each key may appear once per object");
+  // UTF-8 stays as it was written.
+  c = LinearConfig();
+  c["state_names"] = {"θ\t", "v"};
+  CheckInvalid(d.Post("/v1/sessions", c),
+               "state_names[0] ('θ\\u0009') must be a name of letters, digits and '_' that does "
+               "not start with a digit");
+}
