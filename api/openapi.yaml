@@ -25,6 +25,13 @@ info:
       POST without Content-Length has an empty body. A NUL byte anywhere in a body (JSON has
       none, not even inside a string, where it is written `\u0000`) is 400 `invalid_json`:
       nothing after it is ignored.
+    - Query parameters, one rule on every route: each route takes the ones its operation
+      lists below (`start` and `limit` on GET .../transitions, `members` on GET .../model;
+      every other route, the dashboard's pages included, takes none). An unknown parameter,
+      one given more than once, or a value not of its kind (an integer in its range; true or
+      false) is 400 `invalid_argument` naming it (`'x' is not a query parameter of this
+      endpoint (it takes none)`, `members is given more than once`), checked before the
+      session is looked up and before anything is done.
     - Messages that echo client text (a name, a key, a term, an id, a query parameter) show
       control characters escaped, so a message is always whole: `\u0000` for text from a body
       (`state_names[0] ('c\u0000') must be a name ...`), `%00` for bytes from the target (ids,
@@ -102,6 +109,7 @@ paths:
       summary: Liveness
       security: []
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "414": {$ref: "#/components/responses/UriTooLong"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
@@ -130,6 +138,7 @@ paths:
         sindyrld_connections_refused_per_address_total and
         sindyrld_connections_closed_total{reason} (docs/operations.md says what each counts).
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "414": {$ref: "#/components/responses/UriTooLong"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
@@ -147,6 +156,7 @@ paths:
       operationId: version
       summary: Name and version of the daemon and of the API
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "414": {$ref: "#/components/responses/UriTooLong"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
@@ -193,6 +203,7 @@ paths:
       operationId: listSessions
       summary: All sessions, in creation order
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "414": {$ref: "#/components/responses/UriTooLong"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
@@ -214,6 +225,7 @@ paths:
       operationId: getSession
       summary: The session object
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "414": {$ref: "#/components/responses/UriTooLong"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
@@ -227,6 +239,7 @@ paths:
       operationId: deleteSession
       summary: Delete a session (requests already running on it finish)
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "414": {$ref: "#/components/responses/UriTooLong"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "204": {description: Deleted.}
@@ -395,6 +408,7 @@ paths:
           schema: {type: string, enum: ["true", "false"], default: "false"}
           description: "true adds `members`, every ensemble member's coefficients (a session with model.ensemble)."
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "414": {$ref: "#/components/responses/UriTooLong"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
@@ -416,6 +430,7 @@ paths:
       summary: The last history_limit fitted models, oldest first
       description: The last entry is the current model; empty before the first fit, and always for a dqn session.
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "414": {$ref: "#/components/responses/UriTooLong"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
@@ -650,6 +665,7 @@ paths:
         `Referrer-Policy: no-referrer`, `X-Frame-Options: DENY`, `Cache-Control: no-store`.
       security: []
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "200":
           description: index.html
           content:
@@ -665,6 +681,7 @@ paths:
         and the page shows its answer.
       security: []
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "200":
           description: index.html
           content:
@@ -681,6 +698,7 @@ paths:
       summary: A script, style sheet or image of the page
       security: []
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "200":
           description: The file, with its content type.
         "404": {$ref: "#/components/responses/NotFound"}
@@ -701,7 +719,7 @@ components:
       schema: {type: string, pattern: "^([A-Za-z0-9]{1,32}-)?[0-9a-f]{16}$"}
   responses:
     BadRequest:
-      description: invalid_json (the body is not JSON, holds a NUL byte, is empty where an object is needed, or nests deeper than 64 levels), invalid_argument (a field is missing, of the wrong type or shape, out of range, unknown, or not finite) or bad_request (the HTTP framing is invalid; the connection is closed).
+      description: invalid_json (the body is not JSON, holds a NUL byte, is empty where an object is needed, or nests deeper than 64 levels), invalid_argument (a field is missing, of the wrong type or shape, out of range, unknown, or not finite; a query parameter is unknown, repeated or malformed) or bad_request (the HTTP framing is invalid; the connection is closed).
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}

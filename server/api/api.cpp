@@ -38,9 +38,8 @@ ActResult TimedAct(Session& session, const Eigen::VectorXd& x, double t,
 
 std::shared_ptr<Session> Api::Get(const std::string& tenant, const std::string& id) const {
   auto session = registry_->Find(id, tenant);
-  if (!session) {
+  if (!session)
     throw Error(ErrorCode::kNotFound, "no session '" + ShownText(id, 64, Notation::kPercent) + "'");
-  }
   return session;
 }
 
@@ -109,44 +108,9 @@ ApiResponse Api::AddTransitionsText(const std::string& tenant, const std::string
   return AddTransitions(tenant, id, ParseJsonBody(body, false));
 }
 
-namespace {
-
-constexpr int64_t kDefaultTransitionPage = 1000;
-constexpr int64_t kMaxTransitionPage = 10000;
-
-// A query parameter that must be a decimal integer in [lo, hi]; `fallback` when absent.
-int64_t QueryInteger(const std::multimap<std::string, std::string>& query, const char* name,
-                     int64_t lo, int64_t hi, int64_t fallback) {
-  const auto [first, last] = query.equal_range(name);
-  if (first == last) return fallback;
-  if (std::next(first) != last) ThrowInvalid(std::string(name) + " is given more than once");
-  const std::string& text = first->second;
-  const std::string shown = text.size() > 24 ? text.substr(0, 21) + "..." : text;
-  const std::string range = " from " + std::to_string(lo) + " to " + std::to_string(hi);
-  if (text.empty() || text.size() > 19 ||
-      !std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; })) {
-    ThrowInvalid(std::string(name) + " must be an integer" + range + ", not '" + shown + "'");
-  }
-  const int64_t v = std::stoll(text);
-  if (v < lo || v > hi) {
-    ThrowInvalid(std::string(name) + " must be" + range + ", not " + text);
-  }
-  return v;
-}
-
-}  // namespace
-
-ApiResponse Api::GetTransitions(const std::string& tenant, const std::string& id,
-                                const std::multimap<std::string, std::string>& query) const {
+ApiResponse Api::GetTransitions(const std::string& tenant, const std::string& id, int64_t start,
+                                int64_t limit) const {
   auto session = Get(tenant, id);
-  for (const auto& [key, value] : query) {
-    if (key != "start" && key != "limit") {
-      const std::string shown = key.size() > 24 ? key.substr(0, 21) + "..." : key;
-      ThrowInvalid("'" + shown + "' is not a query parameter of this endpoint (start, limit)");
-    }
-  }
-  const int64_t start = QueryInteger(query, "start", 0, kMaxBufferCapacity, 0);
-  const int64_t limit = QueryInteger(query, "limit", 1, kMaxTransitionPage, kDefaultTransitionPage);
   return Ok(TransitionPageToJson(session->ReadTransitions(start, limit)));
 }
 
@@ -158,20 +122,8 @@ ApiResponse Api::Refit(const std::string& tenant, const std::string& id, const j
   return Ok({{"model", ModelSnapshotToJson(*snapshot, session->config())}});
 }
 
-ApiResponse Api::GetModel(const std::string& tenant, const std::string& id,
-                          const std::multimap<std::string, std::string>& query) const {
+ApiResponse Api::GetModel(const std::string& tenant, const std::string& id, bool members) const {
   auto session = Get(tenant, id);
-  bool members = false;
-  for (const auto& [key, value] : query) {
-    if (key != "members") {
-      const std::string shown = key.size() > 24 ? key.substr(0, 21) + "..." : key;
-      ThrowInvalid("'" + shown + "' is not a query parameter of this endpoint (members)");
-    }
-    if (value != "true" && value != "false") {
-      ThrowInvalid("members must be true or false, not '" + value.substr(0, 24) + "'");
-    }
-    members = value == "true";
-  }
   // A learner without a dynamics model (dqn) reports its own state instead.
   if (std::optional<json> report = LearnerReportToJson(*session)) return Ok(std::move(*report));
   const SnapshotPtr snapshot = session->current_model();

@@ -15,6 +15,10 @@
 
 namespace sindyrl {
 
+// GET .../transitions pages: `limit` by default and at most.
+inline constexpr int64_t kDefaultTransitionPage = 1000;
+inline constexpr int64_t kMaxTransitionPage = 10000;
+
 struct ApiResponse {
   int status = 200;
   nlohmann::json body;  // not sent when status is 204
@@ -44,13 +48,14 @@ class Api {
   // plain and the session exists, else exactly AddTransitions(tenant, id, ParseJsonBody(body)).
   ApiResponse AddTransitionsText(const std::string& tenant, const std::string& id,
                                  const std::string& body);
-  // GET .../transitions?start=S&limit=N: the stored transitions, oldest first.
-  ApiResponse GetTransitions(const std::string& tenant, const std::string& id,
-                             const std::multimap<std::string, std::string>& query) const;
+  // GET .../transitions?start=S&limit=N: the stored transitions, oldest first (the router
+  // has checked start and limit against their ranges below).
+  ApiResponse GetTransitions(const std::string& tenant, const std::string& id, int64_t start,
+                             int64_t limit) const;
   ApiResponse Refit(const std::string& tenant, const std::string& id, const nlohmann::json& body);
   // GET .../model[?members=true]: an ensemble's members too when asked.
   ApiResponse GetModel(const std::string& tenant, const std::string& id,
-                       const std::multimap<std::string, std::string>& query = {}) const;
+                       bool members = false) const;
   ApiResponse GetModelHistory(const std::string& tenant, const std::string& id) const;
   ApiResponse Act(const std::string& tenant, const std::string& id, const nlohmann::json& body);
   ApiResponse Predict(const std::string& tenant, const std::string& id,

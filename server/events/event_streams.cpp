@@ -175,14 +175,8 @@ void EventStreams::Release(const std::string& tenant) {
 }
 
 HttpResponse EventStreams::Open(const std::string& tenant, const std::string& id,
-                                const std::multimap<std::string, std::string>& query,
                                 const std::optional<std::string>& last_event_id) {
   std::shared_ptr<Session> session = find_(tenant, id);
-  if (!query.empty()) {
-    const std::string& key = query.begin()->first;
-    const std::string shown = key.size() > 24 ? key.substr(0, 21) + "..." : key;
-    ThrowInvalid("'" + Shown(shown) + "' is not a query parameter of this endpoint (it has none)");
-  }
   std::optional<EventId> seen;
   if (last_event_id) {
     seen = ParseEventId(*last_event_id);

@@ -63,11 +63,10 @@ class EventStreams {
   EventStreams(SessionFinder find, EventStreamOptions options);
 
   // The streamed answer to GET .../events of session `id` for `tenant`; it must not outlive
-  // this object. Throws Error: kNotFound (from the finder), kInvalidArgument (a query
-  // parameter, or a Last-Event-ID this daemon cannot have sent), kResourceExhausted (a cap is
-  // reached; the message names its flag).
+  // this object (the router has refused any query parameter: the route takes none). Throws
+  // Error: kNotFound (from the finder), kInvalidArgument (a Last-Event-ID this daemon cannot
+  // have sent), kResourceExhausted (a cap is reached; the message names its flag).
   HttpResponse Open(const std::string& tenant, const std::string& id,
-                    const std::multimap<std::string, std::string>& query,
                     const std::optional<std::string>& last_event_id);
 
   int open() const;                           // streams open now

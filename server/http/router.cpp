@@ -1,6 +1,7 @@
 #include "http/router.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <new>
 
 #include "codec/json_body.hpp"
@@ -40,12 +41,66 @@ json Body(const std::string& text, bool empty_is_object = false) {
   return ParseJsonBody(text, empty_is_object);
 }
 
+// The declared names, for a message ("start, limit"; "none").
+std::string Names(const std::vector<QueryParam>& declared) {
+  std::string out;
+  for (const QueryParam& p : declared) out += (out.empty() ? "" : ", ") + p.name;
+  return out.empty() ? "it takes none" : "it takes " + out;
+}
+
+int64_t ReadInteger(const QueryParam& p, const std::string& text) {
+  const std::string range = " from " + std::to_string(p.lo) + " to " + std::to_string(p.hi);
+  const bool digits = !text.empty() && std::all_of(text.begin(), text.end(),
+                                                   [](char c) { return c >= '0' && c <= '9'; });
+  if (!digits) {
+    ThrowInvalid(p.name + " must be an integer" + range + ", not '" + Shown(text, 24) + "'");
+  }
+  // 18 digits always fit an int64; every declared range ends far below that.
+  const int64_t v = text.size() <= 18 ? std::stoll(text) : std::numeric_limits<int64_t>::max();
+  if (v < p.lo || v > p.hi) ThrowInvalid(p.name + " must be" + range + ", not " + Shown(text, 24));
+  return v;
+}
+
 HttpResponse Internal(const HttpRequest& request, const std::string& what) {
   spdlog::error("{} {}: {}", request.method, Shown(request.path, 200), what);
   return ErrorResponse(500, "internal", kInternalMessage);
 }
 
 }  // namespace
+
+QueryValues::QueryValues(const std::vector<QueryParam>& declared,
+                         const std::multimap<std::string, std::string>& query) {
+  for (auto it = query.begin(); it != query.end(); it = query.upper_bound(it->first)) {
+    const auto p = std::find_if(declared.begin(), declared.end(),
+                                [&](const QueryParam& d) { return d.name == it->first; });
+    if (p == declared.end()) {
+      ThrowInvalid("'" + Shown(it->first, 24) + "' is not a query parameter of this endpoint (" +
+                   Names(declared) + ")");
+    }
+    // The last or the first would win silently, each the other's surprise.
+    if (query.count(it->first) > 1) ThrowInvalid(p->name + " is given more than once");
+    const std::string& text = it->second;
+    if (p->kind == QueryParam::Kind::kInteger) {
+      values_.emplace(p->name, ReadInteger(*p, text));
+    } else if (text == "true" || text == "false") {
+      values_.emplace(p->name, text == "true" ? 1 : 0);
+    } else {
+      ThrowInvalid(p->name + " must be true or false, not '" + Shown(text, 24) + "'");
+    }
+  }
+}
+
+std::optional<bool> QueryValues::Boolean(std::string_view name) const {
+  const auto it = values_.find(name);
+  if (it == values_.end()) return std::nullopt;
+  return it->second != 0;
+}
+
+std::optional<int64_t> QueryValues::Integer(std::string_view name) const {
+  const auto it = values_.find(name);
+  if (it == values_.end()) return std::nullopt;
+  return it->second;
+}
 
 int HttpStatusOf(ErrorCode code) {
   for (const auto& [c, status] : kStatusOfCode) {
@@ -95,13 +150,23 @@ Router::Router(Api* api, const Metrics* metrics, const SessionRegistry* registry
       {{"GET", [a](const RouteCall& c) { return a->GetSession(c.tenant, c.id); }},
        {"DELETE", [a](const RouteCall& c) { return a->DeleteSession(c.tenant, c.id); }}});
   Add("/v1/sessions/{id}/transitions",
-      {{"GET", [a](const RouteCall& c) { return a->GetTransitions(c.tenant, c.id, c.query); }},
+      {{"GET",
+        [a](const RouteCall& c) {
+          return a->GetTransitions(c.tenant, c.id, c.query.Integer("start").value_or(0),
+                                   c.query.Integer("limit").value_or(kDefaultTransitionPage));
+        },
+        {QueryParam::Integer("start", 0, kMaxBufferCapacity),
+         QueryParam::Integer("limit", 1, kMaxTransitionPage)}},
        {"POST",
         [a](const RouteCall& c) { return a->AddTransitionsText(c.tenant, c.id, c.body); }}});
   Add("/v1/sessions/{id}/refit",
       {{"POST", [a](const RouteCall& c) { return a->Refit(c.tenant, c.id, Body(c.body, true)); }}});
-  Add("/v1/sessions/{id}/model",
-      {{"GET", [a](const RouteCall& c) { return a->GetModel(c.tenant, c.id, c.query); }}});
+  Add("/v1/sessions/{id}/model", {{"GET",
+                                   [a](const RouteCall& c) {
+                                     return a->GetModel(c.tenant, c.id,
+                                                        c.query.Boolean("members").value_or(false));
+                                   },
+                                   {QueryParam::Boolean("members")}}});
   Add("/v1/sessions/{id}/model/history",
       {{"GET", [a](const RouteCall& c) { return a->GetModelHistory(c.tenant, c.id); }}});
   Add("/v1/sessions/{id}/act",
@@ -112,7 +177,7 @@ Router::Router(Api* api, const Metrics* metrics, const SessionRegistry* registry
       {{"POST", [a](const RouteCall& c) { return a->Step(c.tenant, c.id, Body(c.body)); }}});
   EventStreams* events = &events_;
   AddHttp("/v1/sessions/{id}/events", {{"GET", [events](const RouteCall& c) {
-                                          return events->Open(c.tenant, c.id, c.query,
+                                          return events->Open(c.tenant, c.id,
                                                               c.request.Header("last-event-id"));
                                         }}});
   // The page: no session work, no token (ui/ui_assets.hpp).
@@ -121,17 +186,17 @@ Router::Router(Api* api, const Metrics* metrics, const SessionRegistry* registry
   AddHttp("/ui/assets/{id}", {{"GET", [](const RouteCall& c) { return UiAssetResponse(c.id); }}});
 }
 
-void Router::Add(std::string name, std::vector<std::pair<std::string, RouteHandler>> methods) {
-  std::vector<std::pair<std::string, HttpRouteHandler>> http;
-  for (auto& [method, handler] : methods) {
+void Router::Add(std::string name, std::vector<RouteMethod<RouteHandler>> methods) {
+  std::vector<RouteMethod<HttpRouteHandler>> http;
+  for (auto& m : methods) {
     http.emplace_back(
-        method, [h = std::move(handler)](const RouteCall& c) { return ToHttpResponse(h(c)); });
+        m.method, [h = std::move(m.handler)](const RouteCall& c) { return ToHttpResponse(h(c)); },
+        std::move(m.query));
   }
   AddHttp(std::move(name), std::move(http));
 }
 
-void Router::AddHttp(std::string name,
-                     std::vector<std::pair<std::string, HttpRouteHandler>> methods) {
+void Router::AddHttp(std::string name, std::vector<RouteMethod<HttpRouteHandler>> methods) {
   Route r;
   r.segments = SplitPath(name);
   for (size_t i = 0; i < r.segments.size(); ++i) {
@@ -179,19 +244,26 @@ std::string Router::SessionId(const HttpRequest& request) const {
 std::string Router::Allow(int route) const {
   std::string allow;
   if (route < 0 || route >= static_cast<int>(routes_.size())) return allow;
-  for (const auto& [m, h] : routes_[static_cast<size_t>(route)].methods) {
-    allow += (allow.empty() ? "" : ", ") + m;
-    if (m == "GET") allow += ", HEAD";
+  for (const auto& m : routes_[static_cast<size_t>(route)].methods) {
+    allow += (allow.empty() ? "" : ", ") + m.method;
+    if (m.method == "GET") allow += ", HEAD";
   }
   return allow;
 }
 
-const HttpRouteHandler* Router::Find(const Route& route, std::string_view method) const {
+const RouteMethod<HttpRouteHandler>* Router::Find(const Route& route,
+                                                  std::string_view method) const {
   const std::string_view m = method == "HEAD" ? std::string_view("GET") : method;
-  for (const auto& [name, handler] : route.methods) {
-    if (name == m) return &handler;
+  for (const auto& r : route.methods) {
+    if (r.method == m) return &r;
   }
   return nullptr;
+}
+
+std::vector<QueryParam> Router::QueryParams(int route, std::string_view method) const {
+  if (route < 0 || route >= static_cast<int>(routes_.size())) return {};
+  const RouteMethod<HttpRouteHandler>* m = Find(routes_[static_cast<size_t>(route)], method);
+  return m ? m->query : std::vector<QueryParam>{};
 }
 
 bool Router::Serves(int route, std::string_view method) const {
@@ -211,22 +283,25 @@ HttpResponse Router::Handle(const HttpRequest& request) {
     r.headers.emplace_back("Allow", Allow(request.route) + ", OPTIONS");
     return r;
   }
-  const HttpRouteHandler* handler = Find(route, request.method);
-  if (!handler) {
+  const RouteMethod<HttpRouteHandler>* method = Find(route, request.method);
+  if (!method) {
     HttpResponse r = ErrorResponse(405, "method_not_allowed",
                                    request.method + " is not allowed on " +
                                        Shown(request.path, 200) + "; use " + Allow(request.route));
     r.headers.emplace_back("Allow", Allow(request.route));
     return r;
   }
-  return Run(route, *handler, request);
+  return Run(route, *method, request);
 }
 
-HttpResponse Router::Run(const Route& route, const HttpRouteHandler& handler,
+HttpResponse Router::Run(const Route& route, const RouteMethod<HttpRouteHandler>& method,
                          const HttpRequest& request) {
+  const HttpRouteHandler& handler = method.handler;
   try {
     const std::string id = SessionId(request);
-    const RouteCall call{request.tenant, id, request.query, request.body, request};
+    // Checked for every route in one place, before any work (and before the session is found).
+    const QueryValues query(method.query, request.query);
+    const RouteCall call{request.tenant, id, query, request.body, request};
     if (!route.session_work) return handler(call);
     // Session work waits for a request slot; health, version and metrics never do.
     slots_.acquire();

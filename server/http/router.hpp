@@ -4,9 +4,11 @@
 // the connection server (through ApiHandler) and the fuzz harness; no sockets here.
 
 #include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <semaphore>
 #include <string>
 #include <string_view>
@@ -32,18 +34,56 @@ struct RouterOptions {
   std::string Validate() const;  // empty when valid, else why not
 };
 
-// What a route's handler is given: the authenticated tenant, the {id} segment, the query and
-// the body, all from the request (nothing from thread-locals).
+// A query parameter a route's method takes: its name and the kind of its value.
+struct QueryParam {
+  enum class Kind { kBoolean, kInteger };
+  std::string name;
+  Kind kind = Kind::kBoolean;
+  int64_t lo = 0, hi = 0;  // kInteger: the values allowed
+
+  static QueryParam Boolean(std::string name) { return {std::move(name), Kind::kBoolean, 0, 0}; }
+  static QueryParam Integer(std::string name, int64_t lo, int64_t hi) {
+    return {std::move(name), Kind::kInteger, lo, hi};
+  }
+};
+
+// A request's query once the router has checked it against the method's declaration: each
+// parameter at most once, of its kind. Absent parameters are nullopt.
+class QueryValues {
+ public:
+  // Throws Error(kInvalidArgument) naming the first parameter that is not declared, given more
+  // than once or malformed.
+  QueryValues(const std::vector<QueryParam>& declared,
+              const std::multimap<std::string, std::string>& query);
+  std::optional<bool> Boolean(std::string_view name) const;
+  std::optional<int64_t> Integer(std::string_view name) const;
+
+ private:
+  std::map<std::string, int64_t, std::less<>> values_;  // a boolean as 0 or 1
+};
+
+// What a route's handler is given: the authenticated tenant, the {id} segment, the checked
+// query and the body, all from the request (nothing from thread-locals).
 struct RouteCall {
   const std::string& tenant;
   const std::string& id;  // decoded; empty for routes without {id}
-  const std::multimap<std::string, std::string>& query;
+  const QueryValues& query;
   const std::string& body;
   const HttpRequest& request;  // the rest (headers) for the routes that read it
 };
 using RouteHandler = std::function<ApiResponse(const RouteCall&)>;
 // A route that answers HTTP itself: a streamed answer, the page's files.
 using HttpRouteHandler = std::function<HttpResponse(const RouteCall&)>;
+
+// One method of a route: its handler and the query parameters it takes (none by default).
+template <typename Handler>
+struct RouteMethod {
+  RouteMethod(std::string method, Handler handler, std::vector<QueryParam> query = {})
+      : method(std::move(method)), handler(std::move(handler)), query(std::move(query)) {}
+  std::string method;
+  Handler handler;
+  std::vector<QueryParam> query;
+};
 
 class Router {
  public:
@@ -69,6 +109,10 @@ class Router {
   bool Serves(int route, std::string_view method) const;
   // The event streams open now (GET .../events), for metrics and tests.
   const EventStreams& events() const { return events_; }
+  // The route table, for tests that sweep every route: how many, and the query parameters
+  // route `route` takes with `method` (empty when it serves no such method).
+  int route_count() const { return static_cast<int>(routes_.size()); }
+  std::vector<QueryParam> QueryParams(int route, std::string_view method) const;
 
  private:
   struct Route {
@@ -76,12 +120,13 @@ class Router {
     std::vector<std::string> segments;  // {"v1", "sessions", "{id}", "act"}
     int id_segment = -1;                // index of "{id}" in segments, -1: none
     bool session_work = false;          // waits for one of the --threads slots
-    std::vector<std::pair<std::string, HttpRouteHandler>> methods;
+    std::vector<RouteMethod<HttpRouteHandler>> methods;
   };
-  void Add(std::string name, std::vector<std::pair<std::string, RouteHandler>> methods);
-  void AddHttp(std::string name, std::vector<std::pair<std::string, HttpRouteHandler>> methods);
-  const HttpRouteHandler* Find(const Route& route, std::string_view method) const;
-  HttpResponse Run(const Route& route, const HttpRouteHandler& handler, const HttpRequest& request);
+  void Add(std::string name, std::vector<RouteMethod<RouteHandler>> methods);
+  void AddHttp(std::string name, std::vector<RouteMethod<HttpRouteHandler>> methods);
+  const RouteMethod<HttpRouteHandler>* Find(const Route& route, std::string_view method) const;
+  HttpResponse Run(const Route& route, const RouteMethod<HttpRouteHandler>& method,
+                   const HttpRequest& request);
 
   std::vector<Route> routes_;
   std::counting_semaphore<> slots_;

@@ -1,8 +1,9 @@
 // Input rules a hostile client tests, on a live daemon: a NUL in a body, client text echoed
-// in messages.
+// in messages, one rule for query parameters on every route.
 
 #include <catch2/catch.hpp>
 #include <string>
+#include <vector>
 
 #include "daemon.hpp"
 
@@ -95,4 +96,53 @@ TEST_CASE("client text in a message is escaped, so it is whole", "[input]") {
   CheckInvalid(d.Post("/v1/sessions", c),
                "state_names[0] ('θ\\u0009') must be a name of letters, digits and '_' that does "
                "not start with a digit");
+}
+
+TEST_CASE("query parameters: one rule on every route", "[input]") {
+  Daemon d;
+  const std::string id = d.CreateSession(LinearConfig());
+  // Every GET route, none of which takes x.
+  const std::vector<std::string> routes = {"/healthz",
+                                           "/metrics",
+                                           "/v1/version",
+                                           "/v1/sessions",
+                                           S(id),
+                                           S(id, "/transitions"),
+                                           S(id, "/model"),
+                                           S(id, "/model/history"),
+                                           S(id, "/events"),
+                                           "/ui",
+                                           "/ui/sessions/" + id,
+                                           "/ui/assets/app.mjs"};
+  for (const std::string& route : routes) {
+    CAPTURE(route);
+    const Reply r = d.Get(route + "?x=1");
+    CHECK(r.status == 400);
+    CHECK(r.Code() == "invalid_argument");
+    CHECK(r.Message().rfind("'x' is not a query parameter of this endpoint (it takes ", 0) == 0);
+  }
+  CheckInvalid(d.Get(S(id, "/model/history?x=1")),
+               "'x' is not a query parameter of this endpoint (it takes none)");
+  CheckInvalid(d.Get(S(id, "/model?members=true&members=false")),
+               "members is given more than once");
+  CheckInvalid(d.Get(S(id, "/transitions?start=1&start=2")), "start is given more than once");
+  CheckInvalid(d.Get(S(id, "/transitions?limit=x")),
+               "limit must be an integer from 1 to 10000, not 'x'");
+  CheckInvalid(d.Get(S(id, "/transitions?limit=99999999999999999999")),
+               "limit must be from 1 to 10000, not 99999999999999999999");
+  CheckInvalid(d.Post(S(id, "/act?x=1"), {{"x", {1, 0}}}),
+               "'x' is not a query parameter of this endpoint (it takes none)");
+  // Checked before the session is looked up, and before anything is stored.
+  CheckInvalid(d.Get(S("nosuch", "/model?x=1")),
+               "'x' is not a query parameter of this endpoint (it takes members)");
+  CHECK(d.Post(S(id, "/transitions?x=1"), EulerTransitions(3, 0.1, 1)).status == 400);
+  CHECK(d.Get(S(id)).body["buffer_size"] == 0);
+  // A parameter's bytes are shown as they were sent.
+  CheckInvalid(d.Get(S(id, "/model?members=tr%00ue")),
+               "members must be true or false, not 'tr%00ue'");
+  CheckInvalid(d.Get(S(id, "/model?a%0Ab=1")),
+               "'a%0Ab' is not a query parameter of this endpoint (it takes members)");
+  // The declared ones still work.
+  CHECK(d.Get(S(id, "/transitions?start=0&limit=5")).status == 200);
+  CHECK(d.Get("/v1/sessions").status == 200);
 }

@@ -368,7 +368,7 @@ TEST_CASE("api/openapi.yaml documents every route and method the daemon serves",
   }
 }
 
-TEST_CASE("api/openapi.yaml lists 507 on every request that writes, and only there",
+TEST_CASE("api/openapi.yaml lists 507 on every request that writes, and only there, 400 on all",
           "[walkthrough]") {
   const std::string yaml = ReadFile(kSource + "/api/openapi.yaml");
   // "METHOD path" → the statuses its responses list.
@@ -402,6 +402,7 @@ TEST_CASE("api/openapi.yaml lists 507 on every request that writes, and only the
   for (const auto& [op, codes] : statuses) {
     CAPTURE(op);
     CHECK(codes.count(507) == writes.count(op));
+    CHECK(codes.count(400) == 1);  // every route refuses a query parameter it does not take
   }
   CHECK(yaml.find("storage_unavailable 507") != std::string::npos);
 }

@@ -355,10 +355,9 @@ TEST_CASE("events: the caps per daemon and per tenant, released with the answer"
       },
       o);
   const auto code = [&](const std::string& tenant, const std::string& id,
-                        std::optional<std::string> last = std::nullopt,
-                        std::multimap<std::string, std::string> query = {}) {
+                        std::optional<std::string> last = std::nullopt) {
     try {
-      streams.Open(tenant, id, query, last);
+      streams.Open(tenant, id, last);
     } catch (const sindyrl::Error& e) {
       return std::string(sindyrl::ErrorCodeName(e.code())) + ": " + e.what();
     }
@@ -366,19 +365,17 @@ TEST_CASE("events: the caps per daemon and per tenant, released with the answer"
   };
   CHECK(code("alice", "b").rfind("not_found", 0) == 0);
   CHECK(code("alice", "a", "12").find("Last-Event-ID '12' is not an id") != std::string::npos);
-  CHECK(code("alice", "a", std::nullopt, {{"since", "1"}}).find("'since' is not a query") !=
-        std::string::npos);
   CHECK(streams.open() == 0);  // refusals hold nothing
 
   std::vector<HttpResponse> held;
-  held.push_back(streams.Open("alice", "a", {}, std::nullopt));
-  held.push_back(streams.Open("alice", "a", {}, "0:0"));
+  held.push_back(streams.Open("alice", "a", std::nullopt));
+  held.push_back(streams.Open("alice", "a", "0:0"));
   CHECK(held[0].content_type == "text/event-stream");
   CHECK(held[0].stream);
   CHECK(streams.open() == 2);
   CHECK(streams.open("alice") == 2);
   CHECK(code("alice", "a").find("--max-event-streams-per-tenant") != std::string::npos);
-  held.push_back(streams.Open("bob", "b", {}, std::nullopt));
+  held.push_back(streams.Open("bob", "b", std::nullopt));
   CHECK(code("bob", "b").find("--max-event-streams)") != std::string::npos);
   CHECK(code("bob", "b").rfind("resource_exhausted", 0) == 0);
 

@@ -178,3 +178,46 @@ TEST_CASE("the gate authenticates first and refuses compressed and multipart bod
   CHECK(!open.Check(anon));
   CHECK(anon.tenant == sindyrl::kAnonymousTenant);
 }
+
+TEST_CASE("every route checks its query parameters once, before its handler", "[http][router]") {
+  Fixture f;
+  const HttpResponse created = f.Send("POST", "/v1/sessions", kConfig);
+  REQUIRE(created.status == 201);
+  const std::string id = Body(created)["id"];
+  CHECK(f.router.route_count() == 16);  // a new route is swept too
+  int declared = 0;
+  for (int route = 0; route < f.router.route_count(); ++route) {
+    std::string path = f.router.RouteName(route);
+    if (const size_t at = path.find("{id}"); at != std::string::npos) {
+      path.replace(at, 4, path.rfind("/ui/assets/", 0) == 0 ? "app.mjs" : id);
+    }
+    for (const std::string method : {"GET", "POST", "DELETE"}) {
+      if (!f.router.Serves(route, method)) continue;
+      CAPTURE(path, method);
+      const auto refused = [&](const std::string& query, const std::string& message) {
+        const HttpResponse r = f.Send(method, path + "?" + query);
+        CAPTURE(query, r.body);
+        CHECK(r.status == 400);
+        CHECK(Body(r)["error"]["code"] == "invalid_argument");
+        CHECK(Body(r)["error"]["message"].get<std::string>().rfind(message, 0) == 0);
+      };
+      refused("zz=1", "'zz' is not a query parameter of this endpoint (it takes ");
+      refused("zz", "'zz' is not a query parameter of this endpoint (it takes ");
+      for (const sindyrl::QueryParam& p : f.router.QueryParams(route, method)) {
+        ++declared;
+        const bool integer = p.kind == sindyrl::QueryParam::Kind::kInteger;
+        const std::string ok = integer ? std::to_string(p.lo) : "true";
+        refused(p.name + "=" + ok + "&" + p.name + "=" + ok, p.name + " is given more than once");
+        refused(p.name + "=oops", p.name + " must be ");
+        refused(p.name + "=", p.name + " must be ");
+        if (integer) refused(p.name + "=" + std::to_string(p.hi + 1), p.name + " must be ");
+        CHECK(f.Send(method, path + "?" + p.name + "=" + ok).status != 400);
+      }
+    }
+  }
+  CHECK(declared == 3);  // start, limit, members
+  // Nothing ran: the session is still there (DELETE was refused too) and empty.
+  const HttpResponse session = f.Send("GET", "/v1/sessions/" + id);
+  REQUIRE(session.status == 200);
+  CHECK(Body(session)["buffer_size"] == 0);
+}
