@@ -21,10 +21,14 @@ info:
       chunked body is refused with 411 `length_required`, one with a Content-Encoding other
       than identity (gzip, br, ...) with 415 `unsupported_media_type`, both before the body is
       read (a compressed or chunked body could otherwise grow past the size limit). A body
-      over the daemon's `--max-body-bytes` (default 16 MiB) is 413 `payload_too_large`. A
-      POST without Content-Length has an empty body. A NUL byte anywhere in a body (JSON has
-      none, not even inside a string, where it is written `\u0000`) is 400 `invalid_json`:
-      nothing after it is ignored.
+      over the daemon's `--max-body-bytes` (default 16 MiB) is 413 `payload_too_large`,
+      answered before the body is read; the daemon then reads and drops the rest of that body
+      (up to four times `--max-body-bytes`, at least 4 MiB, while bytes keep coming within 1 s
+      of each other, within `--read-timeout` in all) and closes the connection, so a client
+      that sends the whole body before it reads gets the 413 rather than a reset. A POST
+      without Content-Length has an empty body. A NUL byte anywhere in a body (JSON has none,
+      not even inside a string, where it is written `\u0000`) is 400 `invalid_json`: nothing
+      after it is ignored.
     - Query parameters, one rule on every route: each route takes the ones its operation
       lists below (`start` and `limit` on GET .../transitions, `members` on GET .../model;
       every other route, the dashboard's pages included, takes none). An unknown parameter,
@@ -760,7 +764,7 @@ components:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
     PayloadTooLarge:
-      description: payload_too_large, the body is over --max-body-bytes.
+      description: payload_too_large, the body is over --max-body-bytes (answered before the body is read; the daemon drains up to four times the limit before it closes, so the answer is not reset away).
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdint>
 #include <optional>
 
 #include "http/request_parser.hpp"
@@ -23,11 +24,16 @@ constexpr int kSliceMs = 100;
 // A connection accepted just before a stop gets this long to start its request.
 constexpr std::chrono::seconds kStopGrace{1};
 // After an answer that leaves bytes unread (an error, a refused body), the socket is shut
-// for writing and what the client still sends is read and dropped, for at most this long and
-// this much, before it is closed: closing with unread bytes would reset the connection, and
-// the client could lose the answer.
+// for writing and what the client still sends is read and dropped before it is closed:
+// closing with unread bytes would reset the connection, and a client still sending (most
+// send the whole body before they read) would get a broken pipe instead of the answer. The
+// drain ends once a refused body with a Content-Length is in, after kLingerSeconds without a
+// byte, after --read-timeout in all, when the server stops, and after max(kLingerBytes,
+// kLingerBodies × --max-body-bytes) bytes (kLingerBytes when the length is unknown): a body
+// up to four times the limit is read to its end.
 constexpr double kLingerSeconds = 1.0;
 constexpr size_t kLingerBytes = 4u << 20;
+constexpr size_t kLingerBodies = 4;
 constexpr size_t kReadBytes = 16384;
 
 Clock::time_point After(double seconds) {
@@ -281,7 +287,7 @@ class Connection {
     }
     if (!refusal) refusal = CheckFraming(req);
     if (refusal) {
-      linger_ = true;
+      Linger(req);
       Respond(req, *refusal, false);
       return false;
     }
@@ -289,7 +295,7 @@ class Connection {
     // next request.
     const bool skip_body = IsBodylessMethod(req.method) && req.content_length.value_or(0) > 0;
     if (skip_body) {
-      linger_ = true;
+      Linger(req);
     } else {
       if (req.expect_continue && req.minor_version == 1 && req.content_length.value_or(0) > 0) {
         if (!WriteAll("HTTP/1.1 100 Continue\r\n\r\n", {}, After(o_.write_timeout))) return false;
@@ -341,14 +347,30 @@ class Connection {
     return ok;
   }
 
+  // The connection closes after this answer with req's body unread: drain it in Close().
+  void Linger(const HttpRequest& req) {
+    linger_ = true;
+    const size_t buffered = in_.size() - in_pos_;
+    if (req.content_length) {
+      unread_body_ = *req.content_length > buffered ? *req.content_length - buffered : 0;
+    }
+  }
+
   void Close() {
     shutdown(fd_, SHUT_WR);
     char buf[kReadBytes];
-    if (linger_) {
-      const Clock::time_point deadline = After(kLingerSeconds);
-      size_t dropped = 0;
-      while (dropped < kLingerBytes) {
-        const int ms = SliceUntil(deadline);
+    const uint64_t limit = o_.max_body_bytes;
+    const uint64_t bodies = limit > UINT64_MAX / kLingerBodies ? UINT64_MAX : kLingerBodies * limit;
+    // A length unknown (a framing error, Transfer-Encoding): what arrives within kLingerBytes.
+    const uint64_t want = linger_ ? std::min(unread_body_.value_or(kLingerBytes),
+                                             std::max<uint64_t>(kLingerBytes, bodies))
+                                  : 0;
+    if (want > 0) {
+      const Clock::time_point end = After(o_.read_timeout);
+      Clock::time_point quiet = After(kLingerSeconds);
+      uint64_t dropped = 0;
+      while (dropped < want && !env_.stopping()) {
+        const int ms = SliceUntil(std::min(end, quiet));
         if (ms < 0) break;
         pollfd p{fd_, POLLIN, 0};
         const int r = poll(&p, 1, ms);
@@ -356,7 +378,10 @@ class Connection {
         if (r <= 0) continue;
         const ssize_t n = recv(fd_, buf, sizeof buf, MSG_DONTWAIT);
         if (n == 0 || (n < 0 && errno != EAGAIN && errno != EINTR)) break;
-        if (n > 0) dropped += static_cast<size_t>(n);
+        if (n > 0) {
+          dropped += static_cast<size_t>(n);
+          quiet = After(kLingerSeconds);
+        }
       }
     } else {
       // What has arrived, so close() does not reset the connection before the answer is read.
@@ -376,6 +401,7 @@ class Connection {
   size_t in_pos_ = 0;
   size_t served_ = 0;  // requests answered before the current one
   bool linger_ = false;
+  std::optional<uint64_t> unread_body_;  // of a refused request; nullopt: its length is unknown
 };
 
 }  // namespace

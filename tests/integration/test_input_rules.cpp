@@ -1,5 +1,6 @@
 // Input rules a hostile client tests, on a live daemon: a NUL in a body, client text echoed
-// in messages, one rule for query parameters on every route.
+// in messages, oversized bodies answered 413 rather than reset, one rule for query
+// parameters on every route.
 
 #include <catch2/catch.hpp>
 #include <string>
@@ -145,4 +146,19 @@ TEST_CASE("query parameters: one rule on every route", "[input]") {
   // The declared ones still work.
   CHECK(d.Get(S(id, "/transitions?start=0&limit=5")).status == 200);
   CHECK(d.Get("/v1/sessions").status == 200);
+}
+
+TEST_CASE("a body over --max-body-bytes is answered 413 while the client still sends it",
+          "[input]") {
+  // Over the old drain (4 MiB) and the socket buffers, within four times the limit.
+  Daemon d({"--max-body-bytes", "4194304"});
+  const std::string id = d.CreateSession(LinearConfig());
+  const std::string body(15u << 20, ' ');
+  for (int i = 0; i < 3; ++i) {
+    const Reply r = d.PostText(S(id, "/transitions"), body);
+    INFO(r.text);
+    CHECK(r.status == 413);
+    CHECK(r.Code() == "payload_too_large");
+  }
+  CHECK(d.Get(S(id)).body["buffer_size"] == 0);
 }

@@ -6,7 +6,8 @@ import weakref
 
 from . import _arrays
 from ._daemon import EmbeddedDaemon
-from ._http import DEFAULT_TIMEOUT, Transport
+from ._errors import ApiError
+from ._http import DEFAULT_TIMEOUT, Transport, encode
 from ._model import Model, ModelHistory
 
 
@@ -46,6 +47,21 @@ def _time(value, name):
     return _arrays.plain(value)
 
 
+# {"transitions":[ ... ]}: the bytes around the transitions.
+_FRAME_BYTES = len(b'{"transitions":[]}')
+
+
+def _piece(parts, start, limit):
+    """(end, bytes) of the longest run parts[start:end] whose body fits in limit (at least
+    one part)."""
+    size = _FRAME_BYTES + len(parts[start])
+    end = start + 1
+    while end < len(parts) and size + 1 + len(parts[end]) <= limit:
+        size += 1 + len(parts[end])
+        end += 1
+    return end, size
+
+
 def _transition(x, u, x_next, t, name):
     tr = {"x": _arrays.vector(x, name + ".x"), "u": _arrays.vector(u, name + ".u"),
           "x_next": _arrays.vector(x_next, name + ".x_next")}
@@ -64,8 +80,12 @@ class Client:
     ``daemon_args`` added to its command line, and stops it on ``close()`` or at the end of
     a ``with`` block. ``token`` (default ``$SINDYRL_TOKEN``) is sent as the bearer token.
     ``timeout`` bounds each request, in seconds. Requests go over one keep-alive connection,
-    one at a time: a client may be shared between threads.
+    one at a time: a client may be shared between threads. ``max_body_bytes`` (default 16
+    MiB, the daemon's default ``--max-body-bytes``) is the largest body ``push_many`` sends
+    in one request; a 413 lowers it.
     """
+
+    max_body_bytes = 16 << 20
 
     def __init__(self, url=None, token=None, timeout=DEFAULT_TIMEOUT, daemon_args=()):
         if token is None:
@@ -187,8 +207,14 @@ class Session:
             {"transitions": [_transition(x, u, x_next, t, "transition")]}))
 
     def push_many(self, x, u, x_next, t=None):
-        """Store a batch, whole or not at all: ``x``, ``u``, ``x_next`` are sequences of rows
-        (or 2-D arrays) of equal length, ``t`` a sequence of times or None."""
+        """Store a batch: ``x``, ``u``, ``x_next`` are sequences of rows (or 2-D arrays) of
+        equal length, ``t`` a sequence of times or None. A batch whose JSON is over
+        ``client.max_body_bytes`` is sent as several requests in order, each under it, and
+        each stored whole or not at all: when one fails, the ones before it stay stored. A
+        413 from the daemon (its ``--max-body-bytes`` is lower) halves the limit, and the
+        refused part is sent again in halves; one transition over it is an ApiError 413.
+        Returns ``{"accepted", "buffer_size", "model_version", "refit"}`` for the whole
+        batch (``refit``: any request refit)."""
         xs = _arrays.rows(x, "x")
         us = _arrays.rows(u, "u")
         nexts = _arrays.rows(x_next, "x_next")
@@ -199,13 +225,36 @@ class Session:
         if len(set(lengths.values())) != 1:
             raise ValueError("push_many needs as many rows in each of {}: got {}".format(
                 ", ".join(lengths), ", ".join("{} {}".format(k, v) for k, v in lengths.items())))
-        batch = []
+        parts = []
         for i in range(len(xs)):
             tr = {"x": xs[i], "u": us[i], "x_next": nexts[i]}
             if ts is not None:
                 tr["t"] = ts[i]
-            batch.append(tr)
-        return Reply(self._request("POST", "/transitions", {"transitions": batch}))
+            parts.append(encode(tr, "transitions[{}]".format(i)))
+        if not parts:  # the daemon names what is wrong with an empty batch
+            return Reply(self._request("POST", "/transitions", {"transitions": []}))
+        total = None
+        start = 0
+        while start < len(parts):
+            end, size = _piece(parts, start, self.client.max_body_bytes)
+            body = b'{"transitions":[' + b",".join(parts[start:end]) + b"]}"
+            try:
+                r = self._request("POST", "/transitions", body)
+            except ApiError as e:
+                # Refused before it was read, so nothing of it was stored: send it in halves.
+                if e.status != 413 or end - start == 1:
+                    raise
+                self.client.max_body_bytes = max(1, size // 2)
+                continue
+            if total is None:
+                total = Reply(r)
+            else:
+                total["accepted"] += r["accepted"]
+                total["refit"] = total["refit"] or r["refit"]
+                total["buffer_size"] = r["buffer_size"]
+                total["model_version"] = r["model_version"]
+            start = end
+        return total
 
     def transitions(self, start=None, limit=None):
         """GET .../transitions: the stored transitions from position ``start`` (0: the oldest

@@ -53,12 +53,13 @@ def _first_non_finite(value, path):
     return None
 
 
-def encode(body):
-    """JSON bytes of body; ValueError naming the field when a number is not finite."""
+def encode(body, path=""):
+    """JSON bytes of body; ValueError naming the field (under ``path``) when a number is not
+    finite."""
     try:
         return json.dumps(body, allow_nan=False, separators=(",", ":")).encode("utf-8")
     except ValueError:
-        where = _first_non_finite(body, "") or "the body"
+        where = _first_non_finite(body, path) or path or "the body"
         raise ValueError(
             "{} is not a finite number; the daemon accepts finite numbers only".format(
                 where)) from None
@@ -103,12 +104,16 @@ class Transport:
                 self._conn = None
 
     def request(self, method, path, body=None, query=None):
-        """The decoded JSON answer (None for an empty body). Raises ApiError for a status
-        >= 400 and ConnectionFailed when the daemon cannot be reached."""
+        """The decoded JSON answer (None for an empty body; ``body`` may be JSON bytes
+        already). Raises ApiError for a status >= 400 and ConnectionFailed when the daemon
+        cannot be reached."""
         target = self.base + path
         if query:
             target += "?" + urllib.parse.urlencode(query)
-        data = None if body is None else encode(body)
+        if body is None or isinstance(body, bytes):
+            data = body
+        else:
+            data = encode(body)
         headers = {"Accept": "application/json"}
         if data is not None:
             headers["Content-Type"] = "application/json"
@@ -136,8 +141,7 @@ class Transport:
                 if conn.sock is None:
                     conn.connect()
                 conn.sock.settimeout(self.timeout)
-                conn.request(method, target, body=data, headers=headers)
-                response = conn.getresponse()
+                response = self._send(conn, method, target, data, headers)
                 raw = response.read()
                 if response.will_close:
                     conn.close()
@@ -154,6 +158,21 @@ class Transport:
                 self._conn = None
                 raise self._failed(e, method, path) from None
         raise AssertionError("unreachable")
+
+    @staticmethod
+    def _send(conn, method, target, data, headers):
+        # The daemon answers a body it refuses (413 over --max-body-bytes, 401) before reading
+        # it, and closes once it has drained what it will: a send still going then fails with
+        # EPIPE or ECONNRESET while the answer waits in the socket. Read it; only without one
+        # is the failed send what happened.
+        try:
+            conn.request(method, target, body=data, headers=headers)
+        except (BrokenPipeError, ConnectionResetError) as sent:
+            try:
+                return conn.getresponse()
+            except (OSError, http.client.HTTPException):
+                raise sent from None
+        return conn.getresponse()
 
     def _failed(self, error, method, path):
         if isinstance(error, ConnectionRefusedError):

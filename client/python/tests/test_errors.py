@@ -102,17 +102,37 @@ class ApiErrorTest(unittest.TestCase):
                             "session's model needs at least 14 (one per library feature)")
 
     def test_413_over_the_body_limit(self):
-        with sindyrl.Client(daemon_args=["--max-body-bytes", "2048"]) as small:
-            s = small.create_session(support.pendulum_config())
-            x, u, x_next, t = support.columns(support.pendulum_transitions()[:40])
+        # One transition of 40 states is over the daemon's smallest limit: push_many cannot
+        # split it further.
+        names = ["s{}".format(i) for i in range(40)]
+        with sindyrl.Client(daemon_args=["--max-body-bytes", "1024"]) as small:
+            s = small.create_session({
+                "state_names": names, "action_names": ["u"], "dt": 0.1,
+                "action_bounds": {"low": [-1], "high": [1]},
+                "model": {"library": {"polynomial_degree": 1}},
+                "cost": {"terms": [{"state": "s0"}]}})
+            row = [0.123456789012345] * 40
             with self.assertRaises(sindyrl.ApiError) as cm:
-                s.push_many(x, u, x_next, t)
+                s.push_many([row], [[0.5]], [row])
             self.assertEqual((cm.exception.status, cm.exception.code),
                              (413, "payload_too_large"))
-            self.assertIn("2048", cm.exception.message)
+            self.assertIn("1024 (--max-body-bytes)", cm.exception.message)
             # The connection still works, and nothing was stored.
             self.assertEqual(s.info().buffer_size, 0)
-            self.assertEqual(s.push_many(x[:2], u[:2], x_next[:2], t[:2]).accepted, 2)
+
+    def test_413_is_read_when_the_daemon_closes_while_the_body_is_sent(self):
+        # The daemon answers 413 before reading the body, drains at most max(4 MiB, 4 x the
+        # limit) of it and closes: the rest of a 32 MiB body meets a reset (a broken pipe),
+        # and the answer waiting in the socket is what the client reports.
+        with sindyrl.Client(daemon_args=["--max-body-bytes", "65536"]) as small:
+            s = small.create_session(support.pendulum_config())
+            for _ in range(2):
+                with self.assertRaises(sindyrl.ApiError) as cm:
+                    small._request("POST", s._path + "/transitions",
+                                   {"transitions": [], "pad": " " * (32 << 20)})
+                self.assertEqual((cm.exception.status, cm.exception.code),
+                                 (413, "payload_too_large"))
+            self.assertEqual(s.info().buffer_size, 0)
 
 
 class _Silent(threading.Thread):

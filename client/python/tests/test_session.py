@@ -115,6 +115,34 @@ class SessionTest(unittest.TestCase):
         self.assertEqual(s.transitions(start=300).transitions, [])
         self.assertEqual(len(s.transitions(limit=7).transitions), 7)
 
+    def test_push_many_splits_a_batch_over_the_body_limit(self):
+        # Under the client's limit, which the daemon's allows: requests of at most 4000 bytes,
+        # in order, and no 413 on the way (the limit is not lowered).
+        with sindyrl.Client(daemon_args=["--max-body-bytes", "4096"]) as small:
+            small.max_body_bytes = 4000
+            s = small.create_session(support.pendulum_config())
+            x, u, x_next, t = support.columns(self.transitions)
+            r = s.push_many(x, u, x_next, t)
+            self.assertEqual((r.accepted, r.buffer_size, r.refit), (300, 300, True))
+            self.assertEqual(small.max_body_bytes, 4000)
+            page = s.transitions(limit=300).transitions
+            self.assertEqual([p["t"] for p in page], t)
+            self.assertEqual([p["x"] for p in page], x)
+
+    def test_push_many_of_a_batch_over_the_daemons_limit_arrives_whole(self):
+        # The 460,000 transitions against the default 16 MiB, scaled to a 1 MiB
+        # daemon: 90,000 transitions are about 14 MB, over the drain and the socket buffers.
+        # Each 413 halves the client's limit and the refused part goes again, smaller.
+        with sindyrl.Client(daemon_args=["--max-body-bytes", "1048576"]) as small:
+            s = small.create_session(support.pendulum_config(refit={"every": 0}))
+            x, u, x_next, _ = support.columns(self.transitions * 300)
+            r = s.push_many(x, u, x_next)
+            self.assertEqual((r.accepted, r.buffer_size), (90000, 90000))
+            self.assertLessEqual(small.max_body_bytes, 1048576)
+            page = s.transitions(start=89999).transitions
+            self.assertEqual(page[0]["x"], x[-1])
+            self.assertAlmostEqual(page[0]["t"], 89999 * s.dt, places=6)
+
     def test_push_many_numpy_rows_without_times(self):
         if not _arrays.have_numpy():
             self.skipTest("NumPy is hidden or absent")
