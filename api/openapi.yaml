@@ -305,6 +305,17 @@ paths:
         > 0, at least `every` transitions arrived since the last fit and min_samples are
         stored, the session refits on the most recent refit.window transitions before
         answering (`refit: true`).
+
+        Episodes: a transition whose `t` is below the previous transition's (earlier in the
+        batch, or the last one stored) starts a new episode, as `sindyrl run --episodes N`
+        sends them (t from 0 in each episode, one session). It is accepted and stored as
+        given, in push order: the buffer and its window hold transitions, not trajectories,
+        and each fit row comes from one transition alone (x, u, x_next; the derivative target
+        uses the session's dt, never a difference of t), so no row spans the boundary and the
+        fit is the same as without it. A transition without `t` gets the previous
+        transition's t + dt, so it continues the episode it follows. The event stream
+        reports these transitions like any others (no event of their own). Equal times are
+        allowed too.
       requestBody:
         required: true
         content:
@@ -855,7 +866,9 @@ components:
         x_next: {$ref: "#/components/schemas/State"}
         t:
           type: number
-          description: Time of x. Default the previous transition's t + dt (0 for the first).
+          description: |
+            Time of x. Default the previous transition's t + dt (0 for the first). Below the
+            previous transition's t: a new episode, stored as given (POST .../transitions).
     AnglePair:
       type: object
       required: [cos, sin]

@@ -1,6 +1,6 @@
 // Input rules a hostile client tests, on a live daemon: a NUL in a body, client text echoed
 // in messages, oversized bodies answered 413 rather than reset, one rule for query
-// parameters on every route.
+// parameters on every route, and time going backwards inside a session.
 
 #include <catch2/catch.hpp>
 #include <string>
@@ -146,6 +146,38 @@ TEST_CASE("query parameters: one rule on every route", "[input]") {
   // The declared ones still work.
   CHECK(d.Get(S(id, "/transitions?start=0&limit=5")).status == 200);
   CHECK(d.Get("/v1/sessions").status == 200);
+}
+
+TEST_CASE("a t below the previous transition's starts an episode: stored as given", "[input]") {
+  Daemon d;
+  const std::string id = d.CreateSession(LinearConfig());
+  // Two episodes of three steps, as `sindyrl run --episodes 2` sends them (t from 0 each
+  // time), the second one's last transition without t.
+  json first = EulerTransitions(3, 0.1, 1);
+  json second = EulerTransitions(3, 0.1, 2);
+  second["transitions"][2].erase("t");
+  REQUIRE(d.Post(S(id, "/transitions"), first).status == 200);
+  const Reply r = d.Post(S(id, "/transitions"), second);
+  REQUIRE(r.status == 200);
+  CHECK(r.body["accepted"] == 3);
+  CHECK(r.body["buffer_size"] == 6);
+  // A boundary inside one request too.
+  json both = EulerTransitions(2, 0.1, 3, 5.0);
+  both["transitions"].push_back(EulerTransitions(1, 0.1, 4, 1.0)["transitions"][0]);
+  REQUIRE(d.Post(S(id, "/transitions"), both).status == 200);
+  const json page = d.Get(S(id, "/transitions")).body["transitions"];
+  REQUIRE(page.size() == 9);
+  std::vector<double> t;
+  for (const json& tr : page) t.push_back(tr["t"].get<double>());
+  // Push order; the missing t continues the episode it is in (its previous t + dt).
+  const std::vector<double> want = {0.0, 0.1, 0.2, 0.0, 0.1, 0.2, 5.0, 5.1, 1.0};
+  REQUIRE(t.size() == want.size());
+  for (size_t i = 0; i < t.size(); ++i) CHECK(t[i] == Approx(want[i]).margin(1e-12));
+  // Each transition is a row of its own: the fit recovers the dynamics across boundaries.
+  const Reply fit = d.Post(S(id, "/refit"), json::object());
+  REQUIRE(fit.status == 200);
+  CHECK(fit.body["model"]["fit"]["samples"] == 9);
+  for (const json& rmse : fit.body["model"]["fit"]["rmse"]) CHECK(rmse.get<double>() < 1e-6);
 }
 
 TEST_CASE("a body over --max-body-bytes is answered 413 while the client still sends it",
