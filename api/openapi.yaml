@@ -21,8 +21,25 @@ info:
       chunked body is refused with 411 `length_required`, one with a Content-Encoding other
       than identity (gzip, br, ...) with 415 `unsupported_media_type`, both before the body is
       read (a compressed or chunked body could otherwise grow past the size limit). A body
-      over the daemon's `--max-body-bytes` (default 16 MiB) is 413 `payload_too_large`. A
-      POST without Content-Length has an empty body.
+      over the daemon's `--max-body-bytes` (default 16 MiB) is 413 `payload_too_large`,
+      answered before the body is read; the daemon then reads and drops the rest of that body
+      (up to four times `--max-body-bytes`, at least 4 MiB, while bytes keep coming within 1 s
+      of each other, within `--read-timeout` in all) and closes the connection, so a client
+      that sends the whole body before it reads gets the 413 rather than a reset. A POST
+      without Content-Length has an empty body. A NUL byte anywhere in a body (JSON has none,
+      not even inside a string, where it is written `\u0000`) is 400 `invalid_json`: nothing
+      after it is ignored.
+    - Query parameters, one rule on every route: each route takes the ones its operation
+      lists below (`start` and `limit` on GET .../transitions, `members` on GET .../model;
+      every other route, the dashboard's pages included, takes none). An unknown parameter,
+      one given more than once, or a value not of its kind (an integer in its range; true or
+      false) is 400 `invalid_argument` naming it (`'x' is not a query parameter of this
+      endpoint (it takes none)`, `members is given more than once`), checked before the
+      session is looked up and before anything is done.
+    - Messages that echo client text (a name, a key, a term, an id, a query parameter) show
+      control characters escaped, so a message is always whole: `\u0000` for text from a body
+      (`state_names[0] ('c\u0000') must be a name ...`), `%00` for bytes from the target (ids,
+      query parameters).
     - Numbers must be finite: NaN, Infinity and literals beyond double range (1e400) are 400
       `invalid_argument` naming the field. Integers must be integral (3.0 is accepted as 3,
       3.7 is refused). Unknown fields are refused with their JSON path
@@ -96,6 +113,7 @@ paths:
       summary: Liveness
       security: []
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "414": {$ref: "#/components/responses/UriTooLong"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
@@ -124,6 +142,7 @@ paths:
         sindyrld_connections_refused_per_address_total and
         sindyrld_connections_closed_total{reason} (docs/operations.md says what each counts).
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "414": {$ref: "#/components/responses/UriTooLong"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
@@ -141,6 +160,7 @@ paths:
       operationId: version
       summary: Name and version of the daemon and of the API
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "414": {$ref: "#/components/responses/UriTooLong"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
@@ -187,6 +207,7 @@ paths:
       operationId: listSessions
       summary: All sessions, in creation order
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "414": {$ref: "#/components/responses/UriTooLong"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
@@ -208,6 +229,7 @@ paths:
       operationId: getSession
       summary: The session object
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "414": {$ref: "#/components/responses/UriTooLong"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
@@ -221,6 +243,7 @@ paths:
       operationId: deleteSession
       summary: Delete a session (requests already running on it finish)
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "414": {$ref: "#/components/responses/UriTooLong"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "204": {description: Deleted.}
@@ -282,6 +305,17 @@ paths:
         > 0, at least `every` transitions arrived since the last fit and min_samples are
         stored, the session refits on the most recent refit.window transitions before
         answering (`refit: true`).
+
+        Episodes: a transition whose `t` is below the previous transition's (earlier in the
+        batch, or the last one stored) starts a new episode, as `sindyrl run --episodes N`
+        sends them (t from 0 in each episode, one session). It is accepted and stored as
+        given, in push order: the buffer and its window hold transitions, not trajectories,
+        and each fit row comes from one transition alone (x, u, x_next; the derivative target
+        uses the session's dt, never a difference of t), so no row spans the boundary and the
+        fit is the same as without it. A transition without `t` gets the previous
+        transition's t + dt, so it continues the episode it follows. The event stream
+        reports these transitions like any others (no event of their own). Equal times are
+        allowed too.
       requestBody:
         required: true
         content:
@@ -389,6 +423,7 @@ paths:
           schema: {type: string, enum: ["true", "false"], default: "false"}
           description: "true adds `members`, every ensemble member's coefficients (a session with model.ensemble)."
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "414": {$ref: "#/components/responses/UriTooLong"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
@@ -452,6 +487,7 @@ paths:
       summary: The last history_limit fitted models, oldest first
       description: The last entry is the current model; empty before the first fit, and always for a dqn session.
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "414": {$ref: "#/components/responses/UriTooLong"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "200":
@@ -686,6 +722,7 @@ paths:
         `Referrer-Policy: no-referrer`, `X-Frame-Options: DENY`, `Cache-Control: no-store`.
       security: []
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "200":
           description: index.html
           content:
@@ -701,6 +738,7 @@ paths:
         and the page shows its answer.
       security: []
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "200":
           description: index.html
           content:
@@ -717,6 +755,7 @@ paths:
       summary: A script, style sheet or image of the page
       security: []
       responses:
+        "400": {$ref: "#/components/responses/BadRequest"}
         "200":
           description: The file, with its content type.
         "404": {$ref: "#/components/responses/NotFound"}
@@ -737,7 +776,7 @@ components:
       schema: {type: string, pattern: "^([A-Za-z0-9]{1,32}-)?[0-9a-f]{16}$"}
   responses:
     BadRequest:
-      description: invalid_json (the body is not JSON, is empty where an object is needed, or nests deeper than 64 levels), invalid_argument (a field is missing, of the wrong type or shape, out of range, unknown, or not finite) or bad_request (the HTTP framing is invalid; the connection is closed).
+      description: invalid_json (the body is not JSON, holds a NUL byte, is empty where an object is needed, or nests deeper than 64 levels), invalid_argument (a field is missing, of the wrong type or shape, out of range, unknown, or not finite; a query parameter is unknown, repeated or malformed) or bad_request (the HTTP framing is invalid; the connection is closed).
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
@@ -778,7 +817,7 @@ components:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
     PayloadTooLarge:
-      description: payload_too_large, the body is over --max-body-bytes.
+      description: payload_too_large, the body is over --max-body-bytes (answered before the body is read; the daemon drains up to four times the limit before it closes, so the answer is not reset away).
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
@@ -869,7 +908,9 @@ components:
         x_next: {$ref: "#/components/schemas/State"}
         t:
           type: number
-          description: Time of x. Default the previous transition's t + dt (0 for the first).
+          description: |
+            Time of x. Default the previous transition's t + dt (0 for the first). Below the
+            previous transition's t: a new episode, stored as given (POST .../transitions).
     AnglePair:
       type: object
       required: [cos, sin]

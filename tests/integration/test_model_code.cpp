@@ -407,11 +407,11 @@ TEST_CASE("model/code refuses a bad lang, an nn model and a dqn session, naming 
   check(d.Get(S(id, "/model/code?lang=c")), 409, "not_ready", "no fitted model");
   check(d.Get(S(id, "/model/code")), 400, "invalid_argument", "lang is required");
   check(d.Get(S(id, "/model/code?lang=java")), 400, "invalid_argument",
-        "lang must be c, python or latex, not 'java'");
+        "lang must be one of c, python, latex, not 'java'");
   check(d.Get(S(id, "/model/code?lang=c&lang=python")), 400, "invalid_argument",
-        "lang is given twice");
+        "lang is given more than once");
   check(d.Get(S(id, "/model/code?lang=c&digits=3")), 400, "invalid_argument",
-        "'digits' is not a query parameter of this endpoint (lang)");
+        "'digits' is not a query parameter of this endpoint (it takes lang)");
 
   json nn = Config("forward", false);
   nn["model"] = {{"kind", "nn"}, {"nn", {{"steps", 5}, {"first_steps", 5}, {"seed", 1}}}};
