@@ -73,4 +73,45 @@ double Cost::Evaluate(const Eigen::VectorXd& x, const Eigen::VectorXd& u, double
   return c(0);
 }
 
+void Cost::Derivatives(const Eigen::VectorXd& x, const Eigen::VectorXd& u, double t,
+                       CostDerivatives* out) const {
+  const Eigen::Index nx = x.size(), nu = u.size();
+  out->value = Evaluate(x, u, t);
+  out->lx.setZero(nx);
+  out->lu.setZero(nu);
+  out->lxx.setZero(nx, nx);
+  out->luu.setZero(nu, nu);
+  out->lux.setZero(nu, nx);
+  for (const CostTerm& term : terms_) {
+    const double w2 = 2.0 * term.weight;
+    switch (term.kind) {
+      case CostTerm::Kind::kState:
+      case CostTerm::Kind::kStateReference: {
+        const double r = term.kind == CostTerm::Kind::kState ? term.target : term.reference(t);
+        out->lx(term.index) += w2 * (x(term.index) - r);
+        out->lxx(term.index, term.index) += w2;
+        break;
+      }
+      case CostTerm::Kind::kAngle: {
+        const double c = x(term.index), s = x(term.sin_index);
+        const double e = WrapAngle(std::atan2(s, c) - term.target);
+        const double rho = std::hypot(c, s);  // c² + s² could under- or overflow
+        if (!(rho > 0.0)) break;
+        const double dc = -(s / rho) / rho, ds = (c / rho) / rho;  // ∇θ
+        out->lx(term.index) += w2 * e * dc;
+        out->lx(term.sin_index) += w2 * e * ds;
+        out->lxx(term.index, term.index) += w2 * dc * dc;
+        out->lxx(term.index, term.sin_index) += w2 * dc * ds;
+        out->lxx(term.sin_index, term.index) += w2 * ds * dc;
+        out->lxx(term.sin_index, term.sin_index) += w2 * ds * ds;
+        break;
+      }
+      case CostTerm::Kind::kAction:
+        out->lu(term.index) += w2 * u(term.index);
+        out->luu(term.index, term.index) += w2;
+        break;
+    }
+  }
+}
+
 }  // namespace sindyrl

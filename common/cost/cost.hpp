@@ -32,6 +32,15 @@ struct CostTerm {
 // Wraps an angle to (−π, π].
 double WrapAngle(double a);
 
+// ℓ and its derivatives at one point. Every term is w·r² of a residual r(x, u, t); the Hessian
+// is Gauss–Newton's, Σ 2w·∇r·∇rᵀ (exact for the quadratic terms; for an angle term it leaves
+// out 2w·r·∇²r, which vanishes on target, and it is positive semidefinite everywhere).
+struct CostDerivatives {
+  double value = 0.0;
+  Eigen::VectorXd lx, lu;         // ∂ℓ/∂x (nx), ∂ℓ/∂u (nu)
+  Eigen::MatrixXd lxx, luu, lux;  // nx × nx, nu × nu, nu × nx (zero: no term couples x and u)
+};
+
 class Cost {
  public:
   Cost() = default;
@@ -42,6 +51,11 @@ class Cost {
   void Accumulate(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, double t,
                   Eigen::VectorXd* cost) const;
   double Evaluate(const Eigen::VectorXd& x, const Eigen::VectorXd& u, double t) const;
+  // Gradient and Gauss–Newton Hessian at (x, u, t). The angle's residual wrap(atan2(s, c) − θ*)
+  // has ∇ = (−s, c)/(c² + s²) in (c, s), taken as 0 at c = s = 0 (where atan2 reads 0) and
+  // one-sided at the wrap's jump (residual ±π).
+  void Derivatives(const Eigen::VectorXd& x, const Eigen::VectorXd& u, double t,
+                   CostDerivatives* out) const;
 
  private:
   std::vector<CostTerm> terms_;

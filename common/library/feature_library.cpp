@@ -361,4 +361,52 @@ Eigen::VectorXd FeatureLibrary::EvaluatePoint(const Eigen::VectorXd& z) const {
   return theta.row(0).transpose();
 }
 
+Eigen::MatrixXd FeatureLibrary::Jacobian(const Eigen::VectorXd& z) const {
+  if (z.size() != num_variables()) {
+    throw Error(ErrorCode::kInternal, "FeatureLibrary::Jacobian: wrong number of variables");
+  }
+  Eigen::MatrixXd jac = Eigen::MatrixXd::Zero(size(), num_variables());
+  std::vector<double> value, slope, before;
+  for (size_t j = 0; j < terms_.size(); ++j) {
+    const std::vector<Factor>& factors = terms_[j].factors;
+    const size_t m = factors.size();
+    value.resize(m);
+    slope.resize(m);
+    for (size_t i = 0; i < m; ++i) {
+      const Factor& f = factors[i];
+      const double x = z(f.var);
+      switch (f.kind) {
+        case Factor::Kind::kPower: {
+          double lower = 1.0;  // x^(p−1)
+          for (int k = 1; k < f.power; ++k) lower *= x;
+          value[i] = lower * x;
+          slope[i] = f.power * lower;
+          break;
+        }
+        case Factor::Kind::kSin:
+          value[i] = std::sin(x);
+          slope[i] = std::cos(x);
+          break;
+        case Factor::Kind::kCos:
+          value[i] = std::cos(x);
+          slope[i] = -std::sin(x);
+          break;
+      }
+    }
+    // d(Π v_i) = Σ_i slope_i · Π_{k<i} v_k · Π_{k>i} v_k: prefix and suffix products.
+    before.resize(m);
+    double prefix = 1.0;
+    for (size_t i = 0; i < m; ++i) {
+      before[i] = prefix;
+      prefix *= value[i];
+    }
+    double suffix = 1.0;
+    for (size_t i = m; i-- > 0;) {
+      jac(static_cast<Eigen::Index>(j), factors[i].var) += slope[i] * before[i] * suffix;
+      suffix *= value[i];
+    }
+  }
+  return jac;
+}
+
 }  // namespace sindyrl

@@ -97,6 +97,9 @@ class FeatureLibrary {
   void Evaluate(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, Eigen::MatrixXd* theta) const;
   // One point (size num_variables) → size() values.
   Eigen::VectorXd EvaluatePoint(const Eigen::VectorXd& z) const;
+  // ∂Θ_j/∂z_v at one point: size() × num_variables(), exact (the product rule over a term's
+  // factors, with products of the other factors rather than quotients, so zeros are exact).
+  Eigen::MatrixXd Jacobian(const Eigen::VectorXd& z) const;
 
  private:
   std::vector<std::string> variable_names_;

@@ -32,6 +32,12 @@ class DynamicsModel {
   virtual void Derivative(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, double t,
                           Eigen::MatrixXd* xdot, ModelScratch* scratch) const = 0;
   virtual ModelTime time() const { return ModelTime::kContinuous; }
+  // ∂f/∂x (a: nx × nx) and ∂f/∂u (b: nx × nu) at one point, exact (not differenced), of the
+  // function Derivative evaluates (for a discrete model, of the map). For an ensemble, of the
+  // aggregate; member(m).Jacobian for a member. The default throws Error(kInternal): a model
+  // without exact derivatives (the client's true models) cannot be linearized.
+  virtual void Jacobian(const Eigen::VectorXd& x, const Eigen::VectorXd& u, double t,
+                        Eigen::MatrixXd* a, Eigen::MatrixXd* b) const;
 
   // 0 for a single model.
   virtual int ensemble_size() const { return 0; }

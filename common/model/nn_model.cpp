@@ -105,6 +105,18 @@ void NnModel::Derivative(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, dou
   }
 }
 
+void NnModel::Jacobian(const Eigen::VectorXd& x, const Eigen::VectorXd& u, double /*t*/,
+                       Eigen::MatrixXd* a, Eigen::MatrixXd* b) const {
+  if (x.size() != nx_ || u.size() != nu_) {
+    throw Error(ErrorCode::kInternal, "NnModel::Jacobian: x or u does not fit the model");
+  }
+  Eigen::VectorXd z(nx_ + nu_);
+  z << x, u;
+  const Eigen::MatrixXd j = net_.InputJacobian(z);
+  *a = j.leftCols(nx_);
+  *b = j.rightCols(nu_);
+}
+
 // ---- NnTrainer ----
 
 NnTrainer::NnTrainer(int state_dim, int action_dim, const NnOptions& options)

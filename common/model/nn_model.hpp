@@ -65,6 +65,12 @@ class NnModel final : public DynamicsModel {
   void Derivative(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, double t,
                   Eigen::MatrixXd* xdot, ModelScratch* scratch) const override;
 
+  // The double-precision network's exact Jacobian (backpropagation through its layers). Derivative
+  // evaluates its float32 copy, the same function to ~1e-6; away from a ReLU's kink (a set of
+  // measure zero) the two are the same piecewise-linear map, so this is its derivative too.
+  void Jacobian(const Eigen::VectorXd& x, const Eigen::VectorXd& u, double t, Eigen::MatrixXd* a,
+                Eigen::MatrixXd* b) const override;
+
   const Mlp& network() const { return net_; }
   const NnFitReport& report() const { return report_; }
 

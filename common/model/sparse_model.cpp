@@ -9,6 +9,11 @@ const DynamicsModel& DynamicsModel::member(int m) const {
               "DynamicsModel::member(" + std::to_string(m) + "): not an ensemble");
 }
 
+void DynamicsModel::Jacobian(const Eigen::VectorXd& /*x*/, const Eigen::VectorXd& /*u*/,
+                             double /*t*/, Eigen::MatrixXd* /*a*/, Eigen::MatrixXd* /*b*/) const {
+  throw Error(ErrorCode::kInternal, "a " + kind() + " model has no exact derivatives");
+}
+
 SparseModel::SparseModel(ModelKind kind, FeatureLibrary library, int state_dim, int action_dim,
                          FitResult fit, std::vector<std::string> equations, ModelTime time,
                          std::vector<Eigen::MatrixXd> members)
@@ -50,6 +55,18 @@ void SparseModel::Derivative(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u,
   Eigen::MatrixXd& theta = scratch->buffers[0];
   library_.Evaluate(x, u, &theta);
   xdot->noalias() = theta * xi_t_;
+}
+
+void SparseModel::Jacobian(const Eigen::VectorXd& x, const Eigen::VectorXd& u, double /*t*/,
+                           Eigen::MatrixXd* a, Eigen::MatrixXd* b) const {
+  if (x.size() != state_dim_ || u.size() != action_dim_) {
+    throw Error(ErrorCode::kInternal, "SparseModel::Jacobian: x or u does not fit the model");
+  }
+  Eigen::VectorXd z(state_dim_ + action_dim_);
+  z << x, u;
+  const Eigen::MatrixXd j = fit_.coefficients * library_.Jacobian(z);
+  *a = j.leftCols(state_dim_);
+  *b = j.rightCols(action_dim_);
 }
 
 }  // namespace sindyrl

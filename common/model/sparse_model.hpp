@@ -31,6 +31,9 @@ class SparseModel : public DynamicsModel {
   void Derivative(const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, double t,
                   Eigen::MatrixXd* xdot, ModelScratch* scratch) const override;
   ModelTime time() const override { return time_; }
+  // Ξ·∂Θ/∂(x, u): the library's exact term derivatives through this model's coefficients.
+  void Jacobian(const Eigen::VectorXd& x, const Eigen::VectorXd& u, double t, Eigen::MatrixXd* a,
+                Eigen::MatrixXd* b) const override;
   int ensemble_size() const override { return static_cast<int>(members_.size()); }
   const DynamicsModel& member(int m) const override;
 

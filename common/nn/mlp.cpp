@@ -154,6 +154,30 @@ void Mlp::Backward(const Eigen::Ref<const Eigen::MatrixXd>& x,
   }
 }
 
+Eigen::MatrixXd Mlp::InputJacobian(const Eigen::VectorXd& x) const {
+  if (x.size() != input_dim()) {
+    throw Error(ErrorCode::kInternal, "network input does not match its layers");
+  }
+  const int last = num_layers() - 1;
+  std::vector<Eigen::RowVectorXd> a(layers_.size());
+  for (int l = 0; l <= last; ++l) {
+    const DenseLayer& layer = layers_[l];
+    a[l] = (l == 0 ? Eigen::RowVectorXd(x.transpose()) : a[l - 1]) * layer.w + layer.b;
+    if (l < last) a[l] = a[l].cwiseMax(0.0);
+  }
+  // Row i: ∂y_i/∂(the current layer's input), from the output back to x.
+  Eigen::MatrixXd g = Eigen::MatrixXd::Identity(output_dim(), output_dim());
+  for (int l = last; l >= 0; --l) {
+    g = g * layers_[l].w.transpose();
+    if (l > 0) {
+      for (Eigen::Index k = 0; k < g.cols(); ++k) {
+        if (!(a[l - 1](k) > 0.0)) g.col(k).setZero();
+      }
+    }
+  }
+  return g;
+}
+
 double MseLoss(const Eigen::Ref<const Eigen::MatrixXd>& y,
                const Eigen::Ref<const Eigen::MatrixXd>& target, Eigen::MatrixXd* dy) {
   const double count = static_cast<double>(y.size());

@@ -74,6 +74,11 @@ class Mlp {
                 const Eigen::Ref<const Eigen::MatrixXd>& dy, MlpWorkspace* ws, MlpParameters* grads,
                 Eigen::MatrixXd* dx = nullptr) const;
 
+  // ∂y/∂x at one input x (input_dim()): output_dim() × input_dim(), exact, by backpropagating
+  // every output at once through the layers (a ReLU passes the gradient where its output is
+  // positive, as Backward does).
+  Eigen::MatrixXd InputJacobian(const Eigen::VectorXd& x) const;
+
  private:
   MlpParameters layers_;
 };
