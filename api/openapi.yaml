@@ -510,6 +510,81 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/NotReady"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+  /v1/sessions/{id}/linearize:
+    parameters:
+      - {$ref: "#/components/parameters/SessionId"}
+    post:
+      operationId: linearize
+      summary: The current model's exact derivatives at a point, and the planner step's
+      description: |
+        Matrices are arrays of rows; a Jacobian's row is the output, its column the input (the
+        state_names order, then action_names). A = ∂f/∂x and B = ∂f/∂u of the model itself
+        (continuous: ẋ = f(x, u); discrete: the map x_{k+1} = f(x_k, u_k)); A_d = ∂F/∂x and
+        B_d = ∂F/∂u of one planner step x_{k+1} = F(x_k, u_k) exactly as rollouts take it:
+        the session's planner.integrator (euler or rk4; a discrete model's map) and dt, u held
+        over the step, then every angle pair put back on the unit circle, differentiated by the
+        chain rule through the stages and the projection (which maps each pair's radial
+        direction to 0). All are exact, not differenced: sparse models through the library's
+        term derivatives and Ξ, nn models by backpropagation through the network. u is used
+        as given (not clipped to action_bounds). An ensemble's A, B, A_d, B_d are those of
+        its aggregate model (the served Ξ). A dqn session has no model: 400 invalid_argument
+        naming agent.kind.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/LinearizeRequest"}
+            example: {x: [-1, 0, 0], u: [0], t: 0}
+      responses:
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
+        "200":
+          description: The linearization.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Linearization"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/NotReady"}
+        "422": {$ref: "#/components/responses/NoSolution"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+  /v1/sessions/{id}/lqr:
+    parameters:
+      - {$ref: "#/components/parameters/SessionId"}
+    post:
+      operationId: lqr
+      summary: The infinite-horizon discrete LQR of the planner step's linearization at a point
+      description: |
+        The discrete LQR of (A_d, B_d), the step's linearization at (x, u, t) as `linearize`
+        gives it (an ensemble's aggregate): P is the stabilizing solution of the discrete
+        algebraic Riccati equation P = Q + A_dᵀPA_d − A_dᵀPB_d·(R + B_dᵀPB_d)⁻¹·B_dᵀPA_d and
+        K = (R + B_dᵀPB_d)⁻¹·B_dᵀPA_d; the control law is u_k = u − K·(x_k − x). Q and R
+        default to the Gauss–Newton Hessian of the session's stage cost at (x, u, t) (Σ 2w·∇r·∇rᵀ
+        over the terms; R is 2·Σ of each action's action-term weights, so it must have one with
+        a positive weight per action, else 400 naming the cost). Solved by the structured
+        doubling algorithm; no stabilizing solution (P growing without bound, a doubling that
+        does not converge, a Riccati residual over 1e-8 of ‖P‖, or a closed loop A_d − B_d·K
+        with spectral radius ≥ 1) is 422 no_solution with the reason. A dqn session has no
+        model: 400 invalid_argument naming agent.kind.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/LqrRequest"}
+            example: {x: [-1, 0, 0], u: [0]}
+      responses:
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
+        "200":
+          description: The gain and the Riccati solution.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/LqrResult"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/NotReady"}
+        "422": {$ref: "#/components/responses/NoSolution"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
   /v1/sessions/{id}/step:
     parameters:
       - {$ref: "#/components/parameters/SessionId"}
@@ -718,6 +793,12 @@ components:
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
+    NoSolution:
+      description: no_solution, the request is well formed but the problem it asks has no solution at this point (lqr without a stabilizing solution; a model whose derivatives overflow at x and u); the message gives the reason.
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+          example: {error: {code: no_solution, message: "no stabilizing LQR solution at this point: the closed loop A_d − B_d·K has spectral radius 1.05127 ≥ 1: the linearization has a mode the actions cannot stabilize"}}
     UriTooLong:
       description: bad_request, the request target is over 8192 bytes; the connection is closed.
       content:
@@ -790,14 +871,16 @@ components:
               type: string
               enum: [invalid_json, invalid_argument, bad_request, unauthorized, not_found,
                      method_not_allowed, request_timeout, not_ready, length_required,
-                     payload_too_large, unsupported_media_type, resource_exhausted,
+                     payload_too_large, unsupported_media_type, no_solution, resource_exhausted,
                      storage_unavailable, internal, unavailable]
               description: |
                 invalid_json 400, invalid_argument 400, bad_request 400 (414 for a long
                 target, 431 for a large header section: the HTTP framing is invalid and the
                 connection is closed), unauthorized 401, not_found 404,
                 method_not_allowed 405, request_timeout 408, not_ready 409, length_required 411,
-                payload_too_large 413, unsupported_media_type 415, resource_exhausted 429,
+                payload_too_large 413, unsupported_media_type 415, no_solution 422 (well
+                formed, but the problem it asks has no solution at this point: an LQR without
+                a stabilizing solution), resource_exhausted 429,
                 storage_unavailable 507 (with --data-dir: this request's write or fsync
                 failed, nothing of it was stored), internal 500 (a bug: the daemon logs it, keeps serving, and the message says
                 nothing more), unavailable 503 (too many open connections: retry).
@@ -1346,6 +1429,76 @@ components:
         equations: null
         note: "agent.kind dqn learns no dynamics model: it has no Ξ, refit and predict are refused, and agent describes its Q-network"
         agent: {kind: dqn, architecture: "4-64-64-11 relu, linear output", layers: [4, 64, 64, 11], parameters: 5195, observation: state+reference, action_grid: [-4, -3.2, -2.4, -1.6, -0.8, 0, 0.8, 1.6, 2.4, 3.2, 4], epsilon: 0.05, transitions: 1000, buffer_size: 1000, gradient_steps: 969, target_syncs: 9, loss_function: huber, loss: 0.02}
+    Matrix:
+      type: array
+      description: Rows of numbers; a Jacobian's row is the output, its column the input.
+      items:
+        type: array
+        items: {type: number}
+    LinearizeRequest:
+      type: object
+      required: [x, u]
+      additionalProperties: false
+      properties:
+        x: {$ref: "#/components/schemas/State"}
+        u: {$ref: "#/components/schemas/Action"}
+        t: {type: number, default: 0, description: Time of x (the step's stages are at t, t + dt/2, t + dt).}
+        members:
+          type: boolean
+          default: false
+          description: Add each ensemble member's linearization; refused (400) for a model without model.ensemble.
+    LinearizationMatrices:
+      type: object
+      required: [A, B, A_d, B_d]
+      properties:
+        A: {$ref: "#/components/schemas/Matrix", description: "∂f/∂x, state_dim × state_dim."}
+        B: {$ref: "#/components/schemas/Matrix", description: "∂f/∂u, state_dim × action_dim."}
+        A_d: {$ref: "#/components/schemas/Matrix", description: "∂F/∂x of one planner step, state_dim × state_dim."}
+        B_d: {$ref: "#/components/schemas/Matrix", description: "∂F/∂u of one planner step, state_dim × action_dim."}
+    Linearization:
+      allOf:
+        - {$ref: "#/components/schemas/LinearizationMatrices"}
+        - type: object
+          required: [model_version]
+          properties:
+            model_version: {type: integer, description: The model differentiated.}
+            members:
+              type: array
+              description: With members true, one per ensemble member, in order.
+              items: {$ref: "#/components/schemas/LinearizationMatrices"}
+      example: {model_version: 7, A: [[0, 0, 0], [0, 0, -1], [0, -9.81, -0.1]], B: [[0], [0], [1]], A_d: [[0, 0, 0], [0, 1, -0.05], [0, -0.4905, 0.995]], B_d: [[0], [0], [0.05]]}
+    LqrRequest:
+      type: object
+      required: [x, u]
+      additionalProperties: false
+      properties:
+        x: {$ref: "#/components/schemas/State"}
+        u: {$ref: "#/components/schemas/Action"}
+        t: {type: number, default: 0, description: Time of x.}
+        Q:
+          allOf: [{$ref: "#/components/schemas/Matrix"}]
+          description: state_dim × state_dim, symmetric (within 1e-10 of its largest entry) and positive semidefinite. Default the stage cost's Gauss–Newton Hessian in x at (x, u, t).
+        R:
+          allOf: [{$ref: "#/components/schemas/Matrix"}]
+          description: action_dim × action_dim, symmetric and positive definite. Default the stage cost's Gauss–Newton Hessian in u (2·weight of each action term).
+    LqrResult:
+      type: object
+      required: [model_version, K, P, Q, R, closed_loop_eigenvalues, spectral_radius]
+      properties:
+        model_version: {type: integer}
+        K: {$ref: "#/components/schemas/Matrix", description: "action_dim × state_dim: u_k = u − K·(x_k − x)."}
+        P: {$ref: "#/components/schemas/Matrix", description: "The Riccati equation's stabilizing solution, state_dim × state_dim."}
+        Q: {$ref: "#/components/schemas/Matrix", description: The state weight used (given or the default).}
+        R: {$ref: "#/components/schemas/Matrix", description: The action weight used (given or the default).}
+        closed_loop_eigenvalues:
+          type: array
+          description: Eigenvalues of A_d − B_d·K as [re, im], by decreasing modulus (ties by larger real, then imaginary part).
+          items:
+            type: array
+            minItems: 2
+            maxItems: 2
+            items: {type: number}
+        spectral_radius: {type: number, description: The largest modulus of the closed loop's eigenvalues (< 1).}
     PushResult:
       type: object
       required: [accepted, buffer_size, model_version, refit]

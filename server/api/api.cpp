@@ -52,6 +52,39 @@ ActResult TimedAct(Session& session, const Eigen::VectorXd& x, double t,
   return r;
 }
 
+// The model linearize and lqr differentiate, refused as predict refuses it: 400 for a session
+// without a dynamics model (dqn), 409 before the first fit.
+SnapshotPtr ModelToLinearize(const Session& session, const char* what) {
+  if (!session.learner().has_model()) {
+    ThrowInvalid(session.learner().no_model_reason() + ", so it has no model to " + what);
+  }
+  SnapshotPtr snapshot = session.current_model();
+  if (!snapshot) {
+    throw Error(ErrorCode::kNotReady,
+                "this session has no fitted model yet; push transitions and refit first");
+  }
+  return snapshot;
+}
+
+// One step's linearization with the model's own Jacobian; refused (no_solution) where the model
+// overflows, so that no null reaches the answer.
+struct PointLinearization {
+  Eigen::MatrixXd a, b;
+  StepLinearization step;
+};
+PointLinearization LinearizeAt(const DynamicsModel& model, const SessionConfig& config,
+                               const ControlProblem& problem, const Eigen::VectorXd& x,
+                               const Eigen::VectorXd& u, double t) {
+  PointLinearization p;
+  model.Jacobian(x, u, t, &p.a, &p.b);
+  p.step = LinearizeStep(model, problem, config.planner.integrator, x, u, t);
+  if (!p.a.allFinite() || !p.b.allFinite() || !p.step.a.allFinite() || !p.step.b.allFinite()) {
+    throw Error(ErrorCode::kNoSolution,
+                "the model's derivatives are not finite at this x and u (it overflows there)");
+  }
+  return p;
+}
+
 }  // namespace
 
 std::shared_ptr<Session> Api::Get(const std::string& tenant, const std::string& id) const {
@@ -217,6 +250,58 @@ ApiResponse Api::Predict(const std::string& tenant, const std::string& id, const
   auto session = Get(tenant, id);
   const PredictRequest req = ParsePredictRequest(body, session->config());
   return Ok(StatesToJson(session->Predict(req.x, req.u, req.t)));
+}
+
+ApiResponse Api::Linearize(const std::string& tenant, const std::string& id,
+                           const json& body) const {
+  auto session = Get(tenant, id);
+  const SessionConfig& config = session->config();
+  const LinearizeRequest req = ParseLinearizeRequest(body, config);
+  const SnapshotPtr snapshot = ModelToLinearize(*session, "linearize");
+  const ModelPtr model = snapshot->dynamics();
+  const ControlProblem problem = config.Problem();
+  const PointLinearization p = LinearizeAt(*model, config, problem, req.x, req.u, req.t);
+  json out = LinearizationToJson(p.a, p.b, p.step);
+  out["model_version"] = snapshot->version;
+  if (req.members) {
+    json list = json::array();
+    for (int m = 0; m < model->ensemble_size(); ++m) {
+      const PointLinearization pm =
+          LinearizeAt(model->member(m), config, problem, req.x, req.u, req.t);
+      list.push_back(LinearizationToJson(pm.a, pm.b, pm.step));
+    }
+    out["members"] = std::move(list);
+  }
+  return Ok(std::move(out));
+}
+
+ApiResponse Api::Lqr(const std::string& tenant, const std::string& id, const json& body) const {
+  auto session = Get(tenant, id);
+  const SessionConfig& config = session->config();
+  const LqrRequest req = ParseLqrRequest(body, config);
+  const SnapshotPtr snapshot = ModelToLinearize(*session, "compute an LQR with");
+  const ControlProblem problem = config.Problem();
+  const PointLinearization p =
+      LinearizeAt(*snapshot->dynamics(), config, problem, req.x, req.u, req.t);
+  CostDerivatives cost;
+  problem.cost.Derivatives(req.x, req.u, req.t, &cost);
+  const Eigen::MatrixXd q = req.q.value_or(cost.lxx);
+  const Eigen::MatrixXd r = req.r.value_or(cost.luu);
+  if (!req.r) {
+    // luu is diagonal: 2·Σ weights of each action's terms.
+    for (int j = 0; j < config.action_dim(); ++j) {
+      if (!(r(j, j) > 0.0)) {
+        ThrowInvalid("cost has no action term with a positive weight for '" +
+                     config.action_names[static_cast<size_t>(j)] +
+                     "', so the default R (the stage cost's Gauss-Newton Hessian in the actions) "
+                     "is not positive definite; add such a term to cost.terms or give R");
+      }
+    }
+  }
+  const LqrResult lqr = SolveDiscreteLqr(p.step.a, p.step.b, q, r);
+  json out = LqrResultToJson(lqr, q, r);
+  out["model_version"] = snapshot->version;
+  return Ok(std::move(out));
 }
 
 ApiResponse Api::Step(const std::string& tenant, const std::string& id, const json& body) {

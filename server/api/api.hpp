@@ -56,6 +56,12 @@ class Api {
   ApiResponse Predict(const std::string& tenant, const std::string& id,
                       const nlohmann::json& body) const;
   ApiResponse Step(const std::string& tenant, const std::string& id, const nlohmann::json& body);
+  // POST .../linearize: the model's A, B and the planner step's A_d, B_d at (x, u, t).
+  ApiResponse Linearize(const std::string& tenant, const std::string& id,
+                        const nlohmann::json& body) const;
+  // POST .../lqr: the infinite-horizon discrete LQR of the step's (A_d, B_d) at (x, u, t).
+  ApiResponse Lqr(const std::string& tenant, const std::string& id,
+                  const nlohmann::json& body) const;
 
   // The session; Error(kNotFound) when there is no such session of this tenant, with the
   // message of every session route (the event streams find sessions through it too).

@@ -1,6 +1,7 @@
 #include "codec/request_codec.hpp"
 
 #include <cmath>
+#include <complex>
 
 #include "codec/json_read.hpp"
 #include "limits/budget.hpp"
@@ -41,6 +42,23 @@ void AddActResult(const ActResult& r, json* out) {
   (*out)["model_version"] = r.model_version;
   (*out)["expected_cost"] = r.expected_cost ? FiniteOrNull(*r.expected_cost) : json(nullptr);
   if (r.plan.rows() > 0) (*out)["plan"] = MatrixToJson(r.plan);
+}
+
+// n × n numbers as rows; `what` names the session's dimension ("state").
+Eigen::MatrixXd SquareMatrix(const json& v, const std::string& field, Eigen::Index n,
+                             const char* what) {
+  const json& rows = Array(v, field);
+  if (static_cast<Eigen::Index>(rows.size()) != n) {
+    ThrowInvalid(field + " has " + std::to_string(rows.size()) + " rows; this session's " + what +
+                 " has " + std::to_string(n) + ", so it needs " + std::to_string(n) + " rows of " +
+                 std::to_string(n));
+  }
+  Eigen::MatrixXd m(n, n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    m.row(i) = Vector(rows[static_cast<size_t>(i)], At(field, static_cast<size_t>(i)), n, what)
+                   .transpose();
+  }
+  return m;
 }
 
 json VectorJson(const Eigen::VectorXd& v) {
@@ -143,6 +161,58 @@ PredictRequest ParsePredictRequest(const json& body, const SessionConfig& c) {
 }
 
 json StatesToJson(const Eigen::MatrixXd& states) { return {{"states", MatrixToJson(states)}}; }
+
+LinearizeRequest ParseLinearizeRequest(const json& body, const SessionConfig& c) {
+  Fields f(body, "", {"x", "u", "t", "members"});
+  LinearizeRequest r;
+  r.x = Vector(f.Need("x"), "x", c.state_dim(), "state");
+  r.u = Vector(f.Need("u"), "u", c.action_dim(), "action");
+  if (const json* t = f.Find("t")) r.t = Number(*t, "t");
+  if (const json* m = f.Find("members")) r.members = Bool(*m, "members");
+  if (r.members && !c.model.ensemble) {
+    ThrowInvalid("members applies to an ensemble; this session's model has no model.ensemble");
+  }
+  return r;
+}
+
+json LinearizationToJson(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b,
+                         const StepLinearization& step) {
+  return {{"A", MatrixToJson(a)},
+          {"B", MatrixToJson(b)},
+          {"A_d", MatrixToJson(step.a)},
+          {"B_d", MatrixToJson(step.b)}};
+}
+
+LqrRequest ParseLqrRequest(const json& body, const SessionConfig& c) {
+  Fields f(body, "", {"x", "u", "t", "Q", "R"});
+  LqrRequest r;
+  r.x = Vector(f.Need("x"), "x", c.state_dim(), "state");
+  r.u = Vector(f.Need("u"), "u", c.action_dim(), "action");
+  if (const json* t = f.Find("t")) r.t = Number(*t, "t");
+  if (const json* q = f.Find("Q")) {
+    r.q = SquareMatrix(*q, "Q", c.state_dim(), "state");
+    if (const Issue issue = CheckWeightMatrix(*r.q, "Q", false)) ThrowInvalid(issue->Sentence());
+  }
+  if (const json* m = f.Find("R")) {
+    r.r = SquareMatrix(*m, "R", c.action_dim(), "action");
+    if (const Issue issue = CheckWeightMatrix(*r.r, "R", true)) ThrowInvalid(issue->Sentence());
+  }
+  return r;
+}
+
+json LqrResultToJson(const LqrResult& result, const Eigen::MatrixXd& q, const Eigen::MatrixXd& r) {
+  json eigenvalues = json::array();
+  for (Eigen::Index i = 0; i < result.closed_loop_eigenvalues.size(); ++i) {
+    const std::complex<double> l = result.closed_loop_eigenvalues(i);
+    eigenvalues.push_back({FiniteOrNull(l.real()), FiniteOrNull(l.imag())});
+  }
+  return {{"K", MatrixToJson(result.k)},
+          {"P", MatrixToJson(result.p)},
+          {"Q", MatrixToJson(q)},
+          {"R", MatrixToJson(r)},
+          {"closed_loop_eigenvalues", std::move(eigenvalues)},
+          {"spectral_radius", FiniteOrNull(result.spectral_radius)}};
+}
 
 StepRequest ParseStepRequest(const json& body, const SessionConfig& c) {
   Fields f(body, "", {"transition", "t", "return_plan", "explore", "greedy"});

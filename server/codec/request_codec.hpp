@@ -8,6 +8,8 @@
 #include <optional>
 #include <vector>
 
+#include "control/linearize.hpp"
+#include "control/lqr.hpp"
 #include "session/session.hpp"
 
 namespace sindyrl {
@@ -47,6 +49,29 @@ struct PredictRequest {
 };
 PredictRequest ParsePredictRequest(const nlohmann::json& body, const SessionConfig& config);
 nlohmann::json StatesToJson(const Eigen::MatrixXd& states);
+
+// POST .../linearize: {"x", "u", "t"?, "members"?}. members only on an ensemble.
+struct LinearizeRequest {
+  Eigen::VectorXd x, u;
+  double t = 0.0;
+  bool members = false;
+};
+LinearizeRequest ParseLinearizeRequest(const nlohmann::json& body, const SessionConfig& config);
+// {"A", "B", "A_d", "B_d"}: the model's Jacobian (a, b) and the step's.
+nlohmann::json LinearizationToJson(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b,
+                                   const StepLinearization& step);
+
+// POST .../lqr: {"x", "u", "t"?, "Q"?, "R"?}; Q state_dim × state_dim symmetric positive
+// semidefinite, R action_dim × action_dim symmetric positive definite.
+struct LqrRequest {
+  Eigen::VectorXd x, u;
+  double t = 0.0;
+  std::optional<Eigen::MatrixXd> q, r;
+};
+LqrRequest ParseLqrRequest(const nlohmann::json& body, const SessionConfig& config);
+// {"K", "P", "Q", "R", "closed_loop_eigenvalues": [[re, im], ...], "spectral_radius"}.
+nlohmann::json LqrResultToJson(const LqrResult& result, const Eigen::MatrixXd& q,
+                               const Eigen::MatrixXd& r);
 
 // POST .../step: {"transition": {x, u, x_next, t?}, "t"?, "return_plan"?, "explore"?,
 // "greedy"?}. t defaults to transition.t + dt; without either it is refused.

@@ -17,6 +17,7 @@ constexpr std::pair<ErrorCode, int> kStatusOfCode[] = {
     {ErrorCode::kInvalidArgument, 400},    {ErrorCode::kNotFound, 404},
     {ErrorCode::kNotReady, 409},           {ErrorCode::kResourceExhausted, 429},
     {ErrorCode::kStorageUnavailable, 507}, {ErrorCode::kInternal, 500},
+    {ErrorCode::kNoSolution, 422},
 };
 
 constexpr const char* kInternalMessage = "internal error; the daemon logged the details";
@@ -108,6 +109,10 @@ Router::Router(Api* api, const Metrics* metrics, const SessionRegistry* registry
       {{"POST", [a](const RouteCall& c) { return a->Act(c.tenant, c.id, Body(c.body)); }}});
   Add("/v1/sessions/{id}/predict",
       {{"POST", [a](const RouteCall& c) { return a->Predict(c.tenant, c.id, Body(c.body)); }}});
+  Add("/v1/sessions/{id}/linearize",
+      {{"POST", [a](const RouteCall& c) { return a->Linearize(c.tenant, c.id, Body(c.body)); }}});
+  Add("/v1/sessions/{id}/lqr",
+      {{"POST", [a](const RouteCall& c) { return a->Lqr(c.tenant, c.id, Body(c.body)); }}});
   Add("/v1/sessions/{id}/step",
       {{"POST", [a](const RouteCall& c) { return a->Step(c.tenant, c.id, Body(c.body)); }}});
   EventStreams* events = &events_;
