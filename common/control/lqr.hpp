@@ -5,8 +5,8 @@
 //   P = Q + AᵀPA − AᵀPB·(R + BᵀPB)⁻¹·BᵀPA,   K = (R + BᵀPB)⁻¹·BᵀPA,   u = −K·x.
 //
 // Solved by the structured doubling algorithm (Chu, Fan, Lin & Wang 2004): H_k is the cost of
-// 2^k steps, so it converges quadratically where the plain recursion crawls at the closed loop's
-// rate (ρ² per step, ≈ 1 for a small dt). The answer is refused, never returned blown up or NaN,
+// 2^k steps, so it converges quadratically where the plain recursion moves at the closed loop's
+// rate (ρ² per step: slow when ρ is near 1). The answer is refused, never returned blown up or NaN,
 // when the doubling does not settle within a bound, when P grows without bound (an unstable mode
 // the actions cannot reach and Q weights), when the Riccati residual is not small, or when the
 // closed loop A − BK has spectral radius ≥ 1 (such a mode that Q does not weight).
