@@ -39,19 +39,25 @@ Issue CheckWeightMatrix(const Eigen::MatrixXd& m, const std::string& field, bool
       }
     }
   }
-  const Eigen::MatrixXd sym = 0.5 * (m + m.transpose());
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(sym, Eigen::EigenvaluesOnly);
-  const Eigen::VectorXd& l = eig.eigenvalues();  // ascending
+  // Eigenvalues of the matrix scaled to max norm 1, so that entries near the double range
+  // cannot overflow inside the solver; reported in the matrix's own units.
+  Eigen::VectorXd l = Eigen::VectorXd::Zero(m.rows());  // ascending
+  if (scale > 0) {
+    const Eigen::MatrixXd unit = m / scale;
+    const Eigen::MatrixXd sym = 0.5 * (unit + unit.transpose());
+    l = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(sym, Eigen::EigenvaluesOnly).eigenvalues();
+  }
   const double big = l.size() ? l.cwiseAbs().maxCoeff() : 0.0;
   if (definite && !(l.size() > 0 && l(0) > kDefinite * big)) {
-    return FieldIssue{
-        field,
-        "must be positive definite; its smallest eigenvalue is " + Num(l.size() ? l(0) : 0.0),
-        false};
+    return FieldIssue{field,
+                      "must be positive definite; its smallest eigenvalue is " +
+                          Num(l.size() ? l(0) * scale : 0.0),
+                      false};
   }
   if (!definite && l.size() > 0 && l(0) < -kDefinite * big) {
     return FieldIssue{
-        field, "must be positive semidefinite; its smallest eigenvalue is " + Num(l(0)), false};
+        field, "must be positive semidefinite; its smallest eigenvalue is " + Num(l(0) * scale),
+        false};
   }
   return std::nullopt;
 }
@@ -90,7 +96,12 @@ LqrResult SolveDiscreteLqr(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b,
     h_next = 0.5 * (h_next + h_next.transpose());
     g = 0.5 * (g + g.transpose());
     out.doublings = k + 1;
-    if (!h_next.allFinite() || !g.allFinite() || !ak.allFinite() || MaxNorm(h_next) > bound) {
+    if (!h_next.allFinite() || !g.allFinite() || !ak.allFinite()) {
+      NoSolution("the doubling overflowed after " + std::to_string(k + 1) +
+                 " doublings: the linearization or the weights are too large, or it has an "
+                 "unstable mode the actions cannot stabilize");
+    }
+    if (MaxNorm(h_next) > bound) {
       NoSolution("the Riccati solution grows without bound (past " + Num(bound) + " after " +
                  std::to_string(k + 1) +
                  " doublings): the linearization has an unstable mode the actions cannot "
@@ -133,7 +144,8 @@ LqrResult SolveDiscreteLqr(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b,
   out.spectral_radius = l.empty() ? 0.0 : std::abs(l.front());
   if (!(out.spectral_radius < 1.0 - options.stable_margin)) {
     NoSolution("the closed loop A_d − B_d·K has spectral radius " + Num(out.spectral_radius) +
-               " ≥ 1: the linearization has a mode the actions cannot stabilize");
+               " ≥ 1: the linearization has an unstable mode that the actions cannot stabilize "
+               "or that Q does not weight");
   }
   return out;
 }

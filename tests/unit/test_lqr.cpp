@@ -88,6 +88,7 @@ TEST_CASE("lqr: no stabilizing solution is refused with the reason", "[lqr]") {
     const auto [code, message] = Failure([&] { SolveDiscreteLqr(a, b, M(2, 2, {0, 0, 0, 1}), r); });
     CHECK(code == ErrorCode::kNoSolution);
     CHECK_THAT(message, Catch::Contains("spectral radius 1.1"));
+    CHECK_THAT(message, Catch::Contains("or that Q does not weight"));
   }
   SECTION("a weighted mode on the unit circle: the doubling does not settle") {
     const Eigen::MatrixXd on_circle = M(2, 2, {1.0, 0.0, 0.0, 0.5});
@@ -102,6 +103,11 @@ TEST_CASE("lqr: no stabilizing solution is refused with the reason", "[lqr]") {
 TEST_CASE("lqr: weight matrices must be symmetric, Q semidefinite and R definite", "[lqr]") {
   CHECK_FALSE(CheckWeightMatrix(M(2, 2, {1, 0, 0, 0}), "Q", false));
   CHECK_FALSE(CheckWeightMatrix(M(1, 1, {0.002}), "R", true));
+  // Entries near the double range: the eigenvalues are taken of the matrix scaled to 1.
+  CHECK_FALSE(CheckWeightMatrix(M(2, 2, {1e308, 1e307, 1e307, 1e308}), "R", true));
+  const Issue huge = CheckWeightMatrix(M(2, 2, {1e308, 0, 0, -1e308}), "Q", false);
+  REQUIRE(huge);
+  CHECK(huge->Sentence() == "Q must be positive semidefinite; its smallest eigenvalue is -1e+308");
   const Issue asym = CheckWeightMatrix(M(2, 2, {1, 1, 2, 1}), "Q", false);
   REQUIRE(asym);
   CHECK(asym->Sentence() == "Q is not symmetric: Q[0][1] = 1 but Q[1][0] = 2");
