@@ -184,7 +184,7 @@ TEST_CASE("every route checks its query parameters once, before its handler", "[
   const HttpResponse created = f.Send("POST", "/v1/sessions", kConfig);
   REQUIRE(created.status == 201);
   const std::string id = Body(created)["id"];
-  CHECK(f.router.route_count() == 17);  // a new route is swept too
+  CHECK(f.router.route_count() == 19);  // a new route is swept too
   int declared = 0;
   for (int route = 0; route < f.router.route_count(); ++route) {
     std::string path = f.router.RouteName(route);
