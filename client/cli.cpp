@@ -95,7 +95,8 @@ CliCommand ParseCli(const std::vector<std::string>& args) {
       ->type_name("A,B,...");
   sim->add_option("--seed", seed, "seed of the initial draw (default 0)")->type_name("UINT");
 
-  auto* run = app.add_subcommand("run", "one closed-loop episode against sindyrld");
+  auto* run = app.add_subcommand(
+      "run", "closed-loop episodes against sindyrld (one, or --episodes N in one session)");
   run->add_option("ENV", env, "pendulum, oscillator, gym-pendulum or cartpole")
       ->required()
       ->type_name("ENV");
@@ -113,12 +114,18 @@ CliCommand ParseCli(const std::vector<std::string>& args) {
                   "several), "
                   "summary.json, model_history.json")
       ->type_name("DIR");
-  run->add_flag("--json", cmd.run_json, "print a one-line JSON summary last");
+  run->add_flag("--json", cmd.run_json,
+                "print a one-line JSON summary last (several episodes: the last one's metrics, "
+                "each under \"episodes\", wall_seconds of the whole run)");
   run->add_option("--steps", steps, "episode length (default: the environment's)")->type_name("N");
-  std::string episodes, planner;
+  std::string episodes, planner, pace;
   run->add_option("--episodes", episodes,
                   "episodes in one session, the model carried over (default 1)")
       ->type_name("N");
+  run->add_option("--pace", pace,
+                  "real-time factor: 1 steps at the environment's dt (a controller on hardware "
+                  "would), 10 ten times faster; 0 as fast as possible (default)")
+      ->type_name("FACTOR");
   run->add_option("--planner", planner,
                   "random_shooting or cem, with the environment's settings for it (default: the "
                   "environment's choice)")
@@ -237,6 +244,11 @@ CliCommand ParseCli(const std::vector<std::string>& args) {
     if (run->count("--episodes")) {
       cmd.run.episodes = static_cast<int>(ParseUnsigned(episodes, "--episodes", 1, 10000));
     }
+    if (run->count("--pace")) {
+      std::string why;
+      if (!ParseFiniteNumber(pace, &cmd.run.pace, &why)) throw UsageError("--pace: " + why);
+      if (cmd.run.pace < 0) throw UsageError("--pace: must be ≥ 0, got " + pace);
+    }
     if (run->count("--planner")) {
       cmd.run.planner = ParsePlannerKind(planner);
       if (!cmd.run.planner) {
@@ -300,21 +312,30 @@ std::unique_ptr<EmbeddedDaemon> EnsureServer(std::string* server) {
   return daemon;
 }
 
+// One episode: "1000 steps in 0.42 s"; several: a line of totals, then one line per episode
+// (the summary's own keys are the last episode's).
 std::string HumanSummary(const nlohmann::ordered_json& s) {
+  static constexpr const char* kMetrics[] = {"tracking_mse", "success", "upright_from_step",
+                                             "return"};
   std::ostringstream out;
   out << s["env"].get<std::string>() << " / " << s["agent"].get<std::string>() << " / seed "
-      << s["seed"] << ": " << s["steps"] << " steps in " << s["wall_seconds"].get<double>() << " s";
-  for (const char* key : {"tracking_mse", "success", "upright_from_step", "return"}) {
-    if (s.contains(key)) out << ", " << key << " " << s[key].dump();
-  }
-  out << "\n";
-  if (s.contains("episodes")) {
+      << s["seed"] << ": ";
+  if (!s.contains("episodes")) {
+    out << s["steps"] << " steps in " << s["wall_seconds"].get<double>() << " s";
+    for (const char* key : kMetrics) {
+      if (s.contains(key)) out << ", " << key << " " << s[key].dump();
+    }
+    out << "\n";
+  } else {
+    out << s["episodes"].size() << " episodes of " << s["steps"] << " steps in "
+        << s["wall_seconds"].get<double>() << " s in total\n";
     for (const auto& e : s["episodes"]) {
       out << "  episode " << e["episode"] << ":";
-      for (const char* key : {"tracking_mse", "success", "upright_from_step", "return"}) {
+      for (const char* key : kMetrics) {
         if (e.contains(key)) out << " " << key << " " << e[key].dump() << ",";
       }
-      out << " env_steps " << e["env_steps"] << ", model_version " << e["model_version"] << "\n";
+      out << " " << e["wall_seconds"].get<double>() << " s, env_steps " << e["env_steps"]
+          << ", model_version " << e["model_version"] << "\n";
     }
   }
   for (const auto& line : s["final_equations"]) out << "  " << line.get<std::string>() << "\n";

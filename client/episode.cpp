@@ -1,10 +1,16 @@
 #include "episode.hpp"
 
+#include <chrono>
+#include <thread>
+
 namespace sindyrl {
 
 EpisodeRecord RunOneEpisode(const Environment& env, Controller* controller, Rng* rng, double sigma,
-                            int steps, const std::function<void(int done, int total)>& progress) {
+                            int steps, const std::function<void(int done, int total)>& progress,
+                            double pace) {
   const double dt = env.dt();
+  // Deadlines from the start, not sleeps per step: the time spent acting does not add up.
+  const auto started = std::chrono::steady_clock::now();
   EpisodeRecord record;
   Trajectory& tr = record.trajectory;
   Eigen::VectorXd x = env.InitialState(rng);
@@ -15,6 +21,11 @@ EpisodeRecord RunOneEpisode(const Environment& env, Controller* controller, Rng*
     const double u = env.Clip(u_next);
     const Eigen::VectorXd x_next = env.Step(x, u, t);
     const Eigen::VectorXd obs_next = env.ObserveNoisy(x_next, sigma, rng);
+    if (pace > 0.0) {
+      std::this_thread::sleep_until(started +
+                                    std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                        std::chrono::duration<double>((k + 1) * dt / pace)));
+    }
     record.rows.push_back({t, x, obs, u, env.StageCost(x, u, t), controller->model_version()});
     tr.t.push_back(t);
     tr.x.push_back(x);

@@ -28,8 +28,11 @@ struct EpisodeRecord {
 };
 
 // rng: the episode's stream (envs.hpp: the initial state, then the noise). progress(done,
-// steps) after every step, when set.
+// steps) after every step, when set. pace > 0: the transition of step k reaches the controller
+// no earlier than k·dt/pace after the episode began (steady clock), as a controller on
+// hardware running `pace` times faster than real time would see it; 0: at once.
 EpisodeRecord RunOneEpisode(const Environment& env, Controller* controller, Rng* rng, double sigma,
-                            int steps, const std::function<void(int done, int total)>& progress);
+                            int steps, const std::function<void(int done, int total)>& progress,
+                            double pace = 0.0);
 
 }  // namespace sindyrl

@@ -143,6 +143,9 @@ RunPlan CheckOptions(const RunOptions& options, const Agent& agent, const Enviro
   plan.steps = options.steps.value_or(env.episode_steps());
   if (plan.steps < 1) throw std::invalid_argument("--steps must be at least 1");
   if (options.episodes < 1) throw std::invalid_argument("--episodes must be at least 1");
+  if (!std::isfinite(options.pace) || options.pace < 0.0) {
+    throw std::invalid_argument("--pace must be a finite number ≥ 0");
+  }
   if (options.offline_transitions && !agent.offline) {
     throw std::invalid_argument("--offline applies to sindy-offline only, not " + agent.name);
   }
@@ -231,7 +234,7 @@ RunResult RunAgent(const RunOptions& options) {
   for (int e = 1; e <= agent.training_episodes; ++e) {
     Rng train(TrainingSeed(options.seed, e));
     controller->BeginEpisode(false);
-    RunOneEpisode(*env, controller, &train, plan.sigma, steps, nullptr);
+    RunOneEpisode(*env, controller, &train, plan.sigma, steps, nullptr, options.pace);
     env_steps += steps;
   }
 
@@ -249,7 +252,8 @@ RunResult RunAgent(const RunOptions& options) {
         options.progress(before + done, total);
       };
     }
-    EpisodeRecord episode = RunOneEpisode(*env, controller, &rng, plan.sigma, steps, progress);
+    EpisodeRecord episode =
+        RunOneEpisode(*env, controller, &rng, plan.sigma, steps, progress, options.pace);
     env_steps += steps;
     metrics = env->Metrics(episode.trajectory);
     EpisodeResult r;

@@ -26,6 +26,9 @@ struct RunOptions {
   std::optional<double> noise;  // observation σ; default: the environment's (pendulum 0.01)
   std::optional<int> steps;     // default: the environment's episode length
   int episodes = 1;             // scored episodes, one session for all
+  // Real-time factor of every episode (episode.hpp): 1 steps at the environment's dt, 0 as fast
+  // as the agent answers.
+  double pace = 0.0;
   // The planner of a planning agent (the oracle too): default the environment's kind, always
   // with the environment's settings for that kind.
   std::optional<PlannerOptions::Kind> planner;

@@ -2,6 +2,7 @@
 // the model and the buffer carry over, every agent supports it, and the files per episode.
 
 #include <catch2/catch.hpp>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -187,4 +188,60 @@ TEST_CASE("each environment's planner reaches the session and the oracle", "[epi
     CHECK(created["planner"]["kind"] == b["planner"]["kind"]);
     http.Delete("/v1/sessions/" + created["id"].get<std::string>());
   }
+}
+
+TEST_CASE("run --episodes prints totals that say so and a line per episode", "[episodes][cli]") {
+  auto r = RunClient("run gym-pendulum --agent zero --episodes 3 --steps 10");
+  REQUIRE(r.code == 0);
+  INFO(r.out);
+  CHECK_THAT(r.out, Catch::StartsWith("gym-pendulum / zero / seed 0: 3 episodes of 10 steps in "));
+  CHECK_THAT(r.out, Catch::Contains(" s in total\n"));
+  for (int e = 1; e <= 3; ++e) {
+    CHECK_THAT(r.out, Catch::Contains("  episode " + std::to_string(e) + ": return "));
+  }
+  CHECK_THAT(r.out, Catch::Contains(" s, env_steps 30, model_version 0\n"));
+  auto one = RunClient("run gym-pendulum --agent zero --steps 10");
+  REQUIRE(one.code == 0);
+  CHECK_THAT(one.out, Catch::StartsWith("gym-pendulum / zero / seed 0: 10 steps in "));
+  CHECK_THAT(one.out, !Catch::Contains("episode"));
+  auto help = RunClient("run --help");
+  CHECK_THAT(help.out, !Catch::Contains("one closed-loop episode"));
+  CHECK_THAT(help.out, Catch::Contains("--episodes N"));
+}
+
+TEST_CASE("run --pace holds each episode to steps·dt/FACTOR on the steady clock",
+          "[episodes][cli]") {
+  // A lower bound only: a paced run cannot be faster than its deadlines on any machine, and
+  // the zero agent's 10 steps take microseconds unpaced.
+  const double dt = MakeEnvironment("oscillator")->dt();
+  RunOptions o;
+  o.env = "oscillator";
+  o.agent = "zero";
+  o.steps = 10;
+  o.episodes = 2;
+  o.pace = 2.0;
+  const auto start = std::chrono::steady_clock::now();
+  const RunResult r = RunAgent(o);
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  CHECK(elapsed >= 2 * 10 * dt / 2.0);
+  for (const EpisodeResult& e : r.episodes) {
+    CHECK(e.summary["wall_seconds"].get<double>() >= 10 * dt / 2.0);
+  }
+  // The command line: the option reaches the run, bad factors are refused naming it.
+  auto cli = RunClient("run oscillator --agent zero --steps 10 --pace 1 --json");
+  REQUIRE(cli.code == 0);
+  CHECK(json::parse(cli.out)["wall_seconds"].get<double>() >= 10 * dt);
+  auto parse = [](std::vector<std::string> args) {
+    args.insert(args.begin(), "sindyrl");
+    return ParseCli(args);
+  };
+  CHECK(parse({"run", "oscillator", "--agent", "zero"}).run.pace == 0.0);
+  CHECK(parse({"run", "oscillator", "--agent", "zero", "--pace", "0.5"}).run.pace == 0.5);
+  CHECK_THROWS_WITH(parse({"run", "oscillator", "--agent", "zero", "--pace", "-1"}),
+                    Catch::Contains("--pace: must be ≥ 0, got -1"));
+  CHECK_THROWS_WITH(parse({"run", "oscillator", "--agent", "zero", "--pace", "fast"}),
+                    Catch::Contains("--pace: "));
+  o.pace = std::nan("");
+  CHECK_THROWS_WITH(RunAgent(o), Catch::Contains("--pace"));
 }
