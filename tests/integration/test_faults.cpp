@@ -278,7 +278,8 @@ TEST_CASE("load: many keep-alive clients on many sessions get no 5xx and lose no
   // bounds the requests handled at once, so 24 keep-alive clients are three per slot.
   constexpr int kSessions = 50;
   constexpr int kClients = 24;
-  constexpr double kSeconds = 3.0;
+  // A count, not a duration: the same load on a fast machine and on a slow one.
+  constexpr int kRequestsPerClient = 400;
   Daemon d({"--threads", "8", "--log-level", "warn"});
   json config = LinearConfig();
   config["refit"] = {{"every", 20}, {"window", 100}, {"min_samples", 20}};
@@ -306,7 +307,7 @@ TEST_CASE("load: many keep-alive clients on many sessions get no 5xx and lose no
         if (with_t) t["t"] = 0.0;
         return t;
       };
-      while (Since(start) < kSeconds) {
+      for (int request = 0; request < kRequestsPerClient; ++request) {
         const int s = static_cast<int>(rng() % kSessions);
         const int op = static_cast<int>(rng() % 10);
         int64_t pushed = 0;
@@ -379,7 +380,7 @@ TEST_CASE("load: many keep-alive clients on many sessions get no 5xx and lose no
   CHECK(server_errors == 0);
   CHECK(dropped == 0);
   CHECK(other == 0);
-  CHECK(requests > 500);  // the load was load
+  CHECK(requests == kClients * kRequestsPerClient);
 
   // Every acknowledged transition is stored, and nothing else.
   int mismatched = 0;

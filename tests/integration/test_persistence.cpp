@@ -5,6 +5,7 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <atomic>
 #include <catch2/catch.hpp>
 #include <chrono>
@@ -200,14 +201,19 @@ TEST_CASE("kill -9 under concurrent pushes with --fsync always loses nothing ack
   for (int s = 0; s < kSessions; ++s) ids.push_back(daemon->CreateSession(Config("sindy")));
 
   // Each client thread pushes batches of 1..4 transitions whose x[0] encodes (thread,
-  // sequence number), and remembers how many were acknowledged.
+  // sequence number), and remembers how many were acknowledged. The pushes are bounded by
+  // count, not time: a session takes at most kThreadsPerSession · kPerClient transitions, less
+  // than its capacity, so the ring never drops one, however fast this machine is.
+  constexpr int64_t kPerClient = 2000;
+  static_assert(kThreadsPerSession * kPerClient < 5000, "Config's buffer capacity");
   struct Client {
     int session = 0;
     int64_t sent = 0, acked = 0;  // transitions
     int64_t in_flight = 0;        // of the batch that got no answer
   };
   std::vector<Client> clients(kSessions * kThreadsPerSession);
-  std::atomic<bool> go{true};
+  std::atomic<int64_t> acked_so_far{0};
+  std::atomic<size_t> finished{0};  // clients that stopped pushing, for whatever reason
   std::vector<std::thread> threads;
   const int port = daemon->port();
   for (size_t k = 0; k < clients.size(); ++k) {
@@ -220,8 +226,8 @@ TEST_CASE("kill -9 under concurrent pushes with --fsync always loses nothing ack
       http.set_read_timeout(5);
       const std::string path =
           "/v1/sessions/" + ids[static_cast<size_t>(c.session)] + "/transitions";
-      for (int batch = 0; go; ++batch) {
-        const int n = 1 + batch % 4;
+      for (int batch = 0; c.sent < kPerClient; ++batch) {
+        const int n = static_cast<int>(std::min<int64_t>(1 + batch % 4, kPerClient - c.sent));
         json list = json::array();
         for (int i = 0; i < n; ++i) {
           const double tag = static_cast<double>(k) * 1e6 + static_cast<double>(c.sent + i);
@@ -230,25 +236,37 @@ TEST_CASE("kill -9 under concurrent pushes with --fsync always loses nothing ack
         const auto r = http.Post(path, json{{"transitions", list}}.dump(), "application/json");
         if (!r || r->status != 200) {
           c.in_flight = n;
-          return;
+          break;
         }
         c.sent += n;
         c.acked += n;
+        acked_so_far += n;
       }
+      ++finished;
     });
   }
-  // Let them push for a while, then kill the daemon mid-flight.
-  std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  // Kill the daemon mid-flight: once half of the pushes are acknowledged (a count, so the
+  // other half is still to come on a fast machine as on a slow one).
+  const int64_t kill_at = static_cast<int64_t>(clients.size()) * kPerClient / 2;
+  while (acked_so_far < kill_at && finished < clients.size()) {
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
   daemon->process().Stop(SIGKILL);
-  go = false;
   for (auto& t : threads) t.join();
   daemon.reset();
+  int cut = 0;  // clients the kill stopped before their last push
+  for (const Client& c : clients) cut += c.acked < kPerClient;
+  CHECK(cut > 0);
 
   Daemon d(Args(dir));
   int64_t acked = 0, recovered = 0, unacked_found = 0, attempted = 0;
   for (int s = 0; s < kSessions; ++s) {
     const json stored = AllTransitions(d, ids[static_cast<size_t>(s)], 5000);
     recovered += static_cast<int64_t>(stored.size());
+    // Nothing evicted: every transition the session took is still in its buffer.
+    const Reply page =
+        d.Get("/v1/sessions/" + ids[static_cast<size_t>(s)] + "/transitions?limit=1");
+    REQUIRE(page.body["total_pushed"].get<size_t>() == stored.size());
     std::map<size_t, int64_t> next;  // per client: the sequence number expected next
     for (const auto& t : stored) {
       const double tag = t["x"][0].get<double>();

@@ -129,8 +129,11 @@ TEST_CASE("idle and slow connections do not starve an active client", "[slow_cli
     id = json::parse(created->body)["id"];
     ++served;
   }
-  // Active for 2 s, while every hog is still open (the slow ones are cut at 3 s).
-  while (Since(start) < 2.0) {
+  // A fixed number of requests while every hog is still open (the slow ones are cut at 3 s),
+  // each of which a starved daemon would time out: a count, so a slow machine does not fail
+  // by serving fewer.
+  constexpr int kPairs = 12;
+  for (int pair = 0; pair < kPairs; ++pair) {
     const auto t0 = Clock::now();
     auto r = cli.Post("/v1/sessions/" + id + "/transitions",
                       EulerTransitions(5, 0.1, served).dump(), "application/json");
@@ -142,9 +145,8 @@ TEST_CASE("idle and slow connections do not starve an active client", "[slow_cli
     served += 2;
     slowest = std::max(slowest, Since(t0));
   }
-  INFO("served " << served << " requests in 2 s beside " << 6 * threads
+  INFO("served " << served << " requests in " << Since(start) << " s beside " << 6 * threads
                  << " hogging connections; slowest pair " << slowest * 1000 << " ms");
-  CHECK(served > 20);
   CHECK(slowest < 5.0);
   // The slow ones were still trickling all along, unless this machine was so slow that the
   // active phase outlasted their --read-timeout; they must not be cut before it either way.
