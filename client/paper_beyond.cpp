@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "agents.hpp"
@@ -47,6 +48,16 @@ double MeanReturn(const RunResult& r, size_t first, size_t last) {
     ++n;
   }
   return n ? sum / n : NAN;
+}
+
+// Three significant digits below 100 ms (a zero-action run takes a few), whole ms above.
+std::string Milliseconds(double seconds) {
+  const double ms = seconds * 1000.0;
+  if (!std::isfinite(ms)) return "—";
+  if (ms >= 100.0) return Count(std::llround(ms));
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", ms);
+  return buf;
 }
 
 std::string MeanStd(const std::vector<double>& v, int digits) {
@@ -219,8 +230,10 @@ void Cartpole(const std::vector<Job>& jobs, std::ostream& md) {
   for (const char* id : {"cartpole-sindy", "cartpole-sindy-midpoint"}) {
     const int k = ExperimentIndex(id);
     if (k < 0 || JobsOf(jobs, k).empty()) continue;
-    md << "\nFinal equations of `" << id << "` (after its last episode):\n\n";
-    WriteFinalEquations(JobsOf(jobs, k), md);
+    md << "\n";
+    WriteFinalEquations(
+        JobsOf(jobs, k),
+        std::string("Final equations of <code>") + id + "</code> (after its last episode)", md);
   }
 }
 
@@ -261,6 +274,58 @@ void WriteBeyondTheStudy(const std::vector<Job>& jobs, std::ostream& md) {
   Cartpole(jobs, md);
 }
 
+std::string BeyondHeadline(const std::vector<Job>& jobs) {
+  std::string out;
+  const int cem = ExperimentIndex("gym-pendulum-sindy-cem");
+  if (cem >= 0) {
+    std::vector<double> later;
+    int64_t per_episode = 0;
+    for (const Job* j : JobsOf(jobs, cem)) {
+      if (j->result && j->result->episodes.size() >= 2) {
+        later.push_back(MeanReturn(*j->result, 2, 5));
+        per_episode = j->result->summary["steps"].get<int64_t>();
+      }
+    }
+    if (!later.empty()) {
+      out += "Pendulum-v1, SINDy-RL with CEM: mean return over episodes 2–5 (" +
+             Count(2 * per_episode) + "–" + Count(5 * per_episode) + " environment steps) " +
+             MeanStd(later, 1) + "; SAC " + Fixed(kPendulumAnchors[0].mean, 0) + " after " +
+             Count(kAnchorSteps);
+    }
+  }
+  for (const char* id : {"cartpole-sindy-midpoint", "cartpole-sindy"}) {
+    const int k = ExperimentIndex(id);
+    int within = 0, n = 0;
+    for (const Job* j : k >= 0 ? JobsOf(jobs, k) : std::vector<const Job*>{}) {
+      if (!j->result) continue;
+      ++n;
+      const int64_t up = StepsUntilUpright(*j->result);
+      within += up >= 0 && up <= kCartpoleStepBudget;
+    }
+    if (!n) continue;
+    out += (out.empty() ? "" : "; ") + std::string("cart-pole, `") + id +
+           "`: up and staying up within " + Count(kCartpoleStepBudget) + " environment steps in " +
+           std::to_string(within) + " of " + std::to_string(n) + " seeds";
+    break;  // the best setting's row when it ran
+  }
+  return out;
+}
+
+std::string CostsHeadline(const std::vector<Job>& jobs) {
+  int64_t steps = 0;
+  double wall = 0;
+  int runs = 0;
+  for (const Job& j : jobs) {
+    if (!j.result) continue;
+    const RunCost c = CostOf(j);
+    steps += c.env_steps;
+    wall += c.wall_seconds;
+    ++runs;
+  }
+  return Count(runs) + " runs, " + Count(steps) + " environment steps, " + Fixed(wall, 0) +
+         " s of run time";
+}
+
 void WriteCosts(const std::vector<Job>& jobs, std::ostream& md) {
   const auto& ex = Experiments();
   md << "\n## What each experiment cost\n\n"
@@ -268,7 +333,7 @@ void WriteCosts(const std::vector<Job>& jobs, std::ostream& md) {
         "included), refits (model versions the session published; DQN: gradient steps), and "
         "wall time of the run (its share of a machine shared with the other runs of the "
         "paper, and possibly with other work).\n\n"
-     << "| experiment | runs | environment steps | refits | wall time per run (s) | wall time, "
+     << "| experiment | runs | environment steps | refits | wall time per run (ms) | wall time, "
         "all runs (s) |\n|---|---|---|---|---|---|\n";
   for (size_t i : ExperimentsIn(jobs)) {
     int n = 0;
@@ -300,7 +365,7 @@ void WriteCosts(const std::vector<Job>& jobs, std::ostream& md) {
     } else {
       md << "—";
     }
-    md << " | " << Fixed(wall / n, 1) << " | " << Fixed(wall, 1) << " |\n";
+    md << " | " << Milliseconds(wall / n) << " | " << Fixed(wall, 1) << " |\n";
   }
 }
 

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <ostream>
+#include <string>
 #include <vector>
 
 #include "paper_schedule.hpp"
@@ -42,5 +43,8 @@ int64_t StepsUntilUpright(const RunResult& result);
 void WriteBeyondTheStudy(const std::vector<Job>& jobs, std::ostream& md);
 // One line per experiment: environment steps, refits, wall time.
 void WriteCosts(const std::vector<Job>& jobs, std::ostream& md);
+// The sections' headlines for the report's summary ("" when none of their rows ran).
+std::string BeyondHeadline(const std::vector<Job>& jobs);
+std::string CostsHeadline(const std::vector<Job>& jobs);
 
 }  // namespace sindyrl

@@ -225,32 +225,34 @@ std::vector<Figure> MakeFigures(const fs::path& out, const std::vector<Job>& job
     }
     if (blocks > 0) {
       WriteFile(out / "figures/fig8_learning.csv", data.str());
+      const int panels = (panel_plots[0].empty() ? 0 : 1) + (panel_plots[1].empty() ? 0 : 1);
       const std::string caption =
           "Pendulum-v1: return per episode (mean ± std over seeds) against cumulative "
-          "environment steps; dashed: SAC and TD3 after 20,000 steps (rl-baselines3-zoo)";
-      const int panels = (panel_plots[0].empty() ? 0 : 1) + (panel_plots[1].empty() ? 0 : 1);
+          "environment steps; dashed: SAC and TD3 after 20,000 steps (rl-baselines3-zoo)" +
+          std::string(panels > 1 ? ", in the top panel: DQN's returns, below, lie far under them"
+                                 : "");
       std::ostringstream gp;
       gp << GpHeader("figures/fig8_pendulum_v1_learning.png", 1100, panels > 1 ? 850 : 550)
          << "set multiplot layout " << panels
          << ",1 title 'Pendulum-v1: return per episode, mean ± std over seeds' noenhanced\n"
-         << "set lmargin at screen 0.08\nset rmargin at screen 0.76\n"
+         << "set lmargin at screen 0.08\nset rmargin at screen 0.72\n"
          << "set ylabel 'episode return'\nset offsets graph 0.02, graph 0.02, 0, 0\n";
-      int a = 0;
+      // The anchors as plotted lines, not arrows: they count in the panel's autoscale and are
+      // clipped to it. Drawn in the planning agents' panel only (DQN's returns lie far below
+      // them), or in DQN's when it is the only one.
+      std::string anchors;
       for (const Anchor& anchor : kPendulumAnchors) {
-        ++a;
-        gp << "set arrow " << a << " from graph 0, first " << anchor.mean << " to graph 1, first "
-           << anchor.mean << " nohead dt 2 lw 1.5 lc 'gray40'\n"
-           << "set label " << a << " "
-           << GpQuote(std::string(anchor.algorithm) + " " + Fixed(anchor.mean, 0) + " ± " +
-                      Fixed(anchor.std, 0) + " after 20,000 steps")
-           << " at graph 0.99, first " << anchor.mean << " right offset 0, "
-           << (a == 1 ? "-0.8" : "0.8") << " tc 'gray40' font 'Sans,8'\n";
+        const bool first = &anchor == kPendulumAnchors;
+        anchors += ", \\\n     " + Fixed(anchor.mean, 0) + " with lines dt " + (first ? "2" : "4") +
+                   " lw 1.5 lc '" + (first ? "gray30" : "gray55") + "' title " +
+                   GpQuote(std::string(anchor.algorithm) + " " + Fixed(anchor.mean, 0) + " ± " +
+                           Fixed(anchor.std, 0) + " (20,000 steps)");
       }
       int drawn = 0;
       for (const std::string& plot : panel_plots) {
         if (plot.empty()) continue;
         if (++drawn == panels) gp << "set xlabel 'environment steps'\n";
-        gp << "plot " << plot << "\n";
+        gp << "plot " << plot << (drawn == 1 ? anchors : "") << "\n";
       }
       gp << "unset multiplot\n";
       scripts.push_back({"fig8_pendulum_v1_learning", gp.str(), caption});
@@ -262,6 +264,8 @@ std::vector<Figure> MakeFigures(const fs::path& out, const std::vector<Job>& job
   {
     std::ostringstream lines_th, lines_x;
     int curves = 0;
+    constexpr double kTrack = 2.4;  // m, the success test's |x| bound
+    std::string off_track;
     for (const char* id : {"cartpole-sindy", "cartpole-oracle", "cartpole-zero"}) {
       const auto runs = ok_runs(id);
       if (runs.empty()) continue;
@@ -278,24 +282,40 @@ std::vector<Figure> MakeFigures(const fs::path& out, const std::vector<Job>& job
         lines_x << sep << GpQuote(file) << " every ::1 using 1:2 with lines lw 1.3 title "
                 << GpQuote(title);
         ++curves;
+        // The environment does not end an episode at the track's ends (it fails the success
+        // test instead), so a curve beyond ±2.4 m needs a word.
+        double lo = 0, hi = 0;
+        for (const RunRow& row : j->result->episodes[k].rows) {
+          lo = std::min(lo, row.x(0));
+          hi = std::max(hi, row.x(0));
+        }
+        if (lo < -kTrack || hi > kTrack) {
+          off_track += (off_track.empty() ? "" : "; ") + title + ": x from " + Fixed(lo, 1) +
+                       " to " + Fixed(hi, 1) + " m";
+        }
       }
     }
     if (curves > 0) {
       const std::string caption =
-          "Cart-pole swing-up, first seed: pole angle from upright and "
-          "cart position over each episode";
+          "Cart-pole swing-up, first seed: pole angle from upright and cart position over each "
+          "episode; dashed: the success band (0.3 rad) and the track's ends (±2.4 m)" +
+          (off_track.empty()
+               ? std::string()
+               : ". Past the track's ends (the environment does not end an episode there; success "
+                 "looks at the last 100 states only): " +
+                     off_track);
       std::ostringstream gp;
       gp << GpHeader("figures/fig9_cartpole.png", 1100, 800)
          << "set multiplot layout 2,1 title 'Cart-pole swing-up, first seed' noenhanced\n"
          << "wrap(a) = a - 2*pi*floor((a + pi)/(2*pi))\n"
-         << "set lmargin at screen 0.07\nset rmargin at screen 0.76\n"
+         << "set lmargin at screen 0.07\nset rmargin at screen 0.70\n"
          << "set ylabel '|wrap({/Symbol q} - {/Symbol p})| (rad)'\nset yrange [0:3.3]\n"
          << "set arrow 1 from graph 0, first 0.3 to graph 1, first 0.3 nohead dt 2 lc 'gray'\n"
          << "plot " << lines_th.str() << "\n"
          << "unset arrow 1\nset yrange [*:*]\nset ylabel 'x (m)'\nset xlabel 't (s)'\n"
-         << "set arrow 2 from graph 0, first 2.4 to graph 1, first 2.4 nohead dt 2 lc 'gray'\n"
-         << "set arrow 3 from graph 0, first -2.4 to graph 1, first -2.4 nohead dt 2 lc 'gray'\n"
-         << "plot " << lines_x.str() << "\nunset multiplot\n";
+         // Plotted, not arrows: the track's ends count in the autoscale and stay in the frame.
+         << "plot " << lines_x.str() << ", \\\n     2.4 with lines dt 2 lc 'gray' notitle, "
+         << "-2.4 with lines dt 2 lc 'gray' notitle\nunset multiplot\n";
       scripts.push_back({"fig9_cartpole", gp.str(), caption});
     }
   }

@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "envs.hpp"
+#include "paper_report.hpp"
 #include "paper_stats.hpp"
 
 namespace sindyrl {
@@ -230,6 +231,12 @@ void OscillatorParameters(const std::vector<Row>& rows, std::ostream& md) {
         "Ramp lag: the shift τ that best aligns the ω² estimates with the truth over the "
         "start-up ramp (0–15 s), each estimate at the time its fit became available. Per seed "
         "0, 1, ….\n\n"
+     << "Why forward differences read ω² = 1.9834 and γ = 0.3472 in every seed: on noise-free "
+        "data of this linear system the target (x_{k+1} − x_k)/dt is exactly linear in (p, v, "
+        "u), so least squares recovers the one-step map's (e^{A·dt} − I)/dt, whatever the "
+        "trajectory, not A itself; its v row reads ω²·(1 − γ·dt/2 − (ω² − γ²)·dt²/6 − …) = "
+        "1.9834 and γ + (ω² − γ²)·dt/2 − … = 0.3472 at ω² = 2, γ = 0.3, dt = 0.05. The "
+        "midpoint target's error is O(dt²).\n\n"
      << "| experiment | target | ω² steady per seed | γ steady per seed | ramp lag (s) per seed "
         "(mean) | spurious terms (mean) | tracking MSE (mean) |\n|---|---|---|---|---|---|---|\n";
   for (const Row& r : rows) {
@@ -304,13 +311,7 @@ void UncertaintyTable(const std::vector<Row>& rows, std::ostream& md) {
       }
     }
     std::string from;
-    for (const Job* j : r.runs) {
-      const ordered_json* v = j->result ? &j->result->summary : nullptr;
-      from += (from.empty() ? "" : ", ") +
-              (v && v->contains("upright_from_step") && (*v)["upright_from_step"].is_number()
-                   ? std::to_string((*v)["upright_from_step"].get<int64_t>())
-                   : std::string("—"));
-    }
+    for (const Job* j : r.runs) from += (from.empty() ? "" : ", ") + UprightCell(j);
     const double wall = MeanWall(r.runs);
     md << "| `" << e.id << "` | " << ModeOf(e) << " | " << Successes(r.runs) << " / "
        << r.runs.size() << " | " << from << " | " << Fixed(wall, 3) << " | "
@@ -386,6 +387,36 @@ ordered_json RunParameters(const Experiment& e, const RunResult& r) {
           {{"term", terms.by_inclusion[k].second}, {"inclusion", terms.by_inclusion[k].first}});
     }
     out["top_spurious"] = top;
+  }
+  return out;
+}
+
+std::string RecoveredHeadline(const std::vector<Job>& jobs) {
+  std::string out;
+  for (const auto& [id, label] : std::vector<std::pair<const char*, const char*>>{
+           {"oscillator-sindy", "forward"}, {"oscillator-sindy-midpoint", "midpoint"}}) {
+    const int i = ExperimentIndex(id);
+    if (i < 0) continue;
+    std::vector<ordered_json> params;
+    for (const Job* j : JobsOf(jobs, i)) {
+      if (j->result) params.push_back(RunParameters(Experiments()[i], *j->result));
+    }
+    if (params.empty()) continue;
+    out += (out.empty() ? "oscillator's steady ω², γ (truth 2, 0.3): " : ", ") +
+           std::string(label) + " " + MeanOf(params, "omega2_steady", 4) + ", " +
+           MeanOf(params, "gamma_steady", 4);
+  }
+  const int p = ExperimentIndex("pendulum-sindy-midpoint");
+  if (p >= 0 && !JobsOf(jobs, p).empty()) {
+    std::vector<ordered_json> params;
+    for (const Job* j : JobsOf(jobs, p)) {
+      if (j->result) params.push_back(RunParameters(Experiments()[p], *j->result));
+    }
+    if (!params.empty()) {
+      out += (out.empty() ? "" : "; ") + std::string("noisy online pendulum, midpoint: g = ") +
+             MeanOf(params, "g", 3) + ", b = " + MeanOf(params, "b", 3) + " (truth 9.81, 0.1), " +
+             MeanOf(params, "spurious_terms", 1) + " spurious terms";
+    }
   }
   return out;
 }

@@ -5,6 +5,7 @@
 // planner did and cost.
 
 #include <ostream>
+#include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -27,5 +28,7 @@ std::vector<ParameterEstimate> OscillatorEstimates(const Experiment& e, const Ru
 nlohmann::ordered_json RunParameters(const Experiment& e, const RunResult& r);
 
 void WriteRecoveredParameters(const std::vector<Job>& jobs, std::ostream& md);
+// The section's headline for the report's summary ("" when none of its rows ran).
+std::string RecoveredHeadline(const std::vector<Job>& jobs);
 
 }  // namespace sindyrl

@@ -1,5 +1,7 @@
 #include "paper_report.hpp"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
@@ -31,6 +33,32 @@ std::string PerSeedCell(const Job* j, const std::string& key, int digits) {
   if (s[key].is_number_integer()) return std::to_string(s[key].get<int64_t>());
   return Fixed(s[key].get<double>(), digits);
 }
+
+}  // namespace
+
+std::string UprightCell(const Job* j) {
+  if (!j->result) return "failed";
+  const auto& s = j->result->summary;
+  // A run that fails has not swung up, even if it ends upright for a few steps.
+  if (!s.value("success", false) || !s["upright_from_step"].is_number()) return "—";
+  return std::to_string(s["upright_from_step"].get<int64_t>());
+}
+
+std::string Slug(const std::string& heading) {
+  std::string out;
+  for (const char c : heading) {
+    if (std::isalnum(static_cast<unsigned char>(c))) {
+      out += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    } else if (c == ' ' || c == '-') {
+      out += '-';
+    } else if (c == '_') {
+      out += '_';
+    }
+  }
+  return out;
+}
+
+namespace {
 
 // Environment steps a session agent learned from: its training episodes and the scored one.
 std::string TrainedOn(const Experiment& e, const std::vector<const Job*>& runs) {
@@ -167,8 +195,9 @@ void PendulumTable(const std::vector<Job>& jobs, std::ostringstream& md) {
   const auto& ex = Experiments();
   md << "\n## Pendulum swing-up\n\n"
      << "Success: every one of the last 100 true states has |wrap(θ − π)| < 0.3. First upright "
-        "step: the step from which the pendulum stays upright to the end (— if it never "
-        "does).\n\n| experiment | σ | success | first upright step per seed | last-100 max "
+        "step: for a run that succeeds, the step from which the pendulum stays upright to the "
+        "end; — for a run that fails (one that comes up in its last steps has not swung "
+        "up).\n\n| experiment | σ | success | first upright step per seed | last-100 max "
         "error per seed (rad) |\n|---|---|---|---|---|\n";
   for (const size_t i : ExperimentsIn(jobs)) {
     const Experiment& e = ex[i];
@@ -178,7 +207,7 @@ void PendulumTable(const std::vector<Job>& jobs, std::ostringstream& md) {
     for (const Job* j : JobsOf(jobs, static_cast<int>(i))) {
       ++n;
       if (j->result && j->result->summary.value("success", false)) ++ok;
-      from += (from.empty() ? "" : ", ") + PerSeedCell(j, "upright_from_step", 0);
+      from += (from.empty() ? "" : ", ") + UprightCell(j);
       err += (err.empty() ? "" : ", ") + PerSeedCell(j, "last100_max_error", 3);
     }
     md << "| " << e.title << " (`" << e.id << "`) | " << e.noise << " | " << ok << " / " << n
@@ -194,9 +223,70 @@ void StudyEquations(const std::vector<Job>& jobs, std::ostringstream& md) {
     const Experiment& e = ex[i];
     if (e.agent != "sindy" && e.agent != "sindy-offline") continue;
     if (e.env != "pendulum" && e.env != "oscillator") continue;
-    md << "### " << e.title << " (`" << e.id << "`)\n\n";
-    WriteFinalEquations(JobsOf(jobs, static_cast<int>(i)), md);
+    WriteFinalEquations(JobsOf(jobs, static_cast<int>(i)), e.title + " (<code>" + e.id + "</code>)",
+                        md);
   }
+}
+
+// "m ± s" of a key over an experiment's completed runs, or "".
+std::string MeanStdOf(const std::vector<Job>& jobs, const char* id, const char* key, int digits) {
+  const int i = ExperimentIndex(id);
+  if (i < 0) return "";
+  std::vector<double> v;
+  for (const Job* j : JobsOf(jobs, i)) {
+    if (j->result && j->result->summary.contains(key) && j->result->summary[key].is_number()) {
+      v.push_back(j->result->summary[key].get<double>());
+    }
+  }
+  const Stats st = Summarize(v);
+  return st.n ? Fixed(st.mean, digits) + " ± " + Fixed(st.std, digits) : "";
+}
+
+std::string SwingUps(const std::vector<Job>& jobs, const char* id) {
+  const int i = ExperimentIndex(id);
+  if (i < 0 || JobsOf(jobs, i).empty()) return "";
+  int ok = 0, n = 0;
+  for (const Job* j : JobsOf(jobs, i)) {
+    ++n;
+    ok += j->result && j->result->summary.value("success", false);
+  }
+  return std::to_string(ok) + " of " + std::to_string(n);
+}
+
+// The findings first: each section's headline figure, linked to the section.
+void Summary(const std::vector<Job>& jobs, const std::vector<Figure>& figures,
+             std::ostringstream& md) {
+  std::vector<std::pair<std::string, std::string>> lines;  // heading, headline
+  const std::string sindy = MeanStdOf(jobs, "oscillator-sindy", "tracking_mse", 4);
+  if (!sindy.empty()) {
+    std::string line = "SINDy-RL online: tracking MSE " + sindy + " (study 0.18)";
+    const std::string nn = MeanStdOf(jobs, "oscillator-nn", "tracking_mse", 4);
+    if (!nn.empty()) line += "; NN model " + nn + " (study 0.17)";
+    lines.push_back({"Table 1: oscillator tracking MSE", line});
+  }
+  const std::string online = SwingUps(jobs, "pendulum-sindy");
+  if (!online.empty()) {
+    std::string line = "online SINDy-RL (σ = 0.01) swings up in " + online + " seeds";
+    const std::string offline = SwingUps(jobs, "pendulum-sindy-offline");
+    if (!offline.empty()) line += ", SINDy fitted once offline in " + offline;
+    lines.push_back({"Pendulum swing-up", line});
+  }
+  if (const std::string r = RecoveredHeadline(jobs); !r.empty()) {
+    lines.push_back({"Recovered parameters", r});
+  }
+  if (const std::string b = BeyondHeadline(jobs); !b.empty()) {
+    lines.push_back({"Beyond the study", b});
+  }
+  lines.push_back({"What each experiment cost", CostsHeadline(jobs)});
+  lines.push_back({"Figures", std::to_string(figures.size()) + " drawn"});
+  int failed = 0;
+  for (const Job& j : jobs) failed += j.result ? 0 : 1;
+  md << "## Summary\n\n";
+  for (const auto& [heading, line] : lines) {
+    md << "- [" << heading << "](#" << Slug(heading) << "): " << line << ".\n";
+  }
+  if (failed) md << "- [Problems](#problems): " << failed << " runs failed.\n";
+  md << "\n";
 }
 
 std::string OnlyFlag(const PaperOptions& options) {
@@ -207,18 +297,44 @@ std::string OnlyFlag(const PaperOptions& options) {
 
 }  // namespace
 
-void WriteFinalEquations(const std::vector<const Job*>& runs, std::ostream& md) {
+void WriteFinalEquations(const std::vector<const Job*>& runs, const std::string& title,
+                         std::ostream& md) {
+  // Seeds whose equations read the same share one block, in the order they first appear.
+  std::vector<std::pair<std::string, std::vector<uint64_t>>> blocks;
   for (const Job* j : runs) {
-    md << "Seed " << j->seed << ":\n\n```\n";
+    std::string text;
     if (!j->result) {
-      md << "(run failed: " << j->error << ")\n";
+      text = "(run failed: " + j->error + ")\n";
     } else {
       const auto& eq = j->result->summary["final_equations"];
-      if (eq.empty()) md << "(no model fitted)\n";
-      for (const auto& line : eq) md << line.get<std::string>() << "\n";
+      if (eq.empty()) text = "(no model fitted)\n";
+      for (const auto& line : eq) text += line.get<std::string>() + "\n";
     }
-    md << "```\n\n";
+    auto same =
+        std::find_if(blocks.begin(), blocks.end(), [&](const auto& b) { return b.first == text; });
+    if (same == blocks.end()) {
+      blocks.push_back({text, {j->seed}});
+    } else {
+      same->second.push_back(j->seed);
+    }
   }
+  const auto seeds = [](const std::vector<uint64_t>& v, bool capital) {
+    std::string out = std::string(capital ? "S" : "s") + (v.size() == 1 ? "eed " : "eeds ");
+    for (size_t k = 0; k < v.size(); ++k) out += (k ? ", " : "") + std::to_string(v[k]);
+    return out;
+  };
+  std::vector<uint64_t> all;
+  for (const Job* j : runs) all.push_back(j->seed);
+  // Folded: the blocks of every experiment would push the figures screens away.
+  md << "<details><summary>" << title << ": "
+     << (all.size() == 1      ? std::string()
+         : blocks.size() == 1 ? std::string("the same equations in ")
+                              : std::to_string(blocks.size()) + " different sets of equations in ")
+     << seeds(all, false) << "</summary>\n\n";
+  for (const auto& [text, of] : blocks) {
+    md << seeds(of, true) << ":\n\n```\n" << text << "```\n\n";
+  }
+  md << "</details>\n\n";
 }
 
 std::string Report(const PaperOptions& options, const std::vector<Job>& jobs,
@@ -256,6 +372,7 @@ std::string Report(const PaperOptions& options, const std::vector<Job>& jobs,
     }
     return false;
   };
+  Summary(jobs, figures, md);
   if (any_of_env("oscillator")) OscillatorTables(options, jobs, md);
   if (any_of_env("pendulum")) PendulumTable(jobs, md);
   if (any_of_env("pendulum") || any_of_env("oscillator")) StudyEquations(jobs, md);

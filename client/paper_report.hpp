@@ -16,8 +16,17 @@ std::string Report(const PaperOptions& options, const std::vector<Job>& jobs,
                    const std::vector<Figure>& figures, const nlohmann::json& daemon,
                    const std::vector<std::string>& warnings, double seconds);
 
-// Each run's final equations, a fenced block per seed (or why there are none).
-void WriteFinalEquations(const std::vector<const Job*>& runs, std::ostream& md);
+// The runs' final equations (or why there are none), folded in one <details> titled `title`
+// (HTML): a fenced block per distinct set of equations, with the seeds that share it.
+void WriteFinalEquations(const std::vector<const Job*>& runs, const std::string& title,
+                         std::ostream& md);
+
+// A pendulum run's first upright step: the number for a run that succeeded, "—" for one that
+// failed (it has none), "failed" when the run itself failed.
+std::string UprightCell(const Job* j);
+
+// GitHub's anchor of a Markdown heading (ASCII headings): "Table 1: x y" → "table-1-x-y".
+std::string Slug(const std::string& heading);
 
 nlohmann::ordered_json ResultsJson(const PaperOptions& options, const std::vector<Job>& jobs,
                                    const nlohmann::json& daemon, double seconds);
