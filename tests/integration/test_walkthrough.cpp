@@ -143,8 +143,8 @@ int FreePort() {
 }
 
 // A directory that looks like the repository root to the pages' commands: api/ and
-// build/server/sindyrld as the test was built with them (files the commands write, such as
-// the tokens file, land there and not in the source tree).
+// build/server/sindyrld as the test was built with them (a file a command writes in the
+// current directory lands there, not in the source tree; the tokens file goes to mktemp's).
 struct FakeRoot {
   std::string path = MakeTempDir();
   FakeRoot() {
