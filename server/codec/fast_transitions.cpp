@@ -3,6 +3,7 @@
 #include <simdjson.h>
 
 #include <cmath>
+#include <optional>
 
 namespace sindyrl {
 
@@ -75,6 +76,9 @@ bool ReadTransition(dom::object object, const SessionConfig& c, TransitionsReque
   return true;
 }
 
+// Bodies up to this size are parsed with the thread's parser.
+constexpr size_t kThreadParserBytes = 1u << 20;
+
 }  // namespace
 
 std::optional<TransitionsRequest> FastParseTransitions(std::string_view body,
@@ -82,7 +86,11 @@ std::optional<TransitionsRequest> FastParseTransitions(std::string_view body,
   // One parser per thread: it keeps its buffers from request to request. The DOM parser
   // picks the CPU's best implementation at run time (the On-Demand one is fixed at compile
   // time, and the portable build would get its scalar fallback).
-  thread_local dom::parser parser;
+  // A body past kThreadParserBytes gets a parser of its own, freed with it: the thread's
+  // would keep buffers of that body's size for the thread's life.
+  thread_local dom::parser thread_parser;
+  std::optional<dom::parser> own;
+  dom::parser& parser = body.size() > kThreadParserBytes ? own.emplace() : thread_parser;
   dom::element doc;
   if (parser.parse(body.data(), body.size()).get(doc)) return std::nullopt;
   dom::object root;

@@ -1,5 +1,6 @@
 #include "http/connection.hpp"
 
+#include <malloc.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <sys/uio.h>
@@ -29,6 +30,9 @@ constexpr std::chrono::seconds kStopGrace{1};
 constexpr double kLingerSeconds = 1.0;
 constexpr size_t kLingerBytes = 4u << 20;
 constexpr size_t kReadBytes = 16384;
+// A connection keeps at most this much buffer between requests: one large body must not hold
+// its size for the connection's life (each of --max-connections could hold --max-body-bytes).
+constexpr size_t kKeptBufferBytes = 64u << 10;
 
 Clock::time_point After(double seconds) {
   return Clock::now() +
@@ -80,7 +84,9 @@ class Connection {
       }
       if (w == Wait::kEvict) ++env_.counters->evicted;
       if (w != Wait::kReady) break;
-      if (!ServeOne(first)) break;
+      const bool more = ServeOne(first);
+      ReleaseBuffers();
+      if (!more) break;
     }
     Close();
   }
@@ -122,6 +128,24 @@ class Connection {
       }
     }
     return Wait::kReady;
+  }
+
+  // After an answer: the request (its body) goes now, not when the next one arrives, and a
+  // receive buffer grown past kKeptBufferBytes is given back, keeping what is not parsed yet.
+  // After a large body, the C library's arenas are trimmed too: glibc keeps what a thread
+  // freed in that thread's arena, and an idle connection's arena is not trimmed by itself
+  // (docs/design.md, "Budget and fairness": measured against jemalloc and mimalloc).
+  void ReleaseBuffers() {
+    const bool large = parser_.request().body.size() > kKeptBufferBytes;
+    parser_.Reset();
+    if (in_.capacity() > kKeptBufferBytes) {
+      std::string rest(std::string_view(in_).substr(in_pos_));
+      in_.swap(rest);
+      in_pos_ = 0;
+    }
+#ifdef __GLIBC__
+    if (large) malloc_trim(0);
+#endif
   }
 
   // One recv() of what is there (the socket is readable or the call returns EAGAIN).
