@@ -43,7 +43,8 @@ info:
     - Limits beyond the core's own ranges, so that one request cannot exhaust the daemon: at
       most 64 state and 64 action names, 1000 library features, buffer.capacity 10^7,
       planner.population × planner.horizon 10^7, planner.population × features 2·10^7,
-      history_limit 1000, 100000 predict steps, JSON nesting 64 levels. Networks (nn, dqn):
+      history_limit 1000, 100000 predict steps, model.ensemble.n_subset 10^7, JSON nesting
+      64 levels. Networks (nn, dqn):
       10^6 parameters each; nn parameters × history_limit 2·10^7; max(model.nn.first_steps,
       model.nn.steps) × model.nn.batch_size × parameters 2·10^10 (one fit);
       planner.population × planner.horizon × nn parameters 10^10 (one plan);
@@ -62,9 +63,19 @@ info:
       (`--max-sessions`, 10000) and per tenant (`--max-sessions-per-tenant`, 1000);
       buffer.capacity and agent.buffer_capacity (`--max-buffer-capacity`, 10^6);
       planner.population × planner.horizon × planner.iterations (iterations only for cem;
-      `--max-plan-budget`, 10^7); history_limit (`--max-history`, 100). A valid configuration
-      past one is 429 `resource_exhausted`, the message naming the field and the flag; the
-      fixed limits above stay 400 `invalid_argument`.
+      `--max-plan-budget`, 10^7); the rollout kernel's work of one act (`--max-plan-cost`,
+      2·10^10): that budget × the copies planner.uncertainty rolls out (an ensemble's particles
+      or members) × 4 for rk4 × (features × states, or an nn's parameters, + 1500 for the
+      step's own work), about 2 s of one act at the default; the design matrix of one fit
+      (`--max-fit-cells`, 5·10^7): (buffer.capacity + model.ensemble.n_models × the rows per
+      member) × features, about 8 bytes × 3 of memory per cell; history_limit (`--max-history`,
+      100). A valid configuration past one is 429 `resource_exhausted`, the message naming the
+      field and the flag; the fixed limits above stay 400 `invalid_argument`.
+    - Fairness: plans and fits run `--threads` (default 8) at once, at most
+      `--max-threads-per-tenant` (default half of them) of one tenant, a freed slot going to
+      the tenants with work waiting in turn. A request waiting for its own session (an act
+      behind another act of the same session) holds no slot, so one tenant's queue does not
+      delay another tenant's requests.
     - Connections: a request (line, headers, body) must arrive whole within `--read-timeout`
       seconds (default 10) of its first byte, else 408 `request_timeout` and the connection
       closes; an idle keep-alive connection closes after `--keep-alive-timeout` seconds
@@ -344,7 +355,12 @@ paths:
                   properties:
                     rows:
                       type: array
-                      description: Per member, row indices into the fit window (oldest = 0), repeats allowed.
+                      description: |
+                        Per member, row indices into the fit window (oldest = 0), repeats
+                        allowed. At most n_models lists, each at most max(buffer.capacity,
+                        model.ensemble.n_subset) long (else 400 naming the list); (buffer.capacity
+                        + the listed rows) × features at most `--max-fit-cells` (else 429),
+                        checked before the fit.
                       items: {type: array, minItems: 1, items: {type: integer, minimum: 0}}
                     features:
                       type: array
@@ -364,6 +380,7 @@ paths:
                   model: {$ref: "#/components/schemas/Model"}
         "400": {$ref: "#/components/responses/BadRequest"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "429": {$ref: "#/components/responses/ResourceExhausted"}
         "409":
           description: not_ready, the window holds fewer transitions than the library has features (nn; fewer than 2).
           content:
@@ -766,7 +783,7 @@ components:
             create:
               value: {error: {code: storage_unavailable, message: "the data directory is full (No space left on device): the new session's files could not be written; no session was created"}}
     ResourceExhausted:
-      description: resource_exhausted, a configured limit would be passed (sessions in all or per tenant, buffer capacity, planning budget, history length); the message names the field and the daemon flag.
+      description: resource_exhausted, a configured limit would be passed (sessions in all or per tenant, buffer capacity, planning budget, plan cost, fit cells, history length); the message names the field and the daemon flag.
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
@@ -777,6 +794,10 @@ components:
               value: {error: {code: resource_exhausted, message: "buffer.capacity is 5000000; this daemon allows at most 1000000 (--max-buffer-capacity)"}}
             budget:
               value: {error: {code: resource_exhausted, message: "planner.population × planner.horizon × planner.iterations is 20000000; this daemon allows at most 10000000 (--max-plan-budget)"}}
+            plan_cost:
+              value: {error: {code: resource_exhausted, message: "planner.population × planner.horizon × (the library's 990 features × 42 states + 1500) is 430800000000; this daemon allows at most 20000000000 per act (--max-plan-cost)"}}
+            fit_cells:
+              value: {error: {code: resource_exhausted, message: "(buffer.capacity + model.ensemble.n_models × the rows of each (1000000, model.ensemble.n_subset)) × the library's 15 features is 76500000 design-matrix values for one fit; this daemon allows at most 50000000 (--max-fit-cells)"}}
   schemas:
     Error:
       type: object
@@ -890,7 +911,11 @@ components:
           minimum: 1
           nullable: true
           default: null
-          description: "Rows per member; null: all n with replacement, ⌊0.6·n⌋ without."
+          maximum: 10000000
+          description: |
+            Rows per member; null: all n with replacement, ⌊0.6·n⌋ without. (buffer.capacity +
+            n_models × the rows per member, counted at a full buffer) × features is at most
+            `--max-fit-cells` (429 past it).
         library_ensemble: {type: boolean, default: false, description: Drop features per member.}
         n_candidates_to_drop: {type: integer, minimum: 1, maximum: 1000, default: 1}
         aggregate: {type: string, enum: [median, mean], default: median}

@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <fstream>
@@ -45,6 +46,8 @@ struct Flags {
   std::string log_level = "info";
   std::string port_file;
   std::string tokens_file;
+  int threads = 8;
+  int threads_per_tenant = 0;  // 0: half of --threads
 };
 
 // Fills *f from argv; nullopt to go on, else the exit status (0 after --help and --version).
@@ -55,9 +58,14 @@ std::optional<int> ParseFlags(int argc, char** argv, Flags* f) {
   app.add_option("--port", f->http.port, "TCP port (0: any free port)")
       ->check(CLI::Range(0, 65535))
       ->capture_default_str();
-  app.add_option("--threads", f->router.threads,
-                 "Requests handled at once (others wait; an idle or slow connection holds none)")
+  app.add_option("--threads", f->threads,
+                 "Computations (plans, fits) run at once; the others wait, tenants in turn (a "
+                 "request waiting for its session, an idle or slow connection holds none)")
       ->check(CLI::Range(1, 1024))
+      ->capture_default_str();
+  app.add_option("--max-threads-per-tenant", f->threads_per_tenant,
+                 "Of those, how many one tenant may run at once (0: half of --threads, at least 1)")
+      ->check(CLI::Range(0, 1024))
       ->capture_default_str();
   app.add_option("--max-connections", f->http.max_connections,
                  "Connections open at once, each on its own thread (more: 503 at once)")
@@ -119,6 +127,16 @@ std::optional<int> ParseFlags(int argc, char** argv, Flags* f) {
       ->capture_default_str();
   app.add_option("--max-plan-budget", f->limits.max_plan_budget,
                  "Largest planner.population x horizon x iterations of a session (more: 429)")
+      ->check(CLI::Range(int64_t{1}, int64_t{1} << 40))
+      ->capture_default_str();
+  app.add_option("--max-plan-cost", f->limits.max_plan_cost,
+                 "Largest rollout-kernel work of one act: the plan budget x ensemble copies x rk4 "
+                 "stages x (features x states, or a network's parameters) (more: 429)")
+      ->check(CLI::Range(int64_t{1}, int64_t{1} << 50))
+      ->capture_default_str();
+  app.add_option("--max-fit-cells", f->limits.max_fit_cells,
+                 "Largest design matrix of one fit: (buffer.capacity + each ensemble member's "
+                 "rows) x features (more: 429)")
       ->check(CLI::Range(int64_t{1}, int64_t{1} << 40))
       ->capture_default_str();
   app.add_option("--max-history", f->limits.max_history,
@@ -218,8 +236,8 @@ int Serve(sindyrl::HttpServer& server, const Flags& f, const sigset_t& stop_sign
     spdlog::error("cannot write the port file {}", f.port_file);
     return kStartFailed;
   }
-  spdlog::info("sindyrld {} listening on http://{}:{} ({} threads)", SINDYRL_VERSION, f.http.host,
-               port, f.router.threads);
+  spdlog::info("sindyrld {} listening on http://{}:{} ({} threads, {} per tenant)", SINDYRL_VERSION,
+               f.http.host, port, f.threads, f.threads_per_tenant);
 
   std::atomic<bool> stopping{false};
   bool served = true;
@@ -280,6 +298,10 @@ int main(int argc, char** argv) {
     }
     flags.registry.store = store;
   }
+  if (flags.threads_per_tenant == 0) flags.threads_per_tenant = std::max(1, flags.threads / 2);
+  flags.threads_per_tenant = std::min(flags.threads_per_tenant, flags.threads);
+  flags.registry.scheduler =
+      std::make_shared<sindyrl::ComputeScheduler>(flags.threads, flags.threads_per_tenant);
   sindyrl::SessionRegistry registry(flags.registry);
   if (store) {
     try {

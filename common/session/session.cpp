@@ -72,7 +72,10 @@ PushResult Session::AddTransitions(const std::vector<Transition>& batch,
   for (const Transition& tr : timed) buffer_.Push(tr);
   stored_.store(buffer_.size(), std::memory_order_relaxed);
   activity_.TransitionsStored(buffer_.total_pushed(), buffer_.size());
-  learner_->Admit(buffer_, timed);
+  {
+    const ComputeScheduler::Turn turn = Compute();
+    learner_->Admit(buffer_, timed);
+  }
 
   PushResult r;
   r.accepted = static_cast<int>(batch.size());
@@ -116,7 +119,10 @@ SnapshotPtr Session::FitLocked(int64_t window, bool automatic, const EnsembleDra
   snapshot->at_transition = buffer_.total_pushed();
   // Only fits change current_, and they are serialised by data_mu_: the version is known now.
   snapshot->version = model_version() + 1;
-  snapshot->model = learner_->Fit(buffer_, FitRequest{window, snapshot->version, draws});
+  {
+    const ComputeScheduler::Turn turn = Compute();
+    snapshot->model = learner_->Fit(buffer_, FitRequest{window, snapshot->version, draws});
+  }
   if (journal_) {
     try {
       journal_->Model(*snapshot);
@@ -139,7 +145,12 @@ SnapshotPtr Session::FitLocked(int64_t window, bool automatic, const EnsembleDra
 ActResult Session::Act(const Eigen::VectorXd& x, double t, const ActOptions& options) {
   CheckVector(x, config_.state_dim(), "x", "state");
   if (!std::isfinite(t)) ThrowInvalid("t must be a finite number");
-  if (std::optional<ActResult> own = learner_->Act(x, t, options)) return std::move(*own);
+  {
+    // A learner that acts on its own (dqn) computes here; the others plan below.
+    std::optional<ComputeScheduler::Turn> turn;
+    if (!learner_->has_model()) turn.emplace(Compute());
+    if (std::optional<ActResult> own = learner_->Act(x, t, options)) return std::move(*own);
+  }
   ActResult r;
   const SnapshotPtr snapshot = current_model();
   std::lock_guard lock(plan_mu_);
@@ -152,6 +163,8 @@ ActResult Session::Act(const Eigen::VectorXd& x, double t, const ActOptions& opt
     r.model_version = snapshot ? snapshot->version : 0;
     return r;
   }
+  // The turn after plan_mu_: acts queued on this session wait here without holding a slot.
+  const ComputeScheduler::Turn turn = Compute();
   PlanResult plan = planner_->Plan(*snapshot->dynamics(), problem_, x, t);
   r.u = plan.action;
   r.source = "planner";
@@ -178,6 +191,7 @@ Eigen::MatrixXd Session::Predict(const Eigen::VectorXd& x, const Eigen::MatrixXd
   for (Eigen::Index j = 0; j < clipped.cols(); ++j) {
     clipped.col(j) = clipped.col(j).cwiseMax(config_.u_low(j)).cwiseMin(config_.u_high(j));
   }
+  const ComputeScheduler::Turn turn = Compute();
   return Rollout(*snapshot->dynamics(), problem_, x, t, clipped, config_.planner.integrator);
 }
 
@@ -212,6 +226,15 @@ TransitionPage Session::ReadTransitions(int64_t start, int64_t limit) const {
 int64_t Session::total_pushed() const {
   std::lock_guard lock(data_mu_);
   return buffer_.total_pushed();
+}
+
+ComputeScheduler::Turn Session::Compute() const {
+  return scheduler_ ? scheduler_->Enter(tenant_) : ComputeScheduler::Turn();
+}
+
+void Session::set_scheduler(std::shared_ptr<ComputeScheduler> scheduler, std::string tenant) {
+  scheduler_ = std::move(scheduler);
+  tenant_ = std::move(tenant);
 }
 
 void Session::set_journal(std::shared_ptr<SessionJournal> journal) {

@@ -4,7 +4,9 @@
 //
 // Concurrency: transitions and refits of one session are serialised by the session; `act`
 // takes the current immutable model (a shared_ptr copy) and plans without blocking a refit,
-// which swaps in a new model when done. Sessions are independent of each other.
+// which swaps in a new model when done. Sessions are independent of each other, except that
+// their computations (plans, fits, a learner's training) take turns in the daemon's
+// ComputeScheduler, each after the session's own lock.
 
 #include <Eigen/Dense>
 #include <atomic>
@@ -22,6 +24,7 @@
 #include "learner/model_snapshot.hpp"
 #include "planner/planner.hpp"
 #include "replay/replay_buffer.hpp"
+#include "session/compute_scheduler.hpp"
 #include "session/session_activity.hpp"
 #include "session/session_config.hpp"
 
@@ -114,6 +117,10 @@ class Session {
   // What the session did lately (stores, publishes), for watchers; never blocks the session.
   SessionActivity& activity() const { return activity_; }
 
+  // Where this session's computations take turns, as `tenant`'s. Set before the session is
+  // shared; null: they run at once.
+  void set_scheduler(std::shared_ptr<ComputeScheduler> scheduler, std::string tenant);
+
   // Persistence. Set the journal before the session is shared; null: in memory only.
   void set_journal(std::shared_ptr<SessionJournal> journal);
   // Loads a stored state into a fresh session (before it is shared; no journal calls): the
@@ -126,6 +133,8 @@ class Session {
   SnapshotPtr FitLocked(int64_t window, bool automatic, const EnsembleDraws* draws = nullptr);
   void MaybeSnapshotLocked();  // requires data_mu_
   void RequireModel(const char* what) const;
+  // A slot of the scheduler's for one computation (none without a scheduler).
+  ComputeScheduler::Turn Compute() const;
 
   std::string id_;
   SessionConfig config_;
@@ -148,6 +157,8 @@ class Session {
   Rng explore_rng_;
 
   mutable SessionActivity activity_;
+  std::shared_ptr<ComputeScheduler> scheduler_;
+  std::string tenant_;
 };
 
 }  // namespace sindyrl

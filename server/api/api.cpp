@@ -169,6 +169,7 @@ ApiResponse Api::GetTransitions(const std::string& tenant, const std::string& id
 ApiResponse Api::Refit(const std::string& tenant, const std::string& id, const json& body) {
   auto session = Get(tenant, id);
   const RefitRequest req = ParseRefitRequest(body);
+  if (req.draws) CheckRefitRows(session->config(), req.draws->rows, limits_);
   const SnapshotPtr snapshot = session->Refit(req.window, req.draws ? &*req.draws : nullptr);
   CountFit(snapshot.get());
   return Ok({{"model", ModelSnapshotToJson(*snapshot, session->config())}});

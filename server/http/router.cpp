@@ -54,10 +54,7 @@ int HttpStatusOf(ErrorCode code) {
   return 500;
 }
 
-std::string RouterOptions::Validate() const {
-  if (threads < 1) return "threads must be at least 1, not " + std::to_string(threads);
-  return events.Validate();
-}
+std::string RouterOptions::Validate() const { return events.Validate(); }
 
 HttpResponse ToHttpResponse(const ApiResponse& r) {
   HttpResponse out;
@@ -75,8 +72,7 @@ HttpResponse ToHttpResponse(const ApiResponse& r) {
 
 Router::Router(Api* api, const Metrics* metrics, const SessionRegistry* registry,
                RouterOptions options)
-    : slots_(std::max(1, options.threads)),
-      events_(
+    : events_(
           [api](const std::string& tenant, const std::string& id) { return api->Get(tenant, id); },
           options.events) {
   Api* a = api;
@@ -137,7 +133,6 @@ void Router::AddHttp(std::string name,
   for (size_t i = 0; i < r.segments.size(); ++i) {
     if (r.segments[i] == "{id}") r.id_segment = static_cast<int>(i);
   }
-  r.session_work = name.rfind("/v1/sessions", 0) == 0;
   r.name = std::move(name);
   r.methods = std::move(methods);
   routes_.push_back(std::move(r));
@@ -219,22 +214,13 @@ HttpResponse Router::Handle(const HttpRequest& request) {
     r.headers.emplace_back("Allow", Allow(request.route));
     return r;
   }
-  return Run(route, *handler, request);
+  return Run(*handler, request);
 }
 
-HttpResponse Router::Run(const Route& route, const HttpRouteHandler& handler,
-                         const HttpRequest& request) {
+HttpResponse Router::Run(const HttpRouteHandler& handler, const HttpRequest& request) {
   try {
     const std::string id = SessionId(request);
     const RouteCall call{request.tenant, id, request.query, request.body, request};
-    if (!route.session_work) return handler(call);
-    // Session work waits for a request slot; health, version and metrics never do.
-    slots_.acquire();
-    struct Release {
-      std::counting_semaphore<>* s;
-      ~Release() { s->release(); }
-    } release{&slots_};
-    // A streamed answer (events) holds its slot only while it is set up, not while it runs.
     return handler(call);
   } catch (const InvalidJson& e) {
     return ErrorResponse(400, "invalid_json", e.what());

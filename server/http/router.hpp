@@ -7,7 +7,6 @@
 #include <functional>
 #include <map>
 #include <memory>
-#include <semaphore>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -26,8 +25,9 @@ namespace sindyrl {
 // line per code. A code missing here is answered 500.
 int HttpStatusOf(ErrorCode code);
 
+// Session work is not gated here: its plans and fits take turns in the sessions'
+// ComputeScheduler, after each session's own lock (session/compute_scheduler.hpp).
 struct RouterOptions {
-  int threads = 8;               // session requests worked on at once (--threads); the others wait
   EventStreamOptions events;     // GET .../events
   std::string Validate() const;  // empty when valid, else why not
 };
@@ -75,16 +75,14 @@ class Router {
     std::string name;                   // "/v1/sessions/{id}/act"
     std::vector<std::string> segments;  // {"v1", "sessions", "{id}", "act"}
     int id_segment = -1;                // index of "{id}" in segments, -1: none
-    bool session_work = false;          // waits for one of the --threads slots
     std::vector<std::pair<std::string, HttpRouteHandler>> methods;
   };
   void Add(std::string name, std::vector<std::pair<std::string, RouteHandler>> methods);
   void AddHttp(std::string name, std::vector<std::pair<std::string, HttpRouteHandler>> methods);
   const HttpRouteHandler* Find(const Route& route, std::string_view method) const;
-  HttpResponse Run(const Route& route, const HttpRouteHandler& handler, const HttpRequest& request);
+  HttpResponse Run(const HttpRouteHandler& handler, const HttpRequest& request);
 
   std::vector<Route> routes_;
-  std::counting_semaphore<> slots_;
   EventStreams events_;
 };
 

@@ -1,5 +1,8 @@
 #include "limits/budget.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "core/error.hpp"
@@ -17,6 +20,41 @@ namespace {
   throw Error(ErrorCode::kResourceExhausted, what + " is " + std::to_string(value) +
                                                  "; this daemon allows at most " +
                                                  std::to_string(limit) + " (" + flag + ")");
+}
+
+// A count for a message: exact below 2^53, else in scientific notation.
+std::string Count(double v) {
+  if (v < 9007199254740992.0) return std::to_string(static_cast<long long>(v));
+  char text[32];
+  std::snprintf(text, sizeof text, "%.3g", v);
+  return text;
+}
+
+// The rows each ensemble member is fit on at worst: the window is at most buffer.capacity.
+int64_t MemberRows(const EnsembleOptions& e, int64_t window) {
+  if (!e.bagging) return window;
+  int64_t subset = e.n_subset.value_or(
+      e.replace ? window : static_cast<int64_t>(0.6 * static_cast<double>(window)));
+  if (!e.replace) subset = std::min(subset, window);
+  return std::max<int64_t>(subset, 1);
+}
+
+// The copies each candidate is rolled out as (planner/rollout.cpp, MakeUncertaintyBatch).
+int64_t PlanCopies(const SessionConfig& c) {
+  if (!c.model.ensemble) return 1;
+  const int64_t members = c.model.ensemble->n_models;
+  const int64_t particles = c.planner.particles;
+  switch (c.planner.uncertainty) {
+    case Uncertainty::kAggregate:
+      return 1;
+    case Uncertainty::kTsInf:
+      return std::min(members, particles);
+    case Uncertainty::kTs1:
+      return particles;
+    case Uncertainty::kMeanStd:
+      return members;
+  }
+  return 1;
 }
 
 void CheckPlan(const SessionConfig& c) {
@@ -106,6 +144,9 @@ void CheckSupported(const SessionConfig& c) {
   if (c.buffer_capacity > kMaxBufferCapacity) {
     Unsupported("buffer.capacity", c.buffer_capacity, kMaxBufferCapacity);
   }
+  if (c.model.ensemble && c.model.ensemble->n_subset && *c.model.ensemble->n_subset > kMaxSubset) {
+    Unsupported("model.ensemble.n_subset", *c.model.ensemble->n_subset, kMaxSubset);
+  }
   if (c.refit.every > kMaxRefitEvery) Unsupported("refit.every", c.refit.every, kMaxRefitEvery);
   if (c.refit.window > kMaxBufferCapacity) {
     Unsupported("refit.window", c.refit.window, kMaxBufferCapacity);
@@ -137,6 +178,28 @@ int64_t PlanBudget(const SessionConfig& c) {
          (cem ? c.planner.iterations : 1);
 }
 
+double PlanCost(const SessionConfig& c) {
+  const double step = IsSparse(c.model.kind) ? c.library_features() * c.state_dim()
+                                             : static_cast<double>(ParameterCount(c.nn_layers()));
+  const double stages = c.planner.integrator == Integrator::kRk4 ? 4 : 1;
+  return static_cast<double>(PlanBudget(c)) * static_cast<double>(PlanCopies(c)) * stages *
+         (step + static_cast<double>(kPlanStepOverhead));
+}
+
+double FitCells(const SessionConfig& c, const std::vector<std::vector<int64_t>>* member_rows) {
+  if (!IsSparse(c.model.kind)) return 0;
+  const double features = c.library_features();
+  const int64_t window = c.buffer_capacity;
+  double rows = static_cast<double>(window);
+  if (member_rows && !member_rows->empty()) {
+    for (const auto& list : *member_rows) rows += static_cast<double>(list.size());
+  } else if (c.model.ensemble) {
+    rows += static_cast<double>(c.model.ensemble->n_models) *
+            static_cast<double>(MemberRows(*c.model.ensemble, window));
+  }
+  return rows * features;
+}
+
 void CheckSessionLimits(const SessionConfig& c, const SessionLimits& limits) {
   if (c.buffer_capacity > limits.max_buffer_capacity) {
     Exhausted("buffer.capacity", c.buffer_capacity, limits.max_buffer_capacity,
@@ -153,8 +216,66 @@ void CheckSessionLimits(const SessionConfig& c, const SessionLimits& limits) {
                   : "planner.population × planner.horizon",
               budget, limits.max_plan_budget, "--max-plan-budget");
   }
+  if (const double cost = PlanCost(c); cost > static_cast<double>(limits.max_plan_cost)) {
+    const bool cem = c.planner.kind == PlannerOptions::Kind::kCem;
+    std::string what = cem ? "planner.population × planner.horizon × planner.iterations"
+                           : "planner.population × planner.horizon";
+    if (PlanCopies(c) > 1)
+      what += " × the planner.uncertainty copies (" + Count(PlanCopies(c)) + ")";
+    if (c.planner.integrator == Integrator::kRk4) what += " × 4 rk4 stages";
+    what += IsSparse(c.model.kind)
+                ? " × (the library's " + Count(c.library_features()) + " features × " +
+                      std::to_string(c.state_dim()) + " states + " +
+                      std::to_string(kPlanStepOverhead) + ")"
+                : " × (the network's " + std::to_string(ParameterCount(c.nn_layers())) +
+                      " parameters + " + std::to_string(kPlanStepOverhead) + ")";
+    throw Error(ErrorCode::kResourceExhausted,
+                what + " is " + Count(cost) + "; this daemon allows at most " +
+                    std::to_string(limits.max_plan_cost) + " per act (--max-plan-cost)");
+  }
+  if (const double cells = FitCells(c); cells > static_cast<double>(limits.max_fit_cells)) {
+    std::string what = "buffer.capacity";
+    if (c.model.ensemble) {
+      what += " + model.ensemble.n_models × the rows of each (" +
+              Count(static_cast<double>(MemberRows(*c.model.ensemble, c.buffer_capacity))) +
+              ", model.ensemble.n_subset)";
+    }
+    throw Error(ErrorCode::kResourceExhausted,
+                "(" + what + ") × the library's " + Count(c.library_features()) + " features is " +
+                    Count(cells) +
+                    " design-matrix values for one fit; this daemon allows at most " +
+                    std::to_string(limits.max_fit_cells) + " (--max-fit-cells)");
+  }
   if (c.history_limit > limits.max_history) {
     Exhausted("history_limit", c.history_limit, limits.max_history, "--max-history");
+  }
+}
+
+void CheckRefitRows(const SessionConfig& c, const std::vector<std::vector<int64_t>>& rows,
+                    const SessionLimits& limits) {
+  if (rows.empty() || !c.model.ensemble) return;  // the fit itself says what is wrong
+  const int n_models = c.model.ensemble->n_models;
+  if (static_cast<int64_t>(rows.size()) > n_models) {
+    ThrowInvalid("ensemble.rows holds " + std::to_string(rows.size()) +
+                 " lists; this session's ensemble has " + std::to_string(n_models) + " members");
+  }
+  // A member is never fit on more rows than this session's own draws could give it.
+  const int64_t most = std::max(c.buffer_capacity, c.model.ensemble->n_subset.value_or(0));
+  for (size_t m = 0; m < rows.size(); ++m) {
+    if (static_cast<int64_t>(rows[m].size()) > most) {
+      ThrowInvalid("ensemble.rows[" + std::to_string(m) + "] lists " +
+                   std::to_string(rows[m].size()) +
+                   " rows; a member of this session is fit on at "
+                   "most " +
+                   std::to_string(most) + " (buffer.capacity, model.ensemble.n_subset)");
+    }
+  }
+  if (const double cells = FitCells(c, &rows); cells > static_cast<double>(limits.max_fit_cells)) {
+    throw Error(ErrorCode::kResourceExhausted,
+                "(buffer.capacity + the rows listed in ensemble.rows) × the library's " +
+                    Count(c.library_features()) + " features is " + Count(cells) +
+                    " design-matrix values for this fit; this daemon allows at most " +
+                    std::to_string(limits.max_fit_cells) + " (--max-fit-cells)");
   }
 }
 

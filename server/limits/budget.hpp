@@ -6,6 +6,7 @@
 // - the operator's limits (daemon flags): 429 resource_exhausted naming the field and the flag.
 
 #include <cstdint>
+#include <vector>
 
 #include "session/session_config.hpp"
 
@@ -31,13 +32,39 @@ inline constexpr int64_t kMaxDqnReplayValues = 20000000;    // agent.buffer_capa
 // give the exact bound).
 inline constexpr size_t kMaxListLength = 1000;
 
+inline constexpr int64_t kMaxSubset = kMaxBufferCapacity;  // model.ensemble.n_subset
+
 struct SessionLimits {
   int64_t max_buffer_capacity = 1000000;  // buffer.capacity, agent.buffer_capacity
   // planner.population × planner.horizon × planner.iterations (1 for random_shooting): the
   // rollouts one act costs.
   int64_t max_plan_budget = 10000000;
+  // What one act costs the rollout kernel (PlanCost): its time is about this × the kernel's
+  // cost per unit (docs/operations.md, "Limits": 2 s at the default on the measured machine).
+  int64_t max_plan_cost = 20000000000;
+  // Design-matrix values one fit builds (FitCells): its memory is about 8 bytes × 3 × this,
+  // its time this × features × iterations.
+  int64_t max_fit_cells = 50000000;
   int max_history = 100;  // history_limit: models kept per session
 };
+
+// What one row-step of a rollout costs besides the model (drawing the actions, integrating,
+// the cost terms), in the units of one feature × state: calibrated on the rollout kernel
+// (docs/operations.md, "Limits"), where a small model's act is this overhead.
+inline constexpr int64_t kPlanStepOverhead = 1500;
+
+// The rollout kernel's work for one act: population × horizon × iterations (cem) × copies
+// (an ensemble's particles or members under planner.uncertainty) × stages (4 for rk4) × (the
+// cost of one model step + kPlanStepOverhead), where a model step costs features × states for
+// the sparse kinds (every coefficient nonzero at worst) and the network's parameters for nn.
+// A double: the product may pass 2^63.
+double PlanCost(const SessionConfig& config);
+
+// The design-matrix values one fit builds at worst, for the sparse kinds: the window
+// (buffer.capacity rows at most) × features, plus each ensemble member's rows × features.
+// `member_rows`: the rows each member is given (POST .../refit ensemble.rows); null: drawn.
+double FitCells(const SessionConfig& config,
+                const std::vector<std::vector<int64_t>>* member_rows = nullptr);
 
 // Error(kInvalidArgument) naming the first field past what the daemon supports.
 void CheckSupported(const SessionConfig& config);
@@ -47,5 +74,11 @@ int64_t PlanBudget(const SessionConfig& config);
 
 // Error(kResourceExhausted) naming the first field past an operator's limit.
 void CheckSessionLimits(const SessionConfig& config, const SessionLimits& limits);
+
+// For POST .../refit with ensemble.rows: Error(kInvalidArgument) when there are more lists than
+// members or a list is longer than buffer.capacity and n_subset, Error(kResourceExhausted) when
+// the fit they ask for is over --max-fit-cells. Before any work.
+void CheckRefitRows(const SessionConfig& config, const std::vector<std::vector<int64_t>>& rows,
+                    const SessionLimits& limits);
 
 }  // namespace sindyrl

@@ -77,6 +77,7 @@ std::shared_ptr<Session> SessionRegistry::Create(SessionConfig config, const std
   std::shared_ptr<Session> session;
   try {
     session = std::make_shared<Session>(id, std::move(config), now);
+    session->set_scheduler(options_.scheduler, tenant);
     if (options_.store) options_.store->Create(session.get(), tenant);
   } catch (...) {
     std::unique_lock lock(mu_);
@@ -94,6 +95,7 @@ bool SessionRegistry::Insert(std::shared_ptr<Session> session, const std::string
   std::unique_lock lock(mu_);
   const std::string id = session->id();
   if (sessions_.count(id)) return false;
+  session->set_scheduler(options_.scheduler, tenant);
   sessions_[id] = Entry{next_sequence_++, tenant, std::move(session)};
   ++per_tenant_[tenant];
   return true;

@@ -31,6 +31,9 @@ struct RegistryOptions {
   // --data-dir: sessions are written there before they are visible and their files deleted
   // with them. Null: in memory only.
   std::shared_ptr<SessionPersistence> store;
+  // Where every session's plans and fits take turns (--threads, --max-threads-per-tenant);
+  // null: they run at once.
+  std::shared_ptr<ComputeScheduler> scheduler;
 };
 
 inline constexpr size_t kMaxNodeIdLength = 32;

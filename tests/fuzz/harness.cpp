@@ -264,18 +264,12 @@ void ParseOnly(const std::string& path, const std::string& body, const SessionCo
 // ---------------------------------------------------------------------------------------------
 // The harness state: one registry for the process, fixtures rebuilt when touched.
 
-sindyrl::RouterOptions RouterOptionsWithThreads(int threads) {
-  sindyrl::RouterOptions o;
-  o.threads = threads;
-  return o;
-}
-
 class Harness {
  public:
   Harness()
       : registry_(Options()),
         api_(&registry_, &metrics_, sindyrl::SessionLimits{}),
-        router_(&api_, &metrics_, &registry_, RouterOptionsWithThreads(1)) {
+        router_(&api_, &metrics_, &registry_) {
     // One rollout thread: the same answers, and coverage that does not depend on timing.
     sindyrl::SetRolloutThreads(1);
     ids_.resize(kFixtures.size());
