@@ -64,8 +64,8 @@ info:
       buffer.capacity and agent.buffer_capacity (`--max-buffer-capacity`, 10^6);
       planner.population × planner.horizon × planner.iterations (iterations only for cem;
       `--max-plan-budget`, 10^7); the rollout kernel's work of one act (`--max-plan-cost`,
-      2·10^10): that budget × the copies planner.uncertainty rolls out (an ensemble's particles
-      or members) × 4 for rk4 × (features × states, or an nn's parameters, + 1500 for the
+      1.5·10^10): that budget × the copies planner.uncertainty rolls out (an ensemble's particles
+      or members) × 4 for rk4 × (features × states, or an nn's parameters, + 50 for the
       step's own work), about 2 s of one act at the default; the design matrix of one fit
       (`--max-fit-cells`, 5·10^7): (buffer.capacity + model.ensemble.n_models × the rows per
       member) × features, about 8 bytes × 3 of memory per cell; history_limit (`--max-history`,
@@ -795,7 +795,7 @@ components:
             budget:
               value: {error: {code: resource_exhausted, message: "planner.population × planner.horizon × planner.iterations is 20000000; this daemon allows at most 10000000 (--max-plan-budget)"}}
             plan_cost:
-              value: {error: {code: resource_exhausted, message: "planner.population × planner.horizon × (the library's 990 features × 42 states + 1500) is 430800000000; this daemon allows at most 20000000000 per act (--max-plan-cost)"}}
+              value: {error: {code: resource_exhausted, message: "planner.population × planner.horizon × (the library's 990 features × 42 states + 50) is 416300000000; this daemon allows at most 15000000000 per act (--max-plan-cost)"}}
             fit_cells:
               value: {error: {code: resource_exhausted, message: "(buffer.capacity + model.ensemble.n_models × the rows of each (1000000, model.ensemble.n_subset)) × the library's 15 features is 76500000 design-matrix values for one fit; this daemon allows at most 50000000 (--max-fit-cells)"}}
   schemas:

@@ -47,7 +47,8 @@ class Daemon:
                     f.write(f"{token} {tenant}\n")
             os.chmod(token_file, 0o600)
             args += ["--tokens", token_file]
-        self.proc = subprocess.Popen(args + extra, stderr=open(os.path.join(self.dir, "log"), "w"))
+        self.proc = subprocess.Popen(args + extra, stdout=subprocess.DEVNULL,
+                                     stderr=open(os.path.join(self.dir, "log"), "w"))
         for _ in range(200):
             if os.path.exists(port_file):
                 break
@@ -95,7 +96,7 @@ def small_config(states=2, capacity=1000):
         "action_bounds": {"low": [-1], "high": [1]},
         "model": {"kind": "sindy", "library": {"polynomial_degree": 1}},
         "buffer": {"capacity": capacity},
-        "refit": {"every": 0},
+        "refit": {"every": 0, "window": 0},
         "planner": {"kind": "random_shooting", "horizon": 10, "population": 32},
         "cost": {"terms": [{"state": names[0], "target": 0.0, "weight": 1.0}]},
     }
@@ -223,7 +224,7 @@ def worst_act(args):
     budget = args.max_plan_budget
     for states, degree in ((3, 2), (10, 2), (42, 2)):
         features = {3: 15, 10: 66, 42: 990}[states]  # with the one action
-        steps = min(budget, cost // (features * states + 1500))
+        steps = min(budget, cost // (features * states + 50))
         horizon = 100
         population = max(1, steps // horizon)
         config = heavy_config(states, degree, population, horizon)
@@ -253,7 +254,7 @@ def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--daemon", default="build/server/sindyrld")
     p.add_argument("--population", type=int, default=5000)
-    p.add_argument("--max-plan-cost", type=int, default=20000000000)
+    p.add_argument("--max-plan-cost", type=int, default=15000000000)
     p.add_argument("--max-plan-budget", type=int, default=10000000)
     p.add_argument("what", choices=["memory", "fairness", "worst-act", "kernel"])
     p.add_argument("extra", nargs="*", help="daemon flags (after --)")

@@ -40,8 +40,8 @@ struct SessionLimits {
   // rollouts one act costs.
   int64_t max_plan_budget = 10000000;
   // What one act costs the rollout kernel (PlanCost): its time is about this × the kernel's
-  // cost per unit (docs/operations.md, "Limits": 2 s at the default on the measured machine).
-  int64_t max_plan_cost = 20000000000;
+  // cost per unit (docs/operations.md, "Limits": under 2 s at the default on the measured machine).
+  int64_t max_plan_cost = 15000000000;
   // Design-matrix values one fit builds (FitCells): its memory is about 8 bytes × 3 × this,
   // its time this × features × iterations.
   int64_t max_fit_cells = 50000000;
@@ -51,7 +51,7 @@ struct SessionLimits {
 // What one row-step of a rollout costs besides the model (drawing the actions, integrating,
 // the cost terms), in the units of one feature × state: calibrated on the rollout kernel
 // (docs/operations.md, "Limits"), where a small model's act is this overhead.
-inline constexpr int64_t kPlanStepOverhead = 1500;
+inline constexpr int64_t kPlanStepOverhead = 50;
 
 // The rollout kernel's work for one act: population × horizon × iterations (cem) × copies
 // (an ensemble's particles or members under planner.uncertainty) × stages (4 for rk4) × (the

@@ -145,7 +145,7 @@ TEST_CASE("a plan whose kernel work is past --max-plan-cost is 429 naming the fe
   config["buffer"] = {{"capacity", 5000}};
   config["planner"] = {{"kind", "random_shooting"}, {"population", 20000}, {"horizon", 500}};
   CheckError(d.Post("/v1/sessions", config), 429, "resource_exhausted",
-             "× (the library's 990 features × 42 states + 1500) is");
+             "× (the library's 990 features × 42 states + 50) is");
   CHECK(d.Get("/v1/sessions").body["sessions"].empty());
   config["planner"] = {{"kind", "random_shooting"}, {"population", 400}, {"horizon", 30}};
   CHECK(d.Post("/v1/sessions", config).status == 201);
