@@ -205,7 +205,7 @@ TEST_CASE("one tenant's queue of heavy acts does not starve another tenant's act
   for (int i = 0; i < 42; ++i) heavy["state_names"].push_back("s" + std::to_string(i));
   heavy.erase("angles");
   heavy["model"]["optimizer"]["threshold"] = 0.0;
-  heavy["refit"] = {{"every", 0}};
+  heavy["refit"] = {{"every", 0}, {"window", 0}, {"min_samples", 0}};
   heavy["buffer"] = {{"capacity", 5000}};
   heavy["cost"] = {{"terms", {{{"state", "s0"}, {"target", 0.0}, {"weight", 1.0}}}}};
   heavy["planner"] = {{"kind", "random_shooting"}, {"population", 1000}, {"horizon", 30}};
