@@ -151,6 +151,7 @@ ApiResponse Api::GetTransitions(const std::string& tenant, const std::string& id
 ApiResponse Api::Refit(const std::string& tenant, const std::string& id, const json& body) {
   auto session = Get(tenant, id);
   const RefitRequest req = ParseRefitRequest(body);
+  if (req.draws) CheckRefitRows(session->config(), req.draws->rows, limits_);
   const SnapshotPtr snapshot = session->Refit(req.window, req.draws ? &*req.draws : nullptr);
   CountFit(snapshot.get());
   return Ok({{"model", ModelSnapshotToJson(*snapshot, session->config())}});
@@ -229,6 +230,7 @@ ApiResponse Api::Linearize(const std::string& tenant, const std::string& id,
   const SessionConfig& config = session->config();
   const LinearizeRequest req = ParseLinearizeRequest(body, config);
   const SnapshotPtr snapshot = ModelToLinearize(*session, "linearize");
+  const ComputeScheduler::Turn turn = session->Compute();
   const ModelPtr model = snapshot->dynamics();
   const ControlProblem problem = config.Problem();
   const PointLinearization p = LinearizeAt(*model, config, problem, req.x, req.u, req.t);
@@ -251,6 +253,7 @@ ApiResponse Api::Lqr(const std::string& tenant, const std::string& id, const jso
   const SessionConfig& config = session->config();
   const LqrRequest req = ParseLqrRequest(body, config);
   const SnapshotPtr snapshot = ModelToLinearize(*session, "compute an LQR with");
+  const ComputeScheduler::Turn turn = session->Compute();
   const ControlProblem problem = config.Problem();
   const PointLinearization p =
       LinearizeAt(*snapshot->dynamics(), config, problem, req.x, req.u, req.t);

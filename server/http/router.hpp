@@ -9,7 +9,6 @@
 #include <map>
 #include <memory>
 #include <optional>
-#include <semaphore>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -28,8 +27,9 @@ namespace sindyrl {
 // line per code. A code missing here is answered 500.
 int HttpStatusOf(ErrorCode code);
 
+// Session work is not gated here: its plans and fits take turns in the sessions'
+// ComputeScheduler, after each session's own lock (session/compute_scheduler.hpp).
 struct RouterOptions {
-  int threads = 8;               // session requests worked on at once (--threads); the others wait
   EventStreamOptions events;     // GET .../events
   std::string Validate() const;  // empty when valid, else why not
 };
@@ -127,17 +127,14 @@ class Router {
     std::string name;                   // "/v1/sessions/{id}/act"
     std::vector<std::string> segments;  // {"v1", "sessions", "{id}", "act"}
     int id_segment = -1;                // index of "{id}" in segments, -1: none
-    bool session_work = false;          // waits for one of the --threads slots
     std::vector<RouteMethod<HttpRouteHandler>> methods;
   };
   void Add(std::string name, std::vector<RouteMethod<RouteHandler>> methods);
   void AddHttp(std::string name, std::vector<RouteMethod<HttpRouteHandler>> methods);
   const RouteMethod<HttpRouteHandler>* Find(const Route& route, std::string_view method) const;
-  HttpResponse Run(const Route& route, const RouteMethod<HttpRouteHandler>& method,
-                   const HttpRequest& request);
+  HttpResponse Run(const RouteMethod<HttpRouteHandler>& method, const HttpRequest& request);
 
   std::vector<Route> routes_;
-  std::counting_semaphore<> slots_;
   EventStreams events_;
 };
 
