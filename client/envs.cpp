@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <stdexcept>
 
 namespace sindyrl {
@@ -11,6 +12,28 @@ using nlohmann::json;
 namespace {
 
 constexpr int kSubsteps = 4;  // RK4 substeps per control step
+
+// The swing-up metrics over the states reached after each action, x_1..x_T: success (every one
+// of the last 100 is up), the step from which the run stays up to its end (null when the last
+// state is not up), and the largest angle error over the last 100.
+json UprightMetrics(const Trajectory& tr, const std::function<double(int)>& error,
+                    const std::function<bool(int)>& up) {
+  const int n = tr.steps();
+  const int tail = std::min(100, n);
+  bool success = n > 0;
+  double tail_max = 0.0;
+  for (int k = n - tail + 1; k <= n; ++k) {
+    success = success && up(k);
+    tail_max = std::max(tail_max, error(k));
+  }
+  json from = nullptr;
+  if (n > 0 && up(n)) {
+    int k = n;
+    while (k > 1 && up(k - 1)) --k;
+    from = k;
+  }
+  return {{"success", success}, {"upright_from_step", from}, {"last100_max_error", tail_max}};
+}
 
 // ---- the true right-hand sides in observation coordinates, for the oracle ----
 
@@ -180,23 +203,8 @@ class Pendulum : public Environment {
   }
 
   json Metrics(const Trajectory& tr) const override {
-    // Over the states reached after each action, x_1..x_T.
-    const int n = tr.steps();
-    auto upright = [&](int k) { return std::abs(WrapAngle(tr.x[k](0) - M_PI)) < 0.3; };
-    const int tail = std::min(100, n);
-    bool success = n > 0;
-    double tail_max = 0.0;
-    for (int k = n - tail + 1; k <= n; ++k) {
-      success = success && upright(k);
-      tail_max = std::max(tail_max, std::abs(WrapAngle(tr.x[k](0) - M_PI)));
-    }
-    json from = nullptr;
-    if (n > 0 && upright(n)) {
-      int k = n;
-      while (k > 1 && upright(k - 1)) --k;
-      from = k;
-    }
-    return {{"success", success}, {"upright_from_step", from}, {"last100_max_error", tail_max}};
+    auto error = [&](int k) { return std::abs(WrapAngle(tr.x[k](0) - M_PI)); };
+    return UprightMetrics(tr, error, [&](int k) { return error(k) < 0.3; });
   }
 
  private:
@@ -487,25 +495,11 @@ class Cartpole : public Environment {
     const int n = tr.steps();
     auto error = [&](int k) { return std::abs(WrapAngle(tr.x[k](2) - M_PI)); };
     auto up = [&](int k) { return error(k) < 0.3 && std::abs(tr.x[k](0)) < 2.4; };
-    const int tail = std::min(100, n);
-    bool success = n > 0;
-    double tail_max = 0.0;
-    for (int k = n - tail + 1; k <= n; ++k) {
-      success = success && up(k);
-      tail_max = std::max(tail_max, error(k));
-    }
-    json from = nullptr;
-    if (n > 0 && up(n)) {
-      int k = n;
-      while (k > 1 && up(k - 1)) --k;
-      from = k;
-    }
+    json out = UprightMetrics(tr, error, up);
     double ret = 0.0;
     for (int k = 0; k < n; ++k) ret -= StageCost(tr.x[k], tr.u[k], tr.t[k]);
-    return {{"success", success},
-            {"upright_from_step", from},
-            {"last100_max_error", tail_max},
-            {"return", ret}};
+    out["return"] = ret;
+    return out;
   }
 };
 
@@ -691,27 +685,13 @@ class CartDoublePendulum : public Environment {
                       std::abs(WrapAngle(tr.x[k](3) - M_PI)));
     };
     auto up = [&](int k) { return error(k) < 0.3 && std::abs(tr.x[k](0)) < 2.0; };
-    const int tail = std::min(100, n);
-    bool success = n > 0;
-    double tail_max = 0.0;
-    for (int k = n - tail + 1; k <= n; ++k) {
-      success = success && up(k);
-      tail_max = std::max(tail_max, error(k));
-    }
-    json from = nullptr;
-    if (n > 0 && up(n)) {
-      int k = n;
-      while (k > 1 && up(k - 1)) --k;
-      from = k;
-    }
+    json out = UprightMetrics(tr, error, up);
     double ret = 0.0, pilco = 0.0;
     for (int k = 0; k < n; ++k) ret -= StageCost(tr.x[k], tr.u[k], tr.t[k]);
     for (int k = 1; k <= n; ++k) pilco += CartDoublePendulumPilcoCost(tr.x[k]);
-    return {{"success", success},
-            {"upright_from_step", from},
-            {"last100_max_error", tail_max},
-            {"return", ret},
-            {"pilco_cost", n > 0 ? json(pilco / n) : json(nullptr)}};
+    out["return"] = ret;
+    out["pilco_cost"] = n > 0 ? json(pilco / n) : json(nullptr);
+    return out;
   }
 
  private:
