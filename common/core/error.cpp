@@ -10,6 +10,8 @@ const char* ErrorCodeName(ErrorCode code) {
       return "not_found";
     case ErrorCode::kNotReady:
       return "not_ready";
+    case ErrorCode::kNoSolution:
+      return "no_solution";
     case ErrorCode::kResourceExhausted:
       return "resource_exhausted";
     case ErrorCode::kStorageUnavailable:

@@ -13,6 +13,7 @@ enum class ErrorCode {
   kInvalidArgument,     // 400 invalid_argument
   kNotFound,            // 404 not_found
   kNotReady,            // 409 not_ready
+  kNoSolution,          // 422 no_solution: well formed, but the problem has no solution here
   kResourceExhausted,   // 429 resource_exhausted
   kStorageUnavailable,  // 507 storage_unavailable: a write or sync of durable state failed
   kInternal,            // 500 internal
