@@ -36,6 +36,8 @@ struct ActResult {
   int64_t model_version = 0;
   std::optional<double> expected_cost;  // planner only; nullopt when not finite
   Eigen::MatrixXd plan;                 // when return_plan and planned
+  Eigen::MatrixXd states;               // and the planner is iLQR: x̄_0..x̄_H
+  std::vector<Eigen::MatrixXd> gains;   // K_t, nu × nx each
 };
 
 // One fit: the buffer's most recent `window` transitions (0: all of them), the version the fit

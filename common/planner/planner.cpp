@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "core/error.hpp"
+#include "planner/ilqr.hpp"
 #include "planner/rollout_internal.hpp"
 
 namespace sindyrl {
@@ -235,7 +236,42 @@ class Cem final : public Planner {
 }  // namespace
 
 const char* PlannerKindName(PlannerOptions::Kind kind) {
-  return kind == PlannerOptions::Kind::kCem ? "cem" : "random_shooting";
+  switch (kind) {
+    case PlannerOptions::Kind::kRandomShooting:
+      return "random_shooting";
+    case PlannerOptions::Kind::kCem:
+      return "cem";
+    case PlannerOptions::Kind::kIlqr:
+      return "ilqr";
+  }
+  return "random_shooting";
+}
+
+const char* IlqrInitName(IlqrOptions::Init init) {
+  return init == IlqrOptions::Init::kSampling ? "sampling" : "zero";
+}
+
+Issue IlqrOptions::Validate() const {
+  if (iterations < 1 || iterations > 100) return FieldIssue{"iterations", IntegerRange(1, 100)};
+  if (line_search_steps < 1 || line_search_steps > 100) {
+    return FieldIssue{"line_search_steps", IntegerRange(1, 100)};
+  }
+  if (!(min_step > 0 && min_step <= 1)) return FieldIssue{"min_step", "must be in (0, 1]"};
+  const Regularization& r = regularization;
+  if (!(r.min > 0 && std::isfinite(r.min))) {
+    return FieldIssue{"regularization.min", "must be a finite number > 0"};
+  }
+  if (!(r.max >= r.min && std::isfinite(r.max))) {
+    return FieldIssue{"regularization.max", "must be a finite number >= regularization.min"};
+  }
+  if (!(r.initial >= r.min && r.initial <= r.max)) {
+    return FieldIssue{"regularization.initial",
+                      "must be from regularization.min to regularization.max"};
+  }
+  if (!(r.factor > 1 && std::isfinite(r.factor))) {
+    return FieldIssue{"regularization.factor", "must be a finite number > 1"};
+  }
+  return std::nullopt;
 }
 
 const char* IntegratorName(Integrator integrator) {
@@ -274,6 +310,15 @@ Issue PlannerOptions::Validate() const {
       return FieldIssue{"min_std", "must be a finite number >= 0"};
     }
   }
+  if (kind == Kind::kIlqr) {
+    if (Issue i = ilqr.Validate()) return i->Under("ilqr");
+    // The backward pass needs one differentiable model: particles or members' statistics have
+    // no Jacobian to follow.
+    if (uncertainty != Uncertainty::kAggregate) {
+      return FieldIssue{"uncertainty.mode", std::string("is ") + UncertaintyName(uncertainty) +
+                                                "; the ilqr planner supports only aggregate"};
+    }
+  }
   if (particles < 1 || particles > 1000) {
     return FieldIssue{"uncertainty.particles", IntegerRange(1, 1000)};
   }
@@ -290,6 +335,8 @@ std::unique_ptr<Planner> MakePlanner(const PlannerOptions& options) {
       return std::make_unique<RandomShooting>(options);
     case PlannerOptions::Kind::kCem:
       return std::make_unique<Cem>(options);
+    case PlannerOptions::Kind::kIlqr:
+      return MakeIlqrPlanner(options);
   }
   return nullptr;
 }

@@ -58,8 +58,29 @@ const char* UncertaintyName(Uncertainty mode);  // "aggregate", "tsinf", "ts1", 
 //   kDropDiverged  the statistics of the finite copies; +∞ only if none is finite.
 enum class DivergencePolicy { kAnyDiverged, kDropDiverged };
 
+// iLQR only (planner/ilqr.hpp). Regularization: μ added to Q_uu's diagonal, from `initial`,
+// × factor when a backward pass fails or a line search finds no decrease, ÷ factor when one
+// does, within [min, max].
+struct IlqrOptions {
+  enum class Init { kZero, kSampling };
+  struct Regularization {
+    double initial = 1.0;
+    double factor = 2.0;
+    double min = 1e-6;
+    double max = 1e6;
+  };
+  int iterations = 2;
+  int line_search_steps = 10;  // step sizes log-spaced from 1 down to min_step
+  double min_step = 1e-3;
+  Regularization regularization;
+  Init init = Init::kZero;  // the first plan (and after Reset); later ones the previous, shifted
+
+  Issue Validate() const;  // "iterations", "regularization.min", ...
+};
+const char* IlqrInitName(IlqrOptions::Init init);  // "zero", "sampling"
+
 struct PlannerOptions {
-  enum class Kind { kRandomShooting, kCem };
+  enum class Kind { kRandomShooting, kCem, kIlqr };
   Kind kind = Kind::kRandomShooting;
   int horizon = 30;
   int population = 500;
@@ -76,6 +97,7 @@ struct PlannerOptions {
   int particles = 20;  // tsinf, ts1
   double kappa = 1.0;  // mean_std
   DivergencePolicy divergence = DivergencePolicy::kAnyDiverged;
+  IlqrOptions ilqr;  // kIlqr only (aggregate uncertainty only)
 
   Issue Validate() const;  // the first field that is wrong ("horizon"), or nothing
 };
@@ -86,6 +108,10 @@ struct PlanResult {
   Eigen::VectorXd action;      // first action of the chosen sequence (within bounds)
   double expected_cost = 0.0;  // its predicted cost (+∞ if every rollout diverged)
   Eigen::MatrixXd plan;        // horizon × nu, the chosen sequence
+  // iLQR only: the nominal states x̄_0..x̄_H ((horizon + 1) × nx, Rollout's of plan) and the
+  // feedback gains K_t (nu × nx each): u_t = ū_t + K_t·(x − x̄_t).
+  Eigen::MatrixXd states;
+  std::vector<Eigen::MatrixXd> gains;
 };
 
 // ---- rollouts ------------------------------------------------------------------------------

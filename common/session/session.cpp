@@ -157,7 +157,11 @@ ActResult Session::Act(const Eigen::VectorXd& x, double t, const ActOptions& opt
   r.source = "planner";
   r.model_version = snapshot->version;
   if (std::isfinite(plan.expected_cost)) r.expected_cost = plan.expected_cost;
-  if (options.return_plan) r.plan = std::move(plan.plan);
+  if (options.return_plan) {
+    r.plan = std::move(plan.plan);
+    r.states = std::move(plan.states);
+    r.gains = std::move(plan.gains);
+  }
   return r;
 }
 
