@@ -1008,9 +1008,12 @@ components:
         random_shooting: `population` sequences of i.i.d. uniform actions within bounds over
         `horizon` steps; the first action of the cheapest is returned. cem adds iterations,
         elites, alpha, init_std, min_std (refused for random_shooting) and warm-starts from
-        the previous plan.
+        the previous plan. ilqr: iterative LQR with box-constrained actions from the previous
+        plan shifted one step (the first: `ilqr.init`), options under `ilqr` (cem's fields are
+        refused for it); only uncertainty.mode aggregate (any other mode is refused naming
+        planner.uncertainty.mode). act with return_plan adds its states and gains.
       properties:
-        kind: {type: string, enum: [random_shooting, cem], default: random_shooting}
+        kind: {type: string, enum: [random_shooting, cem, ilqr], default: random_shooting}
         horizon: {type: integer, minimum: 1, maximum: 1000, default: 30}
         population: {type: integer, minimum: 1, maximum: 1000000, default: 500}
         seed: {type: integer, minimum: 0, maximum: 18446744073709551615, default: 1}
@@ -1024,6 +1027,35 @@ components:
           enum: [euler, rk4]
           default: euler
           description: How rollouts step a continuous model; ignored for model.derivative discrete.
+        ilqr:
+          type: object
+          additionalProperties: false
+          description: |
+            planner.kind ilqr only. Per act, `iterations` iterations of: the exact linearization
+            of the step and the stage cost along the nominal, a backward pass (each step's
+            feedforward from a box QP over the action bounds, feedback on its free actions,
+            Q_uu + μI), and a line search over `line_search_steps` step sizes log-spaced from 1
+            down to min_step, keeping the cheapest if it is cheaper than the nominal. μ starts
+            at regularization.initial, is multiplied by factor when a backward pass fails or no
+            step size is cheaper and divided by it after a cheaper one, within [min, max].
+          properties:
+            iterations: {type: integer, minimum: 1, maximum: 100, default: 2}
+            line_search_steps: {type: integer, minimum: 1, maximum: 100, default: 10}
+            min_step: {type: number, exclusiveMinimum: true, minimum: 0, maximum: 1, default: 0.001}
+            regularization:
+              type: object
+              additionalProperties: false
+              description: "0 < min ≤ initial ≤ max, factor > 1, all finite."
+              properties:
+                initial: {type: number, default: 1.0}
+                factor: {type: number, exclusiveMinimum: true, minimum: 1, default: 2.0}
+                min: {type: number, exclusiveMinimum: true, minimum: 0, default: 1.0e-6}
+                max: {type: number, default: 1.0e+6}
+            init:
+              type: string
+              enum: [zero, sampling]
+              default: zero
+              description: "The first plan of a session: zero actions clipped into the bounds, or random shooting's best of `population` sequences. Every later plan starts from the previous one."
         uncertainty:
           type: object
           additionalProperties: false
@@ -1380,4 +1412,14 @@ components:
           type: array
           description: With return_plan and a planned action, horizon actions, the first being u.
           items: {$ref: "#/components/schemas/Action"}
+        states:
+          type: array
+          description: "planner.kind ilqr, with return_plan: the nominal states x̄_0..x̄_H (horizon + 1), predict's rollout of plan from x."
+          items: {$ref: "#/components/schemas/State"}
+        gains:
+          type: array
+          description: "planner.kind ilqr, with return_plan: the feedback gains K_t, one nu × nx matrix (rows of the action, columns of the state) per step: u_t = ū_t + K_t·(x − x̄_t)."
+          items:
+            type: array
+            items: {type: array, items: {type: number}}
       example: {u: [1.7], source: planner, model_version: 4, expected_cost: 3.2}

@@ -154,8 +154,14 @@ json SessionBody(const Agent& agent, const Environment& env, uint64_t seed,
 PlannerOptions AgentPlannerOptions(const Environment& env, std::optional<PlannerOptions::Kind> kind,
                                    uint64_t seed) {
   const EnvDefaults d = env.defaults();
-  PlannerOptions p =
-      kind.value_or(d.planner) == PlannerOptions::Kind::kCem ? d.cem : d.random_shooting;
+  const PlannerOptions::Kind k = kind.value_or(d.planner);
+  PlannerOptions p = k == PlannerOptions::Kind::kCem ? d.cem : d.random_shooting;
+  if (k == PlannerOptions::Kind::kIlqr) {
+    // No environment has measured iLQR settings: CEM's horizon, the contract's defaults.
+    p = d.cem;
+    p.kind = PlannerOptions::Kind::kIlqr;
+    p.ilqr = IlqrOptions{};
+  }
   p.seed = seed;
   return p;
 }
@@ -172,12 +178,25 @@ json PlannerJson(const PlannerOptions& p) {
     planner["init_std"] = p.init_std;
     planner["min_std"] = p.min_std;
   }
+  if (p.kind == PlannerOptions::Kind::kIlqr) {
+    const IlqrOptions& il = p.ilqr;
+    planner["ilqr"] = {{"iterations", il.iterations},
+                       {"line_search_steps", il.line_search_steps},
+                       {"min_step", il.min_step},
+                       {"regularization",
+                        {{"initial", il.regularization.initial},
+                         {"factor", il.regularization.factor},
+                         {"min", il.regularization.min},
+                         {"max", il.regularization.max}}},
+                       {"init", IlqrInitName(il.init)}};
+  }
   return planner;
 }
 
 std::optional<PlannerOptions::Kind> ParsePlannerKind(const std::string& name) {
   if (name == "random_shooting") return PlannerOptions::Kind::kRandomShooting;
   if (name == "cem") return PlannerOptions::Kind::kCem;
+  if (name == "ilqr") return PlannerOptions::Kind::kIlqr;
   return std::nullopt;
 }
 

@@ -119,9 +119,10 @@ CliCommand ParseCli(const std::vector<std::string>& args) {
   run->add_option("--episodes", episodes,
                   "episodes in one session, the model carried over (default 1)")
       ->type_name("N");
-  run->add_option("--planner", planner,
-                  "random_shooting or cem, with the environment's settings for it (default: the "
-                  "environment's choice)")
+  run->add_option(
+         "--planner", planner,
+         "random_shooting, cem or ilqr, with the environment's settings for it (default: the "
+         "environment's choice)")
       ->type_name("KIND");
   std::string offline;
   run->add_option("--offline", offline,
@@ -214,6 +215,24 @@ CliCommand ParseCli(const std::vector<std::string>& args) {
       throw UsageError(std::string("--agent: ") + e.what());
     }
     cmd.run.seed = ParseUnsigned(seed, "--seed", 0, UINT64_MAX);
+    // --set planner.kind=KIND is --planner KIND (the body's planner is built for its kind, and
+    // the oracle, which has no session, plans with it too); a kind's name needs no JSON quotes.
+    std::optional<std::string> set_kind;
+    for (auto it = sets.begin(); it != sets.end();) {
+      if (it->rfind("planner.kind=", 0) != 0) {
+        ++it;
+        continue;
+      }
+      const auto value = nlohmann::json::parse(it->substr(13), nullptr, false);
+      set_kind = value.is_string() ? value.get<std::string>() : it->substr(13);
+      it = sets.erase(it);
+    }
+    if (set_kind) {
+      if (run->count("--planner") && *set_kind != planner) {
+        throw UsageError("--set planner.kind=" + *set_kind + " contradicts --planner " + planner);
+      }
+      planner = *set_kind;
+    }
     if (!sets.empty() && FindAgent(cmd.run.agent).driver != Agent::Driver::kSession) {
       throw UsageError("--set: agent " + cmd.run.agent + " has no session to configure");
     }
@@ -237,10 +256,11 @@ CliCommand ParseCli(const std::vector<std::string>& args) {
     if (run->count("--episodes")) {
       cmd.run.episodes = static_cast<int>(ParseUnsigned(episodes, "--episodes", 1, 10000));
     }
-    if (run->count("--planner")) {
+    if (run->count("--planner") || set_kind) {
       cmd.run.planner = ParsePlannerKind(planner);
       if (!cmd.run.planner) {
-        throw UsageError("--planner: expected random_shooting or cem, got '" + planner + "'");
+        throw UsageError(std::string(run->count("--planner") ? "--planner" : "--set planner.kind") +
+                         ": expected random_shooting, cem or ilqr, got '" + planner + "'");
       }
       if (!FindAgent(cmd.run.agent).plans) {
         throw UsageError("--planner: agent " + cmd.run.agent + " does not plan");

@@ -30,6 +30,20 @@ class AngleModel : public DynamicsModel {
     xdot->col(1) = x.col(0).cwiseProduct(x.col(2));
     xdot->col(2) = a_ * x.col(1) - b_ * x.col(2) + c_ * u.col(0);
   }
+  // Exact, for the iLQR planner.
+  void Jacobian(const Eigen::VectorXd& x, const Eigen::VectorXd& u, double t, Eigen::MatrixXd* a,
+                Eigen::MatrixXd* b) const override {
+    (void)u, (void)t;
+    a->setZero(3, 3);
+    (*a)(0, 1) = -x(2);
+    (*a)(0, 2) = -x(1);
+    (*a)(1, 0) = x(2);
+    (*a)(1, 2) = x(0);
+    (*a)(2, 1) = a_;
+    (*a)(2, 2) = -b_;
+    b->setZero(3, 1);
+    (*b)(2, 0) = c_;
+  }
 
  private:
   double a_, b_, c_;
@@ -47,6 +61,14 @@ class OscillatorModel : public DynamicsModel {
     xdot->resize(x.rows(), 2);
     xdot->col(0) = x.col(1);
     xdot->col(1) = -OscillatorOmega2(t) * x.col(0) - OscillatorGamma(t) * x.col(1) + u.col(0);
+  }
+  void Jacobian(const Eigen::VectorXd& x, const Eigen::VectorXd& u, double t, Eigen::MatrixXd* a,
+                Eigen::MatrixXd* b) const override {
+    (void)x, (void)u;
+    a->resize(2, 2);
+    *a << 0.0, 1.0, -OscillatorOmega2(t), -OscillatorGamma(t);
+    b->resize(2, 1);
+    *b << 0.0, 1.0;
   }
 };
 
@@ -395,6 +417,38 @@ class CartpoleModel : public DynamicsModel {
       (*xdot)(i, 3) = x(i, 2) * x(i, 4);
       (*xdot)(i, 4) = a.thddot;
     }
+  }
+  // Exact: the quotient rule on CartpoleAcceleration's two fractions.
+  void Jacobian(const Eigen::VectorXd& x, const Eigen::VectorXd& u, double t, Eigen::MatrixXd* a,
+                Eigen::MatrixXd* b) const override {
+    (void)t;
+    const double M = kCartMass, m = kPoleMass, l = kPoleLength, g = kCartG, f = kCartFriction;
+    const double v = x(1), c = x(2), s = x(3), w = x(4), force = u(0);
+    const double d1 = 4.0 * (M + m) - 3.0 * m * c * c, dd1_dc = -6.0 * m * c;
+    const double n1 = 2.0 * m * l * w * w * s + 3.0 * m * g * s * c + 4.0 * force - 4.0 * f * v;
+    const double d2 = l * d1, dd2_dc = l * dd1_dc;
+    const double n2 =
+        -3.0 * m * l * w * w * s * c - 6.0 * (M + m) * g * s - 6.0 * (force - f * v) * c;
+    // ∂(n/d) from ∂n (and ∂d, nonzero in c only).
+    const auto q1 = [&](double dn, double dd) { return (dn * d1 - n1 * dd) / (d1 * d1); };
+    const auto q2 = [&](double dn, double dd) { return (dn * d2 - n2 * dd) / (d2 * d2); };
+    a->setZero(5, 5);
+    (*a)(0, 1) = 1.0;
+    (*a)(1, 1) = q1(-4.0 * f, 0.0);
+    (*a)(1, 2) = q1(3.0 * m * g * s, dd1_dc);
+    (*a)(1, 3) = q1(2.0 * m * l * w * w + 3.0 * m * g * c, 0.0);
+    (*a)(1, 4) = q1(4.0 * m * l * w * s, 0.0);
+    (*a)(2, 3) = -w;
+    (*a)(2, 4) = -s;
+    (*a)(3, 2) = w;
+    (*a)(3, 4) = c;
+    (*a)(4, 1) = q2(6.0 * f * c, 0.0);
+    (*a)(4, 2) = q2(-3.0 * m * l * w * w * s - 6.0 * (force - f * v), dd2_dc);
+    (*a)(4, 3) = q2(-3.0 * m * l * w * w * c - 6.0 * (M + m) * g, 0.0);
+    (*a)(4, 4) = q2(-6.0 * m * l * w * s * c, 0.0);
+    b->setZero(5, 1);
+    (*b)(1, 0) = q1(4.0, 0.0);
+    (*b)(4, 0) = q2(-6.0 * c, 0.0);
   }
 };
 

@@ -41,6 +41,12 @@ void AddActResult(const ActResult& r, json* out) {
   (*out)["model_version"] = r.model_version;
   (*out)["expected_cost"] = r.expected_cost ? FiniteOrNull(*r.expected_cost) : json(nullptr);
   if (r.plan.rows() > 0) (*out)["plan"] = MatrixToJson(r.plan);
+  if (r.states.rows() > 0) (*out)["states"] = MatrixToJson(r.states);
+  if (!r.gains.empty()) {
+    json gains = json::array();
+    for (const Eigen::MatrixXd& k : r.gains) gains.push_back(MatrixToJson(k));
+    (*out)["gains"] = std::move(gains);
+  }
 }
 
 json VectorJson(const Eigen::VectorXd& v) {

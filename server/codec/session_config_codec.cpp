@@ -87,28 +87,64 @@ void ParseAgent(const json& v, const Reader& r, SessionConfig* c) {
   }
 }
 
+void ParseIlqr(const json& v, IlqrOptions* o) {
+  Fields f(v, "planner.ilqr",
+           {"iterations", "line_search_steps", "min_step", "regularization", "init"});
+  if (const json* x = f.Find("iterations")) o->iterations = IntegerInt(*x, f.Path("iterations"));
+  if (const json* x = f.Find("line_search_steps")) {
+    o->line_search_steps = IntegerInt(*x, f.Path("line_search_steps"));
+  }
+  if (const json* x = f.Find("min_step")) o->min_step = Number(*x, f.Path("min_step"));
+  if (const json* x = f.Find("init")) {
+    const std::string name = String(*x, f.Path("init"));
+    if (name == "zero") {
+      o->init = IlqrOptions::Init::kZero;
+    } else if (name == "sampling") {
+      o->init = IlqrOptions::Init::kSampling;
+    } else {
+      ThrowInvalid("planner.ilqr.init must be zero or sampling, got " + Shown(*x));
+    }
+  }
+  if (const json* r = f.Find("regularization")) {
+    Fields rf(*r, "planner.ilqr.regularization", {"initial", "factor", "min", "max"});
+    IlqrOptions::Regularization& g = o->regularization;
+    if (const json* x = rf.Find("initial")) g.initial = Number(*x, rf.Path("initial"));
+    if (const json* x = rf.Find("factor")) g.factor = Number(*x, rf.Path("factor"));
+    if (const json* x = rf.Find("min")) g.min = Number(*x, rf.Path("min"));
+    if (const json* x = rf.Find("max")) g.max = Number(*x, rf.Path("max"));
+  }
+}
+
 void ParsePlanner(const json* v, SessionConfig* c) {
   if (!v) return;
   PlannerOptions& p = c->planner;
   Fields kinds(*v, "planner",
                {"kind", "horizon", "population", "seed", "iterations", "elites", "alpha",
-                "init_std", "min_std", "integrator", "uncertainty"});
+                "init_std", "min_std", "integrator", "uncertainty", "ilqr"});
   if (const json* k = kinds.Find("kind")) {
     const std::string kind = String(*k, "planner.kind");
     if (kind == "cem") {
       p.kind = PlannerOptions::Kind::kCem;
+    } else if (kind == "ilqr") {
+      p.kind = PlannerOptions::Kind::kIlqr;
     } else if (kind != "random_shooting") {
-      ThrowInvalid("planner.kind must be random_shooting or cem, got " + Shown(*k));
+      ThrowInvalid("planner.kind must be random_shooting, cem or ilqr, got " + Shown(*k));
     }
   }
   const bool cem = p.kind == PlannerOptions::Kind::kCem;
+  const bool ilqr = p.kind == PlannerOptions::Kind::kIlqr;
   const Fields f =
       cem ? Fields(*v, "planner",
                    {"kind", "horizon", "population", "seed", "iterations", "elites", "alpha",
                     "init_std", "min_std", "integrator", "uncertainty"})
+      : ilqr
+          ? Fields(*v, "planner",
+                   {"kind", "horizon", "population", "seed", "integrator", "uncertainty", "ilqr"},
+                   " for planner.kind ilqr (its options are under planner.ilqr)")
           : Fields(*v, "planner",
                    {"kind", "horizon", "population", "seed", "integrator", "uncertainty"},
-                   " for planner.kind random_shooting (only cem takes it)");
+                   " for planner.kind random_shooting (only cem or ilqr takes it)");
+  if (const json* x = f.Find("ilqr")) ParseIlqr(*x, &p.ilqr);
   if (const json* x = f.Find("integrator")) {
     const std::string name = String(*x, f.Path("integrator"));
     if (name == "rk4") {
@@ -357,6 +393,18 @@ json SessionConfigToJson(const SessionConfig& c) {
     planner["alpha"] = p.alpha;
     planner["init_std"] = p.init_std;
     planner["min_std"] = p.min_std;
+  }
+  if (p.kind == PlannerOptions::Kind::kIlqr) {
+    const IlqrOptions& il = p.ilqr;
+    planner["ilqr"] = {{"iterations", il.iterations},
+                       {"line_search_steps", il.line_search_steps},
+                       {"min_step", il.min_step},
+                       {"regularization",
+                        {{"initial", il.regularization.initial},
+                         {"factor", il.regularization.factor},
+                         {"min", il.regularization.min},
+                         {"max", il.regularization.max}}},
+                       {"init", IlqrInitName(il.init)}};
   }
   out["planner"] = planner;
   json terms = json::array();

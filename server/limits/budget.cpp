@@ -132,9 +132,21 @@ void CheckSupported(const SessionConfig& c) {
 }
 
 int64_t PlanBudget(const SessionConfig& c) {
-  const bool cem = c.planner.kind == PlannerOptions::Kind::kCem;
-  return static_cast<int64_t>(c.planner.population) * c.planner.horizon *
-         (cem ? c.planner.iterations : 1);
+  const PlannerOptions& p = c.planner;
+  if (p.kind == PlannerOptions::Kind::kIlqr) {
+    // In row-steps of a rollout: per iteration the line search rolls line_search_steps
+    // closed loops and scores them again as the planners do (2 row-steps each per step), and
+    // the linearization takes one Jacobian of nx × (nx + nu) per step, costed as nx + nu
+    // evaluations; sampling's first plan adds a random shooting.
+    const int64_t h = p.horizon;
+    const int64_t per_iteration =
+        h * (2 * static_cast<int64_t>(p.ilqr.line_search_steps) + c.state_dim() + c.action_dim());
+    const int64_t sampling =
+        p.ilqr.init == IlqrOptions::Init::kSampling ? static_cast<int64_t>(p.population) * h : 0;
+    return p.ilqr.iterations * per_iteration + 2 * h + sampling;
+  }
+  const bool cem = p.kind == PlannerOptions::Kind::kCem;
+  return static_cast<int64_t>(p.population) * p.horizon * (cem ? p.iterations : 1);
 }
 
 void CheckSessionLimits(const SessionConfig& c, const SessionLimits& limits) {
@@ -149,8 +161,10 @@ void CheckSessionLimits(const SessionConfig& c, const SessionLimits& limits) {
   const int64_t budget = PlanBudget(c);
   if (budget > limits.max_plan_budget) {
     const bool cem = c.planner.kind == PlannerOptions::Kind::kCem;
-    Exhausted(cem ? "planner.population × planner.horizon × planner.iterations"
-                  : "planner.population × planner.horizon",
+    const bool ilqr = c.planner.kind == PlannerOptions::Kind::kIlqr;
+    Exhausted(ilqr  ? "the ilqr planner's work per act (planner.horizon × planner.ilqr)"
+              : cem ? "planner.population × planner.horizon × planner.iterations"
+                    : "planner.population × planner.horizon",
               budget, limits.max_plan_budget, "--max-plan-budget");
   }
   if (c.history_limit > limits.max_history) {

@@ -41,10 +41,11 @@ TEST_CASE("cli parses simulate, run and paper", "[cli]") {
   CHECK(run.run_out == "d");
   CHECK(run.run_json);
   CHECK(run.run.steps == 50);
-  REQUIRE(run.run.overrides.size() == 2);
+  // planner.kind is --planner's (the body is built for the kind), not an override.
+  REQUIRE(run.run.overrides.size() == 1);
   CHECK(run.run.overrides[0].first == "refit.window");
   CHECK(run.run.overrides[0].second == 200);
-  CHECK(run.run.overrides[1].second == "cem");
+  CHECK(run.run.planner == PlannerOptions::Kind::kCem);
 
   CHECK(Parse({"run", "pendulum", "--agent", "sindy-offline", "--offline", "200"})
             .run.offline_transitions == 200);
@@ -111,8 +112,10 @@ TEST_CASE("cli usage errors name the option", "[cli]") {
       {{"run", "pendulum", "--agent", "sindy", "--server", "http://h"}, "--server"},
       {{"run", "pendulum", "--agent", "sindy", "--set", "refit.window"},
        "--set: expected PATH=JSON"},
-      {{"run", "pendulum", "--agent", "sindy", "--set", "planner.kind=cem"},
-       "--set planner.kind: the value is not JSON"},
+      {{"run", "pendulum", "--agent", "sindy", "--set", "refit.window=abc"},
+       "--set refit.window: the value is not JSON"},
+      {{"run", "pendulum", "--agent", "sindy", "--set", "planner.kind=mpc"},
+       "--set planner.kind: expected random_shooting, cem or ilqr, got 'mpc'"},
       {{"run", "pendulum", "--agent", "zero", "--set", "a=1"}, "--set: agent zero has no session"},
       {{"run", "pendulum", "--agent", "sindy", "--offline", "10"},
        "--offline: agent sindy collects no offline dataset"},

@@ -385,3 +385,52 @@ TEST_CASE("cartpole: the oracle's model is the true RHS in observation coordinat
   CHECK(p.cost.Evaluate(env->Observe(s), Eigen::VectorXd::Constant(1, 3.0), 0.0) ==
         Approx(env->StageCost(s, 3.0, 0.0)));
 }
+
+TEST_CASE("the oracle's exact Jacobians against central differences of its RHS", "[envs]") {
+  // (env, a state in observation coordinates, an action, a time)
+  const std::vector<std::pair<std::string, std::vector<double>>> cases = {
+      {"pendulum", {0.6, 0.8, 1.5}},
+      {"gym-pendulum", {-0.28, 0.96, -2.0}},
+      {"oscillator", {0.5, -0.25}},
+      {"cartpole", {0.3, -0.7, std::cos(2.0), std::sin(2.0), 1.3}},
+  };
+  for (const auto& [name, values] : cases) {
+    CAPTURE(name);
+    const auto model = MakeEnvironment(name)->TrueModel();
+    const Eigen::VectorXd x =
+        Eigen::Map<const Eigen::VectorXd>(values.data(), static_cast<Eigen::Index>(values.size()));
+    const Eigen::VectorXd u = Eigen::VectorXd::Constant(1, 0.7);
+    const double t = 12.5;
+    Eigen::MatrixXd a, b;
+    model->Jacobian(x, u, t, &a, &b);
+    REQUIRE(a.rows() == x.size());
+    REQUIRE(a.cols() == x.size());
+    REQUIRE(b.rows() == x.size());
+    REQUIRE(b.cols() == 1);
+    ModelScratch scratch;
+    const auto f = [&](const Eigen::VectorXd& xv, const Eigen::VectorXd& uv) {
+      Eigen::MatrixXd out;
+      model->Derivative(xv.transpose(), uv.transpose(), t, &out, &scratch);
+      return Eigen::VectorXd(out.row(0).transpose());
+    };
+    const double h = 1e-6;
+    for (Eigen::Index j = 0; j <= x.size(); ++j) {
+      CAPTURE(j);
+      Eigen::VectorXd xp = x, xm = x, up = u, um = u;
+      if (j < x.size()) {
+        xp(j) += h;
+        xm(j) -= h;
+      } else {
+        up(0) += h;
+        um(0) -= h;
+      }
+      const Eigen::VectorXd d = (f(xp, up) - f(xm, um)) / (2 * h);
+      const Eigen::VectorXd exact =
+          j < x.size() ? Eigen::VectorXd(a.col(j)) : Eigen::VectorXd(b.col(0));
+      for (Eigen::Index i = 0; i < x.size(); ++i) {
+        CAPTURE(i);
+        CHECK(exact(i) == Approx(d(i)).margin(1e-6).epsilon(1e-6));
+      }
+    }
+  }
+}

@@ -145,11 +145,24 @@ TEST_CASE("run parses episodes and planner options", "[episodes][cli]") {
       parse({"run", "cartpole", "--agent", "oracle", "--planner", "random_shooting"}).run.planner ==
       PlannerOptions::Kind::kRandomShooting);
   CHECK(parse({"run", "cartpole", "--agent", "sindy"}).run.episodes == 1);
+  // --set planner.kind is --planner, for the oracle too (it has no session to --set).
+  for (const char* agent : {"sindy", "oracle"}) {
+    CAPTURE(agent);
+    const CliCommand set =
+        parse({"run", "pendulum", "--agent", agent, "--set", "planner.kind=\"ilqr\""});
+    CHECK(set.run.planner == PlannerOptions::Kind::kIlqr);
+    CHECK(set.run.overrides.empty());
+  }
+  CHECK(parse({"run", "pendulum", "--agent", "sindy", "--planner", "ilqr"}).run.planner ==
+        PlannerOptions::Kind::kIlqr);
   for (const auto& [args, message] : std::vector<std::pair<std::vector<std::string>, std::string>>{
            {{"run", "cartpole", "--agent", "sindy", "--episodes", "0"},
             "--episodes: 0 is out of range"},
            {{"run", "cartpole", "--agent", "sindy", "--planner", "mppi"},
-            "--planner: expected random_shooting or cem, got 'mppi'"},
+            "--planner: expected random_shooting, cem or ilqr, got 'mppi'"},
+           {{"run", "pendulum", "--agent", "sindy", "--planner", "cem", "--set",
+             "planner.kind=\"ilqr\""},
+            "--set planner.kind=ilqr contradicts --planner cem"},
            {{"run", "oscillator", "--agent", "dqn", "--planner", "cem"},
             "--planner: agent dqn does not plan"},
            {{"run", "oscillator", "--agent", "zero", "--planner", "cem"},
@@ -180,9 +193,17 @@ TEST_CASE("each environment's planner reaches the session and the oracle", "[epi
     CHECK(AgentPlannerOptions(*MakeEnvironment(name), std::nullopt, 0).kind ==
           PlannerOptions::Kind::kRandomShooting);
   }
+  // iLQR: CEM's horizon (no environment has measured settings of its own) and its options.
+  const json il = SessionBody(FindAgent("sindy"), *cart, 9,
+                              AgentPlannerOptions(*cart, PlannerOptions::Kind::kIlqr, 9));
+  CHECK(il["planner"]["kind"] == "ilqr");
+  CHECK(il["planner"]["horizon"] == cart->defaults().cem.horizon);
+  CHECK(il["planner"]["ilqr"]["iterations"] == 2);
+  CHECK(il["planner"]["ilqr"]["init"] == "zero");
+  CHECK_FALSE(il["planner"].contains("iterations"));
   // The daemon accepts the bodies as they are.
   HttpClient http(Daemon().url());
-  for (const json& b : {body, rs}) {
+  for (const json& b : {body, rs, il}) {
     const json created = http.Post("/v1/sessions", b);
     CHECK(created["planner"]["kind"] == b["planner"]["kind"]);
     http.Delete("/v1/sessions/" + created["id"].get<std::string>());

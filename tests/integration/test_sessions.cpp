@@ -263,7 +263,7 @@ TEST_CASE("a bad configuration is 400 invalid_argument naming the field and crea
       {R"({"planner": {"horizon": 0}})",
        "planner.horizon must be an integer from 1 to 1000, got 0"},
       {R"({"planner": {"seed": -1}})", "planner.seed must be an integer from 0"},
-      {R"({"planner": {"kind": "mpc"}})", "planner.kind must be random_shooting or cem"},
+      {R"({"planner": {"kind": "mpc"}})", "planner.kind must be random_shooting, cem or ilqr"},
       {R"({"planner": {"iterations": 3}})",
        "planner.iterations is not a known field for planner.kind random_shooting"},
       {R"({"planner": {"kind": "cem", "elites": 1000}})", "planner.elites"},
