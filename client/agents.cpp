@@ -156,8 +156,10 @@ PlannerOptions AgentPlannerOptions(const Environment& env, std::optional<Planner
   const EnvDefaults d = env.defaults();
   const PlannerOptions::Kind k = kind.value_or(d.planner);
   PlannerOptions p = k == PlannerOptions::Kind::kCem ? d.cem : d.random_shooting;
-  if (k == PlannerOptions::Kind::kIlqr) {
-    // No environment has measured iLQR settings: CEM's horizon, the contract's defaults.
+  if (k == PlannerOptions::Kind::kIlqr && d.ilqr) {
+    p = *d.ilqr;
+  } else if (k == PlannerOptions::Kind::kIlqr) {
+    // No measured iLQR settings on this environment: CEM's horizon, the contract's defaults.
     p = d.cem;
     p.kind = PlannerOptions::Kind::kIlqr;
     p.ilqr = IlqrOptions{};

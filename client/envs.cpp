@@ -130,6 +130,16 @@ PlannerOptions RandomShooting(int population, int horizon) {
 }
 
 // CEM with the core's smoothing and initial spread; warm-started by construction.
+// iLQR from zeros, the contract's line search and regularization (settings measured with the
+// oracle on seeds 100–104, docs/design.md "iLQR").
+PlannerOptions IlqrPlanner(int horizon, int iterations) {
+  PlannerOptions p;
+  p.kind = PlannerOptions::Kind::kIlqr;
+  p.horizon = horizon;
+  p.ilqr.iterations = iterations;
+  return p;
+}
+
 PlannerOptions CemPlanner(int population, int horizon, int iterations) {
   PlannerOptions p;
   p.kind = PlannerOptions::Kind::kCem;
@@ -173,6 +183,7 @@ class Pendulum : public Environment {
     EnvDefaults d = AngleEnvDefaults(0.01);
     // The study's rows reproduce the study's method: the full library, 1, cos² and sin² together.
     d.angle_identities = "keep";
+    d.ilqr = IlqrPlanner(40, 3);
     return d;
   }
 
@@ -340,6 +351,7 @@ class GymPendulum : public Environment {
   EnvDefaults defaults() const override {
     EnvDefaults d = AngleEnvDefaults(0.0);
     d.planner = PlannerOptions::Kind::kCem;
+    d.ilqr = IlqrPlanner(20, 5);
     // Plan from the 15th transition (the degree-2 library's 15 features, the fewest a fit
     // takes) and refit every 5: the exploration steps are most of what episode 1 loses.
     d.min_samples = 15;
@@ -573,6 +585,9 @@ EnvDefaults Cartpole::defaults() const {
   d.cem = CemPlanner(300, 30, 10);
   d.cem.init_std = 0.1;
   d.cem.alpha = 0.0;
+  // Longer horizons let iLQR settle in a spinning pole (20 × 10 fails on one tuning seed, 25 on
+  // all).
+  d.ilqr = IlqrPlanner(15, 3);
   // The terms of the true accelerations' numerators (the rational 1/(4 − 1.5·cos²θ) left to
   // the coefficients) and the kinematics; no polynomial terms (docs/experiments.md).
   d.library_degree = std::nullopt;

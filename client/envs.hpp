@@ -28,6 +28,7 @@ struct EnvDefaults {
   PlannerOptions::Kind planner = PlannerOptions::Kind::kRandomShooting;
   PlannerOptions random_shooting;
   PlannerOptions cem;
+  std::optional<PlannerOptions> ilqr;  // only where measured; else CEM's horizon, iLQR's defaults
   // The sindy/ls library: polynomial terms up to this degree (none: only the explicit terms),
   // then the explicit terms (the daemon's term grammar, e.g. "sin_th*thdot^2").
   std::optional<int> library_degree = 2;

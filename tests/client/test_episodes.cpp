@@ -193,14 +193,22 @@ TEST_CASE("each environment's planner reaches the session and the oracle", "[epi
     CHECK(AgentPlannerOptions(*MakeEnvironment(name), std::nullopt, 0).kind ==
           PlannerOptions::Kind::kRandomShooting);
   }
-  // iLQR: CEM's horizon (no environment has measured settings of its own) and its options.
+  // iLQR: the measured settings where there are some, else CEM's horizon and the defaults.
+  REQUIRE(cart->defaults().ilqr);
   const json il = SessionBody(FindAgent("sindy"), *cart, 9,
                               AgentPlannerOptions(*cart, PlannerOptions::Kind::kIlqr, 9));
   CHECK(il["planner"]["kind"] == "ilqr");
-  CHECK(il["planner"]["horizon"] == cart->defaults().cem.horizon);
-  CHECK(il["planner"]["ilqr"]["iterations"] == 2);
+  CHECK(il["planner"]["horizon"] == cart->defaults().ilqr->horizon);
+  CHECK(il["planner"]["ilqr"]["iterations"] == cart->defaults().ilqr->ilqr.iterations);
   CHECK(il["planner"]["ilqr"]["init"] == "zero");
+  CHECK(il["planner"]["seed"] == 9);
   CHECK_FALSE(il["planner"].contains("iterations"));
+  const auto osc = MakeEnvironment("oscillator");
+  REQUIRE_FALSE(osc->defaults().ilqr);
+  const PlannerOptions fallback = AgentPlannerOptions(*osc, PlannerOptions::Kind::kIlqr, 9);
+  CHECK(fallback.kind == PlannerOptions::Kind::kIlqr);
+  CHECK(fallback.horizon == osc->defaults().cem.horizon);
+  CHECK(fallback.ilqr.iterations == 2);
   // The daemon accepts the bodies as they are.
   HttpClient http(Daemon().url());
   for (const json& b : {body, rs, il}) {
