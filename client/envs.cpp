@@ -609,6 +609,16 @@ constexpr double kCdpJ1 = (4.0 / 3.0) * kCdpMass * kCdpLink * kCdpLink;  // 0.24
 constexpr double kCdpJ2 = kCdpMass * kCdpLink * kCdpLink / 3.0;          // 0.06 about the joint
 constexpr double kCdpK = 0.5 * kCdpMass * kCdpLink * kCdpLink;           // 0.09: the coupling
 
+// M(q) at the pairs' cos and sin, cos(θ₁ − θ₂) = c₁c₂ + s₁s₂.
+Eigen::Matrix3d CdpMassMatrix(double c1, double s1, double c2, double s2) {
+  const double c12 = c1 * c2 + s1 * s2;
+  Eigen::Matrix3d m;
+  m << kCdpTotalMass, kCdpA1 * c1, kCdpA2 * c2,  //
+      kCdpA1 * c1, kCdpJ1, kCdpK * c12,          //
+      kCdpA2 * c2, kCdpK * c12, kCdpJ2;
+  return m;
+}
+
 // The true RHS in observation coordinates (x, ẋ, cos θ₁, sin θ₁, cos θ₂, sin θ₂, θ̇₁, θ̇₂), for
 // the oracle: the simulator's accelerations read at the pairs.
 class CartDoublePendulumModel : public DynamicsModel {
@@ -633,6 +643,56 @@ class CartDoublePendulumModel : public DynamicsModel {
       (*xdot)(i, 6) = a.th1ddot;
       (*xdot)(i, 7) = a.th2ddot;
     }
+  }
+  // Exact: M·q̈ = r differentiated, ∂q̈/∂z = M⁻¹·(∂r/∂z − ∂M/∂z·q̈), for z each of ẋ, the pairs'
+  // cos and sin, the two angular velocities and u (the kinematic rows are bilinear).
+  void Jacobian(const Eigen::VectorXd& x, const Eigen::VectorXd& u, double t, Eigen::MatrixXd* a,
+                Eigen::MatrixXd* b) const override {
+    (void)t;
+    const double v = x(1), c1 = x(2), s1 = x(3), c2 = x(4), s2 = x(5), w1 = x(6), w2 = x(7);
+    const double s12 = s1 * c2 - c1 * s2;
+    const CartDoublePendulumAccel acc =
+        CartDoublePendulumAcceleration(v, c1, s1, c2, s2, w1, w2, u(0), b_);
+    const Eigen::Vector3d q(acc.xddot, acc.th1ddot, acc.th2ddot);
+    const Eigen::LLT<Eigen::Matrix3d> m(CdpMassMatrix(c1, s1, c2, s2));
+    // ∂M/∂z has a₁ or a₂ in the cart's row and column and k·∂c₁₂/∂z in the links' pair.
+    const auto dq = [&](const Eigen::Vector3d& dr, double d01, double d02, double d12) {
+      Eigen::Matrix3d dm = Eigen::Matrix3d::Zero();
+      dm(0, 1) = dm(1, 0) = d01;
+      dm(0, 2) = dm(2, 0) = d02;
+      dm(1, 2) = dm(2, 1) = kCdpK * d12;
+      return Eigen::Vector3d(m.solve(dr - dm * q));
+    };
+    const double k = kCdpK, g1 = kCdpA1 * kCdpG, g2 = kCdpA2 * kCdpG;
+    // Columns of q̈'s Jacobian; ∂s₁₂ is −s₂, c₂, s₁, −c₁ for c₁, s₁, c₂, s₂.
+    const Eigen::Vector3d d_v = dq({-b_, 0.0, 0.0}, 0, 0, 0);
+    const Eigen::Vector3d d_c1 = dq({0.0, k * w2 * w2 * s2, -k * w1 * w1 * s2}, kCdpA1, 0, c2);
+    const Eigen::Vector3d d_s1 =
+        dq({kCdpA1 * w1 * w1, -g1 - k * w2 * w2 * c2, k * w1 * w1 * c2}, 0, 0, s2);
+    const Eigen::Vector3d d_c2 = dq({0.0, -k * w2 * w2 * s1, k * w1 * w1 * s1}, 0, kCdpA2, c1);
+    const Eigen::Vector3d d_s2 =
+        dq({kCdpA2 * w2 * w2, k * w2 * w2 * c1, -g2 - k * w1 * w1 * c1}, 0, 0, s1);
+    const Eigen::Vector3d d_w1 = dq({2 * kCdpA1 * w1 * s1, 0.0, 2 * k * w1 * s12}, 0, 0, 0);
+    const Eigen::Vector3d d_w2 = dq({2 * kCdpA2 * w2 * s2, -2 * k * w2 * s12, 0.0}, 0, 0, 0);
+    const Eigen::Vector3d d_u = dq({1.0, 0.0, 0.0}, 0, 0, 0);
+    a->setZero(8, 8);
+    (*a)(0, 1) = 1.0;
+    (*a)(2, 3) = -w1, (*a)(2, 6) = -s1;
+    (*a)(3, 2) = w1, (*a)(3, 6) = c1;
+    (*a)(4, 5) = -w2, (*a)(4, 7) = -s2;
+    (*a)(5, 4) = w2, (*a)(5, 7) = c2;
+    const int rows[3] = {1, 6, 7};  // ẍ, θ̈₁, θ̈₂
+    for (int r = 0; r < 3; ++r) {
+      (*a)(rows[r], 1) = d_v(r);
+      (*a)(rows[r], 2) = d_c1(r);
+      (*a)(rows[r], 3) = d_s1(r);
+      (*a)(rows[r], 4) = d_c2(r);
+      (*a)(rows[r], 5) = d_s2(r);
+      (*a)(rows[r], 6) = d_w1(r);
+      (*a)(rows[r], 7) = d_w2(r);
+    }
+    b->setZero(8, 1);
+    for (int r = 0; r < 3; ++r) (*b)(rows[r], 0) = d_u(r);
   }
 
  private:
@@ -833,11 +893,8 @@ CartpoleAccel CartpoleAcceleration(double xdot, double cos_th, double sin_th, do
 CartDoublePendulumAccel CartDoublePendulumAcceleration(double xdot, double c1, double s1, double c2,
                                                        double s2, double th1dot, double th2dot,
                                                        double u, double b) {
-  const double c12 = c1 * c2 + s1 * s2, s12 = s1 * c2 - c1 * s2;  // cos, sin of θ₁ − θ₂
-  Eigen::Matrix3d m;
-  m << kCdpTotalMass, kCdpA1 * c1, kCdpA2 * c2,  //
-      kCdpA1 * c1, kCdpJ1, kCdpK * c12,          //
-      kCdpA2 * c2, kCdpK * c12, kCdpJ2;
+  const double s12 = s1 * c2 - c1 * s2;  // sin(θ₁ − θ₂)
+  const Eigen::Matrix3d m = CdpMassMatrix(c1, s1, c2, s2);
   const double w1 = th1dot * th1dot, w2 = th2dot * th2dot;
   const Eigen::Vector3d r(u - b * xdot + kCdpA1 * w1 * s1 + kCdpA2 * w2 * s2,
                           -kCdpA1 * kCdpG * s1 - kCdpK * w2 * s12,

@@ -638,6 +638,10 @@ TEST_CASE("the oracle's exact Jacobians against central differences of its RHS",
       {"gym-pendulum", {-0.28, 0.96, -2.0}},
       {"oscillator", {0.5, -0.25}},
       {"cartpole", {0.3, -0.7, std::cos(2.0), std::sin(2.0), 1.3}},
+      // Off the unit circle, as an RK4 stage's state is: the Jacobian is of the RHS as computed.
+      {"cart-double-pendulum",
+       {0.3, -0.7, 0.95 * std::cos(2.3), 1.02 * std::sin(2.3), std::cos(-0.8), std::sin(-0.8), 1.3,
+        -2.1}},
   };
   for (const auto& [name, values] : cases) {
     CAPTURE(name);
