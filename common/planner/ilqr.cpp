@@ -11,7 +11,6 @@
 namespace sindyrl {
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kBoxQpIterations = 100;
 constexpr double kArmijo = 0.1;     // the box QP's sufficient decrease
 constexpr double kBacktrack = 0.6;  // and its step's shrink factor
