@@ -1247,6 +1247,11 @@ components:
               enum: [zero, sampling]
               default: zero
               description: "The first plan of a session: zero actions clipped into the bounds, or random shooting's best of `population` sequences. Every later plan starts from the previous one."
+            warm_start:
+              type: string
+              enum: [actions, policy]
+              default: actions
+              description: "An extension of the contract: how a later plan starts from the previous one. actions: its actions shifted one step, the last repeated (open loop). policy: its local policy u = ū + K·(x − x̄) shifted one step and rolled from the new state (closed loop), what an unstable system such as the cart-double-pendulum needs."
         uncertainty:
           type: object
           additionalProperties: false

@@ -173,6 +173,9 @@ json PlannerJson(const PlannerOptions& p) {
                   {"horizon", p.horizon},
                   {"population", p.population},
                   {"seed", p.seed}};
+  // Only where an environment's settings ask for it, so the other sessions' bodies stay as
+  // they were.
+  if (p.integrator != Integrator::kEuler) planner["integrator"] = IntegratorName(p.integrator);
   if (p.kind == PlannerOptions::Kind::kCem) {
     planner["iterations"] = p.iterations;
     planner["elites"] = p.elites;
@@ -191,6 +194,10 @@ json PlannerJson(const PlannerOptions& p) {
                          {"min", il.regularization.min},
                          {"max", il.regularization.max}}},
                        {"init", IlqrInitName(il.init)}};
+    // Only where an environment's settings ask for it (the contract's default is actions).
+    if (il.warm_start != IlqrOptions::WarmStart::kActions) {
+      planner["ilqr"]["warm_start"] = IlqrWarmStartName(il.warm_start);
+    }
   }
   return planner;
 }

@@ -579,9 +579,10 @@ EnvDefaults Cartpole::defaults() const {
   d.cem = CemPlanner(300, 30, 10);
   d.cem.init_std = 0.1;
   d.cem.alpha = 0.0;
-  // Longer horizons let iLQR settle in a spinning pole (20 × 10 fails on one tuning seed, 25 on
-  // all).
-  d.ilqr = IlqrPlanner(15, 3);
+  // The previous plan as a policy (chosen on seeds 100–104: with SINDy 5/5 upright from step
+  // 63–159 at 20 × 3, 5/5 from 116–184 with the open-loop shift, 4/5 at 15 × 3 and 30 × 3).
+  d.ilqr = IlqrPlanner(20, 3);
+  d.ilqr->ilqr.warm_start = IlqrOptions::WarmStart::kPolicy;
   // The terms of the true accelerations' numerators (the rational 1/(4 − 1.5·cos²θ) left to
   // the coefficients) and the kinematics; no polynomial terms (docs/experiments.md).
   d.library_degree = std::nullopt;
@@ -835,6 +836,12 @@ EnvDefaults CartDoublePendulum::defaults() const {
   d.planner = PlannerOptions::Kind::kCem;
   d.random_shooting = RandomShooting(500, 30);
   d.cem = CemPlanner(500, 30, 5);
+  // iLQR with horizon 40 and one iteration per act, RK4 rollouts: Euler at dt 0.05 misstates the
+  // 10.4 rad/s mode (|1 + iω·dt| = 1.13 per step) and holds the upright at no horizon tried.
+  d.ilqr = IlqrPlanner(40, 1);
+  d.ilqr->integrator = Integrator::kRk4;
+  // The previous plan as a policy: open loop, the shifted nominal has fallen by the horizon's end.
+  d.ilqr->ilqr.warm_start = IlqrOptions::WarmStart::kPolicy;
   // Degree 2 over the 9 variables with both angle pairs reduced (55 features before the
   // identities): a start, not a fit; the accelerations are rational in c₁, c₂, c₁₂.
   d.library_degree = 2;

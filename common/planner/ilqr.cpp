@@ -139,6 +139,8 @@ class Ilqr final : public Planner {
     // A nominal that diverged is no warm start: the next plan starts afresh.
     if (std::isfinite(cost)) {
       warm_ = u;
+      warm_states_ = x;
+      warm_gains_ = gains_;
     } else {
       warm_.resize(0, 0);
     }
@@ -157,11 +159,14 @@ class Ilqr final : public Planner {
   }
 
  private:
-  // The previous plan shifted one step (its last action repeated), else as `init` says.
+  // The previous plan shifted one step (warm_start), else as `init` says.
   Eigen::MatrixXd Initial(const DynamicsModel& model, const ControlProblem& problem,
                           const Eigen::VectorXd& x0, double t0, uint32_t plan, int h, int nu) {
     Eigen::MatrixXd u(h, nu);
     if (warm_.rows() == h && warm_.cols() == nu) {
+      if (options_.ilqr.warm_start == IlqrOptions::WarmStart::kPolicy) {
+        return PolicyShift(model, problem, x0, t0, h);
+      }
       u.topRows(h - 1) = warm_.bottomRows(h - 1);
       u.row(h - 1) = warm_.row(h - 1);
       return u;
@@ -186,6 +191,29 @@ class Ilqr final : public Planner {
                                         .cwiseMax(problem.u_low.transpose())
                                         .cwiseMin(problem.u_high.transpose());
     return zero.replicate(h, 1);
+  }
+
+  // The previous plan rolled from x0 as the policy it was, u_k = clip(ū_{k+1} + K_{k+1}·(x_k −
+  // x̄_{k+1})), the last action repeated without feedback. On an unstable system the open-loop
+  // shift is useless: the cart-double-pendulum's fast mode grows 1.68× per step, so a small
+  // model error has the shifted nominal fallen by the horizon's end, and one iteration from there
+  // does not recover the balance (MJPC's iLQG rolls its previous policy with its feedback).
+  Eigen::MatrixXd PolicyShift(const DynamicsModel& model, const ControlProblem& problem,
+                              const Eigen::VectorXd& x0, double t0, int h) {
+    BatchStepper stepper(model, problem, options_.integrator);
+    Eigen::MatrixXd x = x0.transpose(), u(h, warm_.cols());
+    const Eigen::RowVectorXd lo = problem.u_low.transpose(), hi = problem.u_high.transpose();
+    for (int k = 0; k < h; ++k) {
+      const int src = std::min(k + 1, h - 1);
+      Eigen::RowVectorXd a = warm_.row(src);
+      if (k + 1 < h) {
+        a += (x.row(0) - warm_states_.row(src)) * warm_gains_[static_cast<size_t>(src)].transpose();
+        if (!a.allFinite()) a = warm_.row(src);
+      }
+      u.row(k) = a.cwiseMax(lo).cwiseMin(hi);
+      if (k + 1 < h) stepper.Step(u.row(k), t0 + static_cast<double>(k) * problem.dt, &x);
+    }
+    return u;
   }
 
   // The planners' cost of one sequence (+∞ if it diverges).
@@ -287,7 +315,8 @@ class Ilqr final : public Planner {
   PlannerOptions options_;
   double mu_;
   uint32_t plans_ = 0;
-  Eigen::MatrixXd warm_;
+  Eigen::MatrixXd warm_, warm_states_;  // the previous plan and its nominal states
+  std::vector<Eigen::MatrixXd> warm_gains_;
   std::vector<Eigen::VectorXd> feedforward_;
   std::vector<Eigen::MatrixXd> feedback_, gains_;
   std::vector<Eigen::MatrixXd> actions_;  // per step, one row per candidate

@@ -1,9 +1,10 @@
 #pragma once
 // Iterative LQR with box-constrained actions (control-limited DDP: Tassa, Mansard and Todorov,
 // 2014), over the planners' rollout and cost. Each plan starts from a nominal sequence ū (the
-// previous plan shifted one step with its last action repeated; at first zeros clipped into the
-// bounds, or random shooting's best), rolls it exactly as predict does (Rollout), and then per
-// iteration:
+// previous plan shifted one step with its last action repeated, as actions or, with warm_start
+// policy, as its local policy ū + K·(x − x̄) rolled from the new state; at first zeros clipped
+// into the bounds, or random shooting's best), rolls it exactly as predict does (Rollout), and
+// then per iteration:
 //   - linearizes the step and the stage cost along (x̄, ū) exactly (LinearizeTrajectory);
 //   - runs the backward pass from V = 0 (the cost has no terminal term), each step's feedforward
 //     k_t from a box QP in δu (bounds − ū_t) by projected Newton, the feedback K_t on the QP's

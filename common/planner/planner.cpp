@@ -251,6 +251,16 @@ const char* IlqrInitName(IlqrOptions::Init init) {
   return init == IlqrOptions::Init::kSampling ? "sampling" : "zero";
 }
 
+const char* IlqrWarmStartName(IlqrOptions::WarmStart w) {
+  switch (w) {
+    case IlqrOptions::WarmStart::kActions:
+      return "actions";
+    case IlqrOptions::WarmStart::kPolicy:
+      return "policy";
+  }
+  return "actions";
+}
+
 Issue IlqrOptions::Validate() const {
   if (iterations < 1 || iterations > 100) return FieldIssue{"iterations", IntegerRange(1, 100)};
   if (line_search_steps < 1 || line_search_steps > 100) {

@@ -63,6 +63,10 @@ enum class DivergencePolicy { kAnyDiverged, kDropDiverged };
 // does, within [min, max].
 struct IlqrOptions {
   enum class Init { kZero, kSampling };
+  // What a plan after the first starts from: the previous plan's actions shifted one step
+  // (open loop), or its local policy ū + K·(x − x̄) shifted one step and rolled from the new
+  // state (closed loop; what an unstable system needs, planner/ilqr.hpp).
+  enum class WarmStart { kActions, kPolicy };
   struct Regularization {
     double initial = 1.0;
     double factor = 2.0;
@@ -74,10 +78,12 @@ struct IlqrOptions {
   double min_step = 1e-3;
   Regularization regularization;
   Init init = Init::kZero;  // the first plan (and after Reset); later ones the previous, shifted
+  WarmStart warm_start = WarmStart::kActions;
 
   Issue Validate() const;  // "iterations", "regularization.min", ...
 };
 const char* IlqrInitName(IlqrOptions::Init init);  // "zero", "sampling"
+const char* IlqrWarmStartName(IlqrOptions::WarmStart w);  // "actions", "policy"
 
 struct PlannerOptions {
   enum class Kind { kRandomShooting, kCem, kIlqr };

@@ -90,7 +90,8 @@ void ParseAgent(const json& v, const Reader& r, SessionConfig* c) {
 
 void ParseIlqr(const json& v, IlqrOptions* o) {
   Fields f(v, "planner.ilqr",
-           {"iterations", "line_search_steps", "min_step", "regularization", "init"});
+           {"iterations", "line_search_steps", "min_step", "regularization", "init",
+            "warm_start"});
   if (const json* x = f.Find("iterations")) o->iterations = IntegerInt(*x, f.Path("iterations"));
   if (const json* x = f.Find("line_search_steps")) {
     o->line_search_steps = IntegerInt(*x, f.Path("line_search_steps"));
@@ -104,6 +105,16 @@ void ParseIlqr(const json& v, IlqrOptions* o) {
       o->init = IlqrOptions::Init::kSampling;
     } else {
       ThrowInvalid("planner.ilqr.init must be zero or sampling, got " + Shown(*x));
+    }
+  }
+  if (const json* x = f.Find("warm_start")) {
+    const std::string name = String(*x, f.Path("warm_start"));
+    if (name == "actions") {
+      o->warm_start = IlqrOptions::WarmStart::kActions;
+    } else if (name == "policy") {
+      o->warm_start = IlqrOptions::WarmStart::kPolicy;
+    } else {
+      ThrowInvalid("planner.ilqr.warm_start must be actions or policy, got " + Shown(*x));
     }
   }
   if (const json* r = f.Find("regularization")) {
@@ -406,7 +417,8 @@ json SessionConfigToJson(const SessionConfig& c) {
                          {"factor", il.regularization.factor},
                          {"min", il.regularization.min},
                          {"max", il.regularization.max}}},
-                       {"init", IlqrInitName(il.init)}};
+                       {"init", IlqrInitName(il.init)},
+                       {"warm_start", IlqrWarmStartName(il.warm_start)}};
   }
   out["planner"] = planner;
   json terms = json::array();

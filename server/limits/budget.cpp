@@ -178,13 +178,15 @@ int64_t PlanBudget(const SessionConfig& c) {
     // In row-steps of a rollout: per iteration the line search rolls line_search_steps
     // closed loops and scores them again as the planners do (2 row-steps each per step), and
     // the linearization takes one Jacobian of nx × (nx + nu) per step, costed as nx + nu
-    // evaluations; sampling's first plan adds a random shooting.
+    // evaluations; the nominal is rolled and scored (and, with warm_start policy, rolled once
+    // more as the previous policy); sampling's first plan adds a random shooting.
     const int64_t h = p.horizon;
     const int64_t per_iteration =
         h * (2 * static_cast<int64_t>(p.ilqr.line_search_steps) + c.state_dim() + c.action_dim());
     const int64_t sampling =
         p.ilqr.init == IlqrOptions::Init::kSampling ? static_cast<int64_t>(p.population) * h : 0;
-    return p.ilqr.iterations * per_iteration + 2 * h + sampling;
+    const int64_t nominal = p.ilqr.warm_start == IlqrOptions::WarmStart::kPolicy ? 3 * h : 2 * h;
+    return p.ilqr.iterations * per_iteration + nominal + sampling;
   }
   const bool cem = p.kind == PlannerOptions::Kind::kCem;
   return static_cast<int64_t>(p.population) * p.horizon * (cem ? p.iterations : 1);

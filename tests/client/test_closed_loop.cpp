@@ -136,6 +136,21 @@ TEST_CASE("oracle and zero agents run client side, offline SINDy fits once", "[c
   for (const RunRow& row : r.rows()) CHECK(row.model_version == 1);
 }
 
+TEST_CASE("the oracle's iLQR swings the cart-double-pendulum up and holds it", "[closed_loop]") {
+  // The environment's iLQR settings: horizon 40, one iteration per act, RK4 rollouts, the
+  // previous plan as a policy. With the open-loop shift the same planner never holds it.
+  RunOptions o;
+  o.env = "cart-double-pendulum";
+  o.agent = "oracle";
+  o.planner = PlannerOptions::Kind::kIlqr;
+  o.seed = GENERATE(0, 3);
+  CAPTURE(o.seed);
+  const RunResult r = RunAgent(o);
+  INFO(r.summary.dump());
+  CHECK(r.summary["success"] == true);
+  CHECK(r.summary["upright_from_step"].get<int>() < 100);
+}
+
 TEST_CASE("a daemon's refusal surfaces with its field, and no session is left", "[closed_loop]") {
   RunOptions o;
   o.env = "oscillator";

@@ -42,7 +42,7 @@ TEST_CASE("ilqr: the session echoes the defaults; act returns plan, states and g
   CHECK(planner["kind"] == "ilqr");
   CHECK(planner["ilqr"] == json::parse(R"({"iterations": 2, "line_search_steps": 10,
       "min_step": 1e-3, "regularization": {"initial": 1.0, "factor": 2.0, "min": 1e-6,
-      "max": 1e6}, "init": "zero"})"));
+      "max": 1e6}, "init": "zero", "warm_start": "actions"})"));
 
   REQUIRE(d.Post(S(id, "/transitions"), EulerTransitions(50, 0.1, 5)).status == 200);
   REQUIRE(d.Post(S(id, "/refit"), json::object()).status == 200);
@@ -90,6 +90,9 @@ TEST_CASE("ilqr: options and the uncertainty mode are refused naming the field",
   CheckInvalid(d.Post("/v1/sessions", config), "planner.ilqr.regularization.factor");
   config["planner"]["ilqr"] = {{"init", "previous"}};
   CheckInvalid(d.Post("/v1/sessions", config), "planner.ilqr.init must be zero or sampling");
+  config["planner"]["ilqr"] = {{"warm_start", "nominal"}};
+  CheckInvalid(d.Post("/v1/sessions", config),
+               "planner.ilqr.warm_start must be actions or policy");
   config["planner"]["ilqr"] = {{"steps", 3}};
   CheckInvalid(d.Post("/v1/sessions", config), "planner.ilqr.steps is not a known field");
   config = IlqrConfig();
@@ -127,4 +130,12 @@ TEST_CASE("ilqr: the plan budget counts iterations, line search, Jacobians and s
   r = d.Post("/v1/sessions", config);
   CHECK(r.status == 429);
   CHECK(r.Message().find("is 6576") != std::string::npos);
+  // The policy warm start rolls the previous plan once more: 576 + 12.
+  Daemon tight({"--max-plan-budget", "587"});
+  config["planner"]["ilqr"] = {{"warm_start", "policy"}};
+  r = tight.Post("/v1/sessions", config);
+  CHECK(r.status == 429);
+  CHECK(r.Message().find("is 588") != std::string::npos);
+  config["planner"]["ilqr"] = {{"warm_start", "actions"}};
+  CHECK(tight.Post("/v1/sessions", config).status == 201);
 }
