@@ -71,6 +71,27 @@ def _transition(x, u, x_next, t, name):
     return tr
 
 
+def _point(x, u, t):
+    # The body of linearize and lqr: a state, an action, and t when given.
+    body = {"x": _arrays.vector(x, "x"), "u": _arrays.vector(u, "u")}
+    t = _time(t, "t")
+    if t is not None:
+        body["t"] = t
+    return body
+
+
+def _matrices(doc, names):
+    """doc as a Reply, the fields ``names`` as matrices (float ndarrays with NumPy)."""
+    r = Reply(doc)
+    for name in names:
+        if name in r:
+            r[name] = _arrays.matrix(r[name])
+    return r
+
+
+_LINEARIZATION = ("A", "B", "A_d", "B_d")
+
+
 class Client:
     """A connection to one sindyrld.
 
@@ -126,10 +147,10 @@ class Client:
     def __repr__(self):
         return "<sindyrl.Client {}{}>".format(self.url, " (embedded)" if self.daemon else "")
 
-    def _request(self, method, path, body=None, query=None):
+    def _request(self, method, path, body=None, query=None, text=False):
         if self._closed:
             raise ValueError("this client is closed")
-        return self._http.request(method, path, body, query)
+        return self._http.request(method, path, body, query, text)
 
     # ---- daemon ----
 
@@ -184,8 +205,8 @@ class Session:
             raise TypeError("a session id is a non-empty string, not {!r}".format(session_id))
         return "/v1/sessions/" + urllib.parse.quote(session_id, safe="")
 
-    def _request(self, method, suffix="", body=None, query=None):
-        return self.client._request(method, self._path + suffix, body, query)
+    def _request(self, method, suffix="", body=None, query=None, text=False):
+        return self.client._request(method, self._path + suffix, body, query, text)
 
     def __repr__(self):
         return "<sindyrl.Session {} {!r}>".format(self.id, self.name)
@@ -285,9 +306,55 @@ class Session:
         doc = self._request("GET", "/model/history")
         return ModelHistory([Model(m) for m in doc["models"]], doc.get("limit"))
 
+    def model_code(self, lang):
+        """GET .../model/code: the current model as source text (a str), ``lang`` "c" (C99
+        ``f`` and ``jacobian``), "python" (NumPy ``f(x, u, t=0.0)`` and ``jacobian``,
+        vectorised over rows) or "latex" (an aligned block); the model version is in its
+        leading comment. ApiError 400 for another lang or a model without equations (nn, dqn),
+        409 before the first fit."""
+        if not isinstance(lang, str):
+            raise TypeError("lang must be a str (c, python or latex), not {}".format(
+                type(lang).__name__))
+        return self._request("GET", "/model/code", query={"lang": lang}, text=True)
+
+    def linearize(self, x, u, t=None, members=False):
+        """The current model's exact derivatives at state ``x``, action ``u``, time ``t``:
+        ``{"model_version", "A", "B", "A_d", "B_d"}``, A = df/dx and B = df/du of the model,
+        A_d and B_d of one planner step (the session's integrator and dt, angle pairs put back
+        on the unit circle). Rows are outputs, columns inputs; float ndarrays with NumPy,
+        nested lists without. ``members`` adds ``"members"``, each ensemble member's four
+        matrices (ApiError 400 without model.ensemble). ApiError 409 before the first fit,
+        422 no_solution where the model's derivatives overflow."""
+        body = _flags(_point(x, u, t), members=members)
+        r = _matrices(self._request("POST", "/linearize", body), _LINEARIZATION)
+        if r.get("members") is not None:
+            r["members"] = [_matrices(m, _LINEARIZATION) for m in r["members"]]
+        return r
+
+    def lqr(self, x, u, t=None, Q=None, R=None):
+        """The infinite-horizon discrete LQR of the planner step linearized at (x, u, t):
+        ``{"model_version", "K", "P", "Q", "R", "closed_loop_eigenvalues",
+        "spectral_radius"}``, the control law u_k = u - K (x_k - x). ``Q`` (nx x nx) and
+        ``R`` (nu x nu) default to the Gauss-Newton Hessian of the session's stage cost at
+        (x, u). Matrices are float ndarrays with NumPy, nested lists without; the
+        eigenvalues are rows [re, im]. ApiError 422 no_solution when there is no
+        stabilizing solution (the message says why), 400 for a Q or R of the wrong shape,
+        not symmetric, not positive (semi)definite, or a default R that is not positive
+        definite."""
+        body = _point(x, u, t)
+        if Q is not None:
+            body["Q"] = _arrays.rows(Q, "Q")
+        if R is not None:
+            body["R"] = _arrays.rows(R, "R")
+        return _matrices(self._request("POST", "/lqr", body),
+                         ("K", "P", "Q", "R", "closed_loop_eigenvalues"))
+
     def act(self, x, t=None, return_plan=False, explore=False, greedy=False):
         """The next action for state ``x`` at time ``t``: ``{"u", "source", "model_version",
-        "expected_cost"}`` (and ``"plan"`` with return_plan)."""
+        "expected_cost"}``; with return_plan also ``"plan"`` (horizon actions), and for
+        planner.kind ilqr ``"states"`` (the nominal states, horizon + 1) and ``"gains"``
+        (one nu x nx matrix K_t per step: u_t = plan[t] + K_t (x - states[t])), as the
+        daemon sent them (lists)."""
         body = {"x": _arrays.vector(x, "x")}
         t = _time(t, "t")
         if t is not None:
@@ -309,7 +376,8 @@ class Session:
              greedy=False):
         """Store the transition (x, u, x_next) of time ``t`` and get the next action at
         x_next, time ``t_next`` (default t + dt), in one round trip: the push's fields and
-        the action's (``u``, ``source``, ``expected_cost``, ...)."""
+        the action's (``u``, ``source``, ``expected_cost``, with return_plan ``plan`` and
+        for ilqr ``states`` and ``gains``, as ``act``)."""
         body = {"transition": _transition(x, u, x_next, t, "transition")}
         t_next = _time(t_next, "t_next")
         if t_next is not None:

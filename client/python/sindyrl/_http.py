@@ -103,10 +103,11 @@ class Transport:
                 self._conn.close()
                 self._conn = None
 
-    def request(self, method, path, body=None, query=None):
+    def request(self, method, path, body=None, query=None, text=False):
         """The decoded JSON answer (None for an empty body; ``body`` may be JSON bytes
-        already). Raises ApiError for a status >= 400 and ConnectionFailed when the daemon
-        cannot be reached."""
+        already), or with ``text`` the answer's body as a str (a text/plain route). Raises
+        ApiError for a status >= 400 and ConnectionFailed when the daemon cannot be
+        reached."""
         target = self.base + path
         if query:
             target += "?" + urllib.parse.urlencode(query)
@@ -114,13 +115,20 @@ class Transport:
             data = body
         else:
             data = encode(body)
-        headers = {"Accept": "application/json"}
+        # Errors are JSON on every route, so a text route accepts both.
+        headers = {"Accept": "text/plain, application/json" if text else "application/json"}
         if data is not None:
             headers["Content-Type"] = "application/json"
         if self._token:
             headers["Authorization"] = "Bearer " + self._token
         with self._lock:
             status, raw = self._exchange(method, target, data, headers, path)
+        if text and status < 400:
+            try:
+                return raw.decode("utf-8")
+            except UnicodeDecodeError:
+                raise SindyrlError("{} {}: status {} with a body that is not UTF-8".format(
+                    method, path, status)) from None
         return self._decode(method, path, status, raw)
 
     def _exchange(self, method, target, data, headers, path):
