@@ -224,7 +224,19 @@ bool Cheap(const Session& s) {
   const SessionConfig& c = s.config();
   const double iterations =
       c.planner.kind == sindyrl::PlannerOptions::Kind::kCem ? c.planner.iterations : 1;
-  const double plan = double(c.planner.population) * c.planner.horizon * iterations;
+  double plan = double(c.planner.population) * c.planner.horizon * iterations;
+  if (c.planner.kind == sindyrl::PlannerOptions::Kind::kIlqr) {
+    // Per iteration the line search's closed loops and their scoring, and a Jacobian per step
+    // (budget.cpp's count); population only for the sampling start.
+    const sindyrl::IlqrOptions& il = c.planner.ilqr;
+    plan = double(c.planner.horizon) *
+               (double(il.iterations) *
+                    (2.0 * il.line_search_steps + c.state_dim() + c.action_dim()) +
+                1.0) +
+           (il.init == sindyrl::IlqrOptions::Init::kSampling
+                ? double(c.planner.population) * c.planner.horizon
+                : 0.0);
+  }
   if (c.agent.kind == sindyrl::AgentKind::kDqn) {
     return double(sindyrl::ParameterCount(c.dqn_layers())) * c.agent.dqn.batch_size <= 5e4;
   }
@@ -258,6 +270,10 @@ void ParseOnly(const std::string& path, const std::string& body, const SessionCo
     sindyrl::ParsePredictRequest(Body(body), config);
   } else if (ends("/step")) {
     sindyrl::ParseStepRequest(Body(body), config);
+  } else if (ends("/linearize")) {
+    sindyrl::ParseLinearizeRequest(Body(body), config);
+  } else if (ends("/lqr")) {
+    sindyrl::ParseLqrRequest(Body(body), config);
   }
 }
 

@@ -71,7 +71,16 @@ def main():
         files[f"f{i}_delete_then_get"] = seq(req("DELETE", p + tenant), req("GET", p + tenant))
         files[f"f{i}_model"] = req("GET", p + "/model" + tenant)
         files[f"f{i}_history"] = req("GET", p + "/model/history" + tenant)
-        files[f"f{i}_code"] = req("GET", p + "/model/code?lang=c" + tenant)
+        for lang in ("c", "python", "latex"):
+            files[f"f{i}_code_{lang}"] = req("GET", p + f"/model/code?lang={lang}" + tenant)
+        point = {"x": vec(nx, 0.4), "u": vec(nu, 0.2), "t": 0.5}
+        files[f"f{i}_linearize"] = req("POST", p + "/linearize" + tenant, d(point))
+        files[f"f{i}_lqr"] = req("POST", p + "/lqr" + tenant, d(point))
+        eye = [[1.0 if r == c else 0.0 for c in range(nx)] for r in range(nx)]
+        files[f"f{i}_lqr_weights"] = req(
+            "POST", p + "/lqr" + tenant,
+            d(dict(point, Q=eye, R=[[0.1 if r == c else 0.0 for c in range(nu)]
+                                     for r in range(nu)])))
         files[f"f{i}_transitions_page"] = req("GET", p + "/transitions?start=2&limit=5" + tenant)
         batch = {"transitions": [transition(nx, nu, k, k != 1) for k in range(3)]}
         files[f"f{i}_transitions"] = req("POST", p + "/transitions" + tenant, d(batch))
@@ -164,6 +173,126 @@ def main():
     files["create_as_other"] = seq(req("POST", "/v1/sessions as=other", d(osc)),
                                    req("GET", "/v1/sessions/{new}"),
                                    req("GET", "/v1/sessions/{new} as=other"))
+
+    # The derivative endpoints' refusals, on the fitted pendulum (0), the dqn (4), the
+    # unfitted (1) and another tenant's (6).
+    at = {"x": [-1, 0, 0], "u": [0]}
+    eye3 = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
+    bad = {
+        "linearize_members_no_ensemble": ("linearize", dict(at, members=True)),
+        "linearize_members_not_bool": ("linearize", dict(at, members=1)),
+        "linearize_short_x": ("linearize", {"x": [1, 0], "u": [0]}),
+        "linearize_no_u": ("linearize", {"x": [1, 0, 0]}),
+        "linearize_unknown_field": ("linearize", dict(at, dt=1)),
+        "linearize_far": ("linearize", {"x": [1e300, -1e300, 1e300], "u": [1e300]}),
+        "lqr_q_rows": ("lqr", dict(at, Q=[[1, 0], [0, 1]])),
+        "lqr_q_ragged": ("lqr", dict(at, Q=[[1, 0, 0], [0, 1], [0, 0, 1]])),
+        "lqr_q_asymmetric": ("lqr", dict(at, Q=[[1, 0.5, 0], [0, 1, 0], [0, 0, 1]])),
+        "lqr_q_negative": ("lqr", dict(at, Q=[[1, 0, 0], [0, -1, 0], [0, 0, 1]])),
+        "lqr_q_zero": ("lqr", dict(at, Q=[[0, 0, 0], [0, 0, 0], [0, 0, 0]])),
+        "lqr_q_huge": ("lqr", dict(at, Q=[[1e308, 0, 0], [0, 1e308, 0], [0, 0, 1e308]])),
+        "lqr_q_not_matrix": ("lqr", dict(at, Q=[1, 0, 0])),
+        "lqr_r_zero": ("lqr", dict(at, R=[[0]])),
+        "lqr_r_wide": ("lqr", dict(at, R=[[1, 0]])),
+        "lqr_r_tiny": ("lqr", dict(at, Q=eye3, R=[[5e-324]])),
+        "lqr_r_scalar": ("lqr", dict(at, R=0.1)),
+        "lqr_t": ("lqr", dict(at, t=-1e308)),
+    }
+    for name, (route, body) in bad.items():
+        files[f"bad_{name}"] = req("POST", f"/v1/sessions/{{0}}/{route}", d(body))
+    files["bad_lqr_nan_q"] = req("POST", "/v1/sessions/{0}/lqr",
+                                 '{"x": [-1, 0, 0], "u": [0], "Q": [[1, 0, 0], [0, NaN, 0], '
+                                 '[0, 0, 1]]}')
+    files["bad_lqr_nan_r"] = req("POST", "/v1/sessions/{0}/lqr",
+                                 '{"x": [-1, 0, 0], "u": [0], "R": [[NaN]]}')
+    files["bad_linearize_inf"] = req("POST", "/v1/sessions/{0}/linearize",
+                                     '{"x": [Infinity, 0, 0], "u": [0]}')
+    files["bad_linearize_dqn"] = req("POST", "/v1/sessions/{4}/linearize", d(at))
+    files["bad_lqr_unfitted"] = req("POST", "/v1/sessions/{1}/lqr", d(at))
+    files["bad_lqr_other_tenant"] = req("POST", "/v1/sessions/{6}/lqr",
+                                        d({"x": [0, 0], "u": [0]}))
+    files["bad_code_lang"] = seq(req("GET", "/v1/sessions/{0}/model/code?lang=java"),
+                                 req("GET", "/v1/sessions/{0}/model/code"),
+                                 req("GET", "/v1/sessions/{0}/model/code?lang=c&lang=python"),
+                                 req("GET", "/v1/sessions/{0}/model/code?lang=c&x=1"),
+                                 req("GET", "/v1/sessions/{0}/model/code?lang="),
+                                 req("POST", "/v1/sessions/{0}/model/code?lang=c", "{}"))
+
+    # The iLQR planner: sessions of its options, planned with, differentiated, exported; the
+    # unstable a' = a that the action cannot reach (lqr: 422 no_solution).
+    # 12 transitions with varied actions: enough rows for the degree-2 library's 10 features.
+    tr12 = {"transitions": [dict(transition(2, 1, k), u=[round(0.1 * (3 * k % 7) - 0.3, 3)])
+                            for k in range(12)]}
+
+    def ilqr_session(name, planner, extra=None):
+        cfg = dict(osc, planner=planner)
+        cfg.update(extra or {})
+        files[f"create_ilqr_{name}"] = seq(
+            req("POST", "/v1/sessions", d(cfg)),
+            req("POST", "/v1/sessions/{new}/transitions", d(tr12)),
+            req("POST", "/v1/sessions/{new}/refit"),
+            req("POST", "/v1/sessions/{new}/act", d({"x": [0.1, -0.2], "t": 0.3,
+                                                      "return_plan": True})),
+            req("POST", "/v1/sessions/{new}/step",
+                d({"transition": transition(2, 1, 9), "return_plan": True})),
+            req("POST", "/v1/sessions/{new}/linearize", d({"x": [0.1, 0.2], "u": [0.3]})),
+            req("POST", "/v1/sessions/{new}/lqr", d({"x": [0, 0], "u": [0]})),
+            req("GET", "/v1/sessions/{new}/model/code?lang=python"))
+
+    ilqr_session("defaults", {"kind": "ilqr", "horizon": 6, "seed": 4})
+    ilqr_session("options", {"kind": "ilqr", "horizon": 5, "population": 8, "seed": 5,
+                             "integrator": "rk4",
+                             "ilqr": {"iterations": 3, "line_search_steps": 4, "min_step": 0.01,
+                                      "regularization": {"initial": 0.5, "factor": 3,
+                                                         "min": 1e-4, "max": 100},
+                                      "init": "sampling"}})
+    ilqr_session("discrete", {"kind": "ilqr", "horizon": 4, "ilqr": {"init": "zero"}},
+                 {"model": {"kind": "sindy", "derivative": "discrete",
+                            "library": {"polynomial_degree": 2}}})
+    ilqr_session("ensemble", {"kind": "ilqr", "horizon": 4},
+                 {"model": {"kind": "sindy", "library": {"polynomial_degree": 1},
+                            "ensemble": {"n_models": 3, "seed": 1}}})
+    ilqr_session("ls", {"kind": "ilqr", "horizon": 4},
+                 {"model": {"kind": "ls", "library": {"polynomial_degree": 2}}})
+    ilqr_session("nn", {"kind": "ilqr", "horizon": 3},
+                 {"model": {"kind": "nn", "nn": {"hidden": [4], "batch_size": 4, "steps": 3,
+                                                 "first_steps": 5, "seed": 1}},
+                  "refit": {"every": 2, "window": 10, "min_samples": 2}})
+    files["create_ilqr_members"] = seq(
+        req("POST", "/v1/sessions", d(dict(osc, model={"kind": "sindy", "ensemble": {
+            "n_models": 4, "seed": 2}}))),
+        req("POST", "/v1/sessions/{new}/transitions", d(tr12)),
+        req("POST", "/v1/sessions/{new}/refit"),
+        req("POST", "/v1/sessions/{new}/linearize",
+            d({"x": [0.1, 0.2], "u": [0.3], "members": True})),
+        req("GET", "/v1/sessions/{new}/model/code?lang=latex"))
+    for name, planner in {
+        "cem_field": {"kind": "ilqr", "elites": 3},
+        "under_cem": {"kind": "cem", "ilqr": {"iterations": 2}},
+        "init_previous": {"kind": "ilqr", "ilqr": {"init": "previous"}},
+        "min_step_zero": {"kind": "ilqr", "ilqr": {"min_step": 0}},
+        "regularization": {"kind": "ilqr", "ilqr": {"regularization": {"min": 2, "max": 1}}},
+        "unknown": {"kind": "ilqr", "ilqr": {"iteration": 2}},
+        "mode": {"kind": "ilqr", "uncertainty": {"mode": "tsinf"}},
+        "iterations": {"kind": "ilqr", "ilqr": {"iterations": 101, "line_search_steps": 0}},
+    }.items():
+        files[f"bad_ilqr_{name}"] = req("POST", "/v1/sessions", d(dict(osc, planner=planner)))
+    unreachable = {"transitions": [
+        {"x": [a, b], "u": [u], "x_next": [a + 0.1 * a, b + 0.1 * u]}
+        for a, b, u in ((0.1 * (i % 7) - 0.3, 0.05 * (i % 5) - 0.1, 0.1 * (i % 3) - 0.1)
+                        for i in range(20))]}
+    files["lqr_no_solution"] = seq(
+        req("POST", "/v1/sessions", d(dict(osc, name="unreachable", state_names=["a", "b"],
+                                           model={"kind": "sindy",
+                                                  "library": {"polynomial_degree": 1}},
+                                           cost={"terms": [{"state": "a"}, {"state": "b"},
+                                                           {"action": "u", "weight": 0.01}]}))),
+        req("POST", "/v1/sessions/{new}/transitions", d(unreachable)),
+        req("POST", "/v1/sessions/{new}/refit"),
+        req("POST", "/v1/sessions/{new}/linearize", d({"x": [0, 0], "u": [0]})),
+        req("POST", "/v1/sessions/{new}/lqr", d({"x": [0, 0], "u": [0]})),
+        req("POST", "/v1/sessions/{new}/lqr", d({"x": [0, 0], "u": [0], "Q": [[0, 0], [0, 1]]})),
+        req("GET", "/v1/sessions/{new}"))
 
     # Classic bad bodies (each a 400, none may crash or change anything).
     files["bad_json"] = req("POST", "/v1/sessions/{0}/act", '{"x": [1, 2,')
