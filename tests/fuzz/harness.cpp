@@ -222,21 +222,8 @@ SessionState StateOf(const Session& s) {
 
 bool Cheap(const Session& s) {
   const SessionConfig& c = s.config();
-  const double iterations =
-      c.planner.kind == sindyrl::PlannerOptions::Kind::kCem ? c.planner.iterations : 1;
-  double plan = double(c.planner.population) * c.planner.horizon * iterations;
-  if (c.planner.kind == sindyrl::PlannerOptions::Kind::kIlqr) {
-    // Per iteration the line search's closed loops and their scoring, and a Jacobian per step
-    // (budget.cpp's count); population only for the sampling start.
-    const sindyrl::IlqrOptions& il = c.planner.ilqr;
-    plan = double(c.planner.horizon) *
-               (double(il.iterations) *
-                    (2.0 * il.line_search_steps + c.state_dim() + c.action_dim()) +
-                1.0) +
-           (il.init == sindyrl::IlqrOptions::Init::kSampling
-                ? double(c.planner.population) * c.planner.horizon
-                : 0.0);
-  }
+  // budget.cpp's count of an act's rollout row-steps (for ilqr its line search and Jacobians).
+  const double plan = static_cast<double>(sindyrl::PlanBudget(c));
   if (c.agent.kind == sindyrl::AgentKind::kDqn) {
     return double(sindyrl::ParameterCount(c.dqn_layers())) * c.agent.dqn.batch_size <= 5e4;
   }
