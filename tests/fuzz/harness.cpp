@@ -222,9 +222,8 @@ SessionState StateOf(const Session& s) {
 
 bool Cheap(const Session& s) {
   const SessionConfig& c = s.config();
-  const double iterations =
-      c.planner.kind == sindyrl::PlannerOptions::Kind::kCem ? c.planner.iterations : 1;
-  const double plan = double(c.planner.population) * c.planner.horizon * iterations;
+  // budget.cpp's count of an act's rollout row-steps (for ilqr its line search and Jacobians).
+  const double plan = static_cast<double>(sindyrl::PlanBudget(c));
   if (c.agent.kind == sindyrl::AgentKind::kDqn) {
     return double(sindyrl::ParameterCount(c.dqn_layers())) * c.agent.dqn.batch_size <= 5e4;
   }
@@ -258,6 +257,10 @@ void ParseOnly(const std::string& path, const std::string& body, const SessionCo
     sindyrl::ParsePredictRequest(Body(body), config);
   } else if (ends("/step")) {
     sindyrl::ParseStepRequest(Body(body), config);
+  } else if (ends("/linearize")) {
+    sindyrl::ParseLinearizeRequest(Body(body), config);
+  } else if (ends("/lqr")) {
+    sindyrl::ParseLqrRequest(Body(body), config);
   }
 }
 
