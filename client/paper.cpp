@@ -7,7 +7,9 @@
 #include <thread>
 
 #include "http_client.hpp"
+#include "lqr_balance.hpp"
 #include "paper_figures.hpp"
+#include "paper_gradient.hpp"
 #include "paper_report.hpp"
 #include "paper_schedule.hpp"
 #include "progress.hpp"
@@ -174,6 +176,28 @@ std::vector<Experiment> AllExperiments() {
       E("cartpole-zero", "cartpole", "zero", 0.0, "zero action"),
   };
   ex.insert(ex.end(), beyond.begin(), beyond.end());
+  // Gradient-based planning: iLQR (each environment's settings, client/envs.cpp) beside the
+  // rows above that sample, and the oracle with each planner (docs/experiments.md).
+  constexpr auto kIlqr = PlannerOptions::Kind::kIlqr;
+  constexpr auto kCem = PlannerOptions::Kind::kCem;
+  const std::vector<Experiment> gradient = {
+      E("pendulum-sindy-ilqr", "pendulum", "sindy", 0.01, "SINDy-RL online, iLQR", 1, kIlqr),
+      E("pendulum-oracle-ilqr", "pendulum", "oracle", 0.0, "oracle, iLQR", 1, kIlqr),
+      E("gym-pendulum-sindy-ilqr", "gym-pendulum", "sindy", 0.0, "SINDy-RL, iLQR",
+        kLearningEpisodes, kIlqr),
+      E("gym-pendulum-oracle-ilqr", "gym-pendulum", "oracle", 0.0, "oracle (true model, iLQR)",
+        kLearningEpisodes, kIlqr),
+      E("cartpole-sindy-ilqr", "cartpole", "sindy", 0.0, "SINDy-RL, iLQR", kCartpoleEpisodes,
+        kIlqr),
+      E("cartpole-oracle-ilqr", "cartpole", "oracle", 0.0, "oracle (true model, iLQR)", 1, kIlqr),
+      E("cdp-oracle-ilqr", "cart-double-pendulum", "oracle", 0.0, "oracle (true model), iLQR", 1,
+        kIlqr),
+      E("cdp-oracle-cem", "cart-double-pendulum", "oracle", 0.0, "oracle (true model), CEM", 1,
+        kCem),
+      E("cdp-sindy-ilqr", "cart-double-pendulum", "sindy", 0.0, "SINDy-RL (degree 2), iLQR", 1,
+        kIlqr),
+  };
+  ex.insert(ex.end(), gradient.begin(), gradient.end());
   return ex;
 }
 
@@ -249,6 +273,13 @@ int RunPaper(const PaperOptions& options, std::ostream& out) {
   ProgressBoard board(stderr, options.live_progress);
   std::vector<Job> jobs = PlanJobs(options);
   RunJobs(options, root, jobs_at_once, &board, &jobs);
+  // The LQR balance beside the gradient rows: a few API calls and a simulation per seed.
+  std::vector<LqrBalance> lqr;
+  if (HasGradientRows(jobs)) {
+    for (int s = 0; s < options.seeds; ++s) {
+      lqr.push_back(RunLqrBalance(options.server, static_cast<uint64_t>(s)));
+    }
+  }
 
   std::vector<std::string> warnings;
   std::vector<Figure> figures;
@@ -259,8 +290,14 @@ int RunPaper(const PaperOptions& options, std::ostream& out) {
   }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-  WriteFile(root / "results.json", ResultsJson(options, jobs, daemon, seconds).dump(2) + "\n");
-  WriteFile(root / "report.md", Report(options, jobs, figures, daemon, warnings, seconds));
+  nlohmann::ordered_json results = ResultsJson(options, jobs, daemon, seconds);
+  if (!lqr.empty()) {
+    json balance = json::array();
+    for (const LqrBalance& r : lqr) balance.push_back(LqrBalanceJson(r));
+    results["lqr_balance"] = nlohmann::ordered_json::parse(balance.dump());
+  }
+  WriteFile(root / "results.json", results.dump(2) + "\n");
+  WriteFile(root / "report.md", Report(options, jobs, figures, daemon, warnings, seconds, lqr));
   for (const auto& w : warnings) board.Log("warning: " + w);
 
   int failed = 0;

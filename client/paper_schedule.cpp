@@ -55,8 +55,12 @@ double EstimatedWork(const Experiment& e, const PaperOptions& options) {
   const PlannerOptions p = AgentPlannerOptions(*env, e.planner, 0);
   // An uncertainty mode rolls every candidate out once per particle or member (20 by default).
   const double copies = e.Setting("planner.uncertainty").is_null() ? 1.0 : 20.0;
-  const double rows = static_cast<double>(p.population) * p.horizon * copies *
-                      (p.kind == PlannerOptions::Kind::kCem ? p.iterations : 1);
+  // iLQR: per iteration about 2·line_search_steps + nx + nu rows per step (budget.cpp).
+  const double rows =
+      p.kind == PlannerOptions::Kind::kIlqr
+          ? static_cast<double>(p.horizon) * p.ilqr.iterations * (2 * p.ilqr.line_search_steps + 10)
+          : static_cast<double>(p.population) * p.horizon * copies *
+                (p.kind == PlannerOptions::Kind::kCem ? p.iterations : 1);
   return steps * rows * (e.agent == "nn" ? 30.0 : 1.0);
 }
 

@@ -82,7 +82,7 @@ struct IlqrOptions {
 
   Issue Validate() const;  // "iterations", "regularization.min", ...
 };
-const char* IlqrInitName(IlqrOptions::Init init);  // "zero", "sampling"
+const char* IlqrInitName(IlqrOptions::Init init);         // "zero", "sampling"
 const char* IlqrWarmStartName(IlqrOptions::WarmStart w);  // "actions", "policy"
 
 struct PlannerOptions {

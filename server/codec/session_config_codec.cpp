@@ -90,8 +90,7 @@ void ParseAgent(const json& v, const Reader& r, SessionConfig* c) {
 
 void ParseIlqr(const json& v, IlqrOptions* o) {
   Fields f(v, "planner.ilqr",
-           {"iterations", "line_search_steps", "min_step", "regularization", "init",
-            "warm_start"});
+           {"iterations", "line_search_steps", "min_step", "regularization", "init", "warm_start"});
   if (const json* x = f.Find("iterations")) o->iterations = IntegerInt(*x, f.Path("iterations"));
   if (const json* x = f.Find("line_search_steps")) {
     o->line_search_steps = IntegerInt(*x, f.Path("line_search_steps"));

@@ -11,6 +11,7 @@
 #include "cli.hpp"
 #include "daemon.hpp"
 #include "http_client.hpp"
+#include "lqr_balance.hpp"
 #include "paper.hpp"
 #include "process.hpp"
 #include "runner.hpp"
@@ -149,6 +150,19 @@ TEST_CASE("the oracle's iLQR swings the cart-double-pendulum up and holds it", "
   INFO(r.summary.dump());
   CHECK(r.summary["success"] == true);
   CHECK(r.summary["upright_from_step"].get<int>() < 100);
+}
+
+TEST_CASE("an LQR gain from a SINDy cart-pole model holds the true cart-pole from 0.2 rad",
+          "[closed_loop]") {
+  const uint64_t seed = GENERATE(0, 1, 2, 3, 4);
+  const LqrBalance r = RunLqrBalance(Daemon().url(), seed);
+  INFO(LqrBalanceJson(r).dump());
+  REQUIRE(r.error.empty());
+  CHECK(r.model_version == 1);
+  REQUIRE(r.gain.size() == 5);
+  CHECK(r.spectral_radius < 1.0);
+  CHECK(r.success);
+  CHECK(r.max_error < 0.05);
 }
 
 TEST_CASE("a daemon's refusal surfaces with its field, and no session is left", "[closed_loop]") {

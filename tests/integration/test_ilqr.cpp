@@ -91,8 +91,7 @@ TEST_CASE("ilqr: options and the uncertainty mode are refused naming the field",
   config["planner"]["ilqr"] = {{"init", "previous"}};
   CheckInvalid(d.Post("/v1/sessions", config), "planner.ilqr.init must be zero or sampling");
   config["planner"]["ilqr"] = {{"warm_start", "nominal"}};
-  CheckInvalid(d.Post("/v1/sessions", config),
-               "planner.ilqr.warm_start must be actions or policy");
+  CheckInvalid(d.Post("/v1/sessions", config), "planner.ilqr.warm_start must be actions or policy");
   config["planner"]["ilqr"] = {{"steps", 3}};
   CheckInvalid(d.Post("/v1/sessions", config), "planner.ilqr.steps is not a known field");
   config = IlqrConfig();
