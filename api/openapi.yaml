@@ -896,7 +896,7 @@ components:
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
-          example: {error: {code: no_solution, message: "no stabilizing LQR solution at this point: the closed loop A_d − B_d·K has spectral radius 1.1 ≥ 1: the linearization has an unstable mode that the actions cannot stabilize or that Q does not weight"}}
+          example: {error: {code: no_solution, message: "no stabilizing LQR solution at this point: the closed loop A_d − B_d·K has spectral radius 1.1 ≥ 1: the linearization has an unstable mode that the actions cannot stabilize"}}
     UriTooLong:
       description: bad_request, the request target is over 8192 bytes; the connection is closed.
       content:

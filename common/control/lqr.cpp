@@ -62,21 +62,14 @@ Issue CheckWeightMatrix(const Eigen::MatrixXd& m, const std::string& field, bool
   return std::nullopt;
 }
 
-LqrResult SolveDiscreteLqr(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b,
-                           const Eigen::MatrixXd& q, const Eigen::MatrixXd& r,
-                           const LqrOptions& options) {
-  const Eigen::Index n = a.rows(), m = b.cols();
-  if (a.cols() != n || b.rows() != n || q.rows() != n || q.cols() != n || r.rows() != m ||
-      r.cols() != m || m == 0) {
-    throw Error(ErrorCode::kInternal, "SolveDiscreteLqr: the matrices' shapes do not fit");
-  }
-  if (!a.allFinite() || !b.allFinite()) NoSolution("the linearization is not finite");
-  const Eigen::MatrixXd qs = 0.5 * (q + q.transpose());
-  const Eigen::MatrixXd rs = 0.5 * (r + r.transpose());
-  const Eigen::LLT<Eigen::MatrixXd> r_llt(rs);
-  if (r_llt.info() != Eigen::Success) {
-    ThrowInvalid("R is not positive definite (its Cholesky factorization fails)");
-  }
+namespace {
+
+// The doubling from H = Q (symmetric) and the checks of its answer; the closed loop's stability
+// is left to the caller.
+LqrResult Solve(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, const Eigen::MatrixXd& qs,
+                const Eigen::MatrixXd& rs, const Eigen::LLT<Eigen::MatrixXd>& r_llt,
+                const LqrOptions& options) {
+  const Eigen::Index n = a.rows();
   const Eigen::MatrixXd eye = Eigen::MatrixXd::Identity(n, n);
   // Structured doubling: A_{k+1} = A_k·W⁻¹·A_k, G_{k+1} = G_k + A_k·W⁻¹·G_k·A_kᵀ,
   // H_{k+1} = H_k + A_kᵀ·H_k·W⁻¹·A_k with W = I + G_k·H_k; H_k → P.
@@ -142,12 +135,46 @@ LqrResult SolveDiscreteLqr(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b,
   out.closed_loop_eigenvalues =
       Eigen::Map<Eigen::VectorXcd>(l.data(), static_cast<Eigen::Index>(l.size()));
   out.spectral_radius = l.empty() ? 0.0 : std::abs(l.front());
-  if (!(out.spectral_radius < 1.0 - options.stable_margin)) {
-    NoSolution("the closed loop A_d − B_d·K has spectral radius " + Num(out.spectral_radius) +
-               " ≥ 1: the linearization has an unstable mode that the actions cannot stabilize "
-               "or that Q does not weight");
-  }
   return out;
+}
+
+}  // namespace
+
+LqrResult SolveDiscreteLqr(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b,
+                           const Eigen::MatrixXd& q, const Eigen::MatrixXd& r,
+                           const LqrOptions& options) {
+  const Eigen::Index n = a.rows(), m = b.cols();
+  if (a.cols() != n || b.rows() != n || q.rows() != n || q.cols() != n || r.rows() != m ||
+      r.cols() != m || m == 0) {
+    throw Error(ErrorCode::kInternal, "SolveDiscreteLqr: the matrices' shapes do not fit");
+  }
+  if (!a.allFinite() || !b.allFinite()) NoSolution("the linearization is not finite");
+  const Eigen::MatrixXd qs = 0.5 * (q + q.transpose());
+  const Eigen::MatrixXd rs = 0.5 * (r + r.transpose());
+  const Eigen::LLT<Eigen::MatrixXd> r_llt(rs);
+  if (r_llt.info() != Eigen::Success) {
+    ThrowInvalid("R is not positive definite (its Cholesky factorization fails)");
+  }
+  const auto stable = [&](const LqrResult& x) {
+    return x.spectral_radius < 1.0 - options.stable_margin;
+  };
+  const LqrResult out = Solve(a, b, qs, rs, r_llt, options);
+  if (stable(out)) return out;
+  // An unstable mode Q does not weight: the doubling from H = Q stays on a solution that does
+  // not stabilize (Q = 0 on the mode keeps P = 0 there), though a stabilizing one exists when the
+  // actions reach the mode. That solution is continuous in Q, so a slightly definite Q finds it.
+  if (Eigen::LLT<Eigen::MatrixXd>(qs).info() != Eigen::Success || qs.diagonal().minCoeff() <= 0.0) {
+    const double eps = 1e-10 * std::max({1.0, MaxNorm(qs), MaxNorm(rs)});
+    try {
+      const LqrResult nudged =
+          Solve(a, b, qs + eps * Eigen::MatrixXd::Identity(n, n), rs, r_llt, options);
+      if (stable(nudged)) return nudged;
+    } catch (const Error&) {
+      // Not reachable either: the refusal below names the first answer's closed loop.
+    }
+  }
+  NoSolution("the closed loop A_d − B_d·K has spectral radius " + Num(out.spectral_radius) +
+             " ≥ 1: the linearization has an unstable mode that the actions cannot stabilize");
 }
 
 }  // namespace sindyrl

@@ -88,7 +88,7 @@ TEST_CASE("lqr: no stabilizing solution is refused with the reason", "[lqr]") {
     const auto [code, message] = Failure([&] { SolveDiscreteLqr(a, b, M(2, 2, {0, 0, 0, 1}), r); });
     CHECK(code == ErrorCode::kNoSolution);
     CHECK_THAT(message, Catch::Contains("spectral radius 1.1"));
-    CHECK_THAT(message, Catch::Contains("or that Q does not weight"));
+    CHECK_THAT(message, Catch::Contains("cannot stabilize"));
   }
   SECTION("a weighted mode on the unit circle: the doubling does not settle") {
     const Eigen::MatrixXd on_circle = M(2, 2, {1.0, 0.0, 0.0, 0.5});
@@ -98,6 +98,22 @@ TEST_CASE("lqr: no stabilizing solution is refused with the reason", "[lqr]") {
     CHECK(code == ErrorCode::kNoSolution);
     CHECK_THAT(message, Catch::Contains("no stabilizing LQR solution"));
   }
+}
+
+TEST_CASE("lqr: an unstable mode Q does not weight still gets the stabilizing gain", "[lqr]") {
+  // x' = 1.2·x + u, Q = 0, R = 1: P = 0 solves the Riccati equation but K = 0 does not
+  // stabilize; the stabilizing solution is p = (a² − 1)·r = 0.44, K = a·p/(r + p) = 0.36667,
+  // and the closed loop a − K = 1/a.
+  const LqrResult s =
+      SolveDiscreteLqr(M(1, 1, {1.2}), M(1, 1, {1.0}), M(1, 1, {0.0}), M(1, 1, {1.0}));
+  CHECK(s.p(0, 0) == Approx(0.44).epsilon(1e-8));
+  CHECK(s.k(0, 0) == Approx(1.2 * 0.44 / 1.44).epsilon(1e-8));
+  CHECK(s.spectral_radius == Approx(1.0 / 1.2).epsilon(1e-8));
+  // The same with a weighted stable mode beside it.
+  const LqrResult t = SolveDiscreteLqr(M(2, 2, {1.2, 0.0, 0.0, 0.5}), M(2, 1, {1.0, 0.0}),
+                                       M(2, 2, {0.0, 0.0, 0.0, 1.0}), M(1, 1, {1.0}));
+  CHECK(t.k(0, 0) == Approx(1.2 * 0.44 / 1.44).epsilon(1e-8));
+  CHECK(t.spectral_radius < 1.0);
 }
 
 TEST_CASE("lqr: weight matrices must be symmetric, Q semidefinite and R definite", "[lqr]") {
