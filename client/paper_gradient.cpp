@@ -195,7 +195,10 @@ void WriteGradientPlanning(const std::vector<Job>& jobs, const std::vector<LqrBa
     std::vector<size_t> rows;
     for (size_t i : ExperimentsIn(jobs)) {
       const Agent& agent = FindAgent(ex[i].agent);
-      if (ex[i].env == env && agent.plans && ex[i].agent != "nn") rows.push_back(i);
+      // Each planner's plain row: online SINDy-RL or the oracle, no setting changed.
+      const bool plain = ex[i].overrides.empty() && !ex[i].offline &&
+                         (ex[i].agent == "sindy" || ex[i].agent == "oracle");
+      if (ex[i].env == env && agent.plans && plain) rows.push_back(i);
     }
     if (rows.empty()) continue;
     md << "\n**" << env << "**\n\n| experiment | agent | planner | result | ms per step |\n"

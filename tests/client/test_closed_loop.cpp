@@ -297,11 +297,14 @@ TEST_CASE("sindyrl paper --only runs a subset", "[closed_loop][cli]") {
   // In the table's order, whatever the order on the command line.
   CHECK(ids == std::vector<std::string>{"gym-pendulum-dqn", "cartpole-sindy",
                                         "cartpole-sindy-midpoint", "cartpole-ensemble",
-                                        "cartpole-oracle", "cartpole-zero"});
+                                        "cartpole-oracle", "cartpole-zero",
+                                        "cartpole-sindy-ilqr", "cartpole-oracle-ilqr"});
   CHECK_FALSE(std::filesystem::exists(out / "runs" / "oscillator-sindy-seed0"));
   const std::string report = ReadText(out / "report.md");
   CHECK_THAT(report, Catch::Contains("--only cartpole-* gym-pendulum-dqn") &&
                          Catch::Contains("## Beyond the study") && !Catch::Contains("Table 1") &&
+                         Catch::Contains("## Gradient-based planning") &&
+                         Catch::Contains("### LQR balance of the cart-pole") &&
                          !Catch::Contains("## Pendulum swing-up"));
 
   auto parse = [](std::vector<std::string> args) {
