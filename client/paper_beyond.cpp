@@ -39,17 +39,6 @@ std::vector<std::vector<double>> ReturnsByEpisode(const std::vector<const Job*>&
   return out;
 }
 
-// Mean of a run's returns over episodes first..last (1-based, clipped to what it has).
-double MeanReturn(const RunResult& r, size_t first, size_t last) {
-  double sum = 0;
-  int n = 0;
-  for (size_t e = first; e <= last && e <= r.episodes.size(); ++e) {
-    sum += r.episodes[e - 1].summary["return"].get<double>();
-    ++n;
-  }
-  return n ? sum / n : NAN;
-}
-
 // Three significant digits below 100 ms (a zero-action run takes a few), whole ms above.
 std::string Milliseconds(double seconds) {
   const double ms = seconds * 1000.0;
@@ -238,6 +227,16 @@ void Cartpole(const std::vector<Job>& jobs, std::ostream& md) {
 }
 
 }  // namespace
+
+double MeanReturn(const RunResult& r, size_t first, size_t last) {
+  double sum = 0;
+  int n = 0;
+  for (size_t e = first; e <= last && e <= r.episodes.size(); ++e) {
+    sum += r.episodes[e - 1].summary["return"].get<double>();
+    ++n;
+  }
+  return n ? sum / n : NAN;
+}
 
 RunCost CostOf(const Job& job) {
   RunCost c;

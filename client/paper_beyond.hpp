@@ -39,6 +39,9 @@ RunCost CostOf(const Job& job);
 // plus that episode's upright_from_step), or −1 when no episode succeeded.
 int64_t StepsUntilUpright(const RunResult& result);
 
+// Mean of a run's returns over episodes first..last (1-based, clipped to what it has).
+double MeanReturn(const RunResult& r, size_t first, size_t last);
+
 // Writes the section when the jobs hold any gym-pendulum or cartpole experiment.
 void WriteBeyondTheStudy(const std::vector<Job>& jobs, std::ostream& md);
 // One line per experiment: environment steps, refits, wall time.

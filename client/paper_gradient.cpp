@@ -39,17 +39,6 @@ std::string PlannerCell(const Experiment& e) {
   return out;
 }
 
-// Mean of a run's returns over episodes first..last (1-based, clipped to what it has).
-double MeanReturn(const RunResult& r, size_t first, size_t last) {
-  double sum = 0;
-  int n = 0;
-  for (size_t e = first; e <= last && e <= r.episodes.size(); ++e) {
-    sum += r.episodes[e - 1].summary["return"].get<double>();
-    ++n;
-  }
-  return n ? sum / n : NAN;
-}
-
 // What the row achieved, as the environment's target reads it.
 std::string ResultCell(const std::string& env, const std::vector<const Job*>& runs) {
   int n = 0, up = 0;
