@@ -168,6 +168,16 @@ PlannerOptions AgentPlannerOptions(const Environment& env, std::optional<Planner
   return p;
 }
 
+void CompleteSessionBody(const Environment& env, json* body) {
+  if (!body->contains("model") || !(*body)["model"].is_object()) return;
+  json& model = (*body)["model"];
+  const json mechanics = env.defaults().mechanics;
+  if (model.value("form", "") == "mass_matrix" && !model.contains("mechanics") &&
+      !mechanics.is_null()) {
+    model["mechanics"] = mechanics;
+  }
+}
+
 json PlannerJson(const PlannerOptions& p) {
   json planner = {{"kind", PlannerKindName(p.kind)},
                   {"horizon", p.horizon},

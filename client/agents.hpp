@@ -48,6 +48,10 @@ const Agent& FindAgent(const std::string& name);
 nlohmann::json SessionBody(const Agent& agent, const Environment& env, uint64_t seed,
                            const PlannerOptions& planner);
 
+// What a body needs once the run's overrides are in: a mass-matrix model (model.form
+// mass_matrix) gets the environment's mechanics unless it states its own.
+void CompleteSessionBody(const Environment& env, nlohmann::json* body);
+
 // The planner every planning agent shares on env (the oracle too): the environment's settings
 // for `kind` (default: the environment's kind) with the run's seed.
 PlannerOptions AgentPlannerOptions(const Environment& env, std::optional<PlannerOptions::Kind> kind,

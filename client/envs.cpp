@@ -594,6 +594,8 @@ EnvDefaults Cartpole::defaults() const {
   d.refit_window = 400;
   d.min_samples = 50;
   d.offline_transitions = 100;
+  d.mechanics = {{"coordinates", {"x", {{"cos", "cos_th"}, {"sin", "sin_th"}}}},
+                 {"velocities", {"xdot", "thdot"}}};
   return d;
 }
 
@@ -850,6 +852,10 @@ EnvDefaults CartDoublePendulum::defaults() const {
   d.refit_window = 400;
   d.min_samples = 100;
   d.offline_transitions = 100;
+  d.mechanics = {
+      {"coordinates",
+       {"x", {{"cos", "cos_th1"}, {"sin", "sin_th1"}}, {{"cos", "cos_th2"}, {"sin", "sin_th2"}}}},
+      {"velocities", {"xdot", "th1dot", "th2dot"}}};
   return d;
 }
 

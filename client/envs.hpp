@@ -43,6 +43,10 @@ struct EnvDefaults {
   int offline_transitions = 100;  // sindy-offline dataset size
   int64_t nn_refit_every = 5;     // the nn agent's refit cadence
   int nn_steps = 400;             // the nn agent's gradient steps per refit
+  // model.mechanics of a mass-matrix model ({"coordinates", "velocities"} over the observation
+  // names); null for systems that are not mechanical. A session body whose model.form is
+  // mass_matrix gets it unless it states its own (CompleteSessionBody).
+  nlohmann::json mechanics;
 };
 
 // One episode's true trajectory: x[k] at t[k] = k·dt (k = 0..T), u[k] applied over step k.

@@ -67,6 +67,7 @@ class Session {
     json body = SessionBody(agent, env, options.seed,
                             AgentPlannerOptions(env, options.planner, options.seed));
     for (const auto& [path, value] : options.overrides) ApplyOverride(&body, path, value);
+    CompleteSessionBody(env, &body);
     const json created = http_.Post("/v1/sessions", body);
     if (!created.is_object() || !created.contains("id") || !created["id"].is_string()) {
       throw std::runtime_error("POST /v1/sessions: the daemon's answer has no string 'id'");
