@@ -246,6 +246,7 @@ def main():
                                       "regularization": {"initial": 0.5, "factor": 3,
                                                          "min": 1e-4, "max": 100},
                                       "init": "sampling"}})
+    ilqr_session("policy", {"kind": "ilqr", "horizon": 5, "ilqr": {"warm_start": "policy"}})
     ilqr_session("discrete", {"kind": "ilqr", "horizon": 4, "ilqr": {"init": "zero"}},
                  {"model": {"kind": "sindy", "derivative": "discrete",
                             "library": {"polynomial_degree": 2}}})
@@ -270,6 +271,7 @@ def main():
         "cem_field": {"kind": "ilqr", "elites": 3},
         "under_cem": {"kind": "cem", "ilqr": {"iterations": 2}},
         "init_previous": {"kind": "ilqr", "ilqr": {"init": "previous"}},
+        "warm_start": {"kind": "ilqr", "ilqr": {"warm_start": "nominal"}},
         "min_step_zero": {"kind": "ilqr", "ilqr": {"min_step": 0}},
         "regularization": {"kind": "ilqr", "ilqr": {"regularization": {"min": 2, "max": 1}}},
         "unknown": {"kind": "ilqr", "ilqr": {"iteration": 2}},
