@@ -594,8 +594,10 @@ EnvDefaults Cartpole::defaults() const {
   d.refit_window = 400;
   d.min_samples = 50;
   d.offline_transitions = 100;
-  d.mechanics = {{"coordinates", {"x", {{"cos", "cos_th"}, {"sin", "sin_th"}}}},
-                 {"velocities", {"xdot", "thdot"}}};
+  // json::array: a two-element list whose first entry is a string would read as an object.
+  d.mechanics = {
+      {"coordinates", nlohmann::json::array({"x", {{"cos", "cos_th"}, {"sin", "sin_th"}}})},
+      {"velocities", nlohmann::json::array({"xdot", "thdot"})}};
   return d;
 }
 
@@ -852,10 +854,10 @@ EnvDefaults CartDoublePendulum::defaults() const {
   d.refit_window = 400;
   d.min_samples = 100;
   d.offline_transitions = 100;
-  d.mechanics = {
-      {"coordinates",
-       {"x", {{"cos", "cos_th1"}, {"sin", "sin_th1"}}, {{"cos", "cos_th2"}, {"sin", "sin_th2"}}}},
-      {"velocities", {"xdot", "th1dot", "th2dot"}}};
+  d.mechanics = {{"coordinates", nlohmann::json::array({"x",
+                                                        {{"cos", "cos_th1"}, {"sin", "sin_th1"}},
+                                                        {{"cos", "cos_th2"}, {"sin", "sin_th2"}}})},
+                 {"velocities", nlohmann::json::array({"xdot", "th1dot", "th2dot"})}};
   return d;
 }
 
