@@ -33,7 +33,39 @@ double Draw(WeightInit init, int fan_in, int fan_out, Rng* rng) {
   return 0.0;
 }
 
+// A hidden layer's output from its pre-activation, in place.
+template <typename Block>
+void Activate(Activation activation, Block&& h) {
+  if (activation == Activation::kRelu) {
+    h = h.cwiseMax(0.0);
+  } else {
+    h = h.array().tanh();
+  }
+}
+
+// The gradient at a hidden layer's pre-activation from the one at its output a, in place.
+template <typename Grad, typename Out>
+void ActivationBackward(Activation activation, const Out& a, Grad&& g) {
+  if (activation == Activation::kRelu) {
+    // ReLU passes the gradient only where its output was positive.
+    g = (a.array() > 0.0).select(g, 0.0);
+  } else {
+    g.array() *= 1.0 - a.array().square();
+  }
+}
+
 }  // namespace
+
+const char* ActivationName(Activation activation) {
+  return activation == Activation::kTanh ? "tanh" : "relu";
+}
+
+std::optional<Activation> ParseActivation(std::string_view name) {
+  for (Activation a : {Activation::kRelu, Activation::kTanh}) {
+    if (name == ActivationName(a)) return a;
+  }
+  return std::nullopt;
+}
 
 const char* WeightInitName(WeightInit init) {
   switch (init) {
@@ -57,7 +89,8 @@ std::optional<WeightInit> ParseWeightInit(std::string_view name) {
   return std::nullopt;
 }
 
-Mlp::Mlp(const std::vector<int>& sizes, WeightInit init, Rng* rng) {
+Mlp::Mlp(const std::vector<int>& sizes, WeightInit init, Rng* rng, Activation activation)
+    : activation_(activation) {
   if (sizes.size() < 2) ThrowInvalid("a network needs an input and an output size");
   for (int s : sizes) {
     if (s < 1) ThrowInvalid("every layer of a network needs at least one unit");
@@ -111,7 +144,7 @@ Eigen::Block<Eigen::MatrixXd> Mlp::Forward(const Eigen::Ref<const Eigen::MatrixX
       h.noalias() = activations[l - 1].topRows(n) * layer.w;
     }
     h.rowwise() += layer.b;
-    if (l < last) h = h.cwiseMax(0.0);
+    if (l < last) Activate(activation_, h);
   }
   return activations[last].topRows(n);
 }
@@ -145,8 +178,7 @@ void Mlp::Backward(const Eigen::Ref<const Eigen::MatrixXd>& x,
       Reserve(&prev, n, layers_[l].w.rows());
       auto p = prev.topRows(n);
       p.noalias() = d * layers_[l].w.transpose();
-      // ReLU passes the gradient only where its output was positive.
-      p = (ws->a[l - 1].topRows(n).array() > 0.0).select(p, 0.0);
+      ActivationBackward(activation_, ws->a[l - 1].topRows(n), p);
     } else if (dx) {
       dx->resize(n, input_dim());
       dx->noalias() = d * layers_[0].w.transpose();
@@ -163,7 +195,7 @@ Eigen::MatrixXd Mlp::InputJacobian(const Eigen::VectorXd& x) const {
   for (int l = 0; l <= last; ++l) {
     const DenseLayer& layer = layers_[l];
     a[l] = (l == 0 ? Eigen::RowVectorXd(x.transpose()) : a[l - 1]) * layer.w + layer.b;
-    if (l < last) a[l] = a[l].cwiseMax(0.0);
+    if (l < last) Activate(activation_, a[l]);
   }
   // Row i: ∂y_i/∂(the current layer's input), from the output back to x.
   Eigen::MatrixXd g = Eigen::MatrixXd::Identity(output_dim(), output_dim());
@@ -171,7 +203,12 @@ Eigen::MatrixXd Mlp::InputJacobian(const Eigen::VectorXd& x) const {
     g = g * layers_[l].w.transpose();
     if (l > 0) {
       for (Eigen::Index k = 0; k < g.cols(); ++k) {
-        if (!(a[l - 1](k) > 0.0)) g.col(k).setZero();
+        const double ak = a[l - 1](k);
+        if (activation_ == Activation::kTanh) {
+          g.col(k) *= 1.0 - ak * ak;
+        } else if (!(ak > 0.0)) {
+          g.col(k).setZero();
+        }
       }
     }
   }

@@ -1,10 +1,9 @@
 #pragma once
 // A feed-forward network for batches (one sample per row, the DynamicsModel layout): hidden
-// layers with ReLU, a linear output layer, backpropagation, and Adam. Layer l maps
-// a_{l−1} (n × in) to a_l = a_{l−1}·W_l + b_l with W_l in × out, so a whole batch is one
-// GEMM per layer and no transposes. Buffers live in caller-owned workspaces that grow to the
-// largest batch seen and are then reused (views of their top rows), so a warm call does not
-// allocate.
+// layers with ReLU (the default) or tanh, a linear output layer, backpropagation, and Adam. Layer l
+// maps a_{l−1} (n × in) to a_l = a_{l−1}·W_l + b_l with W_l in × out, so a whole batch is one GEMM
+// per layer and no transposes. Buffers live in caller-owned workspaces that grow to the largest
+// batch seen and are then reused (views of their top rows), so a warm call does not allocate.
 
 #include <Eigen/Dense>
 #include <cstdint>
@@ -24,6 +23,12 @@ enum class WeightInit {
   kXavierUniform,  // U(±√(6/(fan_in + fan_out)))
   kLecunUniform,   // U(±1/√fan_in), PyTorch's nn.Linear default
 };
+
+// The hidden layers' nonlinearity. ReLU is the NN model's and DQN's; tanh is the policies'
+// (smooth, so a policy's gradient through a model has no kinks).
+enum class Activation { kRelu, kTanh };
+const char* ActivationName(Activation activation);  // "relu", "tanh"
+std::optional<Activation> ParseActivation(std::string_view name);
 
 // "he_uniform", "he_normal", "xavier_uniform", "lecun_uniform".
 const char* WeightInitName(WeightInit init);
@@ -48,8 +53,10 @@ class Mlp {
   Mlp() = default;
   // sizes: input, hidden..., output (at least two entries, each ≥ 1). Weights drawn from rng
   // in layer order, row-major within a layer; biases 0.
-  Mlp(const std::vector<int>& sizes, WeightInit init, Rng* rng);
+  Mlp(const std::vector<int>& sizes, WeightInit init, Rng* rng,
+      Activation activation = Activation::kRelu);
 
+  Activation activation() const { return activation_; }
   int input_dim() const { return static_cast<int>(layers_.front().w.rows()); }
   int output_dim() const { return static_cast<int>(layers_.back().w.cols()); }
   int num_layers() const { return static_cast<int>(layers_.size()); }
@@ -76,11 +83,12 @@ class Mlp {
 
   // ∂y/∂x at one input x (input_dim()): output_dim() × input_dim(), exact, by backpropagating
   // every output at once through the layers (a ReLU passes the gradient where its output is
-  // positive, as Backward does).
+  // positive, as Backward does; tanh scales it by 1 − a²).
   Eigen::MatrixXd InputJacobian(const Eigen::VectorXd& x) const;
 
  private:
   MlpParameters layers_;
+  Activation activation_ = Activation::kRelu;
 };
 
 // Mean of (y − target)² over all elements; dy (if given) receives its gradient.

@@ -2,9 +2,15 @@
 
 #include <algorithm>
 
+#include "core/error.hpp"
+
 namespace sindyrl {
 
 MlpF32::MlpF32(const Mlp& net) {
+  // The kernel applies ReLU; a tanh network has no float32 path (policies run in double).
+  if (net.activation() != Activation::kRelu) {
+    throw Error(ErrorCode::kInternal, "the float32 network supports ReLU layers only");
+  }
   const MlpParameters& p = net.layers();
   layers_.resize(p.size());
   for (size_t l = 0; l < p.size(); ++l) {

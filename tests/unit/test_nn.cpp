@@ -26,8 +26,10 @@ double Loss(const Mlp& net, const Eigen::MatrixXd& x, const Eigen::MatrixXd& tar
 }  // namespace
 
 TEST_CASE("Mlp gradients match central finite differences", "[nn]") {
+  const Activation activation = GENERATE(Activation::kRelu, Activation::kTanh);
+  CAPTURE(ActivationName(activation));
   Rng rng(7);
-  Mlp net({3, 5, 4, 2}, WeightInit::kHeUniform, &rng);
+  Mlp net({3, 5, 4, 2}, WeightInit::kHeUniform, &rng, activation);
   for (DenseLayer& layer : *net.mutable_layers()) layer.b = RandomMatrix(1, layer.b.size(), &rng);
   const Eigen::MatrixXd x = RandomMatrix(6, 3, &rng);
   const Eigen::MatrixXd target = RandomMatrix(6, 2, &rng);
@@ -71,6 +73,35 @@ TEST_CASE("Mlp gradients match central finite differences", "[nn]") {
   double norm = 0.0;
   for (const DenseLayer& g : grads) norm += g.w.squaredNorm();
   CHECK(norm > 1e-3);
+}
+
+TEST_CASE("A tanh Mlp computes tanh layers, and its input Jacobian is exact", "[nn]") {
+  Rng rng(11);
+  const Mlp net({2, 3, 1}, WeightInit::kXavierUniform, &rng, Activation::kTanh);
+  REQUIRE(net.activation() == Activation::kTanh);
+  const Eigen::MatrixXd x = RandomMatrix(4, 2, &rng);
+  MlpWorkspace ws;
+  const Eigen::MatrixXd y = net.Forward(x, &ws);
+  const MlpParameters& p = net.layers();
+  const Eigen::MatrixXd hidden = ((x * p[0].w).rowwise() + p[0].b).array().tanh().matrix();
+  const Eigen::MatrixXd expected = (hidden * p[1].w).rowwise() + p[1].b;
+  CHECK((y - expected).cwiseAbs().maxCoeff() < 1e-15);
+
+  const Eigen::VectorXd x0 = x.row(0).transpose();
+  const Eigen::MatrixXd jac = net.InputJacobian(x0);
+  const double h = 1e-6;
+  for (int k = 0; k < 2; ++k) {
+    Eigen::MatrixXd xp = x0.transpose(), xm = x0.transpose();
+    xp(0, k) += h;
+    xm(0, k) -= h;
+    MlpWorkspace wp, wm;
+    const double fd = (net.Forward(xp, &wp)(0, 0) - net.Forward(xm, &wm)(0, 0)) / (2 * h);
+    CHECK(std::abs(jac(0, k) - fd) < 1e-8);
+  }
+  CHECK(ParseActivation("tanh") == Activation::kTanh);
+  CHECK(ParseActivation("relu") == Activation::kRelu);
+  CHECK_FALSE(ParseActivation("sigmoid"));
+  CHECK(Mlp({2, 3, 1}, WeightInit::kXavierUniform, &rng).activation() == Activation::kRelu);
 }
 
 TEST_CASE("Mlp forward of a batch equals row by row and reuses its buffers", "[nn]") {
