@@ -5,10 +5,13 @@
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <cmath>
+#include <sstream>
 
+#include "control/lqr.hpp"
 #include "core/random.hpp"
 #include "library/feature_library.hpp"
 #include "model/sparse_model.hpp"
+#include "policy/gradient_trainer.hpp"
 #include "policy/policy.hpp"
 #include "test_util.hpp"
 
@@ -42,12 +45,28 @@ std::shared_ptr<const SparseModel> MakeModel(int degree, const Names& states, co
                                              static_cast<int>(actions.size()), std::move(fit));
 }
 
-CostTerm Term(CostTerm::Kind kind, int index, double weight) {
+CostTerm MakeTerm(CostTerm::Kind kind, int index, double weight) {
   CostTerm t;
   t.kind = kind;
   t.index = index;
   t.weight = weight;
   return t;
+}
+
+// ṗ = v, v̇ = 0.3·p + u: an unstable double integrator.
+std::shared_ptr<const SparseModel> LinearModel() {
+  return MakeModel(1, {"p", "v"}, {"u"}, {{0, "v"}, {1, "p"}, {1, "u"}}, {1.0, 0.3, 1.0});
+}
+
+ControlProblem LinearProblem(double u_max) {
+  ControlProblem problem;
+  problem.dt = 0.1;
+  problem.u_low = Eigen::VectorXd::Constant(1, -u_max);
+  problem.u_high = Eigen::VectorXd::Constant(1, u_max);
+  problem.cost =
+      Cost({MakeTerm(CostTerm::Kind::kState, 0, 1.0), MakeTerm(CostTerm::Kind::kState, 1, 0.1),
+            MakeTerm(CostTerm::Kind::kAction, 0, 0.1)});
+  return problem;
 }
 
 // Pendulum-v1's dynamics in (cos θ, sin θ, θ̇), θ = 0 upright: θ̈ = 3g/(2l)·sin θ + 3/(ml²)·u.
@@ -63,10 +82,10 @@ ControlProblem PendulumProblem() {
   problem.u_low = Eigen::VectorXd::Constant(1, -2.0);
   problem.u_high = Eigen::VectorXd::Constant(1, 2.0);
   problem.angles = {AnglePair{0, 1}};
-  CostTerm angle = Term(CostTerm::Kind::kAngle, 0, 1.0);
+  CostTerm angle = MakeTerm(CostTerm::Kind::kAngle, 0, 1.0);
   angle.sin_index = 1;
-  problem.cost =
-      Cost({angle, Term(CostTerm::Kind::kState, 2, 0.1), Term(CostTerm::Kind::kAction, 0, 0.001)});
+  problem.cost = Cost({angle, MakeTerm(CostTerm::Kind::kState, 2, 0.1),
+                       MakeTerm(CostTerm::Kind::kAction, 0, 0.001)});
   return problem;
 }
 
@@ -173,6 +192,178 @@ TEST_CASE("policy: StepBatch takes the planner's step", "[policy]") {
     const Eigen::MatrixXd states =
         Rollout(*model, problem, x.row(r).transpose(), 0.0, u.row(r), integrator);
     CHECK((states.row(1) - next.row(r)).cwiseAbs().maxCoeff() < 1e-12);
+  }
+}
+
+TEST_CASE("policy: the options explain what is wrong", "[policy]") {
+  PolicyTrainerOptions o;
+  CHECK_FALSE(o.Validate());
+  o.policy.hidden = {64, 0};
+  REQUIRE(o.Validate());
+  CHECK(o.Validate()->field == "hidden[1]");
+  o.policy.hidden = {64};
+  o.ppo.minibatch = 5000;
+  REQUIRE(o.Validate());
+  CHECK(o.Validate()->field == "ppo.minibatch");
+  o.kind = PolicyTrainerOptions::Kind::kGradient;  // the other trainer's block is not checked
+  CHECK_FALSE(o.Validate());
+  o.gradient.horizon = 0;
+  CHECK(o.Validate()->field == "gradient.horizon");
+  CHECK(test::InvalidMessage([&] {
+          MakePolicyTrainer(o, 2, Eigen::VectorXd::Ones(1) * -1, Eigen::VectorXd::Ones(1));
+        }).find("gradient.horizon") == 0);
+}
+
+TEST_CASE("gradient: the gradient is the discounted return's, through model and clip", "[policy]") {
+  const auto model = PendulumModel();
+  const ControlProblem problem = PendulumProblem();
+  const Integrator integrator = GENERATE(Integrator::kEuler, Integrator::kRk4);
+  PolicyTrainerOptions o;
+  o.kind = PolicyTrainerOptions::Kind::kGradient;
+  o.integrator = integrator;
+  o.policy.hidden = {6};
+  o.policy.output_scale = 1.0;  // some actions clipped, some not
+  o.gradient.horizon = 15;
+  GradientTrainer trainer(o, 3, problem.u_low, problem.u_high);
+  const Eigen::MatrixXd x0 = PendulumStarts(5, 13);
+  MlpParameters grads, unused;
+  int64_t diverged = 0;
+  const double ret = trainer.Gradient(*model, problem, x0, &grads, &diverged);
+  REQUIRE(std::isfinite(ret));
+  const double h = 1e-6;
+  double largest = 0.0;
+  for (int l = 0; l < 2; ++l) {
+    for (Eigen::Index k = 0; k < grads[l].w.size(); ++k) {
+      double& w = (*trainer.mutable_policy()->mutable_net()->mutable_layers())[l].w.data()[k];
+      const double saved = w;
+      w = saved + h;
+      const double plus = trainer.Gradient(*model, problem, x0, &unused, &diverged);
+      w = saved - h;
+      const double minus = trainer.Gradient(*model, problem, x0, &unused, &diverged);
+      w = saved;
+      const double fd = -(plus - minus) / (2 * h);  // the gradient of the cost
+      CAPTURE(l, k, fd, grads[l].w.data()[k]);
+      CHECK(grads[l].w.data()[k] == Approx(fd).margin(1e-5 * (1 + std::abs(fd))));
+      largest = std::max(largest, std::abs(fd));
+    }
+  }
+  CHECK(largest > 1e-2);
+  CHECK(diverged == 0);
+}
+
+TEST_CASE("gradient: a linear policy's gain approaches the discounted LQR gain", "[policy]") {
+  const auto model = LinearModel();
+  const ControlProblem problem = LinearProblem(20.0);
+  PolicyTrainerOptions o;
+  o.kind = PolicyTrainerOptions::Kind::kGradient;
+  o.policy.hidden = {};  // u = c + h·(W·x + b): a linear policy
+  o.gradient.horizon = 60;
+  o.gradient.learning_rate = 2e-3;
+  // Adam's second moment remembers the unstable start's huge gradients for thousands of steps
+  // and then barely moves; a capped norm keeps its steps at the learning rate.
+  o.gradient.grad_clip = 1.0;
+  o.seed = 1;
+  auto trainer = MakePolicyTrainer(o, 2, problem.u_low, problem.u_high);
+  REQUIRE(std::string(trainer->kind()) == "gradient");
+
+  const double gamma = o.gradient.gamma, dt = problem.dt;
+  Eigen::Matrix2d a;
+  a << 1.0, dt, 0.3 * dt, 1.0;
+  const Eigen::Vector2d b(0.0, dt);
+  const LqrResult lqr = SolveDiscreteLqr(std::sqrt(gamma) * a, std::sqrt(gamma) * b,
+                                         Eigen::Vector2d(1.0, 0.1).asDiagonal().toDenseMatrix(),
+                                         Eigen::MatrixXd::Constant(1, 1, 0.1));
+  const auto gain = [&] {
+    const Policy& p = trainer->policy();
+    return Eigen::RowVectorXd(-p.half_range()(0) * p.net().layers()[0].w.col(0).transpose());
+  };
+  const Eigen::MatrixXd starts = UniformStarts(256, 2, 1.0, 9);
+  Rng rng(2);
+  const auto start = std::chrono::steady_clock::now();
+  const TrainResult r = trainer->Train(*model, problem, starts, 500LL * 64 * 60, &rng);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double error = (gain() - lqr.k).norm() / lqr.k.norm();
+  INFO("LQ: K = " << gain() << ", LQR K = " << lqr.k << ", relative error " << error << ", "
+                  << r.iterations << " iterations, " << r.surrogate_steps << " steps, " << seconds
+                  << " s, bias " << trainer->policy().net().layers()[0].b(0));
+  CHECK(r.iterations == 500);
+  CHECK(r.diverged == 0);
+  CHECK(error < 0.01);
+  CHECK(std::abs(trainer->policy().net().layers()[0].b(0)) * 20.0 < 0.05);
+}
+
+TEST_CASE("gradient: the pendulum's surrogate return rises from the random policy", "[policy]") {
+  const auto model = PendulumModel();
+  const ControlProblem problem = PendulumProblem();
+  PolicyTrainerOptions o;
+  o.kind = PolicyTrainerOptions::Kind::kGradient;
+  o.seed = 3;
+  auto trainer = MakePolicyTrainer(o, 3, problem.u_low, problem.u_high);
+  const Eigen::MatrixXd starts = PendulumStarts(256, 10), eval = PendulumStarts(20, 11);
+  const auto evaluate = [&] {
+    return EvaluatePolicy(trainer->policy(), *model, problem, Integrator::kEuler, eval, 200);
+  };
+  std::vector<double> returns{evaluate()};
+  Rng rng(4);
+  double seconds = 0.0;
+  int64_t steps = 0;
+  for (int round = 0; round < 4; ++round) {
+    const TrainResult r = trainer->Train(*model, problem, starts, 60LL * 64 * 50, &rng);
+    seconds += r.seconds;
+    steps += r.surrogate_steps;
+    returns.push_back(evaluate());
+  }
+  std::ostringstream os;
+  for (double v : returns) os << v << " ";
+  INFO("pendulum: returns " << os.str() << "after " << steps << " steps, " << seconds << " s");
+  for (size_t i = 1; i < returns.size(); ++i) CHECK(returns[i] > returns[i - 1] - 20.0);
+  CHECK(returns.back() > returns.front() + 200.0);
+}
+
+TEST_CASE("gradient: the same seeds give the same bits", "[policy]") {
+  const auto model = PendulumModel();
+  const ControlProblem problem = PendulumProblem();
+  PolicyTrainerOptions o;
+  o.kind = PolicyTrainerOptions::Kind::kGradient;
+  o.gradient.horizon = 10;
+  o.gradient.batch = 8;
+  const Eigen::MatrixXd starts = PendulumStarts(32, 12);
+  const auto train = [&] {
+    auto trainer = MakePolicyTrainer(o, 3, problem.u_low, problem.u_high);
+    Rng rng(5);
+    trainer->Train(*model, problem, starts, 5 * 8 * 10, &rng);
+    return trainer->policy().net().layers();
+  };
+  const MlpParameters a = train(), b = train();
+  for (size_t l = 0; l < a.size(); ++l) {
+    CHECK(a[l].w == b[l].w);
+    CHECK(a[l].b == b[l].b);
+  }
+}
+
+TEST_CASE("gradient: a rollout that diverges contributes nothing", "[policy]") {
+  // ẋ = x²: from x = 30 the Euler steps overflow within the horizon, from 0.1 they do not.
+  const auto model = MakeModel(2, {"x"}, {"u"}, {{0, "x^2"}}, {1.0});
+  ControlProblem problem;
+  problem.dt = 0.1;
+  problem.u_low = Eigen::VectorXd::Constant(1, -1.0);
+  problem.u_high = Eigen::VectorXd::Constant(1, 1.0);
+  problem.cost = Cost({MakeTerm(CostTerm::Kind::kState, 0, 1.0)});
+  PolicyTrainerOptions o;
+  o.kind = PolicyTrainerOptions::Kind::kGradient;
+  o.gradient.horizon = 40;
+  o.gradient.batch = 2;
+  GradientTrainer trainer(o, 1, problem.u_low, problem.u_high);
+  Eigen::MatrixXd x0(2, 1);
+  x0 << 0.1, 30.0;
+  int64_t diverged = 0;
+  const double ret = trainer.Update(*model, problem, x0, &diverged);
+  CHECK(diverged == 1);
+  CHECK(std::isfinite(ret));
+  for (const DenseLayer& layer : trainer.policy().net().layers()) {
+    CHECK(layer.w.allFinite());
+    CHECK(layer.b.allFinite());
   }
 }
 
