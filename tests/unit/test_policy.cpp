@@ -1,0 +1,370 @@
+// Policies learned in a model: the policy's forward and backward passes, the batched step, and
+// the trainers against known answers (the LQR gain of a linear-quadratic problem, a pendulum
+// whose return must rise), seeded and reproducible.
+
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "control/lqr.hpp"
+#include "core/random.hpp"
+#include "library/feature_library.hpp"
+#include "model/sparse_model.hpp"
+#include "policy/gradient_trainer.hpp"
+#include "policy/policy.hpp"
+#include "test_util.hpp"
+
+namespace sindyrl {
+namespace {
+
+using Names = std::vector<std::string>;
+
+std::shared_ptr<const SparseModel> MakeModel(int degree, const Names& states, const Names& actions,
+                                             const std::vector<std::pair<int, std::string>>& terms,
+                                             const std::vector<double>& values) {
+  Names vars = states;
+  vars.insert(vars.end(), actions.begin(), actions.end());
+  LibraryOptions lib;
+  lib.polynomial_degree = degree;
+  FeatureLibrary library(lib, vars);
+  const Names names = library.names();
+  FitResult fit;
+  fit.coefficients =
+      Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(states.size()), library.size());
+  for (size_t i = 0; i < terms.size(); ++i) {
+    const auto col = std::find(names.begin(), names.end(), terms[i].second) - names.begin();
+    REQUIRE(col < library.size());
+    fit.coefficients(terms[i].first, col) = values[i];
+  }
+  fit.support = (fit.coefficients.array() != 0.0).matrix();
+  fit.nonzero = static_cast<int>(fit.support.count());
+  fit.rmse = Eigen::VectorXd::Zero(fit.coefficients.rows());
+  return std::make_shared<const SparseModel>(ModelKind::kSindy, std::move(library),
+                                             static_cast<int>(states.size()),
+                                             static_cast<int>(actions.size()), std::move(fit));
+}
+
+CostTerm MakeTerm(CostTerm::Kind kind, int index, double weight) {
+  CostTerm t;
+  t.kind = kind;
+  t.index = index;
+  t.weight = weight;
+  return t;
+}
+
+// ṗ = v, v̇ = 0.3·p + u: an unstable double integrator.
+std::shared_ptr<const SparseModel> LinearModel() {
+  return MakeModel(1, {"p", "v"}, {"u"}, {{0, "v"}, {1, "p"}, {1, "u"}}, {1.0, 0.3, 1.0});
+}
+
+ControlProblem LinearProblem(double u_max) {
+  ControlProblem problem;
+  problem.dt = 0.1;
+  problem.u_low = Eigen::VectorXd::Constant(1, -u_max);
+  problem.u_high = Eigen::VectorXd::Constant(1, u_max);
+  problem.cost =
+      Cost({MakeTerm(CostTerm::Kind::kState, 0, 1.0), MakeTerm(CostTerm::Kind::kState, 1, 0.1),
+            MakeTerm(CostTerm::Kind::kAction, 0, 0.1)});
+  return problem;
+}
+
+// Pendulum-v1's dynamics in (cos θ, sin θ, θ̇), θ = 0 upright: θ̈ = 3g/(2l)·sin θ + 3/(ml²)·u.
+std::shared_ptr<const SparseModel> PendulumModel() {
+  return MakeModel(2, {"c", "s", "w"}, {"u"}, {{0, "s w"}, {1, "c w"}, {2, "s"}, {2, "u"}},
+                   {-1.0, 1.0, 15.0, 3.0});
+}
+
+// Its cost θ² + 0.1·θ̇² + 0.001·u², u in [−2, 2], dt 0.05.
+ControlProblem PendulumProblem() {
+  ControlProblem problem;
+  problem.dt = 0.05;
+  problem.u_low = Eigen::VectorXd::Constant(1, -2.0);
+  problem.u_high = Eigen::VectorXd::Constant(1, 2.0);
+  problem.angles = {AnglePair{0, 1}};
+  CostTerm angle = MakeTerm(CostTerm::Kind::kAngle, 0, 1.0);
+  angle.sin_index = 1;
+  problem.cost = Cost({angle, MakeTerm(CostTerm::Kind::kState, 2, 0.1),
+                       MakeTerm(CostTerm::Kind::kAction, 0, 0.001)});
+  return problem;
+}
+
+// n states θ ~ U(−π, π), θ̇ ~ U(−1, 1) as (cos θ, sin θ, θ̇).
+Eigen::MatrixXd PendulumStarts(int n, uint64_t seed) {
+  Rng rng(seed);
+  Eigen::MatrixXd x(n, 3);
+  for (int i = 0; i < n; ++i) {
+    const double th = rng.Uniform(-M_PI, M_PI);
+    x.row(i) << std::cos(th), std::sin(th), rng.Uniform(-1.0, 1.0);
+  }
+  return x;
+}
+
+Eigen::MatrixXd UniformStarts(int n, int dim, double half, uint64_t seed) {
+  Rng rng(seed);
+  Eigen::MatrixXd x(n, dim);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < dim; ++j) x(i, j) = rng.Uniform(-half, half);
+  }
+  return x;
+}
+
+}  // namespace
+
+TEST_CASE("policy: the mean is the bounds' centre plus half-range times the network", "[policy]") {
+  Rng rng(1);
+  const Eigen::Vector2d low(-1.0, 0.0), high(3.0, 1.0);
+  PolicyOptions options;
+  options.hidden = {5};
+  options.output_scale = 1.0;
+  Policy policy(3, low, high, options, &rng);
+  REQUIRE(policy.net().activation() == Activation::kTanh);
+  REQUIRE(policy.net().sizes() == std::vector<int>{3, 5, 2});
+  CHECK(policy.centre()(0) == 1.0);
+  CHECK(policy.half_range()(0) == 2.0);
+  policy.SetObservationFilter(Eigen::RowVector3d(0.5, -1.0, 2.0),
+                              Eigen::RowVector3d(2.0, 1.0, 4.0));
+
+  const Eigen::MatrixXd x = UniformStarts(7, 3, 3.0, 2);
+  PolicyWorkspace ws;
+  const Eigen::MatrixXd mean = policy.Mean(x, &ws);
+  MlpWorkspace net_ws;
+  const Eigen::MatrixXd z =
+      (x.rowwise() - policy.obs_mean()).array().rowwise() / policy.obs_std().array();
+  const Eigen::MatrixXd y = policy.net().Forward(z, &net_ws);
+  for (Eigen::Index r = 0; r < x.rows(); ++r) {
+    for (int j = 0; j < 2; ++j) {
+      CHECK(mean(r, j) == Approx(policy.centre()(j) + policy.half_range()(j) * y(r, j)));
+    }
+  }
+  Eigen::MatrixXd u;
+  policy.Act(x, &u, &ws);
+  for (Eigen::Index r = 0; r < x.rows(); ++r) {
+    for (int j = 0; j < 2; ++j) CHECK(u(r, j) == std::clamp(mean(r, j), low(j), high(j)));
+    CHECK((policy.Act(Eigen::VectorXd(x.row(r).transpose())) - u.row(r).transpose()).norm() == 0);
+  }
+  CHECK(policy.ActionStd()(0) == Approx(2.0));
+}
+
+TEST_CASE("policy: MeanBackward is the mean's exact gradient", "[policy]") {
+  Rng rng(3);
+  PolicyOptions options;
+  options.hidden = {4, 3};
+  options.output_scale = 1.0;
+  Policy policy(2, Eigen::Vector2d(-2, -1), Eigen::Vector2d(2, 3), options, &rng);
+  policy.SetObservationFilter(Eigen::RowVector2d(0.3, -0.2), Eigen::RowVector2d(1.5, 0.7));
+  const Eigen::MatrixXd x = UniformStarts(5, 2, 1.0, 4);
+  const Eigen::MatrixXd w = UniformStarts(5, 2, 1.0, 5);  // loss Σ w ⊙ μ
+  PolicyWorkspace ws;
+  policy.Mean(x, &ws);
+  MlpParameters grads;
+  Eigen::MatrixXd dx;
+  policy.MeanBackward(w, &ws, &grads, &dx);
+  const auto loss = [&](const Policy& p, const Eigen::MatrixXd& xs) {
+    PolicyWorkspace pw;
+    return (p.Mean(xs, &pw).array() * w.array()).sum();
+  };
+  const double h = 1e-6;
+  for (Eigen::Index k = 0; k < x.size(); ++k) {
+    Eigen::MatrixXd xp = x, xm = x;
+    xp.data()[k] += h;
+    xm.data()[k] -= h;
+    CHECK(dx.data()[k] == Approx((loss(policy, xp) - loss(policy, xm)) / (2 * h)).margin(1e-8));
+  }
+  for (Eigen::Index k = 0; k < grads[0].w.size(); ++k) {
+    Policy plus = policy, minus = policy;
+    (*plus.mutable_net()->mutable_layers())[0].w.data()[k] += h;
+    (*minus.mutable_net()->mutable_layers())[0].w.data()[k] -= h;
+    CHECK(grads[0].w.data()[k] == Approx((loss(plus, x) - loss(minus, x)) / (2 * h)).margin(1e-8));
+  }
+}
+
+TEST_CASE("policy: StepBatch takes the planner's step", "[policy]") {
+  const auto model = PendulumModel();
+  ControlProblem problem = PendulumProblem();
+  const Integrator integrator = GENERATE(Integrator::kEuler, Integrator::kRk4);
+  const Eigen::MatrixXd x = PendulumStarts(4, 6);
+  const Eigen::MatrixXd u = UniformStarts(4, 1, 2.0, 7);
+  Eigen::MatrixXd next;
+  StepScratch scratch;
+  StepBatch(*model, problem, integrator, x, u, 0.0, &next, &scratch);
+  for (Eigen::Index r = 0; r < x.rows(); ++r) {
+    const Eigen::MatrixXd states =
+        Rollout(*model, problem, x.row(r).transpose(), 0.0, u.row(r), integrator);
+    CHECK((states.row(1) - next.row(r)).cwiseAbs().maxCoeff() < 1e-12);
+  }
+}
+
+TEST_CASE("policy: the options explain what is wrong", "[policy]") {
+  PolicyTrainerOptions o;
+  CHECK_FALSE(o.Validate());
+  o.policy.hidden = {64, 0};
+  REQUIRE(o.Validate());
+  CHECK(o.Validate()->field == "hidden[1]");
+  o.policy.hidden = {64};
+  o.ppo.minibatch = 5000;
+  REQUIRE(o.Validate());
+  CHECK(o.Validate()->field == "ppo.minibatch");
+  o.kind = PolicyTrainerOptions::Kind::kGradient;  // the other trainer's block is not checked
+  CHECK_FALSE(o.Validate());
+  o.gradient.horizon = 0;
+  CHECK(o.Validate()->field == "gradient.horizon");
+  CHECK(test::InvalidMessage([&] {
+          MakePolicyTrainer(o, 2, Eigen::VectorXd::Ones(1) * -1, Eigen::VectorXd::Ones(1));
+        }).find("gradient.horizon") == 0);
+}
+
+TEST_CASE("gradient: the gradient is the discounted return's, through model and clip", "[policy]") {
+  const auto model = PendulumModel();
+  const ControlProblem problem = PendulumProblem();
+  const Integrator integrator = GENERATE(Integrator::kEuler, Integrator::kRk4);
+  PolicyTrainerOptions o;
+  o.kind = PolicyTrainerOptions::Kind::kGradient;
+  o.integrator = integrator;
+  o.policy.hidden = {6};
+  o.policy.output_scale = 1.0;  // some actions clipped, some not
+  o.gradient.horizon = 15;
+  GradientTrainer trainer(o, 3, problem.u_low, problem.u_high);
+  const Eigen::MatrixXd x0 = PendulumStarts(5, 13);
+  MlpParameters grads, unused;
+  int64_t diverged = 0;
+  const double ret = trainer.Gradient(*model, problem, x0, &grads, &diverged);
+  REQUIRE(std::isfinite(ret));
+  const double h = 1e-6;
+  double largest = 0.0;
+  for (int l = 0; l < 2; ++l) {
+    for (Eigen::Index k = 0; k < grads[l].w.size(); ++k) {
+      double& w = (*trainer.mutable_policy()->mutable_net()->mutable_layers())[l].w.data()[k];
+      const double saved = w;
+      w = saved + h;
+      const double plus = trainer.Gradient(*model, problem, x0, &unused, &diverged);
+      w = saved - h;
+      const double minus = trainer.Gradient(*model, problem, x0, &unused, &diverged);
+      w = saved;
+      const double fd = -(plus - minus) / (2 * h);  // the gradient of the cost
+      CAPTURE(l, k, fd, grads[l].w.data()[k]);
+      CHECK(grads[l].w.data()[k] == Approx(fd).margin(1e-5 * (1 + std::abs(fd))));
+      largest = std::max(largest, std::abs(fd));
+    }
+  }
+  CHECK(largest > 1e-2);
+  CHECK(diverged == 0);
+}
+
+TEST_CASE("gradient: a linear policy's gain approaches the discounted LQR gain", "[policy]") {
+  const auto model = LinearModel();
+  const ControlProblem problem = LinearProblem(20.0);
+  PolicyTrainerOptions o;
+  o.kind = PolicyTrainerOptions::Kind::kGradient;
+  o.policy.hidden = {};  // u = c + h·(W·x + b): a linear policy
+  o.gradient.horizon = 60;
+  o.gradient.learning_rate = 2e-3;
+  // Adam's second moment remembers the unstable start's huge gradients for thousands of steps
+  // and then barely moves; a capped norm keeps its steps at the learning rate.
+  o.gradient.grad_clip = 1.0;
+  o.seed = 1;
+  auto trainer = MakePolicyTrainer(o, 2, problem.u_low, problem.u_high);
+  REQUIRE(std::string(trainer->kind()) == "gradient");
+
+  const double gamma = o.gradient.gamma, dt = problem.dt;
+  Eigen::Matrix2d a;
+  a << 1.0, dt, 0.3 * dt, 1.0;
+  const Eigen::Vector2d b(0.0, dt);
+  const LqrResult lqr = SolveDiscreteLqr(std::sqrt(gamma) * a, std::sqrt(gamma) * b,
+                                         Eigen::Vector2d(1.0, 0.1).asDiagonal().toDenseMatrix(),
+                                         Eigen::MatrixXd::Constant(1, 1, 0.1));
+  const auto gain = [&] {
+    const Policy& p = trainer->policy();
+    return Eigen::RowVectorXd(-p.half_range()(0) * p.net().layers()[0].w.col(0).transpose());
+  };
+  const Eigen::MatrixXd starts = UniformStarts(256, 2, 1.0, 9);
+  Rng rng(2);
+  const auto start = std::chrono::steady_clock::now();
+  const TrainResult r = trainer->Train(*model, problem, starts, 500LL * 64 * 60, &rng);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double error = (gain() - lqr.k).norm() / lqr.k.norm();
+  INFO("LQ: K = " << gain() << ", LQR K = " << lqr.k << ", relative error " << error << ", "
+                  << r.iterations << " iterations, " << r.surrogate_steps << " steps, " << seconds
+                  << " s, bias " << trainer->policy().net().layers()[0].b(0));
+  CHECK(r.iterations == 500);
+  CHECK(r.diverged == 0);
+  CHECK(error < 0.01);
+  CHECK(std::abs(trainer->policy().net().layers()[0].b(0)) * 20.0 < 0.05);
+}
+
+TEST_CASE("gradient: the pendulum's surrogate return rises from the random policy", "[policy]") {
+  const auto model = PendulumModel();
+  const ControlProblem problem = PendulumProblem();
+  PolicyTrainerOptions o;
+  o.kind = PolicyTrainerOptions::Kind::kGradient;
+  o.seed = 3;
+  auto trainer = MakePolicyTrainer(o, 3, problem.u_low, problem.u_high);
+  const Eigen::MatrixXd starts = PendulumStarts(256, 10), eval = PendulumStarts(20, 11);
+  const auto evaluate = [&] {
+    return EvaluatePolicy(trainer->policy(), *model, problem, Integrator::kEuler, eval, 200);
+  };
+  std::vector<double> returns{evaluate()};
+  Rng rng(4);
+  double seconds = 0.0;
+  int64_t steps = 0;
+  for (int round = 0; round < 4; ++round) {
+    const TrainResult r = trainer->Train(*model, problem, starts, 60LL * 64 * 50, &rng);
+    seconds += r.seconds;
+    steps += r.surrogate_steps;
+    returns.push_back(evaluate());
+  }
+  std::ostringstream os;
+  for (double v : returns) os << v << " ";
+  INFO("pendulum: returns " << os.str() << "after " << steps << " steps, " << seconds << " s");
+  for (size_t i = 1; i < returns.size(); ++i) CHECK(returns[i] > returns[i - 1] - 20.0);
+  CHECK(returns.back() > returns.front() + 200.0);
+}
+
+TEST_CASE("gradient: the same seeds give the same bits", "[policy]") {
+  const auto model = PendulumModel();
+  const ControlProblem problem = PendulumProblem();
+  PolicyTrainerOptions o;
+  o.kind = PolicyTrainerOptions::Kind::kGradient;
+  o.gradient.horizon = 10;
+  o.gradient.batch = 8;
+  const Eigen::MatrixXd starts = PendulumStarts(32, 12);
+  const auto train = [&] {
+    auto trainer = MakePolicyTrainer(o, 3, problem.u_low, problem.u_high);
+    Rng rng(5);
+    trainer->Train(*model, problem, starts, 5 * 8 * 10, &rng);
+    return trainer->policy().net().layers();
+  };
+  const MlpParameters a = train(), b = train();
+  for (size_t l = 0; l < a.size(); ++l) {
+    CHECK(a[l].w == b[l].w);
+    CHECK(a[l].b == b[l].b);
+  }
+}
+
+TEST_CASE("gradient: a rollout that diverges contributes nothing", "[policy]") {
+  // ẋ = x²: from x = 30 the Euler steps overflow within the horizon, from 0.1 they do not.
+  const auto model = MakeModel(2, {"x"}, {"u"}, {{0, "x^2"}}, {1.0});
+  ControlProblem problem;
+  problem.dt = 0.1;
+  problem.u_low = Eigen::VectorXd::Constant(1, -1.0);
+  problem.u_high = Eigen::VectorXd::Constant(1, 1.0);
+  problem.cost = Cost({MakeTerm(CostTerm::Kind::kState, 0, 1.0)});
+  PolicyTrainerOptions o;
+  o.kind = PolicyTrainerOptions::Kind::kGradient;
+  o.gradient.horizon = 40;
+  o.gradient.batch = 2;
+  GradientTrainer trainer(o, 1, problem.u_low, problem.u_high);
+  Eigen::MatrixXd x0(2, 1);
+  x0 << 0.1, 30.0;
+  int64_t diverged = 0;
+  const double ret = trainer.Update(*model, problem, x0, &diverged);
+  CHECK(diverged == 1);
+  CHECK(std::isfinite(ret));
+  for (const DenseLayer& layer : trainer.policy().net().layers()) {
+    CHECK(layer.w.allFinite());
+    CHECK(layer.b.allFinite());
+  }
+}
+
+}  // namespace sindyrl
