@@ -218,8 +218,19 @@ MechanicsFit RunMechanicsFit(const std::string& server, const MechanicsFitOption
         std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
     http.Post(rk4.base() + "/refit", json::object());
     r.model = http.Get(euler.base() + "/model");
-    for (const json& row : r.model["coefficients"]) {
-      for (const json& c : row) r.nonzero += c.get<double>() != 0.0;
+    // The fitted terms: the velocity rows' right-hand sides and, for the mass-matrix form,
+    // their left-hand sides' off-diagonal terms (the kinematic rows are exact, not fitted).
+    for (const int v : layout.velocities) {
+      for (const json& c : r.model["coefficients"][static_cast<size_t>(v)]) {
+        r.nonzero += c.get<double>() != 0.0;
+      }
+    }
+    if (r.model.contains("mass_matrix")) {
+      for (const json& row : r.model["mass_matrix"]) {
+        for (size_t k = 1; k < row["coefficients"].size(); ++k) {
+          r.nonzero += row["coefficients"][k].get<double>() != 0.0;
+        }
+      }
     }
     r.r2 = HeldOutR2(*env, layout, &http, euler.base(), options.seed);
     std::tie(r.angle_error_1s, r.angle_error_2s) =

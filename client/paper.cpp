@@ -10,6 +10,7 @@
 #include "lqr_balance.hpp"
 #include "paper_figures.hpp"
 #include "paper_gradient.hpp"
+#include "paper_mechanics.hpp"
 #include "paper_report.hpp"
 #include "paper_schedule.hpp"
 #include "progress.hpp"
@@ -280,6 +281,11 @@ int RunPaper(const PaperOptions& options, std::ostream& out) {
       lqr.push_back(RunLqrBalance(options.server, static_cast<uint64_t>(s)));
     }
   }
+  // The mechanical systems' fits beside their rows: a few API calls and simulations each.
+  std::vector<MechanicsFit> fits;
+  for (const MechanicsFitOptions& o : MechanicsFitPlan(jobs, options.seeds)) {
+    fits.push_back(RunMechanicsFit(options.server, o));
+  }
 
   std::vector<std::string> warnings;
   std::vector<Figure> figures;
@@ -296,8 +302,14 @@ int RunPaper(const PaperOptions& options, std::ostream& out) {
     for (const LqrBalance& r : lqr) balance.push_back(LqrBalanceJson(r));
     results["lqr_balance"] = nlohmann::ordered_json::parse(balance.dump());
   }
+  if (!fits.empty()) {
+    json all = json::array();
+    for (const MechanicsFit& f : fits) all.push_back(MechanicsFitJson(f));
+    results["mechanics_fits"] = nlohmann::ordered_json::parse(all.dump());
+  }
   WriteFile(root / "results.json", results.dump(2) + "\n");
-  WriteFile(root / "report.md", Report(options, jobs, figures, daemon, warnings, seconds, lqr));
+  WriteFile(root / "report.md",
+            Report(options, jobs, figures, daemon, warnings, seconds, lqr, fits));
   for (const auto& w : warnings) board.Log("warning: " + w);
 
   int failed = 0;

@@ -244,7 +244,10 @@ void WriteMassMatrixModels(const std::vector<MechanicsFit>& fits, std::ostream& 
         "judged on data the fit never saw: the acceleration R² of each velocity over 400 "
         "held-out states, and the largest angle error of 100 open-loop rollouts (RK4, random "
         "forces) after 1 s and 2 s, median over rollouts; mean over seeds. \"terms\": the "
-        "nonzero coefficients of the fitted rows (the exact kinematic rows included).\n\n";
+        "velocity rows' nonzero terms, both sides (the kinematic rows are exact, not fitted; "
+        "the true cart-pole has 6, the cart-double-pendulum 18). Settings chosen on seeds "
+        "100–104: STLSQ threshold 0.08 on the cart-pole, 0.05 on the cart-double-pendulum "
+        "(its friction term is 0.067); the explicit form at degree 3.\n\n";
   QualityTable(fits, md);
   const auto cartpole = Of(fits, kSettings[0]);
   if (!cartpole.empty()) {

@@ -11,6 +11,7 @@
 #include "agents.hpp"
 #include "paper_beyond.hpp"
 #include "paper_gradient.hpp"
+#include "paper_mechanics.hpp"
 #include "paper_parameters.hpp"
 #include "paper_stats.hpp"
 
@@ -256,7 +257,8 @@ std::string SwingUps(const std::vector<Job>& jobs, const char* id) {
 
 // The findings first: each section's headline figure, linked to the section.
 void Summary(const std::vector<Job>& jobs, const std::vector<Figure>& figures,
-             const std::vector<LqrBalance>& lqr, std::ostream& md) {
+             const std::vector<LqrBalance>& lqr, const std::vector<MechanicsFit>& fits,
+             std::ostream& md) {
   std::vector<std::pair<std::string, std::string>> lines;  // heading, headline
   const std::string sindy = MeanStdOf(jobs, "oscillator-sindy", "tracking_mse", 4);
   if (!sindy.empty()) {
@@ -280,6 +282,9 @@ void Summary(const std::vector<Job>& jobs, const std::vector<Figure>& figures,
   }
   if (const std::string g = GradientHeadline(jobs, lqr); !g.empty()) {
     lines.push_back({"Gradient-based planning", g});
+  }
+  if (const std::string m = MassMatrixHeadline(fits); !m.empty()) {
+    lines.push_back({"Mass-matrix models", m});
   }
   lines.push_back({"What each experiment cost", CostsHeadline(jobs)});
   lines.push_back({"Figures", std::to_string(figures.size()) + " drawn"});
@@ -344,7 +349,7 @@ void WriteFinalEquations(const std::vector<const Job*>& runs, const std::string&
 std::string Report(const PaperOptions& options, const std::vector<Job>& jobs,
                    const std::vector<Figure>& figures, const json& daemon,
                    const std::vector<std::string>& warnings, double seconds,
-                   const std::vector<LqrBalance>& lqr) {
+                   const std::vector<LqrBalance>& lqr, const std::vector<MechanicsFit>& fits) {
   const auto& ex = Experiments();
   std::ostringstream md;
   std::time_t now = std::time(nullptr);
@@ -377,13 +382,14 @@ std::string Report(const PaperOptions& options, const std::vector<Job>& jobs,
     }
     return false;
   };
-  Summary(jobs, figures, lqr, md);
+  Summary(jobs, figures, lqr, fits, md);
   if (any_of_env("oscillator")) OscillatorTables(options, jobs, md);
   if (any_of_env("pendulum")) PendulumTable(jobs, md);
   if (any_of_env("pendulum") || any_of_env("oscillator")) StudyEquations(jobs, md);
   WriteRecoveredParameters(jobs, md);
   WriteBeyondTheStudy(jobs, md);
   WriteGradientPlanning(jobs, lqr, md);
+  WriteMassMatrixModels(fits, md);
   WriteCosts(jobs, md);
 
   md << "\n## Figures\n\n";

@@ -7,8 +7,9 @@
 #include <string>
 #include <vector>
 
-#include "paper_figures.hpp"
 #include "lqr_balance.hpp"
+#include "mechanics_fit.hpp"
+#include "paper_figures.hpp"
 #include "paper_schedule.hpp"
 
 namespace sindyrl {
@@ -16,7 +17,8 @@ namespace sindyrl {
 std::string Report(const PaperOptions& options, const std::vector<Job>& jobs,
                    const std::vector<Figure>& figures, const nlohmann::json& daemon,
                    const std::vector<std::string>& warnings, double seconds,
-                   const std::vector<LqrBalance>& lqr = {});
+                   const std::vector<LqrBalance>& lqr = {},
+                   const std::vector<MechanicsFit>& fits = {});
 
 // The runs' final equations (or why there are none), folded in one <details> titled `title`
 // (HTML): a fenced block per distinct set of equations, with the seeds that share it.
