@@ -172,10 +172,11 @@ void CompleteSessionBody(const Environment& env, json* body) {
   if (!body->contains("model") || !(*body)["model"].is_object()) return;
   json& model = (*body)["model"];
   const json mechanics = env.defaults().mechanics;
-  if (model.value("form", "") == "mass_matrix" && !model.contains("mechanics") &&
-      !mechanics.is_null()) {
-    model["mechanics"] = mechanics;
-  }
+  if (model.value("form", "") != "mass_matrix") return;
+  if (!model.contains("mechanics") && !mechanics.is_null()) model["mechanics"] = mechanics;
+  // The environment's explicit library does not apply to the form (its libraries follow from
+  // the mechanics); a library the run set itself stays, for the daemon to refuse by name.
+  if (model.contains("library") && model["library"] == Library(env)) model.erase("library");
 }
 
 json PlannerJson(const PlannerOptions& p) {
