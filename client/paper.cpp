@@ -199,6 +199,17 @@ std::vector<Experiment> AllExperiments() {
         kIlqr),
   };
   ex.insert(ex.end(), gradient.begin(), gradient.end());
+  // Mass-matrix models (docs/experiments.md): the learned mechanics in the loop.
+  const auto mass_matrix = [](Experiment e) {
+    return e.With("model.form", "mass_matrix").With("model.derivative", "midpoint");
+  };
+  const std::vector<Experiment> mechanics = {
+      mass_matrix(E("cartpole-sindy-mass-matrix", "cartpole", "sindy", 0.0,
+                    "SINDy-RL, mass-matrix form, midpoint", kCartpoleEpisodes)),
+      mass_matrix(E("cdp-sindy-mass-matrix-ilqr", "cart-double-pendulum", "sindy", 0.0,
+                    "SINDy-RL, mass-matrix form, midpoint, iLQR", kCartpoleEpisodes, kIlqr)),
+  };
+  ex.insert(ex.end(), mechanics.begin(), mechanics.end());
   return ex;
 }
 

@@ -5,6 +5,7 @@
 #include <map>
 #include <sstream>
 
+#include "paper_beyond.hpp"
 #include "paper_stats.hpp"
 
 namespace sindyrl {
@@ -209,6 +210,47 @@ void CartpoleConstants(const std::vector<const MechanicsFit*>& runs, std::ostrea
      << " N·s/m (0.1), m = " << MeanStdCell(m, 4) << " kg (0.5).\n";
 }
 
+bool IsMassMatrixRow(const Experiment& e) { return e.Setting("model.form") == json("mass_matrix"); }
+
+bool HasMassMatrixRows(const std::vector<Job>& jobs) {
+  for (size_t i : ExperimentsIn(jobs)) {
+    if (IsMassMatrixRow(Experiments()[i])) return true;
+  }
+  return false;
+}
+
+// The rows that plan with a learned mass-matrix model, per seed: the environment steps until it
+// first stays up (exploration and earlier episodes counted), success per episode.
+void ClosedLoop(const std::vector<Job>& jobs, std::ostream& md) {
+  if (!HasMassMatrixRows(jobs)) return;
+  md << "\nIn the loop (SINDy-RL online with the mass-matrix form, episodes of 400 steps in one "
+        "session):\n\n| experiment | seed | success per episode | stays up from (environment "
+        "steps) | PILCO's cost, last episode |\n|---|---|---|---|---|\n";
+  for (size_t i : ExperimentsIn(jobs)) {
+    const Experiment& e = Experiments()[i];
+    if (!IsMassMatrixRow(e)) continue;
+    for (const Job* j : JobsOf(jobs, static_cast<int>(i))) {
+      md << "| `" << e.id << "` | " << j->seed << " | ";
+      if (!j->result) {
+        md << "failed: " << j->error << " | | |\n";
+        continue;
+      }
+      std::string per;
+      for (const auto& ep : j->result->episodes) {
+        per += (per.empty() ? "" : ", ") +
+               std::string(ep.summary.value("success", false) ? "yes" : "no");
+      }
+      const int64_t up = StepsUntilUpright(*j->result);
+      const auto& last = j->result->episodes.back().summary;
+      md << per << " | " << (up >= 0 ? Count(up) : "—") << " | "
+         << (last.contains("pilco_cost") && last["pilco_cost"].is_number()
+                 ? Fixed(last["pilco_cost"].get<double>(), 3)
+                 : "—")
+         << " |\n";
+    }
+  }
+}
+
 }  // namespace
 
 std::vector<MechanicsFitOptions> MechanicsFitPlan(const std::vector<Job>& jobs, int seeds) {
@@ -234,8 +276,9 @@ std::vector<MechanicsFitOptions> MechanicsFitPlan(const std::vector<Job>& jobs, 
   return out;
 }
 
-void WriteMassMatrixModels(const std::vector<MechanicsFit>& fits, std::ostream& md) {
-  if (fits.empty()) return;
+void WriteMassMatrixModels(const std::vector<Job>& jobs, const std::vector<MechanicsFit>& fits,
+                           std::ostream& md) {
+  if (fits.empty() && !HasMassMatrixRows(jobs)) return;
   md << "\n## Mass-matrix models\n\n"
      << "Mechanics written as mechanics write it, M(q)·ẅ = r(q, w, u) (`model.form: "
         "\"mass_matrix\"`, `docs/design.md`), against the explicit polynomial library, fitted "
@@ -249,6 +292,7 @@ void WriteMassMatrixModels(const std::vector<MechanicsFit>& fits, std::ostream& 
         "100–104: STLSQ threshold 0.08 on the cart-pole, 0.05 on the cart-double-pendulum "
         "(its friction term is 0.067); the explicit form at degree 3.\n\n";
   QualityTable(fits, md);
+  ClosedLoop(jobs, md);
   const auto cartpole = Of(fits, kSettings[0]);
   if (!cartpole.empty()) {
     md << "\n### Recovered terms: the cart-pole (400 transitions, noise-free)\n\nExactly the "

@@ -16,7 +16,8 @@ namespace sindyrl {
 // The fits the paper runs beside the jobs (none unless a cart-pole or cart-double-pendulum row
 // is among them), seeds 0..seeds−1 of each setting.
 std::vector<MechanicsFitOptions> MechanicsFitPlan(const std::vector<Job>& jobs, int seeds);
-void WriteMassMatrixModels(const std::vector<MechanicsFit>& fits, std::ostream& md);
+void WriteMassMatrixModels(const std::vector<Job>& jobs, const std::vector<MechanicsFit>& fits,
+                           std::ostream& md);
 // The summary's line ("" when no fit ran).
 std::string MassMatrixHeadline(const std::vector<MechanicsFit>& fits);
 

@@ -389,7 +389,7 @@ std::string Report(const PaperOptions& options, const std::vector<Job>& jobs,
   WriteRecoveredParameters(jobs, md);
   WriteBeyondTheStudy(jobs, md);
   WriteGradientPlanning(jobs, lqr, md);
-  WriteMassMatrixModels(fits, md);
+  WriteMassMatrixModels(jobs, fits, md);
   WriteCosts(jobs, md);
 
   md << "\n## Figures\n\n";

@@ -298,7 +298,8 @@ TEST_CASE("sindyrl paper --only runs a subset", "[closed_loop][cli]") {
   CHECK(ids == std::vector<std::string>{"gym-pendulum-dqn", "cartpole-sindy",
                                         "cartpole-sindy-midpoint", "cartpole-ensemble",
                                         "cartpole-oracle", "cartpole-zero",
-                                        "cartpole-sindy-ilqr", "cartpole-oracle-ilqr"});
+                                        "cartpole-sindy-ilqr", "cartpole-oracle-ilqr",
+                                        "cartpole-sindy-mass-matrix"});
   CHECK_FALSE(std::filesystem::exists(out / "runs" / "oscillator-sindy-seed0"));
   const std::string report = ReadText(out / "report.md");
   CHECK_THAT(report, Catch::Contains("--only cartpole-* gym-pendulum-dqn") &&
