@@ -1,6 +1,7 @@
 #include "learner/learner.hpp"
 
 #include "learner/dqn_learner.hpp"
+#include "learner/mass_matrix_learner.hpp"
 #include "learner/nn_learner.hpp"
 #include "learner/sparse_learner.hpp"
 
@@ -11,6 +12,9 @@ std::unique_ptr<Learner> MakeLearner(const SessionConfig& config) {
   switch (config.model.kind) {
     case ModelKind::kSindy:
     case ModelKind::kLs:
+      if (config.model.form == ModelForm::kMassMatrix) {
+        return std::make_unique<MassMatrixLearner>(config);
+      }
       return std::make_unique<SparseLearner>(config);
     case ModelKind::kNn:
       return std::make_unique<NnLearner>(config);

@@ -8,6 +8,7 @@
 #include <memory>
 #include <variant>
 
+#include "mechanics/mass_matrix_model.hpp"
 #include "model/dynamics_model.hpp"
 #include "model/nn_model.hpp"
 #include "model/sparse_model.hpp"
@@ -16,7 +17,8 @@
 namespace sindyrl {
 
 struct ModelSnapshot {
-  using Fitted = std::variant<std::shared_ptr<const SparseModel>, std::shared_ptr<const NnModel>>;
+  using Fitted = std::variant<std::shared_ptr<const SparseModel>, std::shared_ptr<const NnModel>,
+                              std::shared_ptr<const MassMatrixModel>>;
 
   int64_t version = 0;
   int64_t at_transition = 0;  // buffer's total_pushed() when the fit's window was taken
@@ -25,8 +27,9 @@ struct ModelSnapshot {
   ModelKind kind() const;
   ModelPtr dynamics() const;  // what planners and predict roll out
   double fit_seconds() const;
-  const SparseModel* sparse() const;  // null unless kind sindy or ls
-  const NnModel* nn() const;          // null unless kind nn
+  const SparseModel* sparse() const;           // null unless kind sindy or ls, form explicit
+  const MassMatrixModel* mass_matrix() const;  // null unless form mass_matrix
+  const NnModel* nn() const;                   // null unless kind nn
 };
 using SnapshotPtr = std::shared_ptr<const ModelSnapshot>;
 

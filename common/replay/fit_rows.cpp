@@ -24,35 +24,36 @@ std::optional<DerivativeTarget> ParseDerivativeTarget(std::string_view name) {
   return std::nullopt;
 }
 
+void FitRows::Points(const TransitionBatch& batch, Eigen::MatrixXd* points,
+                     Eigen::MatrixXd* y) const {
+  *points = batch.x;
+  *y = target == DerivativeTarget::kDiscrete ? batch.x_next : (batch.x_next - batch.x) / dt;
+  if (target != DerivativeTarget::kMidpoint) return;
+  *points = 0.5 * (batch.x + batch.x_next);
+  // On the circle: the chord's midpoint has norm cos(Δθ/2) < 1, off the manifold the
+  // library's identities (cos² + sin² = 1) and the rollouts' projection assume.
+  for (const AnglePair& a : angles) {
+    for (Eigen::Index i = 0; i < points->rows(); ++i) {
+      const double r = std::hypot((*points)(i, a.cos_index), (*points)(i, a.sin_index));
+      if (r > 0) {
+        (*points)(i, a.cos_index) /= r;
+        (*points)(i, a.sin_index) /= r;
+      }
+    }
+  }
+}
+
 void FitRows::Build(const TransitionBatch& batch, Eigen::MatrixXd* theta,
                     Eigen::MatrixXd* y) const {
-  switch (target) {
-    case DerivativeTarget::kForward:
-      library->Evaluate(batch.x, batch.u, theta);
-      *y = (batch.x_next - batch.x) / dt;
-      return;
-    case DerivativeTarget::kMidpoint: {
-      Eigen::MatrixXd mid = 0.5 * (batch.x + batch.x_next);
-      // On the circle: the chord's midpoint has norm cos(Δθ/2) < 1, off the manifold the
-      // library's identities (cos² + sin² = 1) and the rollouts' projection assume.
-      for (const AnglePair& a : angles) {
-        for (Eigen::Index i = 0; i < mid.rows(); ++i) {
-          const double r = std::hypot(mid(i, a.cos_index), mid(i, a.sin_index));
-          if (r > 0) {
-            mid(i, a.cos_index) /= r;
-            mid(i, a.sin_index) /= r;
-          }
-        }
-      }
-      library->Evaluate(mid, batch.u, theta);
-      *y = (batch.x_next - batch.x) / dt;
-      return;
-    }
-    case DerivativeTarget::kDiscrete:
-      library->Evaluate(batch.x, batch.u, theta);
-      *y = batch.x_next;
-      return;
+  if (target == DerivativeTarget::kMidpoint) {
+    Eigen::MatrixXd mid;
+    Points(batch, &mid, y);
+    library->Evaluate(mid, batch.u, theta);
+    return;
   }
+  // Forward and discrete evaluate at x itself, without a copy.
+  library->Evaluate(batch.x, batch.u, theta);
+  *y = target == DerivativeTarget::kDiscrete ? batch.x_next : (batch.x_next - batch.x) / dt;
 }
 
 double FitRows::Weight(double age) const { return half_life ? std::exp2(-age / *half_life) : 1.0; }

@@ -35,6 +35,9 @@ struct FitRows {
   std::vector<AnglePair> angles;    // for the midpoint on the circle
   std::optional<double> half_life;  // in transitions; none: every row weighs 1
 
+  // The points the library is evaluated at (n × nx: x, or the midpoint) and the targets
+  // (n × nx) of a batch, unweighted.
+  void Points(const TransitionBatch& batch, Eigen::MatrixXd* points, Eigen::MatrixXd* y) const;
   // Θ (n × p) and the targets (n × nx) of a batch, unweighted.
   void Build(const TransitionBatch& batch, Eigen::MatrixXd* theta, Eigen::MatrixXd* y) const;
   // The weight of a row of age `age` (1 without forgetting).

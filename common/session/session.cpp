@@ -85,7 +85,9 @@ PushResult Session::AddTransitions(const std::vector<Transition>& batch,
     if (rf.every > 0 && since_refit_ >= rf.every && buffer_.size() >= rf.min_samples) {
       const int64_t window = rf.window;
       const int64_t available = window > 0 ? std::min(window, buffer_.size()) : buffer_.size();
-      if (available >= min_fit_samples()) r.refit = FitLocked(window, true) != nullptr;
+      if (available >= min_fit_samples()) {
+        r.refit = FitLocked(window, true, nullptr, &r.refit_refused) != nullptr;
+      }
     }
   }
   r.buffer_size = buffer_.size();
@@ -107,7 +109,8 @@ void Session::MaybeSnapshotLocked() {
   if (journal_ && journal_->WantsSnapshot()) journal_->Snapshot(buffer_, history());
 }
 
-SnapshotPtr Session::FitLocked(int64_t window, bool automatic, const EnsembleDraws* draws) {
+SnapshotPtr Session::FitLocked(int64_t window, bool automatic, const EnsembleDraws* draws,
+                               std::string* refused) {
   const int64_t rows = window > 0 ? std::min(window, buffer_.size()) : buffer_.size();
   if (rows < min_fit_samples()) {
     throw Error(ErrorCode::kNotReady, "the fit window holds " + std::to_string(rows) +
@@ -121,7 +124,15 @@ SnapshotPtr Session::FitLocked(int64_t window, bool automatic, const EnsembleDra
   snapshot->version = model_version() + 1;
   {
     const ComputeScheduler::Turn turn = Compute();
-    snapshot->model = learner_->Fit(buffer_, FitRequest{window, snapshot->version, draws});
+    try {
+      snapshot->model = learner_->Fit(buffer_, FitRequest{window, snapshot->version, draws});
+    } catch (const Error& e) {
+      // A refused fit (the det-M guard) keeps the previous model; an automatic refit's push
+      // succeeds, and the next push tries again.
+      if (!automatic || !refused || e.code() != ErrorCode::kNotReady) throw;
+      *refused = e.what();
+      return nullptr;
+    }
   }
   if (journal_) {
     try {

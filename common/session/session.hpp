@@ -71,6 +71,9 @@ struct PushResult {
   int64_t buffer_size = 0;
   int64_t model_version = 0;
   bool refit = false;
+  // An automatic refit that the fit itself refused (a mass-matrix model's det-M guard): why.
+  // The previous model stays; the push succeeded.
+  std::string refit_refused;
 };
 
 class Session {
@@ -133,7 +136,10 @@ class Session {
 
  private:
   // Requires data_mu_. Null only when `automatic` and the journal refused the model.
-  SnapshotPtr FitLocked(int64_t window, bool automatic, const EnsembleDraws* draws = nullptr);
+  // An automatic fit that the learner refuses (Error kNotReady) returns null with the reason
+  // in *refused instead of throwing.
+  SnapshotPtr FitLocked(int64_t window, bool automatic, const EnsembleDraws* draws = nullptr,
+                        std::string* refused = nullptr);
   void MaybeSnapshotLocked();  // requires data_mu_
   void RequireModel(const char* what) const;
 

@@ -82,6 +82,35 @@ Issue CheckModel(const ModelOptions& m) {
   return std::nullopt;
 }
 
+// The mass-matrix form's own rules; mechanics' names are resolved to states already.
+Issue CheckForm(const SessionConfig& c) {
+  const ModelOptions& m = c.model;
+  if (m.form == ModelForm::kExplicit) {
+    if (!m.mechanics.empty()) {
+      return FieldIssue{"mechanics", "applies to model.form mass_matrix only", false};
+    }
+    return std::nullopt;
+  }
+  if (!IsSparse(m.kind)) {
+    return FieldIssue{"form", "mass_matrix applies to model.kind sindy and ls only", false};
+  }
+  if (m.ensemble) {
+    return FieldIssue{"form", "mass_matrix does not support ensembles yet; remove model.ensemble",
+                      false};
+  }
+  if (m.derivative == DerivativeTarget::kDiscrete) {
+    return FieldIssue{"derivative",
+                      "is discrete, but model.form mass_matrix is continuous: use forward or "
+                      "midpoint",
+                      false};
+  }
+  if (m.mechanics.empty()) {
+    return FieldIssue{"mechanics", "is required with model.form mass_matrix", false};
+  }
+  if (Issue i = m.mechanics.Validate(c.state_names, c.angles)) return i->Under("mechanics");
+  return std::nullopt;
+}
+
 Issue CheckAgent(const SessionConfig& c) {
   if (c.agent.kind != AgentKind::kDqn) return std::nullopt;
   const DqnOptions& d = c.agent.dqn;
@@ -213,6 +242,7 @@ Issue SessionConfig::Validate() const {
   // A dqn session does not use model, refit or planner, but keeps and echoes them as given,
   // so they are checked the same way.
   if (Issue i = CheckModel(model)) return i->Under("model");
+  if (Issue i = CheckForm(*this)) return i->Under("model");
   if (Issue i = CheckAgent(*this)) return i->Under("agent");
   if (buffer_capacity < 1) return FieldIssue{"buffer.capacity", IntegerAtLeast(1)};
   if (refit.every < 0) return FieldIssue{"refit.every", IntegerAtLeast(0)};
@@ -244,6 +274,12 @@ FitRows SessionConfig::fit_rows(const FeatureLibrary* library) const {
 }
 
 double SessionConfig::library_features() const {
+  if (model.form == ModelForm::kMassMatrix) {
+    const double na = static_cast<double>(model.mechanics.angle_pairs().size());
+    const double nv = model.mechanics.size(), nu = action_dim();
+    const double k = 1 + 2 * na + na * (2 * na + 1) - na;  // φ without the sᵢ²
+    return k * (nv - 1) + k * (1 + nu + nv + nv * (nv + 1) / 2);
+  }
   return model.library.CountFeatures(state_dim() + action_dim());
 }
 

@@ -15,6 +15,7 @@
 #include "core/error.hpp"
 #include "cost/cost.hpp"
 #include "library/feature_library.hpp"
+#include "mechanics/mechanics.hpp"
 #include "model/model_kind.hpp"
 #include "model/nn_model.hpp"
 #include "optimizer/ensemble.hpp"
@@ -32,6 +33,10 @@ std::optional<AgentKind> ParseAgentKind(std::string_view name);
 
 struct ModelOptions {
   ModelKind kind = ModelKind::kSindy;
+  // sindy, ls: ẋ = Θ·Ξᵀ, or M(q)·ẇ = r over `mechanics` (mechanics/mass_matrix_basis.hpp),
+  // which then replaces `library`.
+  ModelForm form = ModelForm::kExplicit;
+  Mechanics mechanics;
   // What the sparse kinds regress (replay/fit_rows.hpp); nn learns forward differences.
   DerivativeTarget derivative = DerivativeTarget::kForward;
   LibraryOptions library;                   // sindy, ls
@@ -94,7 +99,9 @@ struct SessionConfig {
   FitRows fit_rows(const FeatureLibrary* library) const;
 
   // Derived sizes.
-  double library_features() const;      // sparse kinds, an upper bound (a double: CountFeatures)
+  // Sparse kinds, an upper bound (a double: CountFeatures); for the mass-matrix form, the
+  // columns of one velocity row's regression.
+  double library_features() const;
   std::vector<int> nn_layers() const;   // model.kind nn: input, hidden..., output
   int dqn_observation_size() const;     // agent.kind dqn
   std::vector<int> dqn_layers() const;  // agent.kind dqn: observation, hidden..., actions

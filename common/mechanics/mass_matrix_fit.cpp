@@ -1,0 +1,164 @@
+#include "mechanics/mass_matrix_fit.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+
+#include "core/error.hpp"
+
+namespace sindyrl {
+namespace {
+
+struct RowFit {
+  Eigen::RowVectorXd lhs;  // nv·K: block j is a_ij (block i zero)
+  Eigen::RowVectorXd rhs;  // |ψ|
+  int iterations = 0;
+};
+
+// Row i by the session's optimizer on the left-hand columns −ẇⱼ·φₖ that `allowed` (nv·K) keeps,
+// (j, k) order, then ψ.
+RowFit FitRow(const MassMatrixBasis& b, int i, const Eigen::MatrixXd& phi,
+              const Eigen::MatrixXd& psi, const Eigen::MatrixXd& y, const Eigen::VectorXd& sw,
+              const std::vector<bool>& allowed, const MassMatrixFitOptions& options) {
+  const int nv = b.nv(), k = b.trig_size();
+  std::vector<int> cols;
+  for (int c = 0; c < nv * k; ++c) {
+    if (c / k != i && allowed[static_cast<size_t>(c)]) cols.push_back(c);
+  }
+  const auto m = static_cast<Eigen::Index>(cols.size());
+  Eigen::MatrixXd theta(phi.rows(), m + psi.cols());
+  for (Eigen::Index c = 0; c < m; ++c) {
+    const int col = cols[static_cast<size_t>(c)];
+    theta.col(c) = -(y.col(b.velocity(col / k)).array() * phi.col(col % k).array()).matrix();
+  }
+  theta.rightCols(psi.cols()) = psi;
+  theta = sw.asDiagonal() * theta;
+  const Eigen::MatrixXd target = sw.cwiseProduct(y.col(b.velocity(i)));
+  const FitResult f = options.kind == ModelKind::kLs ? FitRidge(theta, target, options.ridge)
+                                                     : FitStlsq(theta, target, options.stlsq);
+  RowFit out{Eigen::RowVectorXd::Zero(nv * k), f.coefficients.row(0).tail(psi.cols()),
+             f.iterations};
+  for (Eigen::Index c = 0; c < m; ++c) out.lhs(cols[static_cast<size_t>(c)]) = f.coefficients(0, c);
+  return out;
+}
+
+// The symmetric-support rule. A mechanical M is D·S with S symmetric and D = diag(1/S_ii)
+// (the fixed diagonal), so a_ij and a_ji use the same φ terms. Without the rule a row is not
+// identifiable: whenever det M and adj(M)·r lie in the libraries (the cart-pole's
+// (1 − 0.375 c²)·ẍ = ...), row i may add any multiple of row j's reduced equation, and the
+// noise of a finite-difference target picks one (θ̈ + 0.78 ẍ + 2.98 c·ẍ − 0.27 c²·ẍ = ...).
+// Each pair keeps the φ terms both rows use; rows that lose a term are refitted on what stays.
+// Returns whether any row was refitted.
+bool ApplySymmetricSupport(const MassMatrixBasis& b, std::vector<RowFit>* rows,
+                           std::vector<std::vector<bool>>* allowed, std::vector<bool>* refit) {
+  const int nv = b.nv(), k = b.trig_size();
+  bool any = false;
+  for (int i = 0; i < nv; ++i) {
+    for (int j = 0; j < nv; ++j) {
+      if (j == i) continue;
+      for (int t = 0; t < k; ++t) {
+        const bool both = (*rows)[static_cast<size_t>(i)].lhs(j * k + t) != 0.0 &&
+                          (*rows)[static_cast<size_t>(j)].lhs(i * k + t) != 0.0;
+        if (both) continue;
+        if ((*rows)[static_cast<size_t>(i)].lhs(j * k + t) != 0.0) {
+          (*refit)[static_cast<size_t>(i)] = true;
+          any = true;
+        }
+        (*allowed)[static_cast<size_t>(i)][static_cast<size_t>(j * k + t)] = false;
+      }
+    }
+  }
+  return any;
+}
+
+}  // namespace
+
+std::optional<std::string> MassMatrixGuard(const MassMatrixModel& model, int points, double ratio) {
+  const auto [lo, hi] = model.DetRange(points);
+  if (std::isfinite(lo) && std::isfinite(hi) && hi > 0 && lo >= ratio * hi) return std::nullopt;
+  char buf[320];
+  std::snprintf(buf, sizeof buf,
+                "the fitted mass matrix is near singular: det M over a %d-point grid per angle "
+                "ranges from %.3g to %.3g, and its smallest must be at least %g of its largest; "
+                "the fit was refused and the previous model kept",
+                points, lo, hi, ratio);
+  return std::string(buf);
+}
+
+std::shared_ptr<const MassMatrixModel> FitMassMatrix(
+    MassMatrixBasisPtr basis, const Eigen::MatrixXd& x, const Eigen::MatrixXd& u,
+    const Eigen::MatrixXd& y, const Eigen::VectorXd& weights, const MassMatrixFitOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  const MassMatrixBasis& b = *basis;
+  const int nv = b.nv(), k = b.trig_size(), p = b.force_size(), nx = b.state_dim();
+  const Eigen::Index n = x.rows();
+  Eigen::MatrixXd phi, psi;
+  b.trig().Evaluate(x, u, &phi);
+  b.force().Evaluate(x, u, &psi);
+  const Eigen::VectorXd sw =
+      weights.size() == n ? weights.cwiseSqrt().eval() : Eigen::VectorXd::Ones(n);
+
+  std::vector<std::vector<bool>> allowed(static_cast<size_t>(nv),
+                                         std::vector<bool>(static_cast<size_t>(nv * k), true));
+  std::vector<RowFit> rows;
+  for (int i = 0; i < nv; ++i) {
+    rows.push_back(FitRow(b, i, phi, psi, y, sw, allowed[static_cast<size_t>(i)], options));
+  }
+  // ls keeps every term, so only STLSQ's supports can disagree; each pass only removes terms.
+  for (int pass = 0; options.kind == ModelKind::kSindy && pass <= nv; ++pass) {
+    std::vector<bool> refit(static_cast<size_t>(nv), false);
+    if (!ApplySymmetricSupport(b, &rows, &allowed, &refit)) break;
+    for (int i = 0; i < nv; ++i) {
+      if (!refit[static_cast<size_t>(i)]) continue;
+      rows[static_cast<size_t>(i)] =
+          FitRow(b, i, phi, psi, y, sw, allowed[static_cast<size_t>(i)], options);
+    }
+  }
+  Eigen::MatrixXd mass(nv, nv * k);
+  FitResult fit;
+  fit.coefficients = Eigen::MatrixXd::Zero(nx, p);
+  for (int i = 0; i < nv; ++i) {
+    const RowFit& r = rows[static_cast<size_t>(i)];
+    mass.row(i) = r.lhs;
+    fit.coefficients.row(b.velocity(i)) = r.rhs;
+    fit.iterations = std::max(fit.iterations, r.iterations);
+    // The fitted terms, both sides; the kinematics are not fitted.
+    fit.nonzero +=
+        static_cast<int>((r.lhs.array() != 0.0).count() + (r.rhs.array() != 0.0).count());
+  }
+  // The kinematic rows, exact: ẋ = 1·w, (cos)' = −sin·w, (sin)' = cos·w.
+  for (int i = 0; i < nv; ++i) {
+    const Coordinate& c = b.mechanics().coordinates[static_cast<size_t>(i)];
+    if (!c.angle) {
+      fit.coefficients(c.index, b.force_index_velocity(0, i)) = 1.0;
+    } else {
+      fit.coefficients(c.angle->cos_index, b.force_index_velocity(b.trig_sin(i), i)) = -1.0;
+      fit.coefficients(c.angle->sin_index, b.force_index_velocity(b.trig_cos(i), i)) = 1.0;
+    }
+  }
+  fit.support = (fit.coefficients.array() != 0.0).matrix();
+  fit.samples = static_cast<int>(n);
+  if (!mass.allFinite() || !fit.coefficients.allFinite()) {
+    throw Error(ErrorCode::kNotReady,
+                "the mass-matrix fit produced non-finite coefficients; the fit was refused and "
+                "the previous model kept");
+  }
+  // rmse of ẋ itself (the solved M⁻¹·r against the target), per state, unweighted.
+  auto model = std::make_shared<MassMatrixModel>(options.kind, basis, mass, fit);
+  if (std::optional<std::string> why =
+          MassMatrixGuard(*model, options.guard_points, options.guard_ratio)) {
+    throw Error(ErrorCode::kNotReady, *why);
+  }
+  ModelScratch scratch;
+  Eigen::MatrixXd xdot;
+  model->Derivative(x, u, 0.0, &xdot, &scratch);
+  fit.rmse = ((xdot - y).colwise().squaredNorm() / std::max<double>(1.0, static_cast<double>(n)))
+                 .cwiseSqrt()
+                 .transpose();
+  fit.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return std::make_shared<const MassMatrixModel>(options.kind, std::move(basis), std::move(mass),
+                                                 std::move(fit));
+}
+
+}  // namespace sindyrl

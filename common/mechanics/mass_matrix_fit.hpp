@@ -1,0 +1,38 @@
+#pragma once
+// Fitting a mass-matrix model (mass_matrix_model.hpp): each velocity row i by the session's
+// optimizer (STLSQ for sindy, ridge for ls) as
+//   ẇᵢ = −Σ_{j≠i} Σₖ a_ijk·ẇⱼ·φₖ(q) + Σₘ b_im·ψₘ(q, w, u),
+// ẇ being the derivative target's velocity columns; the kinematic rows are exact. Then the
+// guard: over a grid of `guard_points` per angle on the angle torus, the smallest det M must
+// be at least guard_ratio of the largest (and the largest > 0), else the fit is refused: a
+// singular M inside the state space makes rollouts and derivatives blow up there.
+
+#include <Eigen/Dense>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "mechanics/mass_matrix_model.hpp"
+
+namespace sindyrl {
+
+struct MassMatrixFitOptions {
+  ModelKind kind = ModelKind::kSindy;  // sindy or ls
+  StlsqOptions stlsq;
+  RidgeOptions ridge;
+  int guard_points = 16;
+  double guard_ratio = 1e-3;
+};
+
+// x: the library's points (n × nx: the state, or the midpoint), u: n × nu, y: the targets
+// (n × nx; only the velocity columns are read), weights: n row weights (empty: all 1). Throws
+// Error(kNotReady) with the guard's numbers when the fit is refused.
+std::shared_ptr<const MassMatrixModel> FitMassMatrix(
+    MassMatrixBasisPtr basis, const Eigen::MatrixXd& x, const Eigen::MatrixXd& u,
+    const Eigen::MatrixXd& y, const Eigen::VectorXd& weights, const MassMatrixFitOptions& options);
+
+// Why the guard refuses this model (a sentence), or nothing when it passes.
+std::optional<std::string> MassMatrixGuard(const MassMatrixModel& model, int points = 16,
+                                           double ratio = 1e-3);
+
+}  // namespace sindyrl
