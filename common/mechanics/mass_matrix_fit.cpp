@@ -144,12 +144,12 @@ std::shared_ptr<const MassMatrixModel> FitMassMatrix(
                 "the mass-matrix fit produced non-finite coefficients; the fit was refused and "
                 "the previous model kept");
   }
-  // rmse of ẋ itself (the solved M⁻¹·r against the target), per state, unweighted.
   auto model = std::make_shared<MassMatrixModel>(options.kind, basis, mass, fit);
   if (std::optional<std::string> why =
           MassMatrixGuard(*model, options.guard_points, options.guard_ratio)) {
     throw Error(ErrorCode::kNotReady, *why);
   }
+  // rmse of ẋ itself (the solved M⁻¹·r against the target), per state, unweighted.
   ModelScratch scratch;
   Eigen::MatrixXd xdot;
   model->Derivative(x, u, 0.0, &xdot, &scratch);
