@@ -365,6 +365,8 @@ paths:
         sindy, ls: STLSQ or ridge on the window. nn: `first_steps` Adam steps from seeded
         weights on the first fit, then `steps` more from the current weights (docs/baselines.md).
         A dqn session has no dynamics model: 400 invalid_argument naming agent.kind.
+        model.form mass_matrix: 409 not_ready also when the det-M guard refuses the fit (the
+        message gives det M's range); the previous model stays.
       requestBody:
         description: "`{}` or an empty body: the configured refit.window."
         required: false
@@ -1129,12 +1131,56 @@ components:
       description: |
         sindy and ls take library and optimizer; nn takes nn and refuses library and
         optimizer (400, `model.library does not apply to model.kind nn ...`); nn is refused
-        for sindy and ls. The session object echoes the fields of its kind only.
+        for sindy and ls. The session object echoes the fields of its kind only. With
+        `form: mass_matrix` (sindy, ls) the model takes mechanics instead of library, and
+        refuses library, ensemble and the discrete derivative target.
       properties:
         kind:
           type: string
           enum: [sindy, ls, nn]
           default: sindy
+        form:
+          type: string
+          enum: [explicit, mass_matrix]
+          default: explicit
+          description: |
+            explicit: ẋ = Θ(x, u)·Ξᵀ. mass_matrix (sindy, ls): M(q)·ẇ = r(q, w, u) over
+            `mechanics`, the kinematic rows exact (a linear coordinate's derivative is its
+            velocity, an angle pair's (−sin·w, cos·w)). M's entries are sums of the trig basis
+            φ(q) (products of degree ≤ 2 of the angles' cos and sin, sin² left out, linear
+            coordinates not entering), M_ii fixed to 1; r's library is φ(q) × {1, each action,
+            each velocity, each product of two velocities}. Each velocity row is fitted by the
+            session's optimizer. A fit whose smallest det M over the angle torus (16 points
+            per angle) is below 1e-3 of its largest is refused: refit answers 409 not_ready
+            with the reason, an automatic refit keeps the previous model and logs it.
+            Rollouts solve M·ẇ = r; derivatives are ∂ẇ = M⁻¹·(∂r − ∂M·ẇ).
+        mechanics:
+          type: object
+          additionalProperties: false
+          required: [coordinates, velocities]
+          description: |
+            model.form mass_matrix only (required there). Every state must be a coordinate
+            (or part of one) or a velocity, each used once; velocities[i] is the time
+            derivative of coordinates[i]. At most 4 angle coordinates.
+          properties:
+            coordinates:
+              type: array
+              minItems: 1
+              items:
+                oneOf:
+                  - {type: string, description: A state name (a linear coordinate).}
+                  - type: object
+                    additionalProperties: false
+                    required: [cos, sin]
+                    description: A pair declared in the session's angles.
+                    properties:
+                      cos: {type: string}
+                      sin: {type: string}
+              example: ["x", {"cos": "cos_th", "sin": "sin_th"}]
+            velocities:
+              type: array
+              items: {type: string}
+              example: ["x_dot", "thdot"]
         derivative:
           type: string
           enum: [forward, midpoint, discrete]
@@ -1464,6 +1510,20 @@ components:
           items: {type: string}
           description: PySINDy's print() line per state at precision 3, character for character; null for nn.
           example: ["(thdot)' = -9.751 sin_th + -0.103 thdot +  0.994 u"]
+        form:
+          type: string
+          enum: [mass_matrix]
+          description: "model.form mass_matrix only (absent for the explicit form). features and coefficients are then r's library and Ξ of the right-hand side (kinematic rows included, exact), and equations[i] reads `(x_dot)' + 0.125 cos_th (thdot)' = 0.995 u + -0.103 x_dot + 0.122 sin_th thdot^2` (terms with rint(c·10³) = 0 left out, \"%.3f name\" joined by \" + \", \"0.000\" for an empty side)."
+        mass_matrix:
+          type: array
+          description: "model.form mass_matrix only: one entry per velocity, in mechanics order; terms[0] is the fixed (w_i)' with coefficient 1, then ẇ_j·φ_k for j ≠ i."
+          items:
+            type: object
+            required: [state, terms, coefficients]
+            properties:
+              state: {type: string, example: x_dot}
+              terms: {type: array, items: {type: string}, example: ["(x_dot)'", "(thdot)'", "cos_th (thdot)'"]}
+              coefficients: {type: array, items: {type: number}}
         note:
           type: string
           description: "nn only: why features, coefficients and equations are null."

@@ -4,6 +4,8 @@
 #include <chrono>
 #include <optional>
 
+#include <spdlog/spdlog.h>
+
 #include "codec/fast_transitions.hpp"
 #include "codec/json_body.hpp"
 #include "codec/request_codec.hpp"
@@ -83,6 +85,11 @@ void Api::CountFit(const ModelSnapshot* m) const {
 }
 
 void Api::CountPush(const PushResult& push, const Session& session) const {
+  // The automatic refit that the fit refused (a mass-matrix model's det-M guard) kept the
+  // previous model; the push itself succeeded, so the reason goes to the log.
+  if (!push.refit_refused.empty()) {
+    spdlog::warn("session {}: automatic refit refused: {}", session.id(), push.refit_refused);
+  }
   if (!metrics_) return;
   metrics_->CountTransitions(push.accepted);
   // The fit this push triggered is the current model, unless another request's fit has
@@ -187,6 +194,11 @@ ApiResponse Api::GetModelCode(const std::string& tenant, const std::string& id,
   // A network has no terms to write: its thousands of weights as code would be no more
   // readable than predict, and it evaluates in float32, so no export would match it.
   const SparseModel* sparse = snapshot->sparse();
+  if (snapshot->mass_matrix()) {
+    ThrowInvalid(asked +
+                 ": code export does not cover model.form mass_matrix yet (use predict or "
+                 "linearize to evaluate it)");
+  }
   if (!sparse) {
     ThrowInvalid(asked + ": a model of kind " + std::string(ModelKindName(snapshot->kind())) +
                  " has no equations to export; code export covers sindy and ls models (use "

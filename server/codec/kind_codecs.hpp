@@ -22,6 +22,11 @@ json SparseModelOptionsToJson(const SessionConfig& config);
 void AddSparseReport(const SparseModel& model, const SessionConfig& config, bool members,
                      json* out);
 
+// model.form mass_matrix (sindy, ls): form, features and coefficients of the right-hand side,
+// mass_matrix (per velocity row: state, its left-hand terms and their coefficients), the
+// implicit equations and fit{...} as for the sparse report.
+void AddMassMatrixReport(const MassMatrixModel& model, json* out);
+
 // model.kind nn: `model` holds kind and nn.
 void ReadNnModel(const json& model, bool request, ModelOptions* options);
 json NnModelOptionsToJson(const ModelOptions& options);

@@ -41,7 +41,9 @@ void NoCoefficients(const std::string& why, json* out) {
 }
 
 void ReadNnModel(const json& model, bool request, ModelOptions* m) {
-  Fields f(model, "model", {"kind", "derivative", "library", "optimizer", "ensemble", "nn"});
+  // form and mechanics are read before (and refused by the configuration's check).
+  Fields f(model, "model",
+           {"kind", "form", "derivative", "mechanics", "library", "optimizer", "ensemble", "nn"});
   // A network has no feature library and is trained, not solved for.
   if (f.Has("derivative")) {
     ThrowInvalid(

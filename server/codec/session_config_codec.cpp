@@ -51,14 +51,70 @@ AnglePair ParseAnglePair(const json& v, const std::string& path, const SessionCo
   return p;
 }
 
+// model.mechanics: coordinates are state names or angle pairs, velocities state names.
+Mechanics ParseMechanics(const json& v, const Reader& r, const SessionConfig& c) {
+  Fields f(v, "model.mechanics", {"coordinates", "velocities"});
+  Mechanics m;
+  const std::string cpath = f.Path("coordinates"), vpath = f.Path("velocities");
+  const json& coordinates = Array(f.Need("coordinates"), cpath);
+  const json& velocities = Array(f.Need("velocities"), vpath);
+  for (const json* list : {&coordinates, &velocities}) {
+    if (r.request && list->size() > static_cast<size_t>(kMaxVariables)) {
+      ThrowInvalid((list == &coordinates ? cpath : vpath) + " has more than " +
+                   std::to_string(kMaxVariables) + " entries");
+    }
+  }
+  for (size_t i = 0; i < coordinates.size(); ++i) {
+    const json& e = coordinates[i];
+    const std::string path = At(cpath, i);
+    if (e.is_string()) {
+      m.coordinates.push_back(Coordinate{StateIndex(e, path, c), std::nullopt});
+    } else if (e.is_object()) {
+      m.coordinates.push_back(Coordinate{-1, ParseAnglePair(e, path, c)});
+    } else {
+      ThrowInvalid(path +
+                   " must be a state name or an angle pair {\"cos\": ..., \"sin\": ...}, "
+                   "not " +
+                   std::string(TypeName(e)));
+    }
+  }
+  for (size_t i = 0; i < velocities.size(); ++i) {
+    m.velocities.push_back(StateIndex(velocities[i], At(vpath, i), c));
+  }
+  return m;
+}
+
+json MechanicsToJson(const Mechanics& m, const SessionConfig& c) {
+  json coordinates = json::array();
+  for (const Coordinate& q : m.coordinates) {
+    if (q.angle) {
+      coordinates.push_back({{"cos", c.state_names[static_cast<size_t>(q.angle->cos_index)]},
+                             {"sin", c.state_names[static_cast<size_t>(q.angle->sin_index)]}});
+    } else {
+      coordinates.push_back(c.state_names[static_cast<size_t>(q.index)]);
+    }
+  }
+  json velocities = json::array();
+  for (int v : m.velocities) velocities.push_back(c.state_names[static_cast<size_t>(v)]);
+  return {{"coordinates", coordinates}, {"velocities", velocities}};
+}
+
 void ParseModel(const json* v, const Reader& r, SessionConfig* c) {
   if (!v) return;
-  Fields f(*v, "model", {"kind", "derivative", "library", "optimizer", "ensemble", "nn"});
+  Fields f(*v, "model",
+           {"kind", "form", "derivative", "mechanics", "library", "optimizer", "ensemble", "nn"});
   if (const json* k = f.Find("kind")) {
     const std::optional<ModelKind> kind = ParseModelKind(String(*k, "model.kind"));
     if (!kind) ThrowInvalid("model.kind must be sindy, ls or nn, got " + Shown(*k));
     c->model.kind = *kind;
   }
+  // The form and the mechanics first: they decide whether a library applies.
+  if (const json* x = f.Find("form")) {
+    const std::optional<ModelForm> form = ParseModelForm(String(*x, "model.form"));
+    if (!form) ThrowInvalid("model.form must be explicit or mass_matrix, got " + Shown(*x));
+    c->model.form = *form;
+  }
+  if (const json* x = f.Find("mechanics")) c->model.mechanics = ParseMechanics(*x, r, *c);
   switch (c->model.kind) {
     case ModelKind::kSindy:
     case ModelKind::kLs:
@@ -293,8 +349,13 @@ json CostTermToJson(const CostTerm& t, const SessionConfig& c) {
 json ModelOptionsToJson(const SessionConfig& c) {
   switch (c.model.kind) {
     case ModelKind::kSindy:
-    case ModelKind::kLs:
-      return SparseModelOptionsToJson(c);
+    case ModelKind::kLs: {
+      json out = SparseModelOptionsToJson(c);
+      if (c.model.form == ModelForm::kMassMatrix) {
+        out["mechanics"] = MechanicsToJson(c.model.mechanics, c);
+      }
+      return out;
+    }
     case ModelKind::kNn:
       return NnModelOptionsToJson(c.model);
   }

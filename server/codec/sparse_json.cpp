@@ -65,7 +65,8 @@ void ReadEnsemble(const json& v, EnsembleOptions* e) {
 }  // namespace
 
 void ReadSparseModel(const json& model, bool request, ModelOptions* m) {
-  Fields f(model, "model", {"kind", "derivative", "library", "optimizer", "ensemble", "nn"});
+  Fields f(model, "model",
+           {"kind", "form", "derivative", "mechanics", "library", "optimizer", "ensemble", "nn"});
   if (f.Has("nn")) {
     ThrowInvalid(std::string("model.nn applies to model.kind nn only, not ") +
                  ModelKindName(m->kind));
@@ -76,7 +77,14 @@ void ReadSparseModel(const json& model, bool request, ModelOptions* m) {
       ThrowInvalid("model.derivative must be forward, midpoint or discrete, got " + Shown(*d));
     m->derivative = *t;
   }
-  if (const json* lib = f.Find("library")) ReadLibrary(*lib, request, &m->library);
+  if (const json* lib = f.Find("library")) {
+    if (m->form == ModelForm::kMassMatrix) {
+      ThrowInvalid(
+          "model.library does not apply to model.form mass_matrix (its libraries follow from "
+          "model.mechanics); remove it");
+    }
+    ReadLibrary(*lib, request, &m->library);
+  }
   if (const json* o = f.Find("optimizer")) {
     if (m->kind == ModelKind::kLs) {
       Fields opt(*o, "model.optimizer", {"alpha"}, " for model.kind ls (it takes only alpha)");
@@ -116,13 +124,16 @@ json SparseModelOptionsToJson(const SessionConfig& c) {
                  {"unbias", s.unbias}};
   }
   json out = {{"kind", ModelKindName(m.kind)},
+              {"form", ModelFormName(m.form)},
               {"derivative", DerivativeTargetName(m.derivative)},
-              {"library",
-               {{"polynomial_degree", degree ? json(*degree) : json(nullptr)},
-                {"include_bias", lib.include_bias},
-                {"terms", lib.terms},
-                {"angle_identities", AngleIdentitiesName(c.angle_identities())}}},
               {"optimizer", optimizer}};
+  // The mass-matrix form's libraries follow from its mechanics (the caller adds them).
+  if (m.form == ModelForm::kExplicit) {
+    out["library"] = {{"polynomial_degree", degree ? json(*degree) : json(nullptr)},
+                      {"include_bias", lib.include_bias},
+                      {"terms", lib.terms},
+                      {"angle_identities", AngleIdentitiesName(c.angle_identities())}};
+  }
   if (const std::optional<EnsembleOptions>& e = m.ensemble) {
     out["ensemble"] = {{"n_models", e->n_models},
                        {"bagging", e->bagging},
@@ -164,6 +175,28 @@ void AddSparseReport(const SparseModel& model, const SessionConfig& config, bool
     for (const Eigen::MatrixXd& c : coefficients) list.push_back(MatrixToJson(c));
     (*out)["members"] = std::move(list);
   }
+}
+
+void AddMassMatrixReport(const MassMatrixModel& model, json* out) {
+  const FitResult& r = model.fit();
+  const MassMatrixBasis& b = model.basis();
+  (*out)["form"] = ModelFormName(ModelForm::kMassMatrix);
+  (*out)["features"] = model.features();
+  (*out)["coefficients"] = MatrixToJson(r.coefficients);
+  json rows = json::array();
+  for (int i = 0; i < b.nv(); ++i) {
+    rows.push_back({{"state", b.state_names()[static_cast<size_t>(b.velocity(i))]},
+                    {"terms", model.lhs_names(i)},
+                    {"coefficients", VectorToJson(model.lhs_coefficients(i).transpose())}});
+  }
+  (*out)["mass_matrix"] = std::move(rows);
+  (*out)["equations"] = model.equations();
+  json& fit = (*out)["fit"];
+  fit["samples"] = r.samples;
+  fit["rmse"] = VectorToJson(r.rmse);
+  fit["nonzero"] = r.nonzero;
+  fit["seconds"] = FiniteOrNull(r.seconds);
+  fit["iterations"] = r.iterations;
 }
 
 }  // namespace sindyrl::codec

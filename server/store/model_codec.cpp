@@ -1,5 +1,6 @@
 #include "store/model_codec.hpp"
 
+#include "learner/mass_matrix_learner.hpp"
 #include "learner/sparse_learner.hpp"
 #include "store/store_format.hpp"
 
@@ -109,6 +110,42 @@ std::shared_ptr<const SparseModel> DecodeSparse(ByteReader* r, const Session& se
                                              time, std::move(members));
 }
 
+// ---- model.form mass_matrix (sindy, ls) ----
+
+void EncodeMassMatrix(const MassMatrixModel& m, ByteWriter* w) {
+  const FitResult& f = m.fit();
+  PutMatrix(w, m.mass_coefficients());
+  PutMatrix(w, f.coefficients);
+  w->Put<int32_t>(f.iterations);
+  PutVector(w, f.rmse);
+  w->Put<int32_t>(f.nonzero);
+  w->Put<int32_t>(f.samples);
+  w->Put<double>(f.seconds);
+}
+
+std::shared_ptr<const MassMatrixModel> DecodeMassMatrix(ByteReader* r, const Session& session,
+                                                        const std::string& where) {
+  const SessionConfig& c = session.config();
+  const auto* learner = dynamic_cast<const MassMatrixLearner*>(&session.learner());
+  if (!learner) Fail(where + ": a mass-matrix model in a session of another form");
+  const MassMatrixBasis& b = *learner->basis();
+  Eigen::MatrixXd mass = GetMatrix(r);
+  FitResult f;
+  f.coefficients = GetMatrix(r);
+  if (mass.rows() != b.nv() || mass.cols() != b.nv() * b.trig_size() ||
+      f.coefficients.rows() != c.state_dim() || f.coefficients.cols() != b.force_size()) {
+    Fail(where + ": mass-matrix coefficients of the wrong shape for this session's mechanics");
+  }
+  f.support = f.coefficients.array() != 0.0;
+  f.iterations = r->Get<int32_t>();
+  f.rmse = GetVector(r);
+  f.nonzero = r->Get<int32_t>();
+  f.samples = r->Get<int32_t>();
+  f.seconds = r->Get<double>();
+  return std::make_shared<const MassMatrixModel>(c.model.kind, learner->basis(), std::move(mass),
+                                                 std::move(f));
+}
+
 // ---- nn ----
 
 void EncodeNn(const NnModel& m, ByteWriter* w) {
@@ -182,6 +219,7 @@ std::string EncodeModel(const ModelSnapshot& m) {
   w.Put<int64_t>(m.at_transition);
   w.PutString(ModelKindName(m.kind()));
   if (const SparseModel* s = m.sparse()) EncodeSparse(*s, &w);
+  if (const MassMatrixModel* mm = m.mass_matrix()) EncodeMassMatrix(*mm, &w);
   if (const NnModel* n = m.nn()) EncodeNn(*n, &w);
   return std::move(w.str());
 }
@@ -202,7 +240,11 @@ SnapshotPtr DecodeModel(std::string_view payload, const Session& session,
   switch (c.model.kind) {
     case ModelKind::kSindy:
     case ModelKind::kLs:
-      m->model = DecodeSparse(&r, session, where);
+      if (c.model.form == ModelForm::kMassMatrix) {
+        m->model = DecodeMassMatrix(&r, session, where);
+      } else {
+        m->model = DecodeSparse(&r, session, where);
+      }
       break;
     case ModelKind::kNn:
       m->model = DecodeNn(&r, session, where);

@@ -44,7 +44,7 @@ TEST_CASE("create fills in every default and answers the session object", "[sess
     "state_names": ["p", "v"], "action_names": ["u"], "dt": 0.1,
     "action_bounds": {"low": [-1.0], "high": [1.0]},
     "angles": [],
-    "model": {"kind": "sindy", "derivative": "forward",
+    "model": {"kind": "sindy", "form": "explicit", "derivative": "forward",
               "library": {"polynomial_degree": 2, "include_bias": true, "terms": [],
                           "angle_identities": "keep", "dropped": []},
               "optimizer": {"threshold": 0.1, "alpha": 0.05, "max_iter": 20,
