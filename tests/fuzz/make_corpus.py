@@ -5,6 +5,7 @@ api/examples/ and one of each model and agent), and a few classic bad bodies.
 Run from anywhere: python3 tests/fuzz/make_corpus.py (it rewrites the directory)."""
 
 import json
+import math
 import os
 import shutil
 
@@ -161,6 +162,33 @@ def main():
                                 {"angle": {"cos": "c2", "sin": "s2"}, "weight": 0.5}]}}
     files["create_two_angles"] = seq(req("POST", "/v1/sessions", d(multi)),
                                      req("GET", "/v1/sessions/{new}"))
+    cartpole = {"name": "cartpole-mm", "state_names": ["x", "x_dot", "cos_th", "sin_th", "thdot"],
+                "action_names": ["u"], "dt": 0.05,
+                "action_bounds": {"low": [-10], "high": [10]},
+                "angles": [{"cos": "cos_th", "sin": "sin_th"}],
+                "model": {"kind": "sindy", "form": "mass_matrix", "derivative": "midpoint",
+                          "mechanics": {"coordinates": ["x", {"cos": "cos_th", "sin": "sin_th"}],
+                                        "velocities": ["x_dot", "thdot"]},
+                          "optimizer": {"threshold": 0.01, "alpha": 1e-5}},
+                "refit": {"every": 0, "min_samples": 10},
+                "planner": {"horizon": 3, "population": 4},
+                "cost": {"terms": [{"angle": {"cos": "cos_th", "sin": "sin_th"},
+                                    "target": 3.14159}]}}
+    swings = []
+    for k in range(45):
+        th, w = 0.37 * k, 0.5 * ((k % 7) - 3)
+        x = [0.01 * k, 0.1 * ((k % 5) - 2), round(math.cos(th), 6), round(math.sin(th), 6), w]
+        xn = [x[0] + 0.05 * x[1], x[1] + 0.02 * k, round(math.cos(th + 0.05 * w), 6),
+              round(math.sin(th + 0.05 * w), 6), w - 0.5 * math.sin(th)]
+        swings.append({"x": x, "u": [round(3 * math.sin(k), 3)], "x_next": xn})
+    files["create_mass_matrix"] = seq(
+        req("POST", "/v1/sessions", d(cartpole)),
+        req("POST", "/v1/sessions/{new}/transitions", d({"transitions": swings})),
+        req("POST", "/v1/sessions/{new}/refit", "{}"),
+        req("GET", "/v1/sessions/{new}/model"),
+        req("POST", "/v1/sessions/{new}/predict", d({"x": swings[3]["x"], "u": [[1.0], [2.0]]})),
+        req("POST", "/v1/sessions/{new}/linearize", d({"x": swings[5]["x"], "u": [0.5]})),
+        req("GET", "/v1/sessions/{new}"))
     files["create_as_other"] = seq(req("POST", "/v1/sessions as=other", d(osc)),
                                    req("GET", "/v1/sessions/{new}"),
                                    req("GET", "/v1/sessions/{new} as=other"))
