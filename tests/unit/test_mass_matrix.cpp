@@ -128,6 +128,32 @@ TEST_CASE("the fit on exact accelerations recovers the cart-pole's six terms", "
   CHECK(model->fit().rmse(4) < 1e-8);
 }
 
+TEST_CASE("row weights reach every least-squares step of the fit", "[mass_matrix]") {
+  // The older half of the rows comes from another system (the coupling 0.25 instead of 0.125);
+  // weighted out, the fit is the newer half's exactly, and weighted in, it is not.
+  const MassMatrixBasisPtr b = CartpoleBasis();
+  Data d = CartpoleData(400, 9);
+  for (int i = 0; i < 200; ++i) {
+    const double c = d.x(i, 2), s = d.x(i, 3), v = d.x(i, 1), w = d.x(i, 4), u = d.u(i, 0);
+    Eigen::Matrix2d m;
+    m << 1.0, 0.25 * c, 3.0 * c, 1.0;
+    const Eigen::Vector2d a =
+        m.partialPivLu().solve(Eigen::Vector2d(u - 0.1 * v + 0.125 * s * w * w, -29.46 * s));
+    d.y(i, 1) = a(0);
+    d.y(i, 4) = a(1);
+  }
+  MassMatrixFitOptions o;
+  o.stlsq.threshold = 0.01;
+  o.stlsq.alpha = 1e-5;
+  Eigen::VectorXd weights = Eigen::VectorXd::Ones(400);
+  weights.head(200).setZero();
+  const auto newer = FitMassMatrix(b, d.x, d.u, d.y, weights, o);
+  CHECK(newer->lhs_coefficients(0)(2) == Approx(0.125).epsilon(1e-8));
+  CHECK(newer->fit().nonzero == 6);
+  const auto all = FitMassMatrix(b, d.x, d.u, d.y, Eigen::VectorXd(), o);
+  CHECK(std::abs(all->lhs_coefficients(0)(2) - 0.125) > 0.01);
+}
+
 TEST_CASE("ls fits the same form", "[mass_matrix]") {
   const Data d = CartpoleData(300, 3);
   MassMatrixFitOptions o;
