@@ -1133,7 +1133,7 @@ components:
         optimizer (400, `model.library does not apply to model.kind nn ...`); nn is refused
         for sindy and ls. The session object echoes the fields of its kind only. With
         `form: mass_matrix` (sindy, ls) the model takes mechanics instead of library, and
-        refuses library, ensemble and the discrete derivative target.
+        refuses library, ensemble.library_ensemble and the discrete derivative target.
       properties:
         kind:
           type: string
@@ -1549,7 +1549,7 @@ components:
               description: "Per state, of the model against the fit's targets: the forward differences (x_next − x)/dt, or x_next for model.derivative discrete."
         ensemble:
           type: object
-          description: "A session with model.ensemble only; the same layout as coefficients."
+          description: "A session with model.ensemble only; the same layout as coefficients. model.form mass_matrix adds mass_matrix_std and mass_matrix_inclusion_probability (one row per velocity, the layout of mass_matrix[i].coefficients), and with ?members=true mass_matrix_members beside members."
           required: [n_models, aggregate, coefficients_std, inclusion_probability]
           properties:
             n_models: {type: integer}

@@ -1,6 +1,12 @@
 #include "learner/mass_matrix_learner.hpp"
 
 namespace sindyrl {
+namespace {
+
+// The explicit form's salt (sparse_learner.cpp), so both forms draw alike.
+constexpr uint64_t kEnsembleSalt = 0x6a09e667f3bcc909ULL;
+
+}  // namespace
 
 MassMatrixLearner::MassMatrixLearner(const SessionConfig& config)
     : config_(config),
@@ -10,8 +16,14 @@ MassMatrixLearner::MassMatrixLearner(const SessionConfig& config)
 
 ModelSnapshot::Fitted MassMatrixLearner::Fit(const ReplayBuffer& buffer,
                                              const FitRequest& request) {
-  if (request.draws) {
+  const std::optional<EnsembleOptions>& ensemble = config_.model.ensemble;
+  if (request.draws && !ensemble) {
     ThrowInvalid("ensemble applies to an ensemble's refit; this session has no model.ensemble");
+  }
+  if (request.draws && !request.draws->features.empty()) {
+    ThrowInvalid(
+        "ensemble.features does not apply to model.form mass_matrix (its libraries are "
+        "structured); give rows only");
   }
   const TransitionBatch data = buffer.Recent(request.window);
   Eigen::MatrixXd points, y;
@@ -26,7 +38,18 @@ ModelSnapshot::Fitted MassMatrixLearner::Fit(const ReplayBuffer& buffer,
   o.kind = config_.model.kind;
   o.stlsq = config_.model.stlsq;
   o.ridge = config_.model.ridge;
-  return FitMassMatrix(basis_, points, data.u, y, weights, o);
+  if (!ensemble) return FitMassMatrix(basis_, points, data.u, y, weights, o);
+  // Seeded by the session's seed and the fit's version, as the explicit form's ensembles are.
+  const int64_t n = points.rows();
+  std::vector<std::vector<int64_t>> rows;
+  if (request.draws && !request.draws->rows.empty()) {
+    CheckGivenRows(*request.draws, *ensemble, n);
+    rows = request.draws->rows;
+  } else {
+    Rng rng(ensemble->seed ^ (kEnsembleSalt * static_cast<uint64_t>(request.version)));
+    for (int m = 0; m < ensemble->n_models; ++m) rows.push_back(DrawMemberRows(*ensemble, n, &rng));
+  }
+  return FitMassMatrixEnsemble(basis_, points, data.u, y, weights, o, rows, ensemble->aggregate);
 }
 
 }  // namespace sindyrl

@@ -72,6 +72,44 @@ bool ApplySymmetricSupport(const MassMatrixBasis& b, std::vector<RowFit>* rows,
   return any;
 }
 
+// The finished model: nonzero, support and samples from the coefficients, refused when not
+// finite or by the guard, then the rmse of ẋ itself (M⁻¹·r against the targets, per state,
+// unweighted, on every row) and the seconds since `start`.
+std::shared_ptr<const MassMatrixModel> Publish(
+    const MassMatrixFitOptions& options, MassMatrixBasisPtr basis, Eigen::MatrixXd mass,
+    FitResult fit, const Eigen::MatrixXd& x, const Eigen::MatrixXd& u, const Eigen::MatrixXd& y,
+    std::vector<std::shared_ptr<const MassMatrixModel>> members,
+    std::chrono::steady_clock::time_point start) {
+  const Eigen::Index n = x.rows();
+  // The fitted terms, both sides; the kinematics are not fitted.
+  fit.nonzero = static_cast<int>((mass.array() != 0.0).count());
+  for (int i = 0; i < basis->nv(); ++i) {
+    fit.nonzero +=
+        static_cast<int>((fit.coefficients.row(basis->velocity(i)).array() != 0.0).count());
+  }
+  fit.support = (fit.coefficients.array() != 0.0).matrix();
+  fit.samples = static_cast<int>(n);
+  if (!mass.allFinite() || !fit.coefficients.allFinite()) {
+    throw Error(ErrorCode::kNotReady,
+                "the mass-matrix fit produced non-finite coefficients; the fit was refused and "
+                "the previous model kept");
+  }
+  auto model = std::make_shared<MassMatrixModel>(options.kind, basis, mass, fit);
+  if (std::optional<std::string> why =
+          MassMatrixGuard(*model, options.guard_points, options.guard_ratio)) {
+    throw Error(ErrorCode::kNotReady, *why);
+  }
+  ModelScratch scratch;
+  Eigen::MatrixXd xdot;
+  model->Derivative(x, u, 0.0, &xdot, &scratch);
+  fit.rmse = ((xdot - y).colwise().squaredNorm() / std::max<double>(1.0, static_cast<double>(n)))
+                 .cwiseSqrt()
+                 .transpose();
+  fit.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return std::make_shared<const MassMatrixModel>(options.kind, std::move(basis), std::move(mass),
+                                                 std::move(fit), std::move(members));
+}
+
 }  // namespace
 
 std::optional<std::string> MassMatrixGuard(const MassMatrixModel& model, int points, double ratio) {
@@ -123,9 +161,6 @@ std::shared_ptr<const MassMatrixModel> FitMassMatrix(
     mass.row(i) = r.lhs;
     fit.coefficients.row(b.velocity(i)) = r.rhs;
     fit.iterations = std::max(fit.iterations, r.iterations);
-    // The fitted terms, both sides; the kinematics are not fitted.
-    fit.nonzero +=
-        static_cast<int>((r.lhs.array() != 0.0).count() + (r.rhs.array() != 0.0).count());
   }
   // The kinematic rows, exact: ẋ = 1·w, (cos)' = −sin·w, (sin)' = cos·w.
   for (int i = 0; i < nv; ++i) {
@@ -137,28 +172,32 @@ std::shared_ptr<const MassMatrixModel> FitMassMatrix(
       fit.coefficients(c.angle->sin_index, b.force_index_velocity(b.trig_cos(i), i)) = 1.0;
     }
   }
-  fit.support = (fit.coefficients.array() != 0.0).matrix();
-  fit.samples = static_cast<int>(n);
-  if (!mass.allFinite() || !fit.coefficients.allFinite()) {
-    throw Error(ErrorCode::kNotReady,
-                "the mass-matrix fit produced non-finite coefficients; the fit was refused and "
-                "the previous model kept");
+  return Publish(options, std::move(basis), std::move(mass), std::move(fit), x, u, y, {}, start);
+}
+
+std::shared_ptr<const MassMatrixModel> FitMassMatrixEnsemble(
+    MassMatrixBasisPtr basis, const Eigen::MatrixXd& x, const Eigen::MatrixXd& u,
+    const Eigen::MatrixXd& y, const Eigen::VectorXd& weights, const MassMatrixFitOptions& options,
+    const std::vector<std::vector<int64_t>>& rows, EnsembleAggregate aggregate) {
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<std::shared_ptr<const MassMatrixModel>> members;
+  std::vector<Eigen::MatrixXd> masses, xis;
+  int iterations = 0;
+  for (const std::vector<int64_t>& r : rows) {
+    const Eigen::VectorXd w = weights.size() == x.rows() ? weights(r).eval() : Eigen::VectorXd();
+    members.push_back(
+        FitMassMatrix(basis, x(r, Eigen::all), u(r, Eigen::all), y(r, Eigen::all), w, options));
+    masses.push_back(members.back()->mass_coefficients());
+    xis.push_back(members.back()->coefficients());
+    iterations = std::max(iterations, members.back()->fit().iterations);
   }
-  auto model = std::make_shared<MassMatrixModel>(options.kind, basis, mass, fit);
-  if (std::optional<std::string> why =
-          MassMatrixGuard(*model, options.guard_points, options.guard_ratio)) {
-    throw Error(ErrorCode::kNotReady, *why);
-  }
-  // rmse of ẋ itself (the solved M⁻¹·r against the target), per state, unweighted.
-  ModelScratch scratch;
-  Eigen::MatrixXd xdot;
-  model->Derivative(x, u, 0.0, &xdot, &scratch);
-  fit.rmse = ((xdot - y).colwise().squaredNorm() / std::max<double>(1.0, static_cast<double>(n)))
-                 .cwiseSqrt()
-                 .transpose();
-  fit.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return std::make_shared<const MassMatrixModel>(options.kind, std::move(basis), std::move(mass),
-                                                 std::move(fit));
+  Eigen::MatrixXd mass, stddev, inclusion;
+  SummarizeMembers(masses, aggregate, &mass, &stddev, &inclusion);
+  FitResult fit;
+  SummarizeMembers(xis, aggregate, &fit.coefficients, &stddev, &inclusion);
+  fit.iterations = iterations;
+  return Publish(options, std::move(basis), std::move(mass), std::move(fit), x, u, y,
+                 std::move(members), start);
 }
 
 }  // namespace sindyrl

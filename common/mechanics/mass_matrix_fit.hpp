@@ -13,6 +13,7 @@
 #include <string>
 
 #include "mechanics/mass_matrix_model.hpp"
+#include "optimizer/ensemble.hpp"
 
 namespace sindyrl {
 
@@ -30,6 +31,14 @@ struct MassMatrixFitOptions {
 std::shared_ptr<const MassMatrixModel> FitMassMatrix(
     MassMatrixBasisPtr basis, const Eigen::MatrixXd& x, const Eigen::MatrixXd& u,
     const Eigen::MatrixXd& y, const Eigen::VectorXd& weights, const MassMatrixFitOptions& options);
+
+// An ensemble (model.ensemble, without library_ensemble): member m fitted by FitMassMatrix on
+// rows[m] (indices into x, u, y, weights); the served A and Ξ are the members' element-wise
+// median or mean. A member or the aggregate the guard refuses refuses the whole fit.
+std::shared_ptr<const MassMatrixModel> FitMassMatrixEnsemble(
+    MassMatrixBasisPtr basis, const Eigen::MatrixXd& x, const Eigen::MatrixXd& u,
+    const Eigen::MatrixXd& y, const Eigen::VectorXd& weights, const MassMatrixFitOptions& options,
+    const std::vector<std::vector<int64_t>>& rows, EnsembleAggregate aggregate);
 
 // Why the guard refuses this model (a sentence), or nothing when it passes.
 std::optional<std::string> MassMatrixGuard(const MassMatrixModel& model, int points = 16,

@@ -65,8 +65,13 @@ std::string FormatImplicitEquation(const std::string& target, const Eigen::RowVe
 }
 
 MassMatrixModel::MassMatrixModel(ModelKind kind, MassMatrixBasisPtr basis, Eigen::MatrixXd mass,
-                                 FitResult fit)
-    : kind_(kind), basis_(std::move(basis)), mass_(std::move(mass)), fit_(std::move(fit)) {
+                                 FitResult fit,
+                                 std::vector<std::shared_ptr<const MassMatrixModel>> members)
+    : kind_(kind),
+      basis_(std::move(basis)),
+      mass_(std::move(mass)),
+      fit_(std::move(fit)),
+      members_(std::move(members)) {
   const int nv = basis_->nv(), k = basis_->trig_size();
   if (mass_.rows() != nv || mass_.cols() != nv * k ||
       fit_.coefficients.rows() != basis_->state_dim() ||
@@ -103,6 +108,11 @@ MassMatrixModel::MassMatrixModel(ModelKind kind, MassMatrixBasisPtr basis, Eigen
                                                 std::vector<std::string>(l.begin() + 1, l.end()),
                                                 rhs, rhs_names));
   }
+}
+
+const DynamicsModel& MassMatrixModel::member(int m) const {
+  if (m < 0 || m >= ensemble_size()) return DynamicsModel::member(m);
+  return *members_[static_cast<size_t>(m)];
 }
 
 std::vector<std::string> MassMatrixModel::lhs_names(int row) const {

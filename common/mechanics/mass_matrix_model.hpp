@@ -20,7 +20,10 @@ class MassMatrixModel : public DynamicsModel {
  public:
   // mass: nv × (nv·K), row i's block j (columns j·K … j·K + K − 1) is a_ij, block i zero.
   // fit.coefficients: nx × |ψ|, the right-hand side of every state (kinematic rows exact).
-  MassMatrixModel(ModelKind kind, MassMatrixBasisPtr basis, Eigen::MatrixXd mass, FitResult fit);
+  // members: an ensemble's (model.ensemble), each on the same basis; this model is their
+  // aggregate.
+  MassMatrixModel(ModelKind kind, MassMatrixBasisPtr basis, Eigen::MatrixXd mass, FitResult fit,
+                  std::vector<std::shared_ptr<const MassMatrixModel>> members = {});
 
   std::string kind() const override { return ModelKindName(kind_); }
   ModelKind model_kind() const { return kind_; }
@@ -30,6 +33,10 @@ class MassMatrixModel : public DynamicsModel {
                   Eigen::MatrixXd* xdot, ModelScratch* scratch) const override;
   void Jacobian(const Eigen::VectorXd& x, const Eigen::VectorXd& u, double t, Eigen::MatrixXd* a,
                 Eigen::MatrixXd* b) const override;
+
+  int ensemble_size() const override { return static_cast<int>(members_.size()); }
+  const DynamicsModel& member(int m) const override;
+  const MassMatrixModel& mass_member(int m) const { return *members_.at(static_cast<size_t>(m)); }
 
   const MassMatrixBasis& basis() const { return *basis_; }
   const MassMatrixBasisPtr& basis_ptr() const { return basis_; }
@@ -58,6 +65,7 @@ class MassMatrixModel : public DynamicsModel {
   Eigen::MatrixXd mass_t_;   // (K) × (nv·nv): column i·nv + j is a_ij, so Φ·mass_t_ is M
   Eigen::MatrixXd force_t_;  // |ψ| × nv: the velocity rows of Ξ, transposed
   std::vector<std::string> equations_;
+  std::vector<std::shared_ptr<const MassMatrixModel>> members_;
 };
 
 // The equation of one row as the mass-matrix form prints it (rint(c·10³) = 0 dropped, "%.3f

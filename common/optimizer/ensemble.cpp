@@ -126,6 +126,26 @@ void SummarizeMembers(const std::vector<Eigen::MatrixXd>& members, EnsembleAggre
   }
 }
 
+std::vector<int64_t> DrawMemberRows(const EnsembleOptions& o, int64_t n, Rng* rng) {
+  std::vector<int64_t> rows;
+  if (!o.bagging) {
+    rows.resize(static_cast<size_t>(n));
+    std::iota(rows.begin(), rows.end(), 0);
+    return rows;
+  }
+  int64_t subset = o.n_subset.value_or(o.replace ? n : static_cast<int64_t>(0.6 * n));
+  if (!o.replace) subset = std::min(subset, n);
+  subset = std::max<int64_t>(subset, 1);
+  if (!o.replace) return Distinct(rng, n, subset);
+  rows.resize(static_cast<size_t>(subset));
+  for (int64_t& r : rows) r = Index(rng, n);
+  return rows;
+}
+
+void CheckGivenRows(const EnsembleDraws& given, const EnsembleOptions& options, int64_t n) {
+  CheckGiven(given, options, n, 1);
+}
+
 EnsembleFit FitEnsemble(const Eigen::MatrixXd& theta, const Eigen::MatrixXd& y,
                         const EnsembleOptions& o, const MemberFit& base, Rng* rng,
                         const EnsembleDraws* given) {
@@ -133,9 +153,6 @@ EnsembleFit FitEnsemble(const Eigen::MatrixXd& theta, const Eigen::MatrixXd& y,
   const int64_t n = theta.rows();
   const int p = static_cast<int>(theta.cols());
   if (given) CheckGiven(*given, o, n, p);
-  int64_t subset = o.n_subset.value_or(o.replace ? n : static_cast<int64_t>(0.6 * n));
-  if (!o.replace) subset = std::min(subset, n);
-  subset = std::max<int64_t>(subset, 1);
   const int drop = o.library_ensemble && o.n_candidates_to_drop < p ? o.n_candidates_to_drop : 0;
 
   EnsembleFit out;
@@ -145,19 +162,7 @@ EnsembleFit FitEnsemble(const Eigen::MatrixXd& theta, const Eigen::MatrixXd& y,
   for (int m = 0; m < o.n_models; ++m) {
     const auto mi = static_cast<size_t>(m);
     std::vector<int64_t>& rows = out.draws.rows[mi];
-    if (given && !given->rows.empty()) {
-      rows = given->rows[mi];
-    } else if (o.bagging) {
-      if (o.replace) {
-        rows.resize(static_cast<size_t>(subset));
-        for (int64_t& r : rows) r = Index(rng, n);
-      } else {
-        rows = Distinct(rng, n, subset);
-      }
-    } else {
-      rows.resize(static_cast<size_t>(n));
-      std::iota(rows.begin(), rows.end(), 0);
-    }
+    rows = given && !given->rows.empty() ? given->rows[mi] : DrawMemberRows(o, n, rng);
     std::vector<int>& kept = out.draws.features[mi];
     if (given && !given->features.empty()) {
       kept = given->features[mi];

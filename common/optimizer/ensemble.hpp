@@ -58,6 +58,13 @@ struct EnsembleFit {
   EnsembleDraws draws;                   // what was used (given or drawn)
 };
 
+// One member's rows of n, drawn as FitEnsemble draws them (bagging off: every row in order),
+// for fits that are not one Θ (the mass-matrix form's).
+std::vector<int64_t> DrawMemberRows(const EnsembleOptions& options, int64_t n, Rng* rng);
+// Given rows checked as FitEnsemble checks them (Error(kInvalidArgument) naming
+// "ensemble.rows[i]"); features are the caller's to refuse or check.
+void CheckGivenRows(const EnsembleDraws& given, const EnsembleOptions& options, int64_t n);
+
 // theta: n × p, y: n × targets (already weighted, when the fit is). base fits one member.
 // Error(kInvalidArgument) naming "ensemble.rows[i]" / "ensemble.features[i]" when given draws
 // do not fit the data (wrong count, an index out of range, a repeated feature, no feature).

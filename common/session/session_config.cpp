@@ -94,8 +94,10 @@ Issue CheckForm(const SessionConfig& c) {
   if (!IsSparse(m.kind)) {
     return FieldIssue{"form", "mass_matrix applies to model.kind sindy and ls only", false};
   }
-  if (m.ensemble) {
-    return FieldIssue{"form", "mass_matrix does not support ensembles yet; remove model.ensemble",
+  if (m.ensemble && m.ensemble->library_ensemble) {
+    return FieldIssue{"ensemble.library_ensemble",
+                      "does not apply to model.form mass_matrix (its libraries are structured); "
+                      "set it false",
                       false};
   }
   if (m.derivative == DerivativeTarget::kDiscrete) {

@@ -24,8 +24,10 @@ void AddSparseReport(const SparseModel& model, const SessionConfig& config, bool
 
 // model.form mass_matrix (sindy, ls): form, features and coefficients of the right-hand side,
 // mass_matrix (per velocity row: state, its left-hand terms and their coefficients), the
-// implicit equations and fit{...} as for the sparse report.
-void AddMassMatrixReport(const MassMatrixModel& model, json* out);
+// implicit equations and fit{...} as for the sparse report; an ensemble's statistics (also of
+// the mass-matrix rows) and, when `members`, every member's Ξ and mass-matrix rows.
+void AddMassMatrixReport(const MassMatrixModel& model, const SessionConfig& config, bool members,
+                         json* out);
 
 // model.kind nn: `model` holds kind and nn.
 void ReadNnModel(const json& model, bool request, ModelOptions* options);

@@ -74,7 +74,7 @@ json ModelSnapshotToJson(const ModelSnapshot& m, const SessionConfig& c, bool me
   out["version"] = m.version;
   out["fit"] = {{"at_transition", m.at_transition}};
   if (const SparseModel* sparse = m.sparse()) AddSparseReport(*sparse, c, members, &out);
-  if (const MassMatrixModel* mm = m.mass_matrix()) AddMassMatrixReport(*mm, &out);
+  if (const MassMatrixModel* mm = m.mass_matrix()) AddMassMatrixReport(*mm, c, members, &out);
   if (const NnModel* nn = m.nn()) AddNnReport(*nn, c, &out);
   return out;
 }

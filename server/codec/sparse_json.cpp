@@ -177,7 +177,45 @@ void AddSparseReport(const SparseModel& model, const SessionConfig& config, bool
   }
 }
 
-void AddMassMatrixReport(const MassMatrixModel& model, json* out) {
+namespace {
+
+// An ensemble's statistics of the form: Ξ's as the explicit form reports them, A's per velocity
+// row in the layout of mass_matrix[i].coefficients.
+void AddMassMatrixEnsemble(const MassMatrixModel& model, const SessionConfig& config, bool members,
+                           json* out) {
+  const int n = model.ensemble_size(), nv = model.basis().nv();
+  const EnsembleAggregate aggregate = config.model.ensemble->aggregate;
+  std::vector<Eigen::MatrixXd> xis, lhs;
+  for (int m = 0; m < n; ++m) {
+    const MassMatrixModel& member = model.mass_member(m);
+    xis.push_back(member.coefficients());
+    Eigen::MatrixXd rows(nv, member.lhs_coefficients(0).size());
+    for (int i = 0; i < nv; ++i) rows.row(i) = member.lhs_coefficients(i);
+    lhs.push_back(std::move(rows));
+  }
+  Eigen::MatrixXd center, stddev, inclusion, lhs_center, lhs_std, lhs_inclusion;
+  SummarizeMembers(xis, aggregate, &center, &stddev, &inclusion);
+  SummarizeMembers(lhs, aggregate, &lhs_center, &lhs_std, &lhs_inclusion);
+  (*out)["ensemble"] = {{"n_models", n},
+                        {"aggregate", EnsembleAggregateName(aggregate)},
+                        {"coefficients_std", MatrixToJson(stddev)},
+                        {"inclusion_probability", MatrixToJson(inclusion)},
+                        {"mass_matrix_std", MatrixToJson(lhs_std)},
+                        {"mass_matrix_inclusion_probability", MatrixToJson(lhs_inclusion)}};
+  if (!members) return;
+  json list = json::array(), mass = json::array();
+  for (int m = 0; m < n; ++m) {
+    list.push_back(MatrixToJson(xis[static_cast<size_t>(m)]));
+    mass.push_back(MatrixToJson(lhs[static_cast<size_t>(m)]));
+  }
+  (*out)["members"] = std::move(list);
+  (*out)["mass_matrix_members"] = std::move(mass);
+}
+
+}  // namespace
+
+void AddMassMatrixReport(const MassMatrixModel& model, const SessionConfig& config, bool members,
+                         json* out) {
   const FitResult& r = model.fit();
   const MassMatrixBasis& b = model.basis();
   (*out)["form"] = ModelFormName(ModelForm::kMassMatrix);
@@ -197,6 +235,9 @@ void AddMassMatrixReport(const MassMatrixModel& model, json* out) {
   fit["nonzero"] = r.nonzero;
   fit["seconds"] = FiniteOrNull(r.seconds);
   fit["iterations"] = r.iterations;
+  if (model.ensemble_size() > 0 && config.model.ensemble) {
+    AddMassMatrixEnsemble(model, config, members, out);
+  }
 }
 
 }  // namespace sindyrl::codec

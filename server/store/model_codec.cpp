@@ -121,6 +121,15 @@ void EncodeMassMatrix(const MassMatrixModel& m, ByteWriter* w) {
   w->Put<int32_t>(f.nonzero);
   w->Put<int32_t>(f.samples);
   w->Put<double>(f.seconds);
+  // An ensemble's members follow, as for the explicit form.
+  if (m.ensemble_size() > 0) {
+    w->Put<uint8_t>(kMembersTag);
+    w->Put<uint32_t>(static_cast<uint32_t>(m.ensemble_size()));
+    for (int k = 0; k < m.ensemble_size(); ++k) {
+      PutMatrix(w, m.mass_member(k).mass_coefficients());
+      PutMatrix(w, m.mass_member(k).coefficients());
+    }
+  }
 }
 
 std::shared_ptr<const MassMatrixModel> DecodeMassMatrix(ByteReader* r, const Session& session,
@@ -142,8 +151,28 @@ std::shared_ptr<const MassMatrixModel> DecodeMassMatrix(ByteReader* r, const Ses
   f.nonzero = r->Get<int32_t>();
   f.samples = r->Get<int32_t>();
   f.seconds = r->Get<double>();
+  std::vector<std::shared_ptr<const MassMatrixModel>> members;
+  if (!r->done()) {
+    if (r->Get<uint8_t>() != kMembersTag)
+      Fail(where + ": a mass-matrix model with an unknown trailer");
+    const auto n = r->Get<uint32_t>();
+    if (n < 1 || n > 1000) Fail(where + ": an ensemble of " + std::to_string(n) + " members");
+    for (uint32_t k = 0; k < n; ++k) {
+      Eigen::MatrixXd a = GetMatrix(r);
+      FitResult g;
+      g.coefficients = GetMatrix(r);
+      if (a.rows() != mass.rows() || a.cols() != mass.cols() ||
+          g.coefficients.rows() != f.coefficients.rows() ||
+          g.coefficients.cols() != f.coefficients.cols()) {
+        Fail(where + ": a member's mass-matrix coefficients of the wrong shape");
+      }
+      g.support = g.coefficients.array() != 0.0;
+      members.push_back(std::make_shared<const MassMatrixModel>(c.model.kind, learner->basis(),
+                                                                std::move(a), std::move(g)));
+    }
+  }
   return std::make_shared<const MassMatrixModel>(c.model.kind, learner->basis(), std::move(mass),
-                                                 std::move(f));
+                                                 std::move(f), std::move(members));
 }
 
 // ---- nn ----

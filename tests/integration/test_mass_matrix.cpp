@@ -104,8 +104,8 @@ void CheckError(const Reply& r, int status, const std::string& code, const std::
 TEST_CASE("a mass-matrix cart-pole session recovers its physics and plans with it",
           "[integration][mass_matrix]") {
   DataDir dir;
-  json model_before;
-  std::string id;
+  json model_before, ensemble_before;
+  std::string id, ensemble_id;
   {
     Daemon d({"--data-dir", dir.path});
     id = d.CreateSession(Config());
@@ -197,11 +197,33 @@ TEST_CASE("a mass-matrix cart-pole session recovers its physics and plans with i
     CHECK(step.body["source"] == "planner");
     CHECK(step.body["gains"].size() == 15);
     CHECK(std::isfinite(step.body["expected_cost"].get<double>()));
+    // An ensemble of this form: bagged members, tsinf planning, each member's derivatives.
+    json bagged = Config();
+    bagged["model"]["ensemble"] = {{"n_models", 5}, {"seed", 2}};
+    bagged["planner"]["uncertainty"] = {{"mode", "tsinf"}, {"particles", 5}};
+    ensemble_id = d.CreateSession(bagged);
+    REQUIRE(d.Post(S(ensemble_id, "/transitions"), RandomTransitions(400, 0)).status == 200);
+    const Reply fitted = d.Post(S(ensemble_id, "/refit"), json::object());
+    INFO(fitted.text);
+    REQUIRE(fitted.status == 200);
+    const json e = d.Get(S(ensemble_id, "/model?members=true")).body;
+    CHECK(e["ensemble"]["n_models"] == 5);
+    CHECK(e["members"].size() == 5);
+    CHECK(e["mass_matrix_members"].size() == 5);
+    CHECK(Coefficient(e["mass_matrix"][1]["terms"], e["mass_matrix"][1]["coefficients"],
+                      "cos_th (x_dot)'") == Approx(3.0).epsilon(0.01));
+    const Reply members = d.Post(S(ensemble_id, "/linearize"),
+                                 {{"x", Observe({0, 0, 0.3, 0})}, {"u", {0.0}}, {"members", true}});
+    CHECK(members.status == 200);
+    CHECK(members.body["members"].size() == 5);
+    CHECK(d.Post(S(ensemble_id, "/act"), {{"x", Observe({0, 0, 0.1, 0})}}).status == 200);
+    ensemble_before = e;
     model_before = m;
   }
   Daemon d({"--data-dir", dir.path});
   const json m = d.Get(S(id, "/model")).body;
   CHECK(m == model_before);
+  CHECK(d.Get(S(ensemble_id, "/model?members=true")).body == ensemble_before);
 }
 
 TEST_CASE("mass-matrix configurations are refused with the field named",
@@ -220,9 +242,9 @@ TEST_CASE("mass-matrix configurations are refused with the field named",
   c["model"]["mechanics"]["coordinates"][0] = 3;
   CheckError(d.Post("/v1/sessions", c), 400, "invalid_argument", "model.mechanics.coordinates[0]");
   c = Config();
-  c["model"]["ensemble"] = {{"n_models", 5}};
+  c["model"]["ensemble"] = {{"n_models", 5}, {"library_ensemble", true}};
   CheckError(d.Post("/v1/sessions", c), 400, "invalid_argument",
-             "mass_matrix does not support ensembles yet");
+             "model.ensemble.library_ensemble does not apply to model.form mass_matrix");
   c = Config();
   c["model"]["library"] = {{"polynomial_degree", 2}};
   CheckError(d.Post("/v1/sessions", c), 400, "invalid_argument", "model.library");

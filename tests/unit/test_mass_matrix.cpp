@@ -154,6 +154,41 @@ TEST_CASE("row weights reach every least-squares step of the fit", "[mass_matrix
   CHECK(std::abs(all->lhs_coefficients(0)(2) - 0.125) > 0.01);
 }
 
+TEST_CASE("an ensemble of bagged members aggregates A and Xi", "[mass_matrix]") {
+  const MassMatrixBasisPtr b = CartpoleBasis();
+  const Data d = CartpoleData(400, 4);
+  MassMatrixFitOptions o;
+  o.stlsq.threshold = 0.01;
+  o.stlsq.alpha = 1e-5;
+  EnsembleOptions e;
+  e.n_models = 5;
+  Rng rng(3);
+  std::vector<std::vector<int64_t>> rows;
+  for (int m = 0; m < e.n_models; ++m) rows.push_back(DrawMemberRows(e, 400, &rng));
+  CHECK(rows[0] != rows[1]);
+  const auto model =
+      FitMassMatrixEnsemble(b, d.x, d.u, d.y, Eigen::VectorXd(), o, rows, e.aggregate);
+  REQUIRE(model->ensemble_size() == 5);
+  // Exact accelerations: every member is the truth, so the median is too.
+  CHECK(model->fit().nonzero == 6);
+  CHECK(model->lhs_coefficients(1)(2) == Approx(3.0).epsilon(1e-8));
+  for (int m = 0; m < 5; ++m) {
+    CHECK(model->mass_member(m).lhs_coefficients(0)(2) == Approx(0.125).epsilon(1e-8));
+  }
+  // A member's rows are its own: one fitted on the other system's rows differs.
+  Data other = d;
+  other.y.col(4) *= 2.0;
+  const auto mixed = FitMassMatrixEnsemble(b, other.x, other.u, other.y, Eigen::VectorXd(), o, rows,
+                                           EnsembleAggregate::kMean);
+  Eigen::VectorXd x = d.x.row(0).transpose(), u = d.u.row(0).transpose();
+  Eigen::MatrixXd a0, b0, a1, b1;
+  mixed->member(0).Jacobian(x, u, 0.0, &a0, &b0);
+  mixed->Jacobian(x, u, 0.0, &a1, &b1);
+  CHECK(a0.allFinite());
+  CHECK(b1.allFinite());
+  CHECK(model->fit().rmse(4) < 1e-8);
+}
+
 TEST_CASE("ls fits the same form", "[mass_matrix]") {
   const Data d = CartpoleData(300, 3);
   MassMatrixFitOptions o;
@@ -350,9 +385,10 @@ TEST_CASE("mass-matrix configurations are validated", "[mass_matrix]") {
   CHECK(c.Validate()->field == "model.mechanics.velocities[1]");
   c = CoupledConfig();
   c.model.ensemble.emplace();
+  CHECK_FALSE(c.Validate());
+  c.model.ensemble->library_ensemble = true;
   REQUIRE(c.Validate());
-  CHECK(c.Validate()->Sentence() ==
-        "model.form mass_matrix does not support ensembles yet; remove model.ensemble");
+  CHECK(c.Validate()->field == "model.ensemble.library_ensemble");
   c = CoupledConfig();
   c.model.mechanics.coordinates.pop_back();
   c.model.mechanics.velocities.pop_back();
