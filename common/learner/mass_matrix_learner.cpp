@@ -6,13 +6,18 @@ namespace {
 // The explicit form's salt (sparse_learner.cpp), so both forms draw alike.
 constexpr uint64_t kEnsembleSalt = 0x6a09e667f3bcc909ULL;
 
+// The basis indexes states by the mechanics: an unchecked configuration must not reach it.
+MassMatrixBasisPtr BuildBasis(const SessionConfig& c) {
+  if (Issue i = c.model.mechanics.Validate(c.state_names, c.angles)) {
+    throw FieldError(i->Under("model.mechanics"));
+  }
+  return std::make_shared<const MassMatrixBasis>(c.model.mechanics, c.state_names, c.action_names);
+}
+
 }  // namespace
 
 MassMatrixLearner::MassMatrixLearner(const SessionConfig& config)
-    : config_(config),
-      basis_(std::make_shared<const MassMatrixBasis>(config.model.mechanics, config.state_names,
-                                                     config.action_names)),
-      rows_(config.fit_rows(&basis_->force())) {}
+    : config_(config), basis_(BuildBasis(config)), rows_(config.fit_rows(&basis_->force())) {}
 
 ModelSnapshot::Fitted MassMatrixLearner::Fit(const ReplayBuffer& buffer,
                                              const FitRequest& request) {

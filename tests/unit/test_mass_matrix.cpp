@@ -399,6 +399,10 @@ TEST_CASE("mass-matrix configurations are validated", "[mass_matrix]") {
   REQUIRE(c.Validate());
   CHECK(c.Validate()->field == "model.derivative");
   CHECK(CoupledConfig().library_features() == 40);
+  // A session of an unchecked configuration refuses it rather than index out of range.
+  c = CoupledConfig();
+  c.model.mechanics.velocities = {1, 9};
+  CHECK_THROWS_AS(Session("s", c, 0.0), FieldError);
 }
 
 }  // namespace
