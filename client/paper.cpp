@@ -206,8 +206,11 @@ std::vector<Experiment> AllExperiments() {
   const std::vector<Experiment> mechanics = {
       mass_matrix(E("cartpole-sindy-mass-matrix", "cartpole", "sindy", 0.0,
                     "SINDy-RL, mass-matrix form, midpoint", kCartpoleEpisodes)),
+      // Two iterations per act (chosen on seeds 100–102: 3/3 swing up and hold within three
+      // episodes, one iteration 2/3): the learned model's plans need the second.
       mass_matrix(E("cdp-sindy-mass-matrix-ilqr", "cart-double-pendulum", "sindy", 0.0,
-                    "SINDy-RL, mass-matrix form, midpoint, iLQR", kCartpoleEpisodes, kIlqr)),
+                    "SINDy-RL, mass-matrix form, midpoint, iLQR 40 × 2", kCartpoleEpisodes, kIlqr))
+          .With("planner.ilqr.iterations", 2),
   };
   ex.insert(ex.end(), mechanics.begin(), mechanics.end());
   return ex;
