@@ -4,8 +4,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 
 #include "core/error.hpp"
+#include "optimizer/gram_stlsq.hpp"
 
 namespace sindyrl {
 namespace {
@@ -35,8 +37,15 @@ RowFit FitRow(const MassMatrixBasis& b, int i, const Eigen::MatrixXd& phi,
   theta.rightCols(psi.cols()) = psi;
   theta = sw.asDiagonal() * theta;
   const Eigen::MatrixXd target = sw.cwiseProduct(y.col(b.velocity(i)));
-  const FitResult f = options.kind == ModelKind::kLs ? FitRidge(theta, target, options.ridge)
-                                                     : FitStlsq(theta, target, options.stlsq);
+  // From the row's Gram matrix where that agrees with the exact fit (gram_stlsq.hpp's rule):
+  // STLSQ's repeated least squares then cost a p × p solve each instead of an n × p one.
+  const GramStats stats = GramStats::FromData(theta, target);
+  std::optional<FitResult> gram = options.kind == ModelKind::kLs
+                                      ? TryFitRidgeGram(stats, options.ridge)
+                                      : TryFitStlsqGram(stats, options.stlsq);
+  const FitResult f = gram                             ? *gram
+                      : options.kind == ModelKind::kLs ? FitRidge(theta, target, options.ridge)
+                                                       : FitStlsq(theta, target, options.stlsq);
   RowFit out{Eigen::RowVectorXd::Zero(nv * k), f.coefficients.row(0).tail(psi.cols()),
              f.iterations};
   for (Eigen::Index c = 0; c < m; ++c) out.lhs(cols[static_cast<size_t>(c)]) = f.coefficients(0, c);
