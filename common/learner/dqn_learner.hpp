@@ -31,6 +31,10 @@ class DqnLearner final : public Learner {
                                const ActOptions& options) override;
 
   DqnStats stats() const;
+  bool AgentStats(DqnStats* out) const override {
+    *out = stats();
+    return true;
+  }
 
  private:
   mutable std::mutex mu_;  // agent_: Admit and Act may run at once

@@ -24,6 +24,10 @@
 
 namespace sindyrl {
 
+class FeatureLibrary;
+class MassMatrixBasis;
+struct DqnStats;
+
 struct ActOptions {
   bool return_plan = false;
   bool explore = false;
@@ -87,6 +91,17 @@ class Learner {
                                        const ActOptions& options) {
     (void)x, (void)t, (void)options;
     return std::nullopt;
+  }
+
+  // What the server reports and stores of a learner, asked of the learner itself so that
+  // nothing outside common/learner/ needs its kind: the feature library an explicit sparse
+  // model is over, the basis a mass-matrix model is over, an agent's training state (false
+  // when it has none). Null or false where the learner has no such thing.
+  virtual const FeatureLibrary* library() const { return nullptr; }
+  virtual std::shared_ptr<const MassMatrixBasis> mass_matrix_basis() const { return nullptr; }
+  virtual bool AgentStats(DqnStats* out) const {
+    (void)out;
+    return false;
   }
 };
 

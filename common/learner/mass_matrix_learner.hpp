@@ -24,7 +24,7 @@ class MassMatrixLearner final : public Learner {
   ModelSnapshot::Fitted Fit(const ReplayBuffer& buffer, const FitRequest& request) override;
   void Restore(const ReplayBuffer&, const ModelSnapshot*) override {}
 
-  const MassMatrixBasisPtr& basis() const { return basis_; }
+  std::shared_ptr<const MassMatrixBasis> mass_matrix_basis() const override { return basis_; }
 
  private:
   const SessionConfig& config_;  // the session's, which outlives its learner

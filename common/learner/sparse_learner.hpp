@@ -27,7 +27,7 @@ class SparseLearner final : public Learner {
   ModelSnapshot::Fitted Fit(const ReplayBuffer& buffer, const FitRequest& request) override;
   void Restore(const ReplayBuffer& buffer, const ModelSnapshot* current) override;
 
-  const FeatureLibrary& library() const { return library_; }
+  const FeatureLibrary* library() const override { return &library_; }
   // The equations of coefficients in this session's terms (continuous or discrete lines).
   std::vector<std::string> Equations(const Eigen::MatrixXd& coefficients) const;
 

@@ -61,13 +61,12 @@ json DqnAgentOptionsToJson(const AgentOptions& a) {
           {"seed", d.seed}};
 }
 
-void AddDqnReport(const DqnLearner& learner, const SessionConfig& c, json* out) {
+void AddDqnReport(const DqnStats& stats, const SessionConfig& c, json* out) {
   NoCoefficients(
       "agent.kind dqn learns no dynamics model: it has no Ξ, refit and predict are refused, and "
       "agent describes its Q-network",
       out);
   const DqnOptions& d = c.agent.dqn;
-  const DqnStats stats = learner.stats();
   const std::vector<int> layers = c.dqn_layers();
   const Eigen::VectorXd grid = Eigen::VectorXd::LinSpaced(d.actions, c.u_low(0), c.u_high(0));
   (*out)["agent"] = {{"kind", "dqn"},

@@ -7,7 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "codec/json_read.hpp"
-#include "learner/dqn_learner.hpp"
+#include "agent/dqn.hpp"
 #include "learner/model_snapshot.hpp"
 #include "session/session_config.hpp"
 
@@ -41,7 +41,7 @@ void AddNnReport(const NnModel& model, const SessionConfig& config, json* out);
 void ReadDqnAgent(const json& agent, bool request, AgentOptions* options);
 json DqnAgentOptionsToJson(const AgentOptions& options);
 // No Ξ (null, with a note) and agent{...}: the Q-network and its training state.
-void AddDqnReport(const DqnLearner& learner, const SessionConfig& config, json* out);
+void AddDqnReport(const DqnStats& stats, const SessionConfig& config, json* out);
 
 // Shared by the kinds' readers.
 std::vector<int> HiddenSizes(const json& v, const std::string& field, bool request);

@@ -4,9 +4,10 @@
 #include <cstdio>
 #include <ctime>
 
+#include "agent/dqn.hpp"
 #include "codec/kind_codecs.hpp"
 #include "codec/session_config_codec.hpp"
-#include "learner/sparse_learner.hpp"
+#include "library/feature_library.hpp"
 
 namespace sindyrl {
 
@@ -40,8 +41,8 @@ std::string FormatTimestamp(double seconds) {
 
 json SessionToJson(const Session& s) {
   json out = SessionConfigToJson(s.config());
-  if (const auto* sparse = dynamic_cast<const SparseLearner*>(&s.learner())) {
-    out["model"]["library"]["dropped"] = sparse->library().dropped();
+  if (const FeatureLibrary* library = s.learner().library()) {
+    out["model"]["library"]["dropped"] = library->dropped();
   }
   out["id"] = s.id();
   out["buffer_size"] = s.buffer_size();
@@ -86,7 +87,9 @@ std::optional<json> LearnerReportToJson(const Session& s) {
       return std::nullopt;
     case AgentKind::kDqn: {
       json out = ModelHeader("dqn", c);
-      AddDqnReport(static_cast<const DqnLearner&>(s.learner()), c, &out);
+      DqnStats stats;
+      if (!s.learner().AgentStats(&stats)) return std::nullopt;
+      AddDqnReport(stats, c, &out);
       return out;
     }
   }

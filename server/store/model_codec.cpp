@@ -1,7 +1,7 @@
 #include "store/model_codec.hpp"
 
-#include "learner/mass_matrix_learner.hpp"
-#include "learner/sparse_learner.hpp"
+#include "library/feature_library.hpp"
+#include "mechanics/mass_matrix_basis.hpp"
 #include "store/store_format.hpp"
 
 namespace sindyrl::store {
@@ -74,12 +74,12 @@ void EncodeSparse(const SparseModel& m, ByteWriter* w) {
 std::shared_ptr<const SparseModel> DecodeSparse(ByteReader* r, const Session& session,
                                                 const std::string& where) {
   const SessionConfig& c = session.config();
-  const auto* learner = dynamic_cast<const SparseLearner*>(&session.learner());
-  if (!learner) Fail(where + ": a sparse model in a session without a feature library");
+  const FeatureLibrary* library = session.learner().library();
+  if (!library) Fail(where + ": a sparse model in a session without a feature library");
   FitResult f;
   f.coefficients = GetMatrix(r);
   if (f.coefficients.rows() != c.state_dim() ||
-      f.coefficients.cols() != static_cast<Eigen::Index>(learner->library().size())) {
+      f.coefficients.cols() != static_cast<Eigen::Index>(library->size())) {
     Fail(where + ": coefficients of the wrong shape for this session's library");
   }
   f.support = f.coefficients.array() != 0.0;
@@ -105,9 +105,9 @@ std::shared_ptr<const SparseModel> DecodeSparse(ByteReader* r, const Session& se
   }
   const ModelTime time = c.model.derivative == DerivativeTarget::kDiscrete ? ModelTime::kDiscrete
                                                                            : ModelTime::kContinuous;
-  return std::make_shared<const SparseModel>(c.model.kind, learner->library(), c.state_dim(),
-                                             c.action_dim(), std::move(f), std::move(equations),
-                                             time, std::move(members));
+  return std::make_shared<const SparseModel>(c.model.kind, *library, c.state_dim(), c.action_dim(),
+                                             std::move(f), std::move(equations), time,
+                                             std::move(members));
 }
 
 // ---- model.form mass_matrix (sindy, ls) ----
@@ -135,9 +135,9 @@ void EncodeMassMatrix(const MassMatrixModel& m, ByteWriter* w) {
 std::shared_ptr<const MassMatrixModel> DecodeMassMatrix(ByteReader* r, const Session& session,
                                                         const std::string& where) {
   const SessionConfig& c = session.config();
-  const auto* learner = dynamic_cast<const MassMatrixLearner*>(&session.learner());
-  if (!learner) Fail(where + ": a mass-matrix model in a session of another form");
-  const MassMatrixBasis& b = *learner->basis();
+  const std::shared_ptr<const MassMatrixBasis> basis = session.learner().mass_matrix_basis();
+  if (!basis) Fail(where + ": a mass-matrix model in a session of another form");
+  const MassMatrixBasis& b = *basis;
   Eigen::MatrixXd mass = GetMatrix(r);
   FitResult f;
   f.coefficients = GetMatrix(r);
@@ -167,12 +167,12 @@ std::shared_ptr<const MassMatrixModel> DecodeMassMatrix(ByteReader* r, const Ses
         Fail(where + ": a member's mass-matrix coefficients of the wrong shape");
       }
       g.support = g.coefficients.array() != 0.0;
-      members.push_back(std::make_shared<const MassMatrixModel>(c.model.kind, learner->basis(),
-                                                                std::move(a), std::move(g)));
+      members.push_back(
+          std::make_shared<const MassMatrixModel>(c.model.kind, basis, std::move(a), std::move(g)));
     }
   }
-  return std::make_shared<const MassMatrixModel>(c.model.kind, learner->basis(), std::move(mass),
-                                                 std::move(f), std::move(members));
+  return std::make_shared<const MassMatrixModel>(c.model.kind, basis, std::move(mass), std::move(f),
+                                                 std::move(members));
 }
 
 // ---- nn ----

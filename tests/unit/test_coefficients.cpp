@@ -194,7 +194,7 @@ TEST_CASE("forgetting weighs a row 2^(-age/h), the same in the statistics and on
   exact.model.library.polynomial_degree = 1;
   gram.model.library.polynomial_degree = 1;
   SparseLearner learner(gram);
-  const FitRows& rows = gram.fit_rows(&learner.library());
+  const FitRows& rows = gram.fit_rows(learner.library());
   ReplayBuffer buffer(3, 1, 200);
   WindowStats stats(rows, 3, 150, 200);
   for (size_t i = 0; i < data.size(); i += 13) {

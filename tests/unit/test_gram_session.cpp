@@ -84,7 +84,7 @@ FitResult ExactFit(const Session& s, const std::vector<Transition>& pushed, size
     x_next.row(static_cast<Eigen::Index>(i)) = tr.x_next.transpose();
   }
   Eigen::MatrixXd theta;
-  dynamic_cast<const SparseLearner&>(s.learner()).library().Evaluate(x, u, &theta);
+  s.learner().library()->Evaluate(x, u, &theta);
   const Eigen::MatrixXd y = (x_next - x) / s.config().dt;
   return s.config().model.kind == ModelKind::kLs ? FitRidge(theta, y, s.config().model.ridge)
                                                  : FitStlsq(theta, y, s.config().model.stlsq);

@@ -76,7 +76,7 @@ TEST_CASE("session: before the first fit", "[session]") {
   CHECK(session.current_model() == nullptr);
   CHECK(session.model_version() == 0);
   CHECK(session.history().empty());
-  CHECK(dynamic_cast<const SparseLearner&>(session.learner()).library().size() == 15);
+  CHECK(session.learner().library()->size() == 15);
 
   const Eigen::Vector3d x(1.0, 0.0, 0.0);
   CHECK(CodeOf([&] { session.Predict(x, Eigen::MatrixXd::Zero(3, 1), 0.0); }) ==
