@@ -147,18 +147,27 @@ json SparseModelOptionsToJson(const SessionConfig& c) {
   return out;
 }
 
-void AddSparseReport(const SparseModel& model, const SessionConfig& config, bool members,
-                     json* out) {
-  const FitResult& r = model.fit();
-  (*out)["features"] = model.features();
-  (*out)["coefficients"] = MatrixToJson(r.coefficients);
-  (*out)["equations"] = model.equations();
+namespace {
+
+// The fit's report under "fit", as both forms give it.
+void AddFitReport(const FitResult& r, json* out) {
   json& fit = (*out)["fit"];
   fit["samples"] = r.samples;
   fit["rmse"] = VectorToJson(r.rmse);
   fit["nonzero"] = r.nonzero;
   fit["seconds"] = FiniteOrNull(r.seconds);
   fit["iterations"] = r.iterations;
+}
+
+}  // namespace
+
+void AddSparseReport(const SparseModel& model, const SessionConfig& config, bool members,
+                     json* out) {
+  const FitResult& r = model.fit();
+  (*out)["features"] = model.features();
+  (*out)["coefficients"] = MatrixToJson(r.coefficients);
+  (*out)["equations"] = model.equations();
+  AddFitReport(r, out);
   if (model.ensemble_size() == 0 || !config.model.ensemble) return;
   std::vector<Eigen::MatrixXd> coefficients;
   for (int m = 0; m < model.ensemble_size(); ++m) {
@@ -229,12 +238,7 @@ void AddMassMatrixReport(const MassMatrixModel& model, const SessionConfig& conf
   }
   (*out)["mass_matrix"] = std::move(rows);
   (*out)["equations"] = model.equations();
-  json& fit = (*out)["fit"];
-  fit["samples"] = r.samples;
-  fit["rmse"] = VectorToJson(r.rmse);
-  fit["nonzero"] = r.nonzero;
-  fit["seconds"] = FiniteOrNull(r.seconds);
-  fit["iterations"] = r.iterations;
+  AddFitReport(r, out);
   if (model.ensemble_size() > 0 && config.model.ensemble) {
     AddMassMatrixEnsemble(model, config, members, out);
   }

@@ -53,14 +53,29 @@ std::vector<std::string> GetStrings(ByteReader* r) {
 
 constexpr uint8_t kMembersTag = 1;
 
-void EncodeSparse(const SparseModel& m, ByteWriter* w) {
-  const FitResult& f = m.fit();
-  PutMatrix(w, f.coefficients);
+// A fit's report after its coefficients, in both forms' records: iterations, rmse, nonzero,
+// samples, seconds (the support follows from the coefficients).
+void PutFitReport(const FitResult& f, ByteWriter* w) {
   w->Put<int32_t>(f.iterations);
   PutVector(w, f.rmse);
   w->Put<int32_t>(f.nonzero);
   w->Put<int32_t>(f.samples);
   w->Put<double>(f.seconds);
+}
+
+void GetFitReport(ByteReader* r, FitResult* f) {
+  f->support = f->coefficients.array() != 0.0;
+  f->iterations = r->Get<int32_t>();
+  f->rmse = GetVector(r);
+  f->nonzero = r->Get<int32_t>();
+  f->samples = r->Get<int32_t>();
+  f->seconds = r->Get<double>();
+}
+
+void EncodeSparse(const SparseModel& m, ByteWriter* w) {
+  const FitResult& f = m.fit();
+  PutMatrix(w, f.coefficients);
+  PutFitReport(f, w);
   PutStrings(w, m.features());
   PutStrings(w, m.equations());
   // An ensemble's members follow (a record of a single model ends here, as format 1 began).
@@ -82,12 +97,7 @@ std::shared_ptr<const SparseModel> DecodeSparse(ByteReader* r, const Session& se
       f.coefficients.cols() != static_cast<Eigen::Index>(library->size())) {
     Fail(where + ": coefficients of the wrong shape for this session's library");
   }
-  f.support = f.coefficients.array() != 0.0;
-  f.iterations = r->Get<int32_t>();
-  f.rmse = GetVector(r);
-  f.nonzero = r->Get<int32_t>();
-  f.samples = r->Get<int32_t>();
-  f.seconds = r->Get<double>();
+  GetFitReport(r, &f);
   GetStrings(r);  // the features: the library's names, which the model derives again
   std::vector<std::string> equations = GetStrings(r);
   std::vector<Eigen::MatrixXd> members;
@@ -116,11 +126,7 @@ void EncodeMassMatrix(const MassMatrixModel& m, ByteWriter* w) {
   const FitResult& f = m.fit();
   PutMatrix(w, m.mass_coefficients());
   PutMatrix(w, f.coefficients);
-  w->Put<int32_t>(f.iterations);
-  PutVector(w, f.rmse);
-  w->Put<int32_t>(f.nonzero);
-  w->Put<int32_t>(f.samples);
-  w->Put<double>(f.seconds);
+  PutFitReport(f, w);
   // An ensemble's members follow, as for the explicit form.
   if (m.ensemble_size() > 0) {
     w->Put<uint8_t>(kMembersTag);
@@ -145,12 +151,7 @@ std::shared_ptr<const MassMatrixModel> DecodeMassMatrix(ByteReader* r, const Ses
       f.coefficients.rows() != c.state_dim() || f.coefficients.cols() != b.force_size()) {
     Fail(where + ": mass-matrix coefficients of the wrong shape for this session's mechanics");
   }
-  f.support = f.coefficients.array() != 0.0;
-  f.iterations = r->Get<int32_t>();
-  f.rmse = GetVector(r);
-  f.nonzero = r->Get<int32_t>();
-  f.samples = r->Get<int32_t>();
-  f.seconds = r->Get<double>();
+  GetFitReport(r, &f);
   std::vector<std::shared_ptr<const MassMatrixModel>> members;
   if (!r->done()) {
     if (r->Get<uint8_t>() != kMembersTag)
