@@ -141,7 +141,7 @@ struct GradientOptions {
   Issue Validate() const;
 };
 
-// Clipped PPO with GAE; the defaults are sindy-rl's. Not built yet: MakePolicyTrainer refuses it.
+// Clipped PPO with GAE (ppo_trainer.hpp); the defaults are sindy-rl's.
 struct PpoOptions {
   double learning_rate = 3e-4;
   double gamma = 0.99;

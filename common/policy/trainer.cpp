@@ -4,6 +4,7 @@
 
 #include "policy/gradient_trainer.hpp"
 #include "policy/policy.hpp"
+#include "policy/ppo_trainer.hpp"
 
 namespace sindyrl {
 
@@ -76,7 +77,7 @@ std::unique_ptr<PolicyTrainer> MakePolicyTrainer(const PolicyTrainerOptions& opt
     case PolicyTrainerOptions::Kind::kGradient:
       return std::make_unique<GradientTrainer>(options, state_dim, u_low, u_high);
     case PolicyTrainerOptions::Kind::kPpo:
-      throw Error(ErrorCode::kInvalidArgument, "the ppo trainer is not built yet");
+      return std::make_unique<PpoTrainer>(options, state_dim, u_low, u_high);
   }
   throw Error(ErrorCode::kInternal, "unknown policy trainer");
 }

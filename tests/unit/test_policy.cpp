@@ -2,10 +2,12 @@
 // the trainers against known answers (the LQR gain of a linear-quadratic problem, a pendulum
 // whose return must rise), seeded and reproducible.
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <cmath>
 #include <sstream>
+#include <tuple>
 
 #include "control/lqr.hpp"
 #include "core/random.hpp"
@@ -13,6 +15,7 @@
 #include "model/sparse_model.hpp"
 #include "policy/gradient_trainer.hpp"
 #include "policy/policy.hpp"
+#include "policy/ppo_trainer.hpp"
 #include "test_util.hpp"
 
 namespace sindyrl {
@@ -365,6 +368,181 @@ TEST_CASE("gradient: a rollout that diverges contributes nothing", "[policy]") {
     CHECK(layer.w.allFinite());
     CHECK(layer.b.allFinite());
   }
+}
+
+// ---- ppo -------------------------------------------------------------------------------------
+
+TEST_CASE("ppo: GAE matches a hand-computed trajectory", "[policy]") {
+  // γ = 0.9, λ = 0.5. δ_k = r_k + γ·V_{k+1}·(not terminal) − V_k, A_k = δ_k + γλ·A_{k+1}.
+  const Eigen::VectorXd r = (Eigen::VectorXd(3) << 1.0, -2.0, 0.5).finished();
+  const Eigen::VectorXd v = (Eigen::VectorXd(3) << 0.5, 1.0, -1.0).finished();
+  // Bootstrapped from V(x_3) = 2: δ = (1 + 0.9 − 0.5, −2 − 0.9 − 1, 0.5 + 1.8 + 1)
+  //   = (1.4, −3.9, 3.3); A_2 = 3.3, A_1 = −3.9 + 0.45·3.3 = −2.415, A_0 = 1.4 − 1.08675.
+  const Eigen::VectorXd a = Gae(r, v, {0, 0, 0}, 2.0, 0.9, 0.5);
+  CHECK(a(2) == Approx(3.3).margin(1e-12));
+  CHECK(a(1) == Approx(-2.415).margin(1e-12));
+  CHECK(a(0) == Approx(0.31325).margin(1e-12));
+  // Terminal after step 1: δ_1 = −2 − 1 = −3, and A_1 does not see step 2; the bootstrap is
+  // ignored when the last step is terminal: δ_2 = 0.5 + 1 = 1.5.
+  const Eigen::VectorXd b = Gae(r, v, {0, 1, 1}, 2.0, 0.9, 0.5);
+  CHECK(b(2) == Approx(1.5).margin(1e-12));
+  CHECK(b(1) == Approx(-3.0).margin(1e-12));
+  CHECK(b(0) == Approx(1.4 - 0.45 * 3.0).margin(1e-12));
+  // λ = 1 is the discounted return minus the value.
+  const Eigen::VectorXd c = Gae(r, v, {0, 0, 0}, 2.0, 0.9, 1.0);
+  CHECK(c(0) == Approx(1.0 - 0.9 * 2.0 + 0.81 * 0.5 + 0.729 * 2.0 - 0.5).margin(1e-12));
+}
+
+TEST_CASE("ppo: the loss's gradient matches central differences", "[policy]") {
+  Rng rng(21);
+  PolicyOptions po;
+  po.hidden = {5};
+  po.output_scale = 1.0;
+  Eigen::VectorXd low(2), high(2);
+  low << -1.0, -3.0;
+  high << 1.0, 1.0;
+  Policy policy(3, low, high, po, &rng);
+  *policy.mutable_log_std() << -0.3, 0.2;
+  policy.SetObservationFilter((Eigen::RowVectorXd(3) << 0.1, -0.2, 0.3).finished(),
+                              (Eigen::RowVectorXd(3) << 1.5, 0.7, 2.0).finished());
+  Mlp value({3, 4, 1}, WeightInit::kXavierUniform, &rng, Activation::kTanh);
+  PpoOptions o;
+  o.entropy_coef = 0.05;
+  const int m = 12;
+  PpoSamples s;
+  s.x = Eigen::MatrixXd::Random(m, 3);
+  s.a = Eigen::MatrixXd::Random(m, 2) * 2.0;
+  PolicyWorkspace pws;
+  // Old log-probs near the current ones so that some ratios are clipped and some are not.
+  s.logp_old = GaussianLogProb(policy, s.x, s.a, &pws) + Eigen::VectorXd::Random(m) * 0.4;
+  s.advantage = Eigen::VectorXd::Random(m);
+  s.value_old = Eigen::VectorXd::Random(m);
+  s.value_target = Eigen::VectorXd::Random(m) * 2.0;
+  PpoWorkspace ws;
+  PpoGradients g;
+  const double loss = PpoLoss(policy, value, o, s, &g, &ws);
+  CHECK(std::isfinite(loss));
+  PpoGradients scratch;
+  const auto at = [&](double* p, double h) {
+    const double keep = *p;
+    *p = keep + h;
+    const double up = PpoLoss(policy, value, o, s, &scratch, &ws);
+    *p = keep - h;
+    const double down = PpoLoss(policy, value, o, s, &scratch, &ws);
+    *p = keep;
+    return (up - down) / (2 * h);
+  };
+  const double h = 1e-6;
+  MlpParameters& pl = *policy.mutable_net()->mutable_layers();
+  for (size_t l = 0; l < pl.size(); ++l) {
+    for (Eigen::Index i = 0; i < pl[l].w.size(); ++i) {
+      CAPTURE(l, i);
+      CHECK(g.policy[l].w.data()[i] == Approx(at(pl[l].w.data() + i, h)).margin(1e-7));
+    }
+    CHECK(g.policy[l].b(0) == Approx(at(pl[l].b.data(), h)).margin(1e-7));
+  }
+  for (Eigen::Index j = 0; j < 2; ++j) {
+    CHECK(g.log_std(j) == Approx(at(policy.mutable_log_std()->data() + j, h)).margin(1e-7));
+  }
+  MlpParameters& vl = *value.mutable_layers();
+  for (size_t l = 0; l < vl.size(); ++l) {
+    for (Eigen::Index i = 0; i < vl[l].w.size(); ++i) {
+      CAPTURE(l, i);
+      CHECK(g.value[l].w.data()[i] == Approx(at(vl[l].w.data() + i, h)).margin(1e-7));
+    }
+  }
+}
+
+namespace {
+
+// ẋ = u (x' = x + u·dt with Euler, dt 0.1), cost x², u in [−1, 1]: the best policy drives x
+// to 0 at full speed.
+struct Integrator1d {
+  std::shared_ptr<const SparseModel> model = MakeModel(1, {"x"}, {"u"}, {{0, "u"}}, {1.0});
+  ControlProblem problem;
+  Integrator1d() {
+    problem.dt = 0.1;
+    problem.u_low = Eigen::VectorXd::Constant(1, -1.0);
+    problem.u_high = Eigen::VectorXd::Constant(1, 1.0);
+    problem.cost = Cost({MakeTerm(CostTerm::Kind::kState, 0, 1.0)});
+  }
+};
+
+PolicyTrainerOptions SmallPpo() {
+  PolicyTrainerOptions o;
+  o.kind = PolicyTrainerOptions::Kind::kPpo;
+  o.policy.hidden = {32, 32};
+  o.ppo.value_hidden = {32, 32};
+  o.rollout_length = 50;
+  o.ppo.batch = 2000;
+  o.ppo.epochs = 10;
+  return o;
+}
+
+}  // namespace
+
+TEST_CASE("ppo: the mean action's return rises on a 1-D integrator", "[policy]") {
+  const Integrator1d sys;
+  PolicyTrainerOptions o = SmallPpo();
+  o.seed = 7;
+  auto trainer = MakePolicyTrainer(o, 1, sys.problem.u_low, sys.problem.u_high);
+  REQUIRE(std::string(trainer->kind()) == "ppo");
+  const Eigen::MatrixXd starts = UniformStarts(256, 1, 2.0, 30),
+                        eval = UniformStarts(50, 1, 2.0, 31);
+  const auto evaluate = [&] {
+    return EvaluatePolicy(trainer->policy(), *sys.model, sys.problem, Integrator::kEuler, eval, 50);
+  };
+  const double before = evaluate();
+  Rng rng(8);
+  const TrainResult r = trainer->Train(*sys.model, sys.problem, starts, 20 * 2000, &rng);
+  const double after = evaluate();
+  std::ostringstream os;
+  for (double v : r.history) os << v << " ";
+  INFO("1-D: return " << before << " -> " << after << " in " << r.surrogate_steps << " steps, "
+                      << r.seconds << " s; batch returns " << os.str() << "; std "
+                      << trainer->policy().ActionStd());
+  // The optimum: full speed towards 0, u = −clamp(x/dt, ±1) (the cost is x² alone).
+  double optimum = 0.0;
+  for (Eigen::Index i = 0; i < eval.rows(); ++i) {
+    double x = eval(i, 0);
+    for (int k = 0; k < 50; ++k) {
+      optimum -= x * x / static_cast<double>(eval.rows());
+      x += 0.1 * std::clamp(-x / 0.1, -1.0, 1.0);
+    }
+  }
+  INFO("optimum " << optimum);
+  CHECK(r.iterations == 20);
+  CHECK(r.diverged == 0);
+  // The returns are negative: from ~9x the optimum's cost to within 25 % of it.
+  CHECK(before < 5.0 * optimum);
+  CHECK(after > 1.25 * optimum);
+}
+
+TEST_CASE("ppo: the same seeds give the same bits", "[policy]") {
+  const Integrator1d sys;
+  PolicyTrainerOptions o = SmallPpo();
+  o.ppo.batch = 200;
+  o.ppo.minibatch = 64;
+  o.ppo.epochs = 3;
+  const Eigen::MatrixXd starts = UniformStarts(32, 1, 2.0, 32);
+  const auto train = [&] {
+    PpoTrainer trainer(o, 1, sys.problem.u_low, sys.problem.u_high);
+    Rng rng(9);
+    trainer.Train(*sys.model, sys.problem, starts, 3 * 200, &rng);
+    return std::make_tuple(trainer.policy().net().layers(), trainer.value_net().layers(),
+                           trainer.policy().log_std(), trainer.policy().obs_mean());
+  };
+  const auto a = train(), b = train();
+  const auto same = [](const MlpParameters& p, const MlpParameters& q) {
+    for (size_t l = 0; l < p.size(); ++l) {
+      if (p[l].w != q[l].w || p[l].b != q[l].b) return false;
+    }
+    return true;
+  };
+  CHECK(same(std::get<0>(a), std::get<0>(b)));
+  CHECK(same(std::get<1>(a), std::get<1>(b)));
+  CHECK(std::get<2>(a) == std::get<2>(b));
+  CHECK(std::get<3>(a) == std::get<3>(b));
 }
 
 }  // namespace sindyrl
