@@ -10,6 +10,17 @@ namespace {
 
 constexpr double kLog2Pi = 1.8378770664093453;  // log(2π)
 constexpr double kVarEpsilon = 1e-8;
+constexpr double kScaledRewardClip = 10.0;  // VecNormalize's clip_reward
+
+// The rows of m whose flag is 0.
+Eigen::MatrixXd RowsWithout(const Eigen::MatrixXd& m, const std::vector<char>& flag) {
+  Eigen::MatrixXd out(m.rows(), m.cols());
+  Eigen::Index n = 0;
+  for (Eigen::Index i = 0; i < m.rows(); ++i) {
+    if (!flag[static_cast<size_t>(i)]) out.row(n++) = m.row(i);
+  }
+  return out.topRows(n);
+}
 
 Eigen::RowVectorXd DrawRow(const Eigen::MatrixXd& rows, Rng* rng) {
   const auto n = static_cast<double>(rows.rows());
@@ -118,6 +129,7 @@ void RunningMoments::Update(const Eigen::MatrixXd& rows) {
   const Eigen::RowVectorXd batch_mean = rows.colwise().mean();
   const Eigen::RowVectorXd batch_var =
       (rows.rowwise() - batch_mean).array().square().colwise().sum() / n;
+  if (!batch_mean.allFinite() || !batch_var.allFinite()) return;  // an overflow: skipped
   if (count == 0) {
     mean = batch_mean;
     var = batch_var;
@@ -159,6 +171,15 @@ double PpoTrainer::Collect(const DynamicsModel& model, const ControlProblem& pro
   a_.resize(total, nu);
   reward_.resize(total);
   terminal_.assign(static_cast<size_t>(total), 0);
+  diverging_.assign(static_cast<size_t>(total), 0);
+  std::vector<int> episode_start(static_cast<size_t>(n), 0);
+  const auto end_diverged = [&](int r, int k) {  // the row's episode ended non-finite at k
+    for (int j = episode_start[static_cast<size_t>(r)]; j < k; ++j) {
+      diverging_[static_cast<size_t>(j * n + r)] = 1;
+    }
+    episode_start[static_cast<size_t>(r)] = k;
+    ++*diverged;
+  };
   const Eigen::RowVectorXd sigma = policy_.ActionStd();
   Eigen::MatrixXd x(n, nx), sample(n, nu), u, next, one_u;
   for (int r = 0; r < n; ++r) x.row(r) = DrawRow(starts, rng);
@@ -178,7 +199,7 @@ double PpoTrainer::Collect(const DynamicsModel& model, const ControlProblem& pro
       if (std::isfinite(cost(r)) && x.row(r).allFinite()) continue;
       // The episode ended at the previous step (its state is not finite): restart the row.
       if (k > 0) terminal_[static_cast<size_t>((k - 1) * n + r)] = 1;
-      ++*diverged;
+      end_diverged(r, k);
       x.row(r) = DrawRow(starts, rng);
       const Eigen::MatrixXd xr = x.row(r);
       sample.row(r) = policy_.Mean(xr, &one);
@@ -200,7 +221,7 @@ double PpoTrainer::Collect(const DynamicsModel& model, const ControlProblem& pro
   for (int r = 0; r < n; ++r) {
     if (x.row(r).allFinite()) continue;
     terminal_[static_cast<size_t>((length_ - 1) * n + r)] = 1;
-    ++*diverged;
+    end_diverged(r, length_);
   }
   x_last_ = x;
   return reward_.sum() / static_cast<double>(n);
@@ -210,7 +231,8 @@ void PpoTrainer::Prepare() {
   const int n = rows_;
   const Eigen::Index total = x_.rows();
   if (options_.normalize_observations) {
-    obs_stats_.Update(x_);
+    // Not from episodes that diverged: their blow-up is the model's, not the system's.
+    obs_stats_.Update(RowsWithout(x_, diverging_));
     policy_.SetObservationFilter(obs_stats_.mean, (obs_stats_.var.array() + kVarEpsilon).sqrt());
   }
   // Old log-probs and values under the updated filter, so the first epoch starts at ρ = 1.
@@ -232,8 +254,12 @@ void PpoTrainer::Prepare() {
       returns(i, 0) = acc(r);
       if (terminal_[static_cast<size_t>(i)]) acc(r) = 0.0;
     }
-    return_stats_.Update(returns);
-    reward /= std::sqrt(return_stats_.var(0) + kVarEpsilon);
+    return_stats_.Update(RowsWithout(returns, diverging_));
+    if (return_stats_.count > 0) {
+      reward = (reward / std::sqrt(return_stats_.var(0) + kVarEpsilon))
+                   .cwiseMax(-kScaledRewardClip)
+                   .cwiseMin(kScaledRewardClip);
+    }
   }
   samples_.advantage.resize(total);
   Eigen::VectorXd rr(length_), vr(length_);

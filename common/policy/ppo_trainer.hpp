@@ -51,7 +51,7 @@ double PpoLoss(const Policy& policy, const Mlp& value_net, const PpoOptions& opt
                const PpoSamples& s, PpoGradients* grads, PpoWorkspace* ws);
 
 // Running mean and variance of rows (Chan et al.'s merge of batch moments), for the
-// observation filter and the return's scale.
+// observation filter and the return's scale. A batch whose moments overflow is skipped.
 struct RunningMoments {
   double count = 0;
   Eigen::RowVectorXd mean, var;
@@ -93,6 +93,7 @@ class PpoTrainer final : public PolicyTrainer {
   Eigen::MatrixXd x_, a_, x_last_;
   Eigen::VectorXd reward_;
   std::vector<char> terminal_;
+  std::vector<char> diverging_;  // the sample's episode ended in a non-finite state
   PpoSamples samples_, minibatch_;
   PpoWorkspace ws_;
   StepScratch scratch_;

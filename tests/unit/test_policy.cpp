@@ -545,4 +545,36 @@ TEST_CASE("ppo: the same seeds give the same bits", "[policy]") {
   CHECK(std::get<3>(a) == std::get<3>(b));
 }
 
+TEST_CASE("ppo: an episode that diverges ends there and leaves the weights finite", "[policy]") {
+  // ẋ = x²: from x = 30 the Euler steps overflow within the rollout, from 0.1 they do not.
+  const auto model = MakeModel(2, {"x"}, {"u"}, {{0, "x^2"}}, {1.0});
+  ControlProblem problem;
+  problem.dt = 0.1;
+  problem.u_low = Eigen::VectorXd::Constant(1, -1.0);
+  problem.u_high = Eigen::VectorXd::Constant(1, 1.0);
+  problem.cost = Cost({MakeTerm(CostTerm::Kind::kState, 0, 1.0)});
+  PolicyTrainerOptions o = SmallPpo();
+  o.rollout_length = 40;
+  o.ppo.batch = 160;
+  o.ppo.minibatch = 32;
+  o.ppo.epochs = 2;
+  PpoTrainer trainer(o, 1, problem.u_low, problem.u_high);
+  Eigen::MatrixXd starts(2, 1);
+  starts << 0.1, 30.0;
+  Rng rng(10);
+  const TrainResult r = trainer.Train(*model, problem, starts, 2 * 160, &rng);
+  CHECK(r.diverged > 0);
+  CHECK(std::isfinite(r.surrogate_return));
+  for (const MlpParameters* net :
+       {&trainer.policy().net().layers(), &trainer.value_net().layers()}) {
+    for (const DenseLayer& layer : *net) {
+      CHECK(layer.w.allFinite());
+      CHECK(layer.b.allFinite());
+    }
+  }
+  CHECK(trainer.policy().log_std().allFinite());
+  // The filter is the bounded row's, not the blow-up's (x² overflows beyond 1e154).
+  CHECK(trainer.policy().obs_std()(0) < 1.0);
+}
+
 }  // namespace sindyrl
