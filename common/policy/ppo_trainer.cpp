@@ -10,6 +10,7 @@ namespace {
 
 constexpr double kLog2Pi = 1.8378770664093453;  // log(2π)
 constexpr double kVarEpsilon = 1e-8;
+constexpr double kMaxLogRatio = 20.0;  // ρ ≤ e^20: a finite loss however far the policy moved
 constexpr double kScaledRewardClip = 10.0;  // VecNormalize's clip_reward
 
 // The rows of m whose flag is 0.
@@ -85,12 +86,14 @@ double PpoLoss(const Policy& policy, const Mlp& value_net, const PpoOptions& opt
   Eigen::VectorXd g_logp(m);
   for (Eigen::Index i = 0; i < m; ++i) {
     const double logp = -0.5 * diff.row(i).squaredNorm() - norm;
-    const double ratio = std::exp(logp - s.logp_old(i));
+    const double log_ratio = logp - s.logp_old(i);
+    const double ratio = std::exp(std::min(log_ratio, kMaxLogRatio));
     const double a = s.advantage(i);
     const double unclipped = ratio * a;
     const double clipped = std::clamp(ratio, 1.0 - options.clip, 1.0 + options.clip) * a;
     policy_loss -= std::min(unclipped, clipped) * inv_m;
-    g_logp(i) = unclipped <= clipped ? -unclipped * inv_m : 0.0;
+    const bool live = unclipped <= clipped && log_ratio < kMaxLogRatio;
+    g_logp(i) = live ? -unclipped * inv_m : 0.0;
   }
   // ∂log π/∂μ = (a − μ)/σ², ∂log π/∂log_std = ((a − μ)/σ)² − 1; ∂H/∂log_std = 1.
   const Eigen::MatrixXd dmean = (diff.array().colwise() * g_logp.array()).rowwise() / sigma.array();
@@ -281,15 +284,14 @@ void PpoTrainer::Prepare() {
 }
 
 void PpoTrainer::Step(PpoGradients* g) {
-  if (options_.grad_clip > 0) {
-    const double norm =
-        std::sqrt(SquaredNorm(g->policy) + SquaredNorm(g->value) + g->log_std.squaredNorm());
-    if (norm > options_.grad_clip) {
-      const double s = options_.grad_clip / norm;
-      Scale(s, &g->policy);
-      Scale(s, &g->value);
-      g->log_std *= s;
-    }
+  const double norm =
+      std::sqrt(SquaredNorm(g->policy) + SquaredNorm(g->value) + g->log_std.squaredNorm());
+  if (!std::isfinite(norm)) return;  // a non-finite gradient would poison Adam's moments
+  if (options_.grad_clip > 0 && norm > options_.grad_clip) {
+    const double s = options_.grad_clip / norm;
+    Scale(s, &g->policy);
+    Scale(s, &g->value);
+    g->log_std *= s;
   }
   policy_adam_.Step(g->policy, policy_.mutable_net());
   value_adam_.Step(g->value, &value_);
