@@ -8,6 +8,7 @@
 #include "envs.hpp"
 #include "http_client.hpp"
 #include "runner.hpp"
+#include "scoped_session.hpp"
 
 namespace sindyrl {
 
@@ -74,40 +75,35 @@ void CloseTheLoop(const Environment& env, const Eigen::RowVectorXd& k, const Eig
 LqrBalance RunLqrBalance(const std::string& server, uint64_t seed) {
   LqrBalance r;
   r.seed = seed;
-  std::string base;
   try {
     const auto env = MakeEnvironment("cartpole");
     HttpClient http(server);
-    base =
-        "/v1/sessions/" + http.Post("/v1/sessions", SessionBodyFor(*env))["id"].get<std::string>();
-    http.Post(base + "/transitions", Transitions(*env, seed));
-    r.model_version = http.Post(base + "/refit", json::object())["model"]["version"].get<int64_t>();
+    Eigen::RowVectorXd k;
     Eigen::VectorXd upright(4);
     upright << 0.0, 0.0, M_PI, 0.0;
     const Eigen::VectorXd xs = env->Observe(upright);
-    const json lqr = http.Post(base + "/lqr", {{"x", JsonVector(xs)}, {"u", {0.0}}});
-    const json& row = lqr["K"][0];
-    Eigen::RowVectorXd k(static_cast<Eigen::Index>(row.size()));
-    for (size_t j = 0; j < row.size(); ++j) {
-      k(static_cast<Eigen::Index>(j)) = row[j].get<double>();
-      r.gain.push_back(row[j].get<double>());
+    {
+      // Deleted before the closed loop: the gain is all the loop needs.
+      const ScopedSession session(&http, SessionBodyFor(*env));
+      const std::string& base = session.base();
+      http.Post(base + "/transitions", Transitions(*env, seed));
+      r.model_version =
+          http.Post(base + "/refit", json::object())["model"]["version"].get<int64_t>();
+      const json lqr = http.Post(base + "/lqr", {{"x", JsonVector(xs)}, {"u", {0.0}}});
+      const json& row = lqr["K"][0];
+      k.resize(static_cast<Eigen::Index>(row.size()));
+      for (size_t j = 0; j < row.size(); ++j) {
+        k(static_cast<Eigen::Index>(j)) = row[j].get<double>();
+        r.gain.push_back(row[j].get<double>());
+      }
+      for (const json& e : lqr["closed_loop_eigenvalues"]) {
+        r.spectral_radius =
+            std::max(r.spectral_radius, std::hypot(e[0].get<double>(), e[1].get<double>()));
+      }
     }
-    for (const json& e : lqr["closed_loop_eigenvalues"]) {
-      r.spectral_radius =
-          std::max(r.spectral_radius, std::hypot(e[0].get<double>(), e[1].get<double>()));
-    }
-    http.Delete(base);
-    base.clear();
     CloseTheLoop(*env, k, xs, seed, &r);
   } catch (const std::exception& e) {
     r.error = e.what();
-    if (!base.empty()) {
-      try {
-        HttpClient(server).Delete(base);
-      } catch (...) {
-        // The daemon may be gone; nothing to clean.
-      }
-    }
   }
   return r;
 }

@@ -10,6 +10,7 @@
 #include "envs.hpp"
 #include "http_client.hpp"
 #include "runner.hpp"
+#include "scoped_session.hpp"
 
 namespace sindyrl {
 
@@ -175,28 +176,6 @@ json Transitions(const Environment& env, const MechanicsFitOptions& o) {
   return {{"transitions", batch}};
 }
 
-// One session: created, fed, fitted; deleted whatever happens.
-class FitSession {
- public:
-  FitSession(HttpClient* http, const json& body) : http_(http) {
-    base_ = "/v1/sessions/" + http->Post("/v1/sessions", body)["id"].get<std::string>();
-  }
-  ~FitSession() {
-    try {
-      http_->Delete(base_);
-    } catch (...) {
-      // The daemon may be gone; nothing to clean.
-    }
-  }
-  FitSession(const FitSession&) = delete;
-  FitSession& operator=(const FitSession&) = delete;
-  const std::string& base() const { return base_; }
-
- private:
-  HttpClient* http_;
-  std::string base_;
-};
-
 }  // namespace
 
 MechanicsFit RunMechanicsFit(const std::string& server, const MechanicsFitOptions& options) {
@@ -208,8 +187,8 @@ MechanicsFit RunMechanicsFit(const std::string& server, const MechanicsFitOption
     HttpClient http(server);
     const json data = Transitions(*env, options);
     // Euler for the one-step accelerations, RK4 for the rollouts; the same data fits both.
-    FitSession euler(&http, Body(*env, options, "euler"));
-    FitSession rk4(&http, Body(*env, options, "rk4"));
+    ScopedSession euler(&http, Body(*env, options, "euler"));
+    ScopedSession rk4(&http, Body(*env, options, "rk4"));
     http.Post(euler.base() + "/transitions", data);
     http.Post(rk4.base() + "/transitions", data);
     const auto started = std::chrono::steady_clock::now();

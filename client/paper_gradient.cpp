@@ -88,6 +88,19 @@ std::string MsPerStep(const std::vector<const Job*>& runs) {
   return ms.empty() ? "—" : Fixed(Summarize(ms).mean, 2);
 }
 
+// (runs whose last episode succeeded, runs that finished) of an experiment; (0, 0) when it did
+// not run.
+std::pair<int, int> Successes(const std::vector<Job>& jobs, const std::string& id) {
+  int ok = 0, n = 0;
+  const int k = ExperimentIndex(id);
+  for (const Job* j : k >= 0 ? JobsOf(jobs, k) : std::vector<const Job*>{}) {
+    if (!j->result) continue;
+    ++n;
+    ok += j->result->episodes.back().summary.value("success", false);
+  }
+  return {ok, n};
+}
+
 void Targets(const std::vector<Job>& jobs, const std::vector<LqrBalance>& lqr, std::ostream& md) {
   md << "\nTargets (seeds 0–4; the iLQR settings were chosen on seeds 100–104):\n\n";
   if (const int k = ExperimentIndex("gym-pendulum-sindy-ilqr");
@@ -115,13 +128,7 @@ void Targets(const std::vector<Job>& jobs, const std::vector<LqrBalance>& lqr, s
     md << "- Cart-pole, SINDy-RL with iLQR: up and staying up within " << kCartpoleIlqrSteps
        << " environment steps in " << within << " of " << n << " seeds (target: all).\n";
   }
-  if (const int k = ExperimentIndex("cdp-oracle-ilqr"); k >= 0 && !JobsOf(jobs, k).empty()) {
-    int ok = 0, n = 0;
-    for (const Job* j : JobsOf(jobs, k)) {
-      if (!j->result) continue;
-      ++n;
-      ok += j->result->episodes.back().summary.value("success", false);
-    }
+  if (const auto [ok, n] = Successes(jobs, "cdp-oracle-ilqr"); n > 0) {
     md << "- Cart-double-pendulum, the true model with iLQR: success in " << ok << " of " << n
        << " seeds (target: all).\n";
   }
@@ -204,17 +211,9 @@ void WriteGradientPlanning(const std::vector<Job>& jobs, const std::vector<LqrBa
 
 std::string GradientHeadline(const std::vector<Job>& jobs, const std::vector<LqrBalance>& lqr) {
   std::string out;
-  if (const int k = ExperimentIndex("cdp-oracle-ilqr"); k >= 0) {
-    int ok = 0, n = 0;
-    for (const Job* j : JobsOf(jobs, k)) {
-      if (!j->result) continue;
-      ++n;
-      ok += j->result->episodes.back().summary.value("success", false);
-    }
-    if (n) {
-      out += "iLQR holds the cart-double-pendulum (true model) in " + std::to_string(ok) + " of " +
-             std::to_string(n) + " seeds";
-    }
+  if (const auto [ok, n] = Successes(jobs, "cdp-oracle-ilqr"); n > 0) {
+    out += "iLQR holds the cart-double-pendulum (true model) in " + std::to_string(ok) + " of " +
+           std::to_string(n) + " seeds";
   }
   if (!lqr.empty()) {
     int ok = 0;
