@@ -19,7 +19,9 @@
 #include <string>
 
 #include "learner/model_snapshot.hpp"
+#include "policy/policy_snapshot.hpp"
 #include "replay/replay_buffer.hpp"
+#include "session/compute_scheduler.hpp"
 #include "session/session_config.hpp"
 
 namespace sindyrl {
@@ -36,8 +38,9 @@ struct ActOptions {
 
 struct ActResult {
   Eigen::VectorXd u;
-  std::string source;  // "planner" | "exploration" | "policy" (dqn)
+  std::string source;  // "planner" | "exploration" | "policy" (dqn, dyna)
   int64_t model_version = 0;
+  int64_t policy_version = 0;           // dyna's policy that acted (source policy); 0: none
   std::optional<double> expected_cost;  // planner only; nullopt when not finite
   Eigen::MatrixXd plan;                 // when return_plan and planned
   Eigen::MatrixXd states;               // and the planner is iLQR: x̄_0..x̄_H
@@ -53,9 +56,30 @@ struct FitRequest {
   const EnsembleDraws* draws = nullptr;
 };
 
+// What a learner that works on its own (dyna's background training) may ask of its session.
+// Session implements it; its methods may be called from the learner's own thread.
+class LearnerHost {
+ public:
+  virtual ~LearnerHost() = default;
+  // A slot of the daemon's compute scheduler for one piece of the learner's work.
+  virtual ComputeScheduler::Turn Compute() const = 0;
+  // A policy the learner has just made current: journaled and announced. A journal that
+  // refuses it throws; the learner keeps serving the policy (memory is ahead of the disk
+  // until the next one is stored).
+  virtual void PolicyPublished(const PolicyPtr& policy) = 0;
+};
+
 class Learner {
  public:
   virtual ~Learner() = default;
+
+  // Set by the session before it is shared; the host outlives the learner's work (Stop).
+  virtual void Attach(LearnerHost* host) { (void)host; }
+  // Stops and waits for whatever the learner runs on its own thread; called before the session
+  // goes away. After it the learner publishes nothing.
+  virtual void Stop() {}
+  // Waits until the learner's own work queued so far is done (nothing to wait for by default).
+  virtual void WaitIdle() {}
 
   // Whether this learner fits a dynamics model (refit, model and predict apply). When not,
   // why not, as the start of a sentence ("this session's agent.kind is dqn, which ...").
@@ -85,13 +109,32 @@ class Learner {
   // stored transitions and the current model (null before the first fit).
   virtual void Restore(const ReplayBuffer& buffer, const ModelSnapshot* current) = 0;
 
-  // A learner that chooses actions itself (dqn) answers here; the others return nothing and
-  // the session plans with the current model.
+  // After the session published `model` (under its data lock, the buffer as the fit saw it):
+  // a learner that learns from models (dyna) starts its work here.
+  virtual void Published(const ReplayBuffer& buffer, const SnapshotPtr& model) {
+    (void)buffer, (void)model;
+  }
+  // A stored policy, after Restore: served as it was.
+  virtual void RestorePolicy(const PolicyPtr& policy) { (void)policy; }
+
+  // A learner that chooses actions itself (dqn, dyna's policy) answers here; the others return
+  // nothing and the session plans with the current model.
   virtual std::optional<ActResult> Act(const Eigen::VectorXd& x, double t,
                                        const ActOptions& options) {
     (void)x, (void)t, (void)options;
     return std::nullopt;
   }
+  // When the session plans: the actions (horizon × nu) its planner should start from instead
+  // of its own warm start (dyna's guided act: the policy's rollout in `model`), or nothing.
+  virtual std::optional<Eigen::MatrixXd> PlanGuide(const DynamicsModel& model,
+                                                   const ControlProblem& problem,
+                                                   const Eigen::VectorXd& x, double t,
+                                                   int horizon) const {
+    (void)model, (void)problem, (void)x, (void)t, (void)horizon;
+    return std::nullopt;
+  }
+  // The newest trained policy (dyna), null before the first or for a learner without one.
+  virtual PolicyPtr policy() const { return nullptr; }
 
   // What the server reports and stores of a learner, asked of the learner itself so that
   // nothing outside common/learner/ needs its kind: the feature library an explicit sparse

@@ -157,12 +157,20 @@ class Ilqr final : public Planner {
     warm_.resize(0, 0);
     mu_ = options_.ilqr.regularization.initial;
   }
+  void Guide(const Eigen::MatrixXd& actions) override { guide_ = actions; }
 
  private:
   // The previous plan shifted one step (warm_start), else as `init` says.
   Eigen::MatrixXd Initial(const DynamicsModel& model, const ControlProblem& problem,
                           const Eigen::VectorXd& x0, double t0, uint32_t plan, int h, int nu) {
     Eigen::MatrixXd u(h, nu);
+    if (guide_.rows() == h && guide_.cols() == nu) {
+      u = guide_.cwiseMax(problem.u_low.transpose().replicate(h, 1))
+              .cwiseMin(problem.u_high.transpose().replicate(h, 1));
+      guide_.resize(0, 0);
+      return u;
+    }
+    guide_.resize(0, 0);
     if (warm_.rows() == h && warm_.cols() == nu) {
       if (options_.ilqr.warm_start == IlqrOptions::WarmStart::kPolicy) {
         return PolicyShift(model, problem, x0, t0, h);
@@ -316,6 +324,7 @@ class Ilqr final : public Planner {
   double mu_;
   uint32_t plans_ = 0;
   Eigen::MatrixXd warm_, warm_states_;  // the previous plan and its nominal states
+  Eigen::MatrixXd guide_;               // the next plan's first nominal (Guide), then cleared
   std::vector<Eigen::MatrixXd> warm_gains_;
   std::vector<Eigen::VectorXd> feedforward_;
   std::vector<Eigen::MatrixXd> feedback_, gains_;

@@ -77,14 +77,30 @@ class RandomShooting final : public Planner {
     r.plan = tape.Sequence(best < 0 ? 0 : best);
     r.action = r.plan.row(0).transpose();
     r.expected_cost = best < 0 ? kInf : candidates_.costs()(best);
+    if (guide_.rows() == options_.horizon && guide_.cols() == tape.nu()) {
+      // The guide is one more candidate, scored by the same rollouts (aggregate model).
+      Eigen::VectorXd cost;
+      std::vector<Eigen::MatrixXd> steps(static_cast<size_t>(options_.horizon));
+      for (int k = 0; k < options_.horizon; ++k) steps[static_cast<size_t>(k)] = guide_.row(k);
+      EvaluateSequences(model, problem, x0, t0, steps, &cost, &guide_ws_, options_.integrator);
+      if (cost(0) < r.expected_cost) {
+        r.plan = guide_;
+        r.action = r.plan.row(0).transpose();
+        r.expected_cost = cost(0);
+      }
+    }
+    guide_.resize(0, 0);
     return r;
   }
   void Reset() override {}
+  void Guide(const Eigen::MatrixXd& actions) override { guide_ = actions; }
 
  private:
   PlannerOptions options_;
   Candidates candidates_;
   uint32_t plans_ = 0;
+  Eigen::MatrixXd guide_;
+  RolloutWorkspace guide_ws_;
 };
 
 // Cross-entropy method: Gaussian sequences around a mean warm-started from the previous plan
@@ -103,7 +119,9 @@ class Cem final : public Planner {
     const int elites = options_.elites > 0 ? std::min(options_.elites, n) : std::max(2, n / 10);
 
     Eigen::MatrixXd mean(h, nu);
-    if (warm_.rows() == h && warm_.cols() == nu) {
+    if (guide_.rows() == h && guide_.cols() == nu) {
+      mean = guide_;
+    } else if (warm_.rows() == h && warm_.cols() == nu) {
       mean.topRows(h - 1) = warm_.bottomRows(h - 1);
       mean.row(h - 1) = warm_.row(h - 1);
     } else {
@@ -129,6 +147,7 @@ class Cem final : public Planner {
       UpdateDistribution(tape, elites, &mean, &stddev);
     }
     warm_ = best_plan;
+    guide_.resize(0, 0);
     PlanResult r;
     r.plan = best_plan;
     r.action = best_plan.row(0).transpose();
@@ -137,6 +156,7 @@ class Cem final : public Planner {
   }
 
   void Reset() override { warm_.resize(0, 0); }
+  void Guide(const Eigen::MatrixXd& actions) override { guide_ = actions; }
 
  private:
   // The `elites` cheapest rows, ties by index (a strict order, so the set is unique), into
@@ -229,6 +249,7 @@ class Cem final : public Planner {
   Candidates candidates_;
   uint32_t plans_ = 0;
   Eigen::MatrixXd warm_;
+  Eigen::MatrixXd guide_;  // the next plan's first mean (Guide), then cleared
   std::vector<double> sorted_;
   std::vector<Eigen::Index> elite_rows_;
 };

@@ -237,6 +237,10 @@ class Planner {
   // Forgets any warm start (e.g. after the model changed a lot); keeps counting plans, so the
   // next plan's draws are new.
   virtual void Reset() = 0;
+  // The next plan starts from `actions` (horizon × nu; another shape is ignored) instead of its
+  // warm start: CEM's first mean, iLQR's first nominal, one more candidate for random shooting.
+  // What dyna's guided act seeds the planner with (the policy's rollout).
+  virtual void Guide(const Eigen::MatrixXd& actions) = 0;
 };
 
 std::unique_ptr<Planner> MakePlanner(const PlannerOptions& options);

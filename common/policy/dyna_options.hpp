@@ -36,10 +36,10 @@ struct DynaOptions {
   Issue Validate() const;  // "steps_per_fit", "ppo.clip", "sparse.library.polynomial_degree"
 };
 
-const char* DynaStartName(DynaOptions::Start s);      // "buffer", "initial"
-const char* DynaTrainName(DynaOptions::Train t);      // "background", "sync"
-const char* DynaActName(DynaOptions::ActMode a);      // "policy", "guided"
-const char* DynaServeName(DynaOptions::Serve s);      // "nn", "sparse"
+const char* DynaStartName(DynaOptions::Start s);  // "buffer", "initial"
+const char* DynaTrainName(DynaOptions::Train t);  // "background", "sync"
+const char* DynaActName(DynaOptions::ActMode a);  // "policy", "guided"
+const char* DynaServeName(DynaOptions::Serve s);  // "nn", "sparse"
 std::optional<DynaOptions::Start> ParseDynaStart(std::string_view name);
 std::optional<DynaOptions::Train> ParseDynaTrain(std::string_view name);
 std::optional<DynaOptions::ActMode> ParseDynaAct(std::string_view name);

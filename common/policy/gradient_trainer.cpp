@@ -48,6 +48,11 @@ GradientTrainer::GradientTrainer(const PolicyTrainerOptions& options, int state_
   adam_ = Adam(policy_.net(), adam);
 }
 
+void GradientTrainer::Load(const Policy& policy, const Mlp* /*value*/) {
+  policy_ = policy;
+  adam_ = Adam(policy_.net(), adam_.options());
+}
+
 double GradientTrainer::Forward(const DynamicsModel& model, const ControlProblem& problem,
                                 const Eigen::MatrixXd& x0) {
   const int h = options_.horizon;

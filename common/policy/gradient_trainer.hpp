@@ -29,6 +29,7 @@ class GradientTrainer final : public PolicyTrainer {
                     const Eigen::MatrixXd& start_states, int64_t steps, Rng* rng) override;
   const Policy& policy() const override { return policy_; }
   Policy* mutable_policy() { return &policy_; }
+  void Load(const Policy& policy, const Mlp* value) override;
 
   // One Adam step from the rows of x0 (the batch). Returns the batch's mean discounted return
   // over its finite rollouts (−∞ if none is); *diverged counts the others.

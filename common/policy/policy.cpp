@@ -118,14 +118,21 @@ void StepBatch(const DynamicsModel& model, const ControlProblem& problem, Integr
 double EvaluatePolicy(const Policy& policy, const DynamicsModel& model,
                       const ControlProblem& problem, Integrator integrator,
                       const Eigen::MatrixXd& starts, int length) {
+  PolicyWorkspace ws;
+  return EvaluateActor([&](const Eigen::MatrixXd& x, Eigen::MatrixXd* u) { policy.Act(x, u, &ws); },
+                       model, problem, integrator, starts, length);
+}
+
+double EvaluateActor(const BatchActor& act, const DynamicsModel& model,
+                     const ControlProblem& problem, Integrator integrator,
+                     const Eigen::MatrixXd& starts, int length) {
   const Eigen::Index n = starts.rows();
   if (n == 0) return 0.0;
-  PolicyWorkspace ws;
   StepScratch scratch;
   Eigen::MatrixXd x = starts, u, next;
   Eigen::VectorXd cost = Eigen::VectorXd::Zero(n);
   for (int k = 0; k < length; ++k) {
-    policy.Act(x, &u, &ws);
+    act(x, &u);
     problem.cost.Accumulate(x, u, k * problem.dt, &cost);
     StepBatch(model, problem, integrator, x, u, k * problem.dt, &next, &scratch);
     x = next;

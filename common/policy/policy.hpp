@@ -11,6 +11,7 @@
 
 #include <Eigen/Dense>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -103,6 +104,11 @@ void StepBatch(const DynamicsModel& model, const ControlProblem& problem, Integr
 double EvaluatePolicy(const Policy& policy, const DynamicsModel& model,
                       const ControlProblem& problem, Integrator integrator,
                       const Eigen::MatrixXd& starts, int length);
+// The same for any actor: act(x, &u) fills the n × nu actions of the n rows of x.
+using BatchActor = std::function<void(const Eigen::MatrixXd& x, Eigen::MatrixXd* u)>;
+double EvaluateActor(const BatchActor& act, const DynamicsModel& model,
+                     const ControlProblem& problem, Integrator integrator,
+                     const Eigen::MatrixXd& starts, int length);
 
 // ---- trainers --------------------------------------------------------------------------------
 
@@ -128,6 +134,11 @@ class PolicyTrainer {
   virtual TrainResult Train(const DynamicsModel& model, const ControlProblem& problem,
                             const Eigen::MatrixXd& start_states, int64_t steps, Rng* rng) = 0;
   virtual const Policy& policy() const = 0;
+  // The value network of a trainer that has one (ppo), else null.
+  virtual const Mlp* value() const { return nullptr; }
+  // Continues from a stored policy (and value network, where the trainer has one and it is
+  // given): what a restarted session trains on from. The optimizer's moments start afresh.
+  virtual void Load(const Policy& policy, const Mlp* value) = 0;
 };
 
 // The gradient trainer: backpropagation through time in the model (gradient_trainer.hpp).

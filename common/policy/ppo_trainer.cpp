@@ -166,6 +166,16 @@ PpoTrainer::PpoTrainer(const PolicyTrainerOptions& options, int state_dim,
   log_std_v_ = log_std_m_;
 }
 
+void PpoTrainer::Load(const Policy& policy, const Mlp* value) {
+  policy_ = policy;
+  if (value && value->sizes() == value_.sizes()) value_ = *value;
+  policy_adam_ = Adam(policy_.net(), policy_adam_.options());
+  value_adam_ = Adam(value_, value_adam_.options());
+  log_std_m_.setZero();
+  log_std_v_.setZero();
+  log_std_steps_ = 0;
+}
+
 double PpoTrainer::Collect(const DynamicsModel& model, const ControlProblem& problem,
                            const Eigen::MatrixXd& starts, Rng* rng, int64_t* diverged) {
   const int n = rows_, nx = policy_.state_dim(), nu = policy_.action_dim();

@@ -70,6 +70,8 @@ class PpoTrainer final : public PolicyTrainer {
                     const Eigen::MatrixXd& start_states, int64_t steps, Rng* rng) override;
   const Policy& policy() const override { return policy_; }
   const Mlp& value_net() const { return value_; }
+  const Mlp* value() const override { return &value_; }
+  void Load(const Policy& policy, const Mlp* value) override;
 
  private:
   // The rollouts into batch_; returns the mean return per row and counts diverged episodes.

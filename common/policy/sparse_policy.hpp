@@ -30,7 +30,7 @@ struct SparsePolicyOptions {
   // held-out error wins, among those with at most max_terms nonzero terms per action.
   std::vector<double> thresholds = {0.0, 0.001, 0.003, 0.01, 0.03, 0.1, 0.3};
   int max_terms = 25;
-  int samples = 4000;       // states collected from surrogate rollouts
+  int samples = 4000;         // states collected from surrogate rollouts
   double action_noise = 0.3;  // std of the exploration added to the rollouts' actions (units of h)
 
   Issue Validate() const;  // "library.polynomial_degree", "thresholds[2]", "samples", ...

@@ -33,6 +33,14 @@ Session::Session(std::string id, SessionConfig config, double created_at)
       buffer_(config_.state_dim(), config_.action_dim(), config_.buffer_capacity),
       explore_rng_(config_.planner.seed ^ kExploreSalt) {
   if (learner_->has_model()) planner_ = MakePlanner(config_.planner);
+  learner_->Attach(this);
+}
+
+Session::~Session() { learner_->Stop(); }
+
+void Session::PolicyPublished(const PolicyPtr& policy) {
+  activity_.PolicyPublished(policy->version);
+  if (journal_) journal_->Policy(*policy);
 }
 
 void Session::RequireModel(const char* what) const {
@@ -145,11 +153,19 @@ SnapshotPtr Session::FitLocked(int64_t window, bool automatic, const EnsembleDra
     }
   }
   since_refit_ = 0;
-  std::lock_guard model_lock(model_mu_);
-  current_ = snapshot;
-  history_.push_back(snapshot);
-  while (static_cast<int>(history_.size()) > config_.history_limit) history_.pop_front();
-  activity_.ModelPublished(snapshot->version);
+  {
+    std::lock_guard model_lock(model_mu_);
+    current_ = snapshot;
+    history_.push_back(snapshot);
+    while (static_cast<int>(history_.size()) > config_.history_limit) history_.pop_front();
+    activity_.ModelPublished(snapshot->version);
+  }
+  // dyna trains on it now (sync) or queues it (background). A training that fails leaves the
+  // model published and the previous policy served: the fit's request still succeeds.
+  try {
+    learner_->Published(buffer_, snapshot);
+  } catch (const std::exception&) {
+  }
   return snapshot;
 }
 
@@ -176,7 +192,12 @@ ActResult Session::Act(const Eigen::VectorXd& x, double t, const ActOptions& opt
   }
   // The turn after plan_mu_: acts queued on this session wait here without holding a slot.
   const ComputeScheduler::Turn turn = Compute();
-  PlanResult plan = planner_->Plan(*snapshot->dynamics(), problem_, x, t);
+  const ModelPtr model = snapshot->dynamics();
+  if (std::optional<Eigen::MatrixXd> guide =
+          learner_->PlanGuide(*model, problem_, x, t, config_.planner.horizon)) {
+    planner_->Guide(*guide);
+  }
+  PlanResult plan = planner_->Plan(*model, problem_, x, t);
   r.u = plan.action;
   r.source = "planner";
   r.model_version = snapshot->version;
@@ -268,8 +289,10 @@ void Session::Restore(SessionRestore state) {
     current_ = history_.empty() ? nullptr : history_.back();
     since_refit_ = buffer_.total_pushed() - (current_ ? current_->at_transition : 0);
   }
-  activity_.Restored(buffer_.total_pushed(), buffer_.size(), current_ ? current_->version : 0);
+  activity_.Restored(buffer_.total_pushed(), buffer_.size(), current_ ? current_->version : 0,
+                     state.policy ? state.policy->version : 0);
   learner_->Restore(buffer_, current_.get());
+  learner_->RestorePolicy(state.policy);
 }
 
 }  // namespace sindyrl

@@ -41,6 +41,10 @@ class SessionJournal {
   virtual void Transitions(std::span<const Transition> batch) = 0;
   // A fit about to be published (version and at_transition set).
   virtual void Model(const ModelSnapshot& snapshot) = 0;
+  // A trained policy (dyna), after it is current. The one call that may come from the
+  // learner's own thread, beside the others: the journal serialises it. Throws when it cannot
+  // be stored (the policy stays served; a restart serves the last stored one).
+  virtual void Policy(const PolicySnapshot& policy) { (void)policy; }
   // Asked after a change was applied, and before one is journaled; true: call Snapshot now.
   // (Before: a journal whose files may no longer match what was acknowledged, after a failed
   // sync, refuses changes until Snapshot has rewritten them from memory.)
@@ -56,6 +60,7 @@ struct SessionRestore {
   std::vector<double> rows;          // transitions oldest first, ReplayBuffer::Stride doubles each
   int64_t total_pushed = 0;          // ≥ the rows (older ones were evicted from the buffer)
   std::vector<SnapshotPtr> history;  // oldest first; the last one is the current model
+  PolicyPtr policy;                  // dyna: the last stored policy, or null
 };
 
 // GET .../transitions: stored transitions [start, start + n), oldest first.
@@ -76,11 +81,15 @@ struct PushResult {
   std::string refit_refused;
 };
 
-class Session {
+class Session final : private LearnerHost {
  public:
   // config must be valid (SessionConfig::Validate). Builds the learner now, so a bad library
   // term fails here with FieldError ("model.library.terms[2] ...").
   Session(std::string id, SessionConfig config, double created_at);
+  // Stops the learner's own work (dyna's training) before anything it reports to goes.
+  ~Session() override;
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
 
   const std::string& id() const { return id_; }
   const SessionConfig& config() const { return config_; }
@@ -88,6 +97,10 @@ class Session {
   // What learns from this session's transitions (learner/learner.hpp). Its own methods are
   // the session's to call; the const view is for reports and codecs.
   const Learner& learner() const { return *learner_; }
+  // dyna: the newest trained policy (null before the first; always null for other agents).
+  PolicyPtr policy() const { return learner_->policy(); }
+  // Waits until the learner's background work (dyna's training) is done.
+  void WaitForLearner() { learner_->WaitIdle(); }
 
   // Validates the whole batch first (sizes, finiteness: message names "transitions[i].x"),
   // stores it whole, then refits if due. A transition without t gets the previous t + dt
@@ -125,7 +138,8 @@ class Session {
   void set_scheduler(std::shared_ptr<ComputeScheduler> scheduler, std::string tenant);
   // A slot of the scheduler's for one computation (none without a scheduler): the session's
   // own methods take it; work on a snapshot outside them (linearize, lqr) takes it here.
-  ComputeScheduler::Turn Compute() const;
+  // (Also what the learner's own work takes its turns with: LearnerHost.)
+  ComputeScheduler::Turn Compute() const override;
 
   // Persistence. Set the journal before the session is shared; null: in memory only.
   void set_journal(std::shared_ptr<SessionJournal> journal);
@@ -141,6 +155,8 @@ class Session {
   SnapshotPtr FitLocked(int64_t window, bool automatic, const EnsembleDraws* draws = nullptr,
                         std::string* refused = nullptr);
   void MaybeSnapshotLocked();  // requires data_mu_
+  // LearnerHost: journals and announces a policy the learner made current.
+  void PolicyPublished(const PolicyPtr& policy) override;
   void RequireModel(const char* what) const;
 
   std::string id_;

@@ -25,11 +25,19 @@ void SessionActivity::ModelPublished(int64_t version) {
   Changed();
 }
 
-void SessionActivity::Restored(int64_t total_pushed, int64_t buffer_size, int64_t model_version) {
+void SessionActivity::PolicyPublished(int64_t version) {
+  std::lock_guard lock(mu_);
+  state_.policy_version = version;
+  Changed();
+}
+
+void SessionActivity::Restored(int64_t total_pushed, int64_t buffer_size, int64_t model_version,
+                               int64_t policy_version) {
   std::lock_guard lock(mu_);
   state_.total_pushed = total_pushed;
   state_.buffer_size = buffer_size;
   state_.model_version = model_version;
+  state_.policy_version = policy_version;
 }
 
 void SessionActivity::Close() {

@@ -23,7 +23,8 @@ struct ActivityState {
   // Wall-clock seconds since the epoch when this process published the current model; 0:
   // not in this process's lifetime (none yet, or restored from disk).
   double refit_at = 0;
-  bool closed = false;  // the session was deleted: no change follows
+  int64_t policy_version = 0;  // dyna: of the newest trained policy; 0: none
+  bool closed = false;         // the session was deleted: no change follows
 };
 
 // Times of the session's recent actions (act and step), in seconds.
@@ -41,8 +42,10 @@ class SessionActivity {
   // Writers. The session calls these under its data lock; they never block on a watcher.
   void TransitionsStored(int64_t total_pushed, int64_t buffer_size);
   void ModelPublished(int64_t version);
+  void PolicyPublished(int64_t version);  // dyna; may come from the learner's thread
   // A restored session's counters (before it is shared): not a change, sequence stays.
-  void Restored(int64_t total_pushed, int64_t buffer_size, int64_t model_version);
+  void Restored(int64_t total_pushed, int64_t buffer_size, int64_t model_version,
+                int64_t policy_version = 0);
   // The session is gone: waiters wake and see `closed`.
   void Close();
   // One action took `seconds`. Wakes nobody.

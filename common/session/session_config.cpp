@@ -114,6 +114,10 @@ Issue CheckForm(const SessionConfig& c) {
 }
 
 Issue CheckAgent(const SessionConfig& c) {
+  if (c.agent.kind == AgentKind::kDyna) {
+    if (Issue i = c.agent.dyna.Validate()) return i->Under("policy");
+    return std::nullopt;
+  }
   if (c.agent.kind != AgentKind::kDqn) return std::nullopt;
   const DqnOptions& d = c.agent.dqn;
   if (Issue i = d.Validate()) return i;
@@ -132,10 +136,20 @@ Issue CheckAgent(const SessionConfig& c) {
 
 }  // namespace
 
-const char* AgentKindName(AgentKind kind) { return kind == AgentKind::kDqn ? "dqn" : "mbrl"; }
+const char* AgentKindName(AgentKind kind) {
+  switch (kind) {
+    case AgentKind::kMbrl:
+      return "mbrl";
+    case AgentKind::kDqn:
+      return "dqn";
+    case AgentKind::kDyna:
+      return "dyna";
+  }
+  return "mbrl";
+}
 
 std::optional<AgentKind> ParseAgentKind(std::string_view name) {
-  for (AgentKind k : {AgentKind::kMbrl, AgentKind::kDqn}) {
+  for (AgentKind k : {AgentKind::kMbrl, AgentKind::kDqn, AgentKind::kDyna}) {
     if (name == AgentKindName(k)) return k;
   }
   return std::nullopt;

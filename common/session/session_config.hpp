@@ -21,14 +21,16 @@
 #include "optimizer/ensemble.hpp"
 #include "optimizer/stlsq.hpp"
 #include "planner/planner.hpp"
+#include "policy/dyna_options.hpp"
 #include "replay/fit_rows.hpp"
 
 namespace sindyrl {
 
-// Who chooses actions: the model-based agent (a learned model inside the planner) or the
-// model-free DQN baseline, which ignores `model` and `planner` and learns from the costs.
-enum class AgentKind { kMbrl, kDqn };
-const char* AgentKindName(AgentKind kind);  // "mbrl", "dqn"
+// Who chooses actions: the model-based agent (a learned model inside the planner), the
+// model-free DQN baseline, which ignores `model` and `planner` and learns from the costs, or
+// Dyna: the model-based agent's model plus a policy trained inside it (agent.policy).
+enum class AgentKind { kMbrl, kDqn, kDyna };
+const char* AgentKindName(AgentKind kind);  // "mbrl", "dqn", "dyna"
 std::optional<AgentKind> ParseAgentKind(std::string_view name);
 
 struct ModelOptions {
@@ -48,7 +50,8 @@ struct ModelOptions {
 
 struct AgentOptions {
   AgentKind kind = AgentKind::kMbrl;
-  DqnOptions dqn;  // dqn
+  DqnOptions dqn;    // dqn
+  DynaOptions dyna;  // dyna: the contract's agent.policy
 };
 
 struct RefitOptions {
