@@ -27,10 +27,11 @@ struct SparsePolicyOptions {
     return o;
   }();
   // The thresholds tried (in units of the action's half-range); the fit with the smallest
-  // held-out error wins, among those with at most max_terms nonzero terms per action.
+  // held-out error wins, among those with at most max_terms nonzero terms per action (errors
+  // equal to rounding go to the fewer terms; none within max_terms: the fewest terms).
   std::vector<double> thresholds = {0.0, 0.001, 0.003, 0.01, 0.03, 0.1, 0.3};
   int max_terms = 25;
-  int samples = 4000;       // states collected from surrogate rollouts
+  int samples = 4000;         // states collected from surrogate rollouts
   double action_noise = 0.3;  // std of the exploration added to the rollouts' actions (units of h)
 
   Issue Validate() const;  // "library.polynomial_degree", "thresholds[2]", "samples", ...
@@ -48,7 +49,8 @@ class SparsePolicy {
   const FeatureLibrary& library() const { return library_; }
   const Eigen::MatrixXd& coefficients() const { return coefficients_; }  // nu × features
   std::vector<std::string> feature_names() const;
-  // "u = -10.2 sin_th + 3.1 thdot" per action (the action's name on the left).
+  // "u = -10.200 sin_th +  3.100 thdot" per action (the action's name on the left), the right
+  // side as the models' equations print it (FormatEquation, PySINDy's format).
   std::vector<std::string> Equations(const std::vector<std::string>& action_names) const;
   int64_t nonzero() const;  // over all actions
   // The clipped action at x (one state), and for the rows of x.
@@ -70,7 +72,8 @@ struct SparsePolicyFit {
 
 // Collects states by rolling `policy` (mean + noise) in `model` for rollout_length steps from
 // rows of starts, labels them with the network's mean actions, and fits the sparse policy.
-// state_names name the library's inputs. Error(kInvalidArgument) for invalid options.
+// state_names name the library's inputs. Error(kInvalidArgument) for invalid options,
+// Error(kNoSolution) when the rollouts give fewer than 10 finite states.
 SparsePolicyFit FitSparsePolicy(const Policy& policy, const DynamicsModel& model,
                                 const ControlProblem& problem, Integrator integrator,
                                 const Eigen::MatrixXd& starts, int rollout_length,
