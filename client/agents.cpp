@@ -59,6 +59,23 @@ json Dqn(const std::string& observation, uint64_t seed) {
   return {{"kind", "dqn"}, {"observation", observation}, {"seed", seed}};
 }
 
+// agent.kind dyna: SINDy-RL's model, refit every env.defaults().dyna_refit_every, a policy
+// trained in each published model with the environment's settings; trained synchronously so a
+// run is reproducible; act "policy" or "guided".
+json Dyna(const Environment& env, uint64_t seed, const json& planner, const char* act) {
+  const EnvDefaults d = env.defaults();
+  json policy = d.dyna_policy;
+  policy["seed"] = seed;
+  policy["train"] = "sync";
+  policy["act"] = act;
+  json refit = OnlineRefit(env);
+  refit["every"] = d.dyna_refit_every;
+  return {{"model", SindyModel(env)},
+          {"refit", refit},
+          {"planner", planner},
+          {"agent", {{"kind", "dyna"}, {"policy", policy}}}};
+}
+
 std::vector<Agent> BuildAgents() {
   std::vector<Agent> agents;
 
@@ -118,6 +135,21 @@ std::vector<Agent> BuildAgents() {
   trained.act_options = {{"greedy", true}};
   trained.training_episodes = kDqnTrainingEpisodes;
   agents.push_back(trained);
+
+  // Policies learned in the model (agent.kind dyna): the policy alone, and the planner it
+  // guides (before the first trained policy the planner acts in both).
+  agents.push_back({"dyna",
+                    "SINDy-RL's model plus a policy trained in it after each refit; acts with "
+                    "the policy (agent.kind dyna)",
+                    Agent::Driver::kSession,
+                    [](const Environment& env, uint64_t seed, const json& planner) {
+                      return Dyna(env, seed, planner, "policy");
+                    }});
+  agents.push_back(
+      {"dyna-guided", "dyna with the planner seeded by the policy's rollout (act guided)",
+       Agent::Driver::kSession, [](const Environment& env, uint64_t seed, const json& planner) {
+         return Dyna(env, seed, planner, "guided");
+       }});
 
   agents.push_back({"oracle", "the true dynamics inside the core's planner, client side",
                     Agent::Driver::kOracle, nullptr});

@@ -267,6 +267,9 @@ class Oscillator : public Environment {
     d.refit_window = 100;
     d.min_samples = 10;
     d.offline_transitions = 100;
+    // dyna: a training per 50 transitions, so the policy follows the drift (the paper's budget).
+    d.dyna_refit_every = 50;
+    d.dyna_policy = {{"steps_per_fit", 20000}, {"ppo", {{"epochs", 10}}}};
     return d;
   }
 
@@ -368,6 +371,11 @@ class GymPendulum : public Environment {
     // at 80 gradient steps per transition would cost more than the whole paper's budget.
     d.nn_refit_every = 10;
     d.nn_steps = 200;
+    // dyna: a training after every 50 transitions, 40,000 surrogate steps each (ten PPO
+    // iterations of 4,000), 10 epochs instead of sindy-rl's 30 — the paper's budget
+    // (docs/experiments.md: chosen on seeds 100–104).
+    d.dyna_refit_every = 50;
+    d.dyna_policy = {{"steps_per_fit", 40000}, {"ppo", {{"epochs", 10}}}};
     return d;
   }
 
@@ -598,6 +606,9 @@ EnvDefaults Cartpole::defaults() const {
   d.mechanics = {
       {"coordinates", nlohmann::json::array({"x", {{"cos", "cos_th"}, {"sin", "sin_th"}}})},
       {"velocities", nlohmann::json::array({"xdot", "thdot"})}};
+  // dyna: as on Pendulum-v1, a training per 100 transitions (the paper's budget).
+  d.dyna_refit_every = 100;
+  d.dyna_policy = {{"steps_per_fit", 40000}, {"ppo", {{"epochs", 10}}}};
   return d;
 }
 

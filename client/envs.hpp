@@ -47,6 +47,10 @@ struct EnvDefaults {
   // names); null for systems that are not mechanical. A session body whose model.form is
   // mass_matrix gets it unless it states its own (CompleteSessionBody).
   nlohmann::json mechanics;
+  // The dyna agents: agent.policy over the contract's defaults (the run's seed and train
+  // "sync" are the client's), and the refit cadence that sets how often the policy trains.
+  nlohmann::json dyna_policy = nlohmann::json::object();
+  int64_t dyna_refit_every = 100;
 };
 
 // One episode's true trajectory: x[k] at t[k] = k·dt (k = 0..T), u[k] applied over step k.

@@ -26,6 +26,7 @@ namespace {
 constexpr int kLearningEpisodes = 10;
 // Cart-pole: three episodes (1,200 steps) cover the target's first 1,000 environment steps.
 constexpr int kCartpoleEpisodes = 3;
+constexpr int kDynaEpisodes = 5;
 
 Experiment E(std::string id, std::string env, std::string agent, double noise, std::string title,
              int episodes = 1, std::optional<PlannerOptions::Kind> planner = std::nullopt) {
@@ -213,6 +214,21 @@ std::vector<Experiment> AllExperiments() {
           .With("planner.ilqr.iterations", 2),
   };
   ex.insert(ex.end(), mechanics.begin(), mechanics.end());
+  // Policies learned in the model (docs/experiments.md): dyna with each trainer, the policy
+  // guiding CEM, the policy alone on the cart-pole and on the drifting oscillator.
+  const std::vector<Experiment> dyna = {
+      // Five episodes: the target is set at 1,000 real steps.
+      E("gym-pendulum-dyna", "gym-pendulum", "dyna", 0.0, "dyna, PPO, the policy acts",
+        kDynaEpisodes),
+      E("gym-pendulum-dyna-gradient", "gym-pendulum", "dyna", 0.0,
+        "dyna, model gradients, the policy acts", kDynaEpisodes)
+          .With("agent.policy.trainer", "gradient"),
+      E("gym-pendulum-dyna-guided", "gym-pendulum", "dyna-guided", 0.0,
+        "dyna, PPO, the policy guides CEM", kDynaEpisodes, PlannerOptions::Kind::kCem),
+      E("cartpole-dyna", "cartpole", "dyna", 0.0, "dyna, PPO, the policy acts", kCartpoleEpisodes),
+      E("oscillator-dyna", "oscillator", "dyna", 0.0, "dyna, PPO, the policy acts"),
+  };
+  ex.insert(ex.end(), dyna.begin(), dyna.end());
   return ex;
 }
 

@@ -10,6 +10,7 @@
 
 #include "agents.hpp"
 #include "paper_beyond.hpp"
+#include "paper_dyna.hpp"
 #include "paper_gradient.hpp"
 #include "paper_mechanics.hpp"
 #include "paper_parameters.hpp"
@@ -286,6 +287,9 @@ void Summary(const std::vector<Job>& jobs, const std::vector<Figure>& figures,
   if (const std::string m = MassMatrixHeadline(fits); !m.empty()) {
     lines.push_back({"Mass-matrix models", m});
   }
+  if (const std::string d = DynaHeadline(jobs); !d.empty()) {
+    lines.push_back({"Policies learned in the model", d});
+  }
   lines.push_back({"What each experiment cost", CostsHeadline(jobs)});
   lines.push_back({"Figures", std::to_string(figures.size()) + " drawn"});
   int failed = 0;
@@ -390,6 +394,7 @@ std::string Report(const PaperOptions& options, const std::vector<Job>& jobs,
   WriteBeyondTheStudy(jobs, md);
   WriteGradientPlanning(jobs, lqr, md);
   WriteMassMatrixModels(jobs, fits, md);
+  WriteDynaPolicies(jobs, md);
   WriteCosts(jobs, md);
 
   md << "\n## Figures\n\n";

@@ -73,6 +73,8 @@ class Session {
       throw std::runtime_error("POST /v1/sessions: the daemon's answer has no string 'id'");
     }
     base_ = "/v1/sessions/" + created["id"].get<std::string>();
+    dyna_ = body.contains("agent") && body["agent"].is_object() &&
+            body["agent"].value("kind", "") == "dyna";
   }
   ~Session() {
     try {
@@ -124,9 +126,21 @@ class Session {
     }
   }
 
+  // dyna: GET .../policy (its training and the sparse policy), null before the first policy.
+  json Policy() {
+    if (!dyna_) return nullptr;
+    try {
+      return http_.Get(base_ + "/policy");
+    } catch (const ApiError& e) {
+      if (e.code() != "not_ready") throw;
+      return nullptr;
+    }
+  }
+
  private:
   HttpClient http_;
   std::string base_;
+  bool dyna_ = false;
 };
 
 // The run's settings once checked: observation σ and episode length.
@@ -269,8 +283,10 @@ RunResult RunAgent(const RunOptions& options) {
 
   json equations = json::array();
   json agent_report = nullptr;
+  json policy = nullptr;
   if (driver.session) {
     driver.session->Report(&equations, &agent_report);
+    policy = driver.session->Policy();
     result.model_history = driver.session->http()->Get(driver.session->base() + "/model/history");
   }
 
@@ -285,6 +301,7 @@ RunResult RunAgent(const RunOptions& options) {
   s["model_version"] = controller->model_version();
   if (agent.training_episodes > 0) s["training_episodes"] = agent.training_episodes;
   if (!agent_report.is_null()) s["agent_report"] = agent_report;
+  if (!policy.is_null()) s["policy"] = policy;
   s["wall_seconds"] = SecondsSince(started);
   if (options.episodes > 1) {
     ordered_json list = ordered_json::array();

@@ -1,8 +1,5 @@
 #include "nn/mlp.hpp"
 
-#include <emmintrin.h>
-#include <sleef.h>
-
 #include <algorithm>
 #include <cmath>
 
@@ -36,27 +33,17 @@ double Draw(WeightInit init, int fan_in, int fan_out, Rng* rng) {
   return 0.0;
 }
 
-// tanh of n contiguous doubles in place. SLEEF's SSE2 vector tanh (1 ulp): Eigen's double tanh
-// is libm's scalar one, which was half of PPO's training time; SSE2 is every x86-64's, so the
-// bits do not depend on the CPU.
-void TanhInPlace(double* p, Eigen::Index n) {
-  Eigen::Index i = 0;
-  for (; i + 2 <= n; i += 2) _mm_storeu_pd(p + i, Sleef_tanhd2_u10sse2(_mm_loadu_pd(p + i)));
-  if (i < n) {
-    // The last one through the same vector function, so its bits match the others'.
-    alignas(16) double pair[2] = {p[i], 0.0};
-    _mm_store_pd(pair, Sleef_tanhd2_u10sse2(_mm_load_pd(pair)));
-    p[i] = pair[0];
-  }
-}
-
 // A hidden layer's output from its pre-activation, in place.
 template <typename Block>
 void Activate(Activation activation, Block&& h) {
   if (activation == Activation::kRelu) {
     h = h.cwiseMax(0.0);
   } else {
-    for (Eigen::Index c = 0; c < h.cols(); ++c) TanhInPlace(&h.coeffRef(0, c), h.rows());
+    // tanh x = 1 − 2/(e^{2x} + 1) with Eigen's vectorised exp: libm's scalar tanh (which
+    // Eigen's double tanh is) was half of PPO's training time, SLEEF's more. Absolute error
+    // ~1e-16 (relative error grows only where |x| < 1e-8, harmless for an activation); ±1
+    // beyond |x| ≈ 19, never NaN for a finite x; the bits do not depend on the CPU (baseline).
+    h.array() = 1.0 - 2.0 / ((2.0 * h.array()).exp() + 1.0);
   }
 }
 
