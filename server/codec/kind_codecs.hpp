@@ -6,8 +6,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "codec/json_read.hpp"
 #include "agent/dqn.hpp"
+#include "codec/json_read.hpp"
 #include "learner/model_snapshot.hpp"
 #include "session/session_config.hpp"
 
@@ -43,7 +43,18 @@ json DqnAgentOptionsToJson(const AgentOptions& options);
 // No Ξ (null, with a note) and agent{...}: the Q-network and its training state.
 void AddDqnReport(const DqnStats& stats, const SessionConfig& config, json* out);
 
+// agent.kind dyna: `agent` holds kind and policy (the trainer, the network, training and
+// acting, the sparse policy's library).
+void ReadDynaAgent(const json& agent, bool request, AgentOptions* options);
+json DynaAgentOptionsToJson(const AgentOptions& options, const SessionConfig& config);
+
 // Shared by the kinds' readers.
+// A library's options at `path` ("model.library", "agent.policy.sparse.library"); the model's
+// library may carry the "dropped" list the session object reports.
+void ReadLibrary(const json& lib, const std::string& path, bool request, LibraryOptions* out,
+                 bool reports_dropped = false);
+// polynomial_degree, include_bias, terms and angle_identities (as the library resolves it).
+json LibraryOptionsToJson(const LibraryOptions& lib, AngleIdentities identities);
 std::vector<int> HiddenSizes(const json& v, const std::string& field, bool request);
 WeightInit ParseInit(const json& v, const std::string& field);
 std::string Architecture(const std::vector<int>& layers);  // "3-64-64-2 relu, linear output"

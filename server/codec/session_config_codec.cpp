@@ -4,6 +4,7 @@
 
 #include "codec/json_read.hpp"
 #include "codec/kind_codecs.hpp"
+#include "library/feature_library.hpp"
 #include "limits/budget.hpp"
 
 namespace sindyrl {
@@ -131,15 +132,18 @@ void ParseAgent(const json& v, const Reader& r, SessionConfig* c) {
   if (!v.is_object()) ThrowInvalid("agent must be an object, not " + std::string(TypeName(v)));
   if (const auto k = v.find("kind"); k != v.end() && !k->is_null()) {
     const std::optional<AgentKind> kind = ParseAgentKind(String(*k, "agent.kind"));
-    if (!kind) ThrowInvalid("agent.kind must be mbrl or dqn, got " + Shown(*k));
+    if (!kind) ThrowInvalid("agent.kind must be mbrl, dqn or dyna, got " + Shown(*k));
     c->agent.kind = *kind;
   }
   switch (c->agent.kind) {
     case AgentKind::kMbrl:
-      Fields(v, "agent", {"kind"}, " for agent.kind mbrl (only dqn takes options)");
+      Fields(v, "agent", {"kind"}, " for agent.kind mbrl (only dqn and dyna take options)");
       return;
     case AgentKind::kDqn:
       ReadDqnAgent(v, r.request, &c->agent);
+      return;
+    case AgentKind::kDyna:
+      ReadDynaAgent(v, r.request, &c->agent);
       return;
   }
 }
@@ -372,14 +376,30 @@ json ModelOptionsToJson(const SessionConfig& c) {
   return json::object();
 }
 
-json AgentOptionsToJson(const AgentOptions& a) {
+json AgentOptionsToJson(const SessionConfig& c) {
+  const AgentOptions& a = c.agent;
   switch (a.kind) {
     case AgentKind::kMbrl:
       return {{"kind", "mbrl"}};
     case AgentKind::kDqn:
       return DqnAgentOptionsToJson(a);
+    case AgentKind::kDyna:
+      return DynaAgentOptionsToJson(a, c);
   }
   return json::object();
+}
+
+// The sparse policy's library is built only after a training, where a bad term could only
+// leave the distillation empty: its terms are checked now, over the state names.
+void CheckPolicyLibrary(const SessionConfig& c, const json& body) {
+  const LibraryOptions& lib = c.agent.dyna.sparse.library;
+  // Past the supported size only a stored configuration gets here; it was checked when made.
+  if (lib.CountFeatures(c.state_dim()) > kMaxFeatures) return;
+  try {
+    FeatureLibrary(lib, c.state_names, c.angles);
+  } catch (const FieldError& e) {
+    ThrowIssue(e.issue().Under("agent.policy.sparse.library"), body);
+  }
 }
 
 }  // namespace
@@ -427,6 +447,7 @@ SessionConfig ParseSessionConfig(const json& body, ConfigSource source) {
   c.cost = ParseCost(f.Need("cost"), r, c);
   if (const Issue issue = c.Validate()) ThrowIssue(*issue, body);
   if (r.request) CheckSupported(c);
+  if (c.agent.kind == AgentKind::kDyna) CheckPolicyLibrary(c, body);
   return c;
 }
 
@@ -484,7 +505,7 @@ json SessionConfigToJson(const SessionConfig& c) {
   json terms = json::array();
   for (const CostTerm& t : c.cost.terms()) terms.push_back(CostTermToJson(t, c));
   out["cost"] = {{"terms", terms}};
-  out["agent"] = AgentOptionsToJson(c.agent);
+  out["agent"] = AgentOptionsToJson(c);
   out["history_limit"] = c.history_limit;
   return out;
 }

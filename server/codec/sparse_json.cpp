@@ -5,11 +5,14 @@
 #include "limits/budget.hpp"
 
 namespace sindyrl::codec {
-namespace {
 
-void ReadLibrary(const json& lib, bool request, LibraryOptions* out) {
-  Fields l(lib, "model.library",
-           {"polynomial_degree", "include_bias", "terms", "angle_identities", "dropped"});
+void ReadLibrary(const json& lib, const std::string& path, bool request, LibraryOptions* out,
+                 bool reports_dropped) {
+  const Fields l =
+      reports_dropped
+          ? Fields(lib, path,
+                   {"polynomial_degree", "include_bias", "terms", "angle_identities", "dropped"})
+          : Fields(lib, path, {"polynomial_degree", "include_bias", "terms", "angle_identities"});
   if (const json* d = l.Find("polynomial_degree")) {
     out->polynomial_degree = IntegerInt(*d, l.Path("polynomial_degree"));
   }
@@ -17,7 +20,7 @@ void ReadLibrary(const json& lib, bool request, LibraryOptions* out) {
   if (const json* t = l.Find("terms")) {
     Array(*t, l.Path("terms"));
     if (request && t->size() > static_cast<size_t>(kMaxFeatures)) {
-      ThrowInvalid("model.library.terms has " + std::to_string(t->size()) + " terms; at most " +
+      ThrowInvalid(l.Path("terms") + " has " + std::to_string(t->size()) + " terms; at most " +
                    std::to_string(kMaxFeatures) + " are supported");
     }
     for (size_t i = 0; i < t->size(); ++i) {
@@ -27,8 +30,9 @@ void ReadLibrary(const json& lib, bool request, LibraryOptions* out) {
   if (const json* a = l.Find("angle_identities")) {
     const std::optional<AngleIdentities> mode =
         ParseAngleIdentities(String(*a, l.Path("angle_identities")));
-    if (!mode)
-      ThrowInvalid("model.library.angle_identities must be reduce or keep, got " + Shown(*a));
+    if (!mode) {
+      ThrowInvalid(l.Path("angle_identities") + " must be reduce or keep, got " + Shown(*a));
+    }
     out->angle_identities = *mode;
   }
   // What the session object reports the identities left out: derived, so a body that posts a
@@ -38,6 +42,16 @@ void ReadLibrary(const json& lib, bool request, LibraryOptions* out) {
     for (size_t i = 0; i < d->size(); ++i) String((*d)[i], At(l.Path("dropped"), i));
   }
 }
+
+json LibraryOptionsToJson(const LibraryOptions& lib, AngleIdentities identities) {
+  const std::optional<int> degree = lib.degree();
+  return {{"polynomial_degree", degree ? json(*degree) : json(nullptr)},
+          {"include_bias", lib.include_bias},
+          {"terms", lib.terms},
+          {"angle_identities", AngleIdentitiesName(identities)}};
+}
+
+namespace {
 
 void ReadEnsemble(const json& v, EnsembleOptions* e) {
   Fields f(v, "model.ensemble",
@@ -83,7 +97,7 @@ void ReadSparseModel(const json& model, bool request, ModelOptions* m) {
           "model.library does not apply to model.form mass_matrix (its libraries follow from "
           "model.mechanics); remove it");
     }
-    ReadLibrary(*lib, request, &m->library);
+    ReadLibrary(*lib, "model.library", request, &m->library, true);
   }
   if (const json* o = f.Find("optimizer")) {
     if (m->kind == ModelKind::kLs) {
@@ -111,7 +125,6 @@ void ReadSparseModel(const json& model, bool request, ModelOptions* m) {
 json SparseModelOptionsToJson(const SessionConfig& c) {
   const ModelOptions& m = c.model;
   const LibraryOptions& lib = m.library;
-  const std::optional<int> degree = lib.degree();
   json optimizer;
   if (m.kind == ModelKind::kLs) {
     optimizer = {{"alpha", m.ridge.alpha}};
@@ -129,10 +142,7 @@ json SparseModelOptionsToJson(const SessionConfig& c) {
               {"optimizer", optimizer}};
   // The mass-matrix form's libraries follow from its mechanics (the caller adds them).
   if (m.form == ModelForm::kExplicit) {
-    out["library"] = {{"polynomial_degree", degree ? json(*degree) : json(nullptr)},
-                      {"include_bias", lib.include_bias},
-                      {"terms", lib.terms},
-                      {"angle_identities", AngleIdentitiesName(c.angle_identities())}};
+    out["library"] = LibraryOptionsToJson(lib, c.angle_identities());
   }
   if (const std::optional<EnsembleOptions>& e = m.ensemble) {
     out["ensemble"] = {{"n_models", e->n_models},

@@ -143,6 +143,11 @@ def main():
                           "gamma": 0.9, "lr": 0.01, "batch_size": 2, "target_sync": 2,
                           "loss": "huber", "observation": "state", "init": "lecun_uniform",
                           "seed": 3}},
+        "dyna": {"agent": {"kind": "dyna",
+                           "policy": {"trainer": "gradient", "hidden": [4], "train": "sync",
+                                      "steps_per_fit": 16, "rollout": {"length": 4},
+                                      "gradient": {"horizon": 4, "batch": 2},
+                                      "sparse": {"library": {"polynomial_degree": 1}}}}},
         "reference": {"cost": {"terms": [
             {"state": "p", "reference": {"sine": {"amplitude": 0.3, "period": 2.5, "phase": 0.1,
                                                   "offset": 0.2}}, "weight": 2},
@@ -161,6 +166,16 @@ def main():
                 d({"transition": transition(2, 1, 9), "return_plan": True})),
             req("POST", "/v1/sessions/{new}/predict", d({"x": [0.1, 0.2], "u": [[0.3]]})),
             req("GET", "/v1/sessions"))
+    dyna = dict(osc)
+    dyna.update(kinds["dyna"])
+    files["create_dyna_policy"] = seq(
+        req("POST", "/v1/sessions", d(dyna)),
+        req("GET", "/v1/sessions/{new}/policy"),
+        req("POST", "/v1/sessions/{new}/transitions", d(tr)),
+        req("POST", "/v1/sessions/{new}/refit"),
+        req("GET", "/v1/sessions/{new}/policy?weights=true"),
+        req("POST", "/v1/sessions/{new}/act", d({"x": [0.1, 0.2]})),
+        req("GET", "/v1/sessions/{0}/policy"))
     multi = {"name": "arm", "state_names": ["c1", "s1", "w1", "c2", "s2", "w2"],
              "action_names": ["t1", "t2"], "dt": 0.02,
              "action_bounds": {"low": [-1, -1], "high": [1, 1]},
