@@ -139,6 +139,12 @@ std::optional<int> ParseFlags(int argc, char** argv, Flags* f) {
                  "rows) x features (more: 429)")
       ->check(CLI::Range(int64_t{1}, int64_t{1} << 40))
       ->capture_default_str();
+  app.add_option("--max-train-cost", f->limits.max_train_cost,
+                 "Largest work of one training of an agent.kind dyna policy: "
+                 "agent.policy.steps_per_fit x (the model step + the networks' parameters x "
+                 "their passes) (more: 429)")
+      ->check(CLI::Range(int64_t{1}, int64_t{1} << 50))
+      ->capture_default_str();
   app.add_option("--max-history", f->limits.max_history,
                  "Largest history_limit of a session (more: 429)")
       ->check(CLI::Range(1, sindyrl::kMaxHistoryLimit))

@@ -132,7 +132,63 @@ void CheckDqn(const SessionConfig& c) {
   }
 }
 
+// The dyna policy's network and value network, as their layer sizes.
+std::vector<int> PolicyLayers(const SessionConfig& c) {
+  std::vector<int> sizes{c.state_dim()};
+  const std::vector<int>& hidden = c.agent.dyna.trainer.policy.hidden;
+  sizes.insert(sizes.end(), hidden.begin(), hidden.end());
+  sizes.push_back(c.action_dim());
+  return sizes;
+}
+
+int64_t ValueParameters(const SessionConfig& c) {
+  const PolicyTrainerOptions& t = c.agent.dyna.trainer;
+  if (t.kind != PolicyTrainerOptions::Kind::kPpo) return 0;
+  std::vector<int> sizes{c.state_dim()};
+  sizes.insert(sizes.end(), t.ppo.value_hidden.begin(), t.ppo.value_hidden.end());
+  sizes.push_back(1);
+  return ParameterCount(sizes);
+}
+
+// One model step of a rollout, as PlanCost counts a row-step.
+double ModelStepCost(const SessionConfig& c) {
+  const double step = IsSparse(c.model.kind) ? c.library_features() * c.state_dim()
+                                             : static_cast<double>(ParameterCount(c.nn_layers()));
+  const double stages = c.planner.integrator == Integrator::kRk4 ? 4 : 1;
+  return stages * (step + static_cast<double>(kPlanStepOverhead));
+}
+
+void CheckDyna(const SessionConfig& c) {
+  const int64_t params = ParameterCount(PolicyLayers(c));
+  if (params > kMaxNetworkParameters) {
+    ThrowInvalid("agent.policy.hidden gives a policy network of " + std::to_string(params) +
+                 " parameters; at most " + std::to_string(kMaxNetworkParameters) +
+                 " are supported");
+  }
+  const double features = c.agent.dyna.sparse.library.CountFeatures(c.state_dim());
+  if (features > kMaxFeatures) {
+    ThrowInvalid("agent.policy.sparse.library gives " + Count(features) + " features over " +
+                 std::to_string(c.state_dim()) + " states; at most " +
+                 std::to_string(kMaxFeatures) + " are supported (lower polynomial_degree)");
+  }
+}
+
 }  // namespace
+
+double TrainCost(const SessionConfig& c) {
+  if (c.agent.kind != AgentKind::kDyna) return 0;
+  const PolicyTrainerOptions& t = c.agent.dyna.trainer;
+  const double policy = static_cast<double>(ParameterCount(PolicyLayers(c)));
+  const double model = ModelStepCost(c);
+  double per_step;
+  if (t.kind == PolicyTrainerOptions::Kind::kPpo) {
+    const double nets = policy + static_cast<double>(ValueParameters(c));
+    per_step = model + nets * (1.0 + 3.0 * t.ppo.epochs);
+  } else {
+    per_step = 3.0 * policy + model * (1.0 + c.state_dim() + c.action_dim());
+  }
+  return static_cast<double>(c.agent.dyna.steps_per_fit) * per_step;
+}
 
 void CheckSupported(const SessionConfig& c) {
   if (c.state_dim() > kMaxVariables) {
@@ -170,6 +226,7 @@ void CheckSupported(const SessionConfig& c) {
     CheckNn(c);
   }
   if (c.agent.kind == AgentKind::kDqn) CheckDqn(c);
+  if (c.agent.kind == AgentKind::kDyna) CheckDyna(c);
 }
 
 int64_t PlanBudget(const SessionConfig& c) {
@@ -264,6 +321,23 @@ void CheckSessionLimits(const SessionConfig& c, const SessionLimits& limits) {
   }
   if (c.history_limit > limits.max_history) {
     Exhausted("history_limit", c.history_limit, limits.max_history, "--max-history");
+  }
+  if (const double cost = TrainCost(c); cost > static_cast<double>(limits.max_train_cost)) {
+    const PolicyTrainerOptions& t = c.agent.dyna.trainer;
+    const std::string model = "the model step's " + Count(ModelStepCost(c));
+    const std::string policy = Count(static_cast<double>(ParameterCount(PolicyLayers(c))));
+    const std::string per_step =
+        t.kind == PolicyTrainerOptions::Kind::kPpo
+            ? model + " + (1 + 3 × " + std::to_string(t.ppo.epochs) +
+                  " agent.policy.ppo.epochs) × the policy and value networks' " +
+                  Count(static_cast<double>(ParameterCount(PolicyLayers(c)) + ValueParameters(c))) +
+                  " parameters"
+            : "3 × the policy network's " + policy + " parameters + " + model + " × (1 + " +
+                  std::to_string(c.state_dim() + c.action_dim()) + " states and actions)";
+    throw Error(ErrorCode::kResourceExhausted,
+                "agent.policy.steps_per_fit × (" + per_step + ") is " + Count(cost) +
+                    "; this daemon allows at most " + std::to_string(limits.max_train_cost) +
+                    " per training (--max-train-cost)");
   }
 }
 

@@ -46,6 +46,10 @@ struct SessionLimits {
   // its time this × features × iterations.
   int64_t max_fit_cells = 50000000;
   int max_history = 100;  // history_limit: models kept per session
+  // What one training of a dyna session's policy costs after a published model (TrainCost),
+  // in the units of max_plan_cost: at the default, PPO's defaults for 200000 steps on a
+  // 3-state pendulum (1.6·10^11) fit six times over.
+  int64_t max_train_cost = 1000000000000;
 };
 
 // What one row-step of a rollout costs besides the model (drawing the actions, integrating,
@@ -59,6 +63,14 @@ inline constexpr int64_t kPlanStepOverhead = 50;
 // the sparse kinds (every coefficient nonzero at worst) and the network's parameters for nn.
 // A double: the product may pass 2^63.
 double PlanCost(const SessionConfig& config);
+
+// The work of one training of agent.kind dyna's policy, in the units of PlanCost: steps_per_fit
+// surrogate steps, each a model step as a plan's row-step costs it, plus the networks' work per
+// step. A forward pass costs the network's parameters and a backward pass two of them, so for
+// ppo (policy and value network) a rollout's forward plus epochs × (forward + backward); for
+// gradient the policy's forward and backward plus the model's Jacobian (states + actions model
+// steps) on the way back. 0 for the other agents.
+double TrainCost(const SessionConfig& config);
 
 // The design-matrix values one fit builds at worst, for the sparse kinds: the window
 // (buffer.capacity rows at most) × features, plus each ensemble member's rows × features.
