@@ -8,6 +8,7 @@
 
 #include "codec/fast_transitions.hpp"
 #include "codec/json_body.hpp"
+#include "codec/policy_json.hpp"
 #include "codec/request_codec.hpp"
 #include "codec/session_config_codec.hpp"
 #include "codec/session_json.hpp"
@@ -213,6 +214,23 @@ ApiResponse Api::GetModelCode(const std::string& tenant, const std::string& id,
   r.text = ExportModelCode(*sparse, info, *lang);
   r.content_type = "text/plain; charset=utf-8";
   return r;
+}
+
+ApiResponse Api::GetPolicy(const std::string& tenant, const std::string& id, bool weights) const {
+  auto session = Get(tenant, id);
+  const SessionConfig& config = session->config();
+  if (config.agent.kind != AgentKind::kDyna) {
+    ThrowInvalid(std::string("this session's agent.kind is ") + AgentKindName(config.agent.kind) +
+                 ", which trains no policy; GET .../policy applies to agent.kind dyna");
+  }
+  const PolicyPtr policy = session->policy();
+  if (!policy) {
+    throw Error(ErrorCode::kNotReady,
+                "this session has no trained policy yet; a policy is trained after each fitted "
+                "model (push transitions and refit first; with agent.policy.train background, "
+                "ask again once it is trained)");
+  }
+  return Ok(PolicySnapshotToJson(*policy, config, weights));
 }
 
 ApiResponse Api::GetModelHistory(const std::string& tenant, const std::string& id) const {

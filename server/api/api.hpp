@@ -62,6 +62,9 @@ class Api {
   // naming lang.
   ApiResponse GetModelCode(const std::string& tenant, const std::string& id,
                            const std::optional<std::string>& lang) const;
+  // GET .../policy[?weights=true]: a dyna session's newest trained policy (the networks'
+  // weights too when asked); 409 not_ready before the first, 400 for another agent.kind.
+  ApiResponse GetPolicy(const std::string& tenant, const std::string& id, bool weights) const;
   ApiResponse GetModelHistory(const std::string& tenant, const std::string& id) const;
   ApiResponse Act(const std::string& tenant, const std::string& id, const nlohmann::json& body);
   ApiResponse Predict(const std::string& tenant, const std::string& id,

@@ -40,6 +40,8 @@ void AddActResult(const ActResult& r, json* out) {
   (*out)["u"] = VectorToJson(r.u);
   (*out)["source"] = r.source;
   (*out)["model_version"] = r.model_version;
+  // dyna: which trained policy answered (GET .../policy reports it).
+  if (r.source == "policy" && r.policy_version > 0) (*out)["policy_version"] = r.policy_version;
   (*out)["expected_cost"] = r.expected_cost ? FiniteOrNull(*r.expected_cost) : json(nullptr);
   if (r.plan.rows() > 0) (*out)["plan"] = MatrixToJson(r.plan);
   if (r.states.rows() > 0) (*out)["states"] = MatrixToJson(r.states);

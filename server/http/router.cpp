@@ -183,6 +183,12 @@ Router::Router(Api* api, const Metrics* metrics, const SessionRegistry* registry
         {QueryParam::Choice("lang", {"c", "python", "latex"})}}});
   Add("/v1/sessions/{id}/model/history",
       {{"GET", [a](const RouteCall& c) { return a->GetModelHistory(c.tenant, c.id); }}});
+  Add("/v1/sessions/{id}/policy",
+      {{"GET",
+        [a](const RouteCall& c) {
+          return a->GetPolicy(c.tenant, c.id, c.query.Boolean("weights").value_or(false));
+        },
+        {QueryParam::Boolean("weights")}}});
   Add("/v1/sessions/{id}/act",
       {{"POST", [a](const RouteCall& c) { return a->Act(c.tenant, c.id, Body(c.body)); }}});
   Add("/v1/sessions/{id}/predict",
