@@ -66,7 +66,8 @@ info:
       model.nn.steps) × model.nn.batch_size × parameters 2·10^10 (one fit);
       planner.population × planner.horizon × nn parameters 10^10 (one plan);
       agent.batch_size × parameters 10^8 (one gradient step per transition);
-      agent.buffer_capacity × observation size 2·10^7.
+      agent.buffer_capacity × observation size 2·10^7. agent.kind dyna: the policy network
+      10^6 parameters; agent.policy.sparse.library 1000 features over the states.
     - Tenants: a daemon started with `--tokens FILE` (lines `TOKEN TENANT`) requires
       `Authorization: Bearer TOKEN` on every request but `GET /healthz` and the dashboard's
       static files (`/ui`, `/ui/sessions/{id}`, `/ui/assets/{name}`), /metrics included;
@@ -86,7 +87,11 @@ info:
       step's own work), about 2 s of one act at the default; the design matrix of one fit
       (`--max-fit-cells`, 5·10^7): (buffer.capacity + model.ensemble.n_models × the rows per
       member) × features, about 8 bytes × 3 of memory per cell; history_limit (`--max-history`,
-      100). A valid configuration past one is 429 `resource_exhausted`, the message naming the
+      100); the work of one training of an agent.kind dyna policy (`--max-train-cost`, 10^12,
+      in the units of `--max-plan-cost`): agent.policy.steps_per_fit × (the model step as a
+      plan counts it + for ppo (1 + 3 × ppo.epochs) × the policy and value networks'
+      parameters, for gradient 3 × the policy network's parameters + the model step × (1 +
+      states + actions) for its Jacobian). A valid configuration past one is 429 `resource_exhausted`, the message naming the
       field and the flag; the fixed limits above stay 400 `invalid_argument`.
     - Fairness: plans and fits run `--threads` (default 8) at once, at most
       `--max-threads-per-tenant` (default half of them) of one tenant, a freed slot going to
@@ -525,6 +530,47 @@ paths:
                     description: The session's history_limit.
         "404": {$ref: "#/components/responses/NotFound"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+  /v1/sessions/{id}/policy:
+    parameters:
+      - {$ref: "#/components/parameters/SessionId"}
+    get:
+      operationId: getPolicy
+      summary: An agent.kind dyna session's newest trained policy
+      description: |
+        The policy trained in the session's models (one training after each published model,
+        warm-started from the previous policy), the history of its trainings, and the sparse
+        policy distilled from it (null when the distillation failed). With a `--data-dir`
+        the policy is stored with the session and served as it was after a restart. 409
+        `not_ready` before the first trained policy (with agent.policy.train background, also
+        while the first training runs after the first fit); 400 for a session of another
+        agent.kind, which trains no policy.
+      parameters:
+        - name: weights
+          in: query
+          required: false
+          schema: {type: string, enum: ["true", "false"], default: "false"}
+          description: "true adds `weights`: the networks' layers, log-std and observation filter."
+      responses:
+        "414": {$ref: "#/components/responses/UriTooLong"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
+        "200":
+          description: The policy.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/PolicyReport"}
+        "400":
+          description: invalid_argument, a session whose agent.kind is not dyna, or a query parameter that is unknown or not true/false.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Error"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409":
+          description: not_ready, no policy has been trained yet.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Error"}
+              example: {error: {code: not_ready, message: "this session has no trained policy yet; a policy is trained after each fitted model (push transitions and refit first; with agent.policy.train background, ask again once it is trained)"}}
+        "401": {$ref: "#/components/responses/Unauthorized"}
   /v1/sessions/{id}/act:
     parameters:
       - {$ref: "#/components/parameters/SessionId"}
@@ -542,6 +588,13 @@ paths:
         `policy`; model_version 0, expected_cost null, no plan). `greedy: true` gives the
         greedy action without a random draw. ε decays per observed transition, not per act.
         `explore` is refused (400) for dqn.
+
+        agent.kind dyna: before the first trained policy the planner acts as above. After it,
+        with agent.policy.act `policy`, the policy's mean action (the network's, or the sparse
+        policy's with serve `sparse`), clipped to the bounds: `source: policy`, the
+        `policy_version` that acted, the model_version it was last trained in, expected_cost
+        null. With act `guided` the planner plans, starting from the policy's rollout
+        (`source: planner`). `explore: true` gives an exploration action as for mbrl.
       requestBody:
         required: true
         content:
@@ -1211,9 +1264,13 @@ components:
         is stored and followed by one minibatch gradient step once the replay buffer holds a
         minibatch. A dqn session does not use model, refit or planner: they are still checked
         and echoed as given (so the session object round-trips), and refit / predict are
-        refused. The session object echoes every dqn field with its default.
+        refused. The session object echoes every dqn field with its default. `dyna`: the
+        model-based agent's model (model, refit, planner exactly as for mbrl) plus a policy
+        trained in each published model, its options under `policy` (the only other field
+        it takes; the session object echoes them all with their defaults).
       properties:
-        kind: {type: string, enum: [mbrl, dqn], default: mbrl}
+        kind: {type: string, enum: [mbrl, dqn, dyna], default: mbrl}
+        policy: {$ref: "#/components/schemas/DynaPolicyOptions"}
         hidden:
           type: array
           minItems: 1
@@ -1238,6 +1295,185 @@ components:
           description: "state+reference appends r(t) and dr/dt of each sine-reference cost term (refused when the cost has none)."
         init: {type: string, enum: [he_uniform, he_normal, xavier_uniform, lecun_uniform], default: he_uniform}
         seed: {type: integer, minimum: 0, maximum: 18446744073709551615, default: 1, description: Initial weights, exploration and minibatch draws (three streams).}
+    DynaPolicyOptions:
+      type: object
+      additionalProperties: false
+      description: |
+        agent.kind dyna: after each published model the policy is trained further (warm start)
+        for steps_per_fit surrogate steps: rollouts of rollout.length steps in the model, from
+        states of the buffer (`buffer`) or of its first 200 transitions (`initial`), the reward
+        being −ℓ of the session's cost, an episode ending early where the model's state is not
+        finite. The rollouts step the model as the planner does (planner.integrator, angle
+        pairs back on the unit circle).
+      properties:
+        trainer:
+          type: string
+          enum: [ppo, gradient]
+          default: ppo
+          description: "ppo: clipped PPO with GAE, a Gaussian policy and a value network (sindy-rl's defaults). gradient: the policy's gradient through the model's derivatives over gradient.horizon steps, discounted."
+        hidden:
+          type: array
+          maxItems: 8
+          items: {type: integer, minimum: 1, maximum: 1024}
+          default: [64, 64]
+          description: The policy network's hidden layer sizes (PPO's value network has [64, 64]).
+        activation: {type: string, enum: [tanh, relu], default: tanh}
+        seed: {type: integer, minimum: 0, maximum: 18446744073709551615, default: 0, description: The networks' initial weights and the training's draws.}
+        train:
+          type: string
+          enum: [background, sync]
+          default: background
+          description: "background: act serves the newest trained policy while the next trains on a thread of its own (a model published meanwhile waits; an older waiting one is dropped). sync: the request that published the model (refit, or the transitions/step that refit) returns when the training is done; reproducible, for experiments."
+        steps_per_fit: {type: integer, minimum: 1, maximum: 100000000, default: 200000, description: "Surrogate (model) steps per training, in whole trainer iterations (at least one). Bounded by --max-train-cost."}
+        rollout:
+          type: object
+          additionalProperties: false
+          properties:
+            length: {type: integer, minimum: 1, default: 200, description: Steps of an episode in the model.}
+            start: {type: string, enum: [buffer, initial], default: buffer}
+        ppo:
+          type: object
+          additionalProperties: false
+          properties:
+            learning_rate: {type: number, default: 0.0003}
+            gamma: {type: number, default: 0.99}
+            lambda: {type: number, default: 0.95}
+            clip: {type: number, default: 0.2, description: The policy ratio's clip ε.}
+            batch: {type: integer, default: 4000, description: Surrogate steps per iteration.}
+            minibatch: {type: integer, default: 128}
+            epochs: {type: integer, default: 30}
+            value_clip: {type: number, default: 0.2}
+            grad_clip: {type: number, default: 0.5, description: The global gradient norm's cap.}
+            value_coef: {type: number, default: 0.5}
+            entropy_coef: {type: number, default: 0.0}
+        gradient:
+          type: object
+          additionalProperties: false
+          properties:
+            horizon: {type: integer, default: 50}
+            batch: {type: integer, default: 64, description: Rollouts per update.}
+            learning_rate: {type: number, default: 0.001}
+            gamma: {type: number, default: 0.99}
+        act:
+          type: string
+          enum: [policy, guided]
+          default: policy
+          description: "After the first trained policy: policy serves its mean action (source policy); guided runs the session's planner seeded with the policy's rollout (source planner). Before it the planner acts."
+        serve:
+          type: string
+          enum: [nn, sparse]
+          default: nn
+          description: "The network, or the sparse policy distilled from it (the network while a distillation is missing)."
+        sparse:
+          type: object
+          additionalProperties: false
+          description: "The sparse policy (sindy-rl): after each training, the policy's actions on states from surrogate rollouts fitted by STLSQ on this library of the states, the threshold chosen by the fit's held-out error."
+          properties:
+            library:
+              allOf:
+                - {$ref: "#/components/schemas/Library"}
+              description: "As model.library, over the state names only (no actions, no dropped). Default {polynomial_degree: 3}; given without a degree or terms, degree 3."
+      example:
+        trainer: ppo
+        hidden: [64, 64]
+        train: background
+        steps_per_fit: 200000
+        rollout: {length: 200, start: buffer}
+        act: policy
+        serve: nn
+        sparse: {library: {polynomial_degree: 3}}
+    PolicyLayers:
+      type: array
+      description: "Layer by layer, the input's first: a_l = act(a_{l−1}·w + b) (tanh or relu; the last layer linear)."
+      items:
+        type: object
+        required: [w, b]
+        properties:
+          w:
+            type: array
+            description: inputs × outputs, as rows of the inputs.
+            items: {type: array, items: {type: number}}
+          b: {type: array, items: {type: number}}
+    PolicyReport:
+      type: object
+      required: [policy_version, model_version, trainer, architecture, training, sparse]
+      properties:
+        policy_version: {type: integer, minimum: 1, description: "1 for the first trained policy, one more per training."}
+        model_version: {type: integer, description: The model it was last trained in.}
+        trainer: {type: string, enum: [ppo, gradient]}
+        architecture:
+          type: object
+          required: [hidden, activation, inputs, outputs]
+          properties:
+            hidden: {type: array, items: {type: integer}}
+            activation: {type: string, enum: [tanh, relu]}
+            inputs: {type: integer, description: The states.}
+            outputs: {type: integer, description: The actions.}
+        training:
+          type: object
+          required: [iterations, surrogate_steps, surrogate_return, seconds, history]
+          description: Totals over every training of this policy; surrogate_return is the last training's.
+          properties:
+            iterations: {type: integer, description: Optimizer updates (gradient) or PPO iterations.}
+            surrogate_steps: {type: integer, description: Model steps taken (a batched step of n rows counts n).}
+            surrogate_return:
+              type: number
+              nullable: true
+              description: The trainer's mean return of its last iteration; null when not finite (a rollout diverged).
+            seconds: {type: number}
+            history:
+              type: array
+              description: Each training, oldest first (at most 1000).
+              items:
+                type: object
+                required: [policy_version, model_version, surrogate_return, seconds]
+                properties:
+                  policy_version: {type: integer}
+                  model_version: {type: integer}
+                  surrogate_return: {type: number, nullable: true}
+                  seconds: {type: number}
+        sparse:
+          type: object
+          nullable: true
+          description: The distilled sparse policy; null when the last distillation failed.
+          required: [feature_names, coefficients, equations, nonzero, surrogate_return]
+          properties:
+            feature_names: {type: array, items: {type: string}}
+            coefficients:
+              type: array
+              description: One row per action, one number per feature.
+              items: {type: array, items: {type: number}}
+            equations:
+              type: array
+              items: {type: string}
+              example: ["u = -10.200 sin_th + 3.100 thdot"]
+            nonzero: {type: integer, description: Nonzero coefficients over all actions.}
+            surrogate_return: {type: number, nullable: true, description: "The sparse policy's mean return in the model, on the starts the network is measured on; null when not finite."}
+        weights:
+          type: object
+          description: "With ?weights=true. The action is the mean centre + half_range ⊙ y(z), y the network's output at z = (x − obs_mean) / obs_std, clipped to the bounds; its std half_range ⊙ exp(log_std)."
+          required: [layers, log_std, obs_mean, obs_std, centre, half_range]
+          properties:
+            layers: {$ref: "#/components/schemas/PolicyLayers"}
+            log_std: {type: array, items: {type: number}}
+            obs_mean: {type: array, items: {type: number}}
+            obs_std: {type: array, items: {type: number}}
+            centre: {type: array, items: {type: number}, description: The action bounds' centres.}
+            half_range: {type: array, items: {type: number}, description: The action bounds' half-ranges (1 where a bound is not finite).}
+            value:
+              type: object
+              description: "ppo: the value network (reads z as the policy does; one output)."
+              properties:
+                layers: {$ref: "#/components/schemas/PolicyLayers"}
+      example:
+        policy_version: 3
+        model_version: 3
+        trainer: ppo
+        architecture: {hidden: [64, 64], activation: tanh, inputs: 3, outputs: 1}
+        training: {iterations: 150, surrogate_steps: 600000, surrogate_return: -412.5, seconds: 41.2,
+                   history: [{policy_version: 1, model_version: 1, surrogate_return: -610.0, seconds: 13.9}]}
+        sparse: {feature_names: ["1", "cos_th", "sin_th", "thdot"], coefficients: [[0.0, 0.0, -2.1, -0.8]],
+                 equations: ["u = -2.100 sin_th + -0.800 thdot"], nonzero: 2, surrogate_return: -450.2}
     PlannerOptions:
       type: object
       additionalProperties: false
@@ -1728,8 +1964,9 @@ components:
       required: [u, source, model_version, expected_cost]
       properties:
         u: {$ref: "#/components/schemas/Action"}
-        source: {type: string, enum: [planner, exploration, policy], description: "policy: a dqn agent's greedy choice."}
-        model_version: {type: integer, description: The model the action was planned with (0 before a fit).}
+        source: {type: string, enum: [planner, exploration, policy], description: "policy: a dqn agent's greedy choice, or a dyna session's trained policy."}
+        model_version: {type: integer, description: The model the action was planned with (0 before a fit); for a dyna policy's action, the model it was last trained in.}
+        policy_version: {type: integer, minimum: 1, description: "agent.kind dyna, source policy only: the trained policy that acted (GET .../policy)."}
         expected_cost:
           type: number
           nullable: true
