@@ -6,10 +6,12 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <string>
 
 #include "codec/json_body.hpp"
+#include "codec/policy_json.hpp"
 #include "codec/session_config_codec.hpp"
 #include "codec/session_json.hpp"
 #include "core/error.hpp"
@@ -45,6 +47,19 @@ json Config(const std::string& kind) {
                   {"nn", {{"hidden", {8}}, {"steps", 5}, {"first_steps", 20}, {"seed", 9}}}};
   } else if (kind == "dqn") {
     c["agent"] = {{"kind", "dqn"}, {"hidden", {8}}, {"batch_size", 4}, {"seed", 2}};
+  } else if (kind == "dyna") {
+    c["agent"] = {{"kind", "dyna"},
+                  {"policy",
+                   {{"trainer", "gradient"},
+                    {"hidden", {8}},
+                    {"activation", "relu"},
+                    {"train", "sync"},
+                    {"steps_per_fit", 500},
+                    {"rollout", {{"length", 20}, {"start", "initial"}}},
+                    {"gradient", {{"horizon", 10}, {"batch", 4}}},
+                    {"act", "guided"},
+                    {"serve", "sparse"},
+                    {"sparse", {{"library", {{"terms", {"sin_th", "thdot"}}}}}}}}};
   } else if (kind == "ensemble") {
     c["model"]["derivative"] = "midpoint";
     c["model"]["ensemble"] = {{"n_models", 5}, {"library_ensemble", true}, {"seed", 4}};
@@ -90,7 +105,8 @@ std::vector<Transition> Pendulum(int n, uint64_t seed) {
 }
 
 TEST_CASE("every kind's configuration goes to JSON and back unchanged", "[codec]") {
-  const std::string kind = GENERATE("sindy", "ls", "nn", "dqn", "cem", "ensemble", "discrete");
+  const std::string kind =
+      GENERATE("sindy", "ls", "nn", "dqn", "dyna", "cem", "ensemble", "discrete");
   CAPTURE(kind);
   const SessionConfig first = ParseSessionConfig(Config(kind), ConfigSource::kRequest);
   const json written = SessionConfigToJson(first);
@@ -100,7 +116,7 @@ TEST_CASE("every kind's configuration goes to JSON and back unchanged", "[codec]
   }
   // Defaults are filled in: the written form names every field of its kind.
   CHECK(written["model"].contains("kind"));
-  CHECK(written["agent"]["kind"] == (kind == "dqn" ? "dqn" : "mbrl"));
+  CHECK(written["agent"]["kind"] == (kind == "dqn" || kind == "dyna" ? kind : "mbrl"));
   if (kind == "sindy") CHECK(written["model"]["library"]["polynomial_degree"] == 2);
 }
 
@@ -251,4 +267,103 @@ TEST_CASE("a dqn session has no model to store", "[codec][store]") {
 }
 
 }  // namespace
+TEST_CASE("agent.policy: its values are read, echoed, and refused by their paths",
+          "[codec][dyna]") {
+  const SessionConfig c = ParseSessionConfig(Config("dyna"), ConfigSource::kRequest);
+  const DynaOptions& d = c.agent.dyna;
+  CHECK(d.trainer.kind == PolicyTrainerOptions::Kind::kGradient);
+  CHECK(d.trainer.policy.hidden == std::vector<int>{8});
+  CHECK(d.trainer.policy.activation == Activation::kRelu);
+  CHECK(d.trainer.rollout_length == 20);
+  CHECK(d.start == DynaOptions::Start::kInitial);
+  CHECK(d.train == DynaOptions::Train::kSync);
+  CHECK(d.act == DynaOptions::ActMode::kGuided);
+  CHECK(d.serve == DynaOptions::Serve::kSparse);
+  CHECK(d.trainer.gradient.horizon == 10);
+  // Terms without a degree: no polynomial part, as for the model's library.
+  CHECK(!d.sparse.library.polynomial_degree);
+  CHECK(d.sparse.library.terms == std::vector<std::string>{"sin_th", "thdot"});
+  const json echo = SessionConfigToJson(c)["agent"]["policy"];
+  CHECK(echo["sparse"]["library"]["polynomial_degree"].is_null());
+  CHECK(echo["ppo"]["epochs"] == 30);  // the other trainer's defaults are echoed too
+
+  json empty_library = Config("dyna");
+  empty_library["agent"]["policy"]["sparse"]["library"] = json::object();
+  CHECK(ParseSessionConfig(empty_library, ConfigSource::kRequest)
+            .agent.dyna.sparse.library.polynomial_degree == 3);
+
+  const auto refused = [](const json& policy_patch) {
+    json c = Config("dyna");
+    c["agent"]["policy"].merge_patch(policy_patch);
+    return Message([&] { ParseSessionConfig(c, ConfigSource::kRequest); });
+  };
+  CHECK_THAT(refused({{"ppo", {{"clip", 2}}}}), Catch::StartsWith("agent.policy.ppo.clip"));
+  CHECK_THAT(refused({{"trainer", "x"}}),
+             Catch::Equals("agent.policy.trainer must be ppo or gradient, got \"x\""));
+  CHECK_THAT(refused({{"foo", 1}}), Catch::StartsWith("agent.policy.foo is not a known field"));
+  CHECK_THAT(refused({{"rollout", {{"length", 0}}}}),
+             Catch::StartsWith("agent.policy.rollout.length"));
+  CHECK_THAT(refused({{"sparse", {{"library", {{"terms", {"u"}}}}}}}),
+             Catch::StartsWith("agent.policy.sparse.library.terms[0]"));
+  CHECK_THAT(refused({{"sparse", {{"library", {{"dropped", json::array()}}}}}}),
+             Catch::StartsWith("agent.policy.sparse.library.dropped is not a known field"));
+  CHECK_THAT(refused({{"hidden", {1024, 1024}}}), Catch::Contains("are supported"));
+  json mbrl = Config("sindy");
+  mbrl["agent"] = {{"kind", "mbrl"}, {"policy", json::object()}};
+  CHECK_THAT(Message([&] { ParseSessionConfig(mbrl, ConfigSource::kRequest); }),
+             Catch::StartsWith("agent.policy is not a known field"));
+}
+
+TEST_CASE("a dyna training is bounded by --max-train-cost; the defaults pass", "[codec][limits]") {
+  json c = Config("sindy");
+  c["agent"] = {{"kind", "dyna"}};
+  const SessionConfig defaults = ParseSessionConfig(c, ConfigSource::kRequest);
+  CHECK(TrainCost(defaults) > 1e11);
+  CHECK_NOTHROW(CheckSessionLimits(defaults, SessionLimits{}));
+  CHECK(TrainCost(ParseSessionConfig(Config("sindy"), ConfigSource::kRequest)) == 0);
+  c["agent"]["policy"] = {{"steps_per_fit", 100000000}};
+  const SessionConfig big = ParseSessionConfig(c, ConfigSource::kRequest);
+  try {
+    CheckSessionLimits(big, SessionLimits{});
+    FAIL("accepted");
+  } catch (const Error& e) {
+    CHECK(e.code() == ErrorCode::kResourceExhausted);
+    CHECK_THAT(e.what(), Catch::StartsWith("agent.policy.steps_per_fit × ("));
+    CHECK_THAT(e.what(), Catch::Contains("(--max-train-cost)"));
+  }
+}
+
+TEST_CASE("a policy's report: shapes, weights, non-finite returns as null", "[codec][dyna]") {
+  const SessionConfig config = ParseSessionConfig(Config("dyna"), ConfigSource::kRequest);
+  PolicySnapshot s;
+  s.version = 2;
+  s.model_version = 5;
+  s.trainer = "gradient";
+  Rng rng(1);
+  s.policy = Policy(3, config.u_low, config.u_high, config.agent.dyna.trainer.policy, &rng);
+  s.iterations = 40;
+  s.surrogate_steps = 1000;
+  s.seconds = 0.5;
+  s.history = {{1, 4, -12.5, 0.2, 500}, {2, 5, -std::numeric_limits<double>::infinity(), 0.3, 500}};
+  const json r = PolicySnapshotToJson(s, config);
+  CHECK(r["policy_version"] == 2);
+  CHECK(r["model_version"] == 5);
+  CHECK(r["architecture"] ==
+        json({{"hidden", {8}}, {"activation", "relu"}, {"inputs", 3}, {"outputs", 1}}));
+  CHECK(r["training"]["surrogate_return"].is_null());
+  CHECK(r["training"]["history"][0]["surrogate_return"] == -12.5);
+  CHECK(r["training"]["history"][1]["surrogate_return"].is_null());
+  CHECK(r["sparse"].is_null());
+  CHECK_FALSE(r.contains("weights"));
+  const json w = PolicySnapshotToJson(s, config, true)["weights"];
+  REQUIRE(w["layers"].size() == 2);
+  CHECK(w["layers"][0]["w"].size() == 3);
+  CHECK(w["layers"][0]["w"][0].size() == 8);
+  CHECK(w["layers"][1]["b"].size() == 1);
+  CHECK(w["half_range"] == json({4.0}));
+  CHECK_FALSE(w.contains("value"));
+  // Every number of the answer is finite, so it is valid JSON as dumped.
+  CHECK(json::parse(r.dump()) == r);
+}
+
 }  // namespace sindyrl

@@ -184,7 +184,7 @@ TEST_CASE("every route checks its query parameters once, before its handler", "[
   const HttpResponse created = f.Send("POST", "/v1/sessions", kConfig);
   REQUIRE(created.status == 201);
   const std::string id = Body(created)["id"];
-  CHECK(f.router.route_count() == 19);  // a new route is swept too
+  CHECK(f.router.route_count() == 20);  // a new route is swept too
   int declared = 0;
   for (int route = 0; route < f.router.route_count(); ++route) {
     std::string path = f.router.RouteName(route);
@@ -212,11 +212,18 @@ TEST_CASE("every route checks its query parameters once, before its handler", "[
         refused(p.name + "=oops", p.name + " must be ");
         refused(p.name + "=", p.name + " must be ");
         if (integer) refused(p.name + "=" + std::to_string(p.hi + 1), p.name + " must be ");
-        CHECK(f.Send(method, path + "?" + p.name + "=" + ok).status != 400);
+        // Accepted: a 400 now is the handler's (GET .../policy of this mbrl session), not the
+        // parameter's.
+        const HttpResponse accepted = f.Send(method, path + "?" + p.name + "=" + ok);
+        CAPTURE(accepted.body);
+        if (accepted.status == 400) {
+          CHECK(Body(accepted)["error"]["message"].get<std::string>().find(p.name) ==
+                std::string::npos);
+        }
       }
     }
   }
-  CHECK(declared == 4);  // start, limit, members, lang
+  CHECK(declared == 5);  // start, limit, members, lang, weights
   // Nothing ran: the session is still there (DELETE was refused too) and empty.
   const HttpResponse session = f.Send("GET", "/v1/sessions/" + id);
   REQUIRE(session.status == 200);

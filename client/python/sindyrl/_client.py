@@ -300,6 +300,16 @@ class Session:
         query = {"members": "true"} if members else None
         return Model(self._request("GET", "/model", query=query))
 
+    def policy(self, weights=False):
+        """GET .../policy of an agent.kind dyna session: its newest trained policy as the daemon
+        answers it (``policy_version``, ``model_version``, ``trainer``, ``architecture``,
+        ``training`` with its ``history``, ``sparse``: the distilled policy or None), a Reply.
+        ``weights`` adds ``weights``: the network's layers (``w`` inputs x outputs, ``b``),
+        ``log_std``, the observation filter and PPO's value network. ApiError 409 not_ready
+        before the first trained policy, 400 for a session of another agent.kind."""
+        query = {"weights": "true"} if weights else None
+        return _reply(self._request("GET", "/policy", query=query))
+
     def history(self):
         """The earlier models, oldest first, the last being the current one (a list of
         Model with ``limit``, the session's history_limit)."""

@@ -282,6 +282,34 @@ class SessionTest(unittest.TestCase):
         self.assertEqual(out.getvalue(), "(no equations: {})\n".format(m.note))
         self.assertEqual(s.act([1.0, 0.0, 0.0], greedy=True).source, "policy")
 
+    def test_a_dyna_session_reports_its_trained_policy(self):
+        s = self.new_session(
+            refit={"every": 0, "window": 0, "min_samples": 0},
+            planner={"kind": "random_shooting", "horizon": 10, "population": 32, "seed": 1},
+            agent={"kind": "dyna", "policy": {
+                "trainer": "gradient", "hidden": [8], "train": "sync", "steps_per_fit": 2000,
+                "rollout": {"length": 20}, "gradient": {"horizon": 10, "batch": 16},
+                "sparse": {"library": {"polynomial_degree": 1}}}})
+        with self.assertRaises(sindyrl.ApiError) as cm:
+            s.policy()
+        self.assertEqual((cm.exception.status, cm.exception.code), (409, "not_ready"))
+        x, u, x_next, t = support.columns(self.transitions)
+        s.push_many(x, u, x_next, t)
+        s.refit()
+        p = s.policy()
+        self.assertIsInstance(p, dict)
+        self.assertEqual((p.policy_version, p.model_version, p.trainer), (1, 1, "gradient"))
+        self.assertEqual(p.architecture["hidden"], [8])
+        self.assertEqual(len(p.training["history"]), 1)
+        self.assertNotIn("weights", p)
+        w = s.policy(weights=True)
+        self.assertEqual([len(layer["b"]) for layer in w.weights["layers"]], [8, 1])
+        r = s.act([1.0, 0.0, 0.0])
+        self.assertEqual((r.source, r.policy_version), ("policy", 1))
+        with self.assertRaises(sindyrl.ApiError) as cm:
+            self.new_session().policy()
+        self.assertEqual(cm.exception.status, 400)
+
     def test_step_explore(self):
         s = self.fitted_session()
         r = s.step([1.0, 0.0, 0.0], [0.0], [1.0, 0.0, 0.0], t=15.0, explore=True)
