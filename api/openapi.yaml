@@ -828,6 +828,13 @@ paths:
         reconnects with Last-Event-ID gets exactly what it missed, also from a daemon
         restarted on its --data-dir.
 
+        agent.kind dyna adds `policy` events, one per trained policy (after its model's
+        refit event): `{"policy_version", "model_version", "trainer", "surrogate_return",
+        "seconds"}` of its last training, as GET .../policy reports them (coalesced like
+        refits: the newest policy). The id does not count policies: a stream's first frames,
+        also after a reconnect with Last-Event-ID, include the current policy once there is
+        one.
+
         Coalesced: the stream sends the latest state, never a queue. Changes while it writes
         or within 0.1 s of its last frame are sent as one transitions event (the latest
         counts) and at most one refit event (the latest model: GET .../model/history has any
@@ -1446,7 +1453,7 @@ components:
             equations:
               type: array
               items: {type: string}
-              example: ["u = -10.200 sin_th + 3.100 thdot"]
+              example: ["u = -10.200 sin_th +  3.100 thdot"]
             nonzero: {type: integer, description: Nonzero coefficients over all actions.}
             surrogate_return: {type: number, nullable: true, description: "The sparse policy's mean return in the model, on the starts the network is measured on; null when not finite."}
         weights:

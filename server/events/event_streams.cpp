@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "codec/json_read.hpp"
 #include "codec/session_json.hpp"
 #include "core/error.hpp"
 
@@ -49,6 +50,20 @@ json RefitData(const ModelSnapshot& model, const ActivityState& now, const Sessi
   return data;
 }
 
+// A policy event's data: which policy, trained in which model, and how its last training went.
+json PolicyData(const PolicySnapshot& p) {
+  json data = {{"policy_version", p.version},
+               {"model_version", p.model_version},
+               {"trainer", p.trainer},
+               {"surrogate_return", nullptr},
+               {"seconds", nullptr}};
+  if (!p.history.empty()) {
+    data["surrogate_return"] = codec::FiniteOrNull(p.history.back().surrogate_return);
+    data["seconds"] = codec::FiniteOrNull(p.history.back().seconds);
+  }
+  return data;
+}
+
 }  // namespace
 
 std::string EventStreamOptions::Validate() const {
@@ -65,7 +80,7 @@ std::string EventStreamOptions::Validate() const {
 }
 
 std::string EventFrames(const std::optional<EventId>& seen, const ActivityState& now,
-                        const Session& session, EventId* next) {
+                        const Session& session, EventId* next, int64_t* policy_seen) {
   std::string out;
   const SnapshotPtr model = session.current_model();  // at least now.model_version
   const int64_t version = model ? model->version : 0;
@@ -83,6 +98,12 @@ std::string EventFrames(const std::optional<EventId>& seen, const ActivityState&
     at.model_version = version;
     out += SseEvent(FormatEventId(at), "refit", Dump(RefitData(*model, now, session)));
   }
+  if (policy_seen && now.policy_version != *policy_seen) {
+    if (const PolicyPtr policy = session.policy(); policy && policy->version != *policy_seen) {
+      out += SseEvent(FormatEventId(at), "policy", Dump(PolicyData(*policy)));
+      *policy_seen = policy->version;
+    }
+  }
   if (now.closed) out += SseEvent("", "end", R"({"reason":"deleted"})");
   *next = at;
   return out;
@@ -95,9 +116,10 @@ void RunEventStream(StreamSink& sink, const std::shared_ptr<Session>& session,
   const Clock::duration keep_alive = Seconds(options.keep_alive);
   Clock::time_point last_frame = Clock::now();
   ActivityState now = activity.Latest();
+  int64_t policy_seen = 0;
   while (true) {
     EventId next;
-    const std::string frames = EventFrames(seen, now, *session, &next);
+    const std::string frames = EventFrames(seen, now, *session, &next, &policy_seen);
     if (!frames.empty()) {
       if (!sink.Write(frames)) return;
       seen = next;

@@ -45,9 +45,12 @@ inline constexpr std::chrono::milliseconds kPollSlice{100};
 
 // The frames that bring a reader from `seen` (nullopt: it has seen nothing) to `now` and the
 // session's current model, and *next: the id it is then at. Empty when nothing changed. Ends
-// with the end event when `now.closed`.
+// with the end event when `now.closed`. With `policy_seen` (a dyna session's policy version the
+// reader has been sent, 0: none), a policy event when a newer policy is current, and the
+// version it announced in *policy_seen. The id does not carry it: a reader that resumes is
+// sent the current policy again.
 std::string EventFrames(const std::optional<EventId>& seen, const ActivityState& now,
-                        const Session& session, EventId* next);
+                        const Session& session, EventId* next, int64_t* policy_seen = nullptr);
 
 // Streams `session`'s events into `sink` until the client or the server goes or the session is
 // closed. `seen`: the reader's Last-Event-ID.

@@ -272,6 +272,43 @@ TEST_CASE("events: transitions and refits in order, a refit event after POST ...
   CHECK(version == 5);
 }
 
+TEST_CASE("events: a dyna session sends a policy event per trained policy", "[events][dyna]") {
+  Daemon d;
+  json config = LinearConfig();
+  config["agent"] = {{"kind", "dyna"},
+                     {"policy",
+                      {{"trainer", "gradient"},
+                       {"hidden", {4}},
+                       {"train", "sync"},
+                       {"steps_per_fit", 200},
+                       {"rollout", {{"length", 10}}},
+                       {"gradient", {{"horizon", 5}, {"batch", 4}}},
+                       {"sparse", {{"library", {{"polynomial_degree", 1}}}}}}}};
+  const std::string id = d.CreateSession(config);
+  EventReader r(d.port(), S(id, "/events"));
+  REQUIRE(r.status() == 200);
+  REQUIRE(r.Next());  // the transitions event of the empty buffer
+  REQUIRE(d.Post(S(id, "/transitions"), EulerTransitions(40, 0.1, 1)).status == 200);
+  REQUIRE(d.Post(S(id, "/refit"), json::object()).status == 200);
+  std::vector<Event> events;  // up to the policy event, which follows its model's refit
+  while (events.empty() || events.back().type != "policy") {
+    std::optional<Event> e = r.Next();
+    REQUIRE(e);
+    events.push_back(*e);
+  }
+  REQUIRE(events.size() >= 2);
+  const Event& refit = events[events.size() - 2];
+  const Event& policy = events.back();
+  CHECK(refit.type == "refit");
+  CHECK(policy.type == "policy");
+  CHECK(policy.id == "40:1");
+  const json data = policy.body();
+  CHECK(data["policy_version"] == 1);
+  CHECK(data["model_version"] == 1);
+  CHECK(data["trainer"] == "gradient");
+  CHECK(data["surrogate_return"] == d.Get(S(id, "/policy")).body["training"]["surrogate_return"]);
+}
+
 TEST_CASE("events: an automatic refit comes after the transitions that caused it", "[events]") {
   Daemon d;
   json config = LinearConfig();
