@@ -1703,7 +1703,7 @@ components:
         id: {type: string}
         name: {type: string}
         kind: {type: string, enum: [sindy, ls, nn], description: "model.kind (not used by a dqn agent)"}
-        agent: {type: string, enum: [mbrl, dqn], description: agent.kind}
+        agent: {type: string, enum: [mbrl, dqn, dyna], description: agent.kind}
         buffer_size: {type: integer}
         model_version: {type: integer}
         created_at: {type: string, format: date-time}

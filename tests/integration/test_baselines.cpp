@@ -159,7 +159,7 @@ TEST_CASE("bad nn and dqn configurations are 400 naming the field", "[baselines]
   CheckInvalid(d.Post("/v1/sessions", config),
                "agent.gamma is not a known field for agent.kind mbrl");
   config["agent"] = {{"kind", "ppo"}};
-  CheckInvalid(d.Post("/v1/sessions", config), "agent.kind must be mbrl or dqn");
+  CheckInvalid(d.Post("/v1/sessions", config), "agent.kind must be mbrl, dqn or dyna");
   config = DqnConfig(json::object());
   config["action_names"] = {"u", "w"};
   config["action_bounds"] = {{"low", {-1, -1}}, {"high", {1, 1}}};

@@ -240,7 +240,7 @@ TEST_CASE("a bad configuration is 400 invalid_argument naming the field and crea
        "model.optimizer does not apply to model.kind nn"},
       {R"({"model": {"kind": "gp"}})", "model.kind must be sindy, ls or nn"},
       {R"({"agent": {"kind": "dqn", "gamma": 1}})", "agent.gamma must be in [0, 1)"},
-      {R"({"agent": {"kind": "ppo"}})", "agent.kind must be mbrl or dqn"},
+      {R"({"agent": {"kind": "ppo"}})", "agent.kind must be mbrl, dqn or dyna"},
       {R"({"action_bounds": {"low": [-1, -2]}})",
        "action_bounds.low has 2 values; this session's action has 1"},
       {R"({"action_bounds": {"low": [1]}})",
