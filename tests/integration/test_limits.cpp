@@ -161,7 +161,7 @@ TEST_CASE("the limit flags are in --help and refuse values out of range", "[limi
   for (const char* flag :
        {"--tokens", "--max-buffer-capacity", "--max-plan-budget", "--max-history", "--read-timeout",
         "--keep-alive-timeout", "--max-connections", "--max-sessions", "--max-body-bytes",
-        "--max-plan-cost", "--max-fit-cells", "--max-threads-per-tenant"}) {
+        "--max-plan-cost", "--max-fit-cells", "--max-train-cost", "--max-threads-per-tenant"}) {
     CAPTURE(flag);
     CHECK(help.find(flag) != std::string::npos);
   }
@@ -171,6 +171,7 @@ TEST_CASE("the limit flags are in --help and refuse values out of range", "[limi
   CHECK(run({"--max-plan-budget", "0"}) != 0);
   CHECK(run({"--max-plan-cost", "0"}) != 0);
   CHECK(run({"--max-fit-cells", "0"}) != 0);
+  CHECK(run({"--max-train-cost", "0"}) != 0);
   CHECK(run({"--read-timeout", "0"}) != 0);
   CHECK(run({"--keep-alive-timeout", "0"}) != 0);
   CHECK(run({"--max-connections", "0"}) != 0);

@@ -297,7 +297,8 @@ TEST_CASE("agent.policy: its values are read, echoed, and refused by their paths
     c["agent"]["policy"].merge_patch(policy_patch);
     return Message([&] { ParseSessionConfig(c, ConfigSource::kRequest); });
   };
-  CHECK_THAT(refused({{"ppo", {{"clip", 2}}}}), Catch::StartsWith("agent.policy.ppo.clip"));
+  CHECK_THAT(refused({{"trainer", "ppo"}, {"ppo", {{"clip", 2}}}}),
+             Catch::StartsWith("agent.policy.ppo.clip"));
   CHECK_THAT(refused({{"trainer", "x"}}),
              Catch::Equals("agent.policy.trainer must be ppo or gradient, got \"x\""));
   CHECK_THAT(refused({{"foo", 1}}), Catch::StartsWith("agent.policy.foo is not a known field"));
