@@ -84,6 +84,7 @@ std::optional<json> LearnerReportToJson(const Session& s) {
   const SessionConfig& c = s.config();
   switch (c.agent.kind) {
     case AgentKind::kMbrl:
+    case AgentKind::kDyna:  // its model is a dynamics model (the policy: GET .../policy)
       return std::nullopt;
     case AgentKind::kDqn: {
       json out = ModelHeader("dqn", c);

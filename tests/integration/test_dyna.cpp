@@ -146,6 +146,12 @@ TEST_CASE("dyna: GET policy is 409 until a model is trained in, then reports the
   INFO(refit.text);
   REQUIRE(refit.status == 200);
 
+  // The model is the mbrl session's.
+  const Reply model = d.Get(S(id, "/model"));
+  REQUIRE(model.status == 200);
+  CHECK(model.body["kind"] == "sindy");
+  CHECK(model.body["equations"].size() == 3);
+
   // train: sync — the refit returned once the policy was trained.
   const Reply p = d.Get(S(id, "/policy"));
   INFO(p.text);
