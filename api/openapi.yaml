@@ -1456,6 +1456,8 @@ components:
               example: ["u = -10.200 sin_th +  3.100 thdot"]
             nonzero: {type: integer, description: Nonzero coefficients over all actions.}
             surrogate_return: {type: number, nullable: true, description: "The sparse policy's mean return in the model, on the starts the network is measured on; null when not finite."}
+            network_return: {type: number, nullable: true, description: "An extension of the contract: the network's mean-action return in the model on the same starts; null when not finite."}
+            error: {type: number, nullable: true, description: "An extension of the contract: the distillation's held-out RMS error against the network's actions, in action units."}
         weights:
           type: object
           description: "With ?weights=true. The action is the mean centre + half_range ⊙ y(z), y the network's output at z = (x − obs_mean) / obs_std, clipped to the bounds; its std half_range ⊙ exp(log_std)."

@@ -63,7 +63,11 @@ json PolicySnapshotToJson(const PolicySnapshot& s, const SessionConfig& c, bool 
                      {"coefficients", MatrixToJson(sp.coefficients())},
                      {"equations", sp.Equations(c.action_names)},
                      {"nonzero", sp.nonzero()},
-                     {"surrogate_return", FiniteOrNull(s.sparse_return)}};
+                     {"surrogate_return", FiniteOrNull(s.sparse_return)},
+                     // Ours, beside the contract's fields: the network's mean-action return on
+                     // the same starts, and the distillation's held-out RMS action error.
+                     {"network_return", FiniteOrNull(s.policy_return)},
+                     {"error", FiniteOrNull(s.sparse_error)}};
   }
   if (weights) out["weights"] = WeightsToJson(s);
   return out;
