@@ -33,17 +33,31 @@ double Draw(WeightInit init, int fan_in, int fan_out, Rng* rng) {
   return 0.0;
 }
 
+// tanh x = 1 − 2/(e^{2x} + 1) for n contiguous doubles, in place, two at a time through
+// Eigen's vectorised exp (a fixed-size pair is one SSE2 packet; the odd last one is padded, so
+// every value takes the same path and a row's bits do not depend on the batch's shape). libm's
+// scalar tanh (Eigen's double tanh) was half of PPO's training time, SLEEF's SSE2 tanh more.
+// Absolute error ~1e-16 (the relative error grows only where |x| < 1e-8, harmless for an
+// activation); ±1 beyond |x| ≈ 19, never NaN for a finite x; baseline code, so the same bits
+// on every x86-64.
+void TanhInPlace(double* p, Eigen::Index n) {
+  const auto tanh2 = [](Eigen::Array2d v) { return (1.0 - 2.0 / ((2.0 * v).exp() + 1.0)).eval(); };
+  Eigen::Index i = 0;
+  for (; i + 2 <= n; i += 2) {
+    const Eigen::Array2d v = tanh2(Eigen::Array2d(p[i], p[i + 1]));
+    p[i] = v[0];
+    p[i + 1] = v[1];
+  }
+  if (i < n) p[i] = tanh2(Eigen::Array2d(p[i], 0.0))[0];
+}
+
 // A hidden layer's output from its pre-activation, in place.
 template <typename Block>
 void Activate(Activation activation, Block&& h) {
   if (activation == Activation::kRelu) {
     h = h.cwiseMax(0.0);
   } else {
-    // tanh x = 1 − 2/(e^{2x} + 1) with Eigen's vectorised exp: libm's scalar tanh (which
-    // Eigen's double tanh is) was half of PPO's training time, SLEEF's more. Absolute error
-    // ~1e-16 (relative error grows only where |x| < 1e-8, harmless for an activation); ±1
-    // beyond |x| ≈ 19, never NaN for a finite x; the bits do not depend on the CPU (baseline).
-    h.array() = 1.0 - 2.0 / ((2.0 * h.array()).exp() + 1.0);
+    for (Eigen::Index c = 0; c < h.cols(); ++c) TanhInPlace(&h.coeffRef(0, c), h.rows());
   }
 }
 
