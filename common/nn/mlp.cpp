@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "core/error.hpp"
 
@@ -105,6 +106,18 @@ Mlp::Mlp(const std::vector<int>& sizes, WeightInit init, Rng* rng, Activation ac
       }
     }
     layer.b = Eigen::RowVectorXd::Zero(sizes[l + 1]);
+  }
+}
+
+Mlp::Mlp(MlpParameters layers, Activation activation)
+    : layers_(std::move(layers)), activation_(activation) {
+  if (layers_.empty()) ThrowInvalid("a network needs at least one layer");
+  for (size_t l = 0; l < layers_.size(); ++l) {
+    const DenseLayer& d = layers_[l];
+    if (d.w.rows() < 1 || d.w.cols() < 1 || d.b.size() != d.w.cols() ||
+        (l > 0 && d.w.rows() != layers_[l - 1].w.cols())) {
+      ThrowInvalid("a network whose layers do not fit together");
+    }
   }
 }
 

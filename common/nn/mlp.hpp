@@ -55,6 +55,9 @@ class Mlp {
   // in layer order, row-major within a layer; biases 0.
   Mlp(const std::vector<int>& sizes, WeightInit init, Rng* rng,
       Activation activation = Activation::kRelu);
+  // Stored layers as they are (the store rebuilds a network so). ThrowInvalid unless there is
+  // at least one layer, each bias is 1 × its layer's outputs and each layer reads the last's.
+  Mlp(MlpParameters layers, Activation activation);
 
   Activation activation() const { return activation_; }
   int input_dim() const { return static_cast<int>(layers_.front().w.rows()); }

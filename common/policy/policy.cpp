@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <utility>
 
 namespace sindyrl {
 
@@ -22,8 +23,7 @@ Issue PolicyOptions::Validate() const {
 }
 
 Policy::Policy(int state_dim, const Eigen::VectorXd& u_low, const Eigen::VectorXd& u_high,
-               const PolicyOptions& options, Rng* rng)
-    : u_low_(u_low), u_high_(u_high) {
+               const PolicyOptions& options, Rng* rng) {
   if (state_dim < 1 || u_low.size() < 1 || u_low.size() != u_high.size()) {
     throw Error(ErrorCode::kInternal, "a policy needs states, actions and their bounds");
   }
@@ -33,6 +33,28 @@ Policy::Policy(int state_dim, const Eigen::VectorXd& u_low, const Eigen::VectorX
   sizes.push_back(nu);
   net_ = Mlp(sizes, WeightInit::kXavierUniform, rng, options.activation);
   net_.mutable_layers()->back().w *= options.output_scale;
+  SetBounds(u_low, u_high);
+  log_std_ = Eigen::RowVectorXd::Constant(nu, options.initial_log_std);
+  obs_mean_ = Eigen::RowVectorXd::Zero(state_dim);
+  obs_std_ = Eigen::RowVectorXd::Ones(state_dim);
+}
+
+Policy::Policy(Mlp net, const Eigen::VectorXd& u_low, const Eigen::VectorXd& u_high,
+               Eigen::RowVectorXd log_std, const Eigen::RowVectorXd& obs_mean,
+               const Eigen::RowVectorXd& obs_std)
+    : net_(std::move(net)), log_std_(std::move(log_std)) {
+  if (net_.num_layers() < 1 || u_low.size() != net_.output_dim() ||
+      u_high.size() != net_.output_dim() || log_std_.size() != net_.output_dim()) {
+    throw Error(ErrorCode::kInternal, "a policy's bounds and log-std must match its actions");
+  }
+  SetBounds(u_low, u_high);
+  SetObservationFilter(obs_mean, obs_std);
+}
+
+void Policy::SetBounds(const Eigen::VectorXd& u_low, const Eigen::VectorXd& u_high) {
+  u_low_ = u_low;
+  u_high_ = u_high;
+  const auto nu = static_cast<int>(u_low.size());
   centre_.resize(nu);
   half_.resize(nu);
   for (int j = 0; j < nu; ++j) {
@@ -40,9 +62,6 @@ Policy::Policy(int state_dim, const Eigen::VectorXd& u_low, const Eigen::VectorX
     centre_(j) = finite ? 0.5 * (u_low(j) + u_high(j)) : 0.0;
     half_(j) = finite && u_high(j) > u_low(j) ? 0.5 * (u_high(j) - u_low(j)) : 1.0;
   }
-  log_std_ = Eigen::RowVectorXd::Constant(nu, options.initial_log_std);
-  obs_mean_ = Eigen::RowVectorXd::Zero(state_dim);
-  obs_std_ = Eigen::RowVectorXd::Ones(state_dim);
 }
 
 void Policy::SetObservationFilter(const Eigen::RowVectorXd& mean, const Eigen::RowVectorXd& std) {

@@ -47,6 +47,11 @@ class Policy {
   // Weights drawn from rng (Xavier-uniform, the output layer scaled by output_scale).
   Policy(int state_dim, const Eigen::VectorXd& u_low, const Eigen::VectorXd& u_high,
          const PolicyOptions& options, Rng* rng);
+  // A stored policy rebuilt from its parts (centre and half-range follow from the bounds as
+  // above, so it acts bit for bit as the one stored). Error(kInternal) when they do not fit.
+  Policy(Mlp net, const Eigen::VectorXd& u_low, const Eigen::VectorXd& u_high,
+         Eigen::RowVectorXd log_std, const Eigen::RowVectorXd& obs_mean,
+         const Eigen::RowVectorXd& obs_std);
 
   int state_dim() const { return net_.input_dim(); }
   int action_dim() const { return net_.output_dim(); }
@@ -82,6 +87,8 @@ class Policy {
   Mlp net_;
   Eigen::VectorXd u_low_, u_high_;
   Eigen::RowVectorXd centre_, half_, log_std_, obs_mean_, obs_std_;
+
+  void SetBounds(const Eigen::VectorXd& u_low, const Eigen::VectorXd& u_high);
 };
 
 // Clamps every row of *u to [low, high].
