@@ -7,6 +7,7 @@
 
 #include "spdlog/spdlog.h"
 #include "store/model_codec.hpp"
+#include "store/policy_codec.hpp"
 #include "store/storage_failures.hpp"
 #include "store/store_format.hpp"
 
@@ -21,9 +22,10 @@ int ErrnoOf(const std::exception& e) {
   return io ? io->err() : 0;
 }
 
-// The whole state as a snapshot file of generation `generation`.
+// The whole state as a snapshot file of generation `generation`; policy: a kPolicy payload
+// after the models, or empty.
 std::string EncodeSnapshot(uint64_t generation, const ReplayBuffer& buffer,
-                           const std::vector<SnapshotPtr>& history) {
+                           const std::vector<SnapshotPtr>& history, const std::string& policy) {
   std::string data(kSnapshotMagic);
   ByteWriter head;
   head.Put<uint64_t>(generation);
@@ -45,6 +47,10 @@ std::string EncodeSnapshot(uint64_t generation, const ReplayBuffer& buffer,
   }
   for (const SnapshotPtr& m : history) {
     AppendRecord(&data, kModel, EncodeModel(*m));
+    ++records;
+  }
+  if (!policy.empty()) {
+    AppendRecord(&data, kPolicy, policy);
     ++records;
   }
   ByteWriter end;
@@ -79,6 +85,19 @@ void FileJournal::Transitions(std::span<const Transition> batch) {
 
 void FileJournal::Model(const ModelSnapshot& snapshot) { Append(kModel, EncodeModel(snapshot)); }
 
+void FileJournal::Policy(const PolicySnapshot& policy) {
+  std::string payload = EncodePolicy(policy);  // outside the lock: it copies every weight
+  std::lock_guard lock(mu_);
+  // The learner trains one policy at a time, so they come in version order.
+  policy_ = std::move(payload);
+  AppendLocked(kPolicy, policy_);
+}
+
+void FileJournal::SetStoredPolicy(std::string payload) {
+  std::lock_guard lock(mu_);
+  policy_ = std::move(payload);
+}
+
 bool FileJournal::NeedsRewriteLocked() const { return rewrite_ || !log_ || log_->broken(); }
 
 bool FileJournal::needs_rewrite() const {
@@ -107,7 +126,7 @@ void FileJournal::Snapshot(const ReplayBuffer& buffer,
   size_t bytes = 0;
   // 1. The whole state, written and synced beside the live files, then renamed into place.
   try {
-    const std::string data = EncodeSnapshot(next, buffer, history);
+    const std::string data = EncodeSnapshot(next, buffer, history, policy_);
     bytes = data.size();
     WriteSyncedFile(tmp, data, sync, ops_);
     if (ops_.Rename(tmp, snap) != 0) {
@@ -188,6 +207,10 @@ void FileJournal::Reopen() {
 
 void FileJournal::Append(uint8_t type, const std::string& payload) {
   std::lock_guard lock(mu_);
+  AppendLocked(type, payload);
+}
+
+void FileJournal::AppendLocked(uint8_t type, const std::string& payload) {
   if (closed_) throw Error(ErrorCode::kNotFound, "session '" + id_ + "' was deleted");
   if (NeedsRewriteLocked()) {
     throw Error(ErrorCode::kStorageUnavailable,

@@ -40,10 +40,17 @@ class FileJournal final : public SessionJournal {
   // the files wait to be rewritten; Error(kNotFound) once the session was deleted.
   void Transitions(std::span<const Transition> batch) override;
   void Model(const ModelSnapshot& snapshot) override;
+  // From any thread. Remembered even when refused, so the next snapshot holds the policy
+  // memory serves; a kPolicy record appended after it.
+  void Policy(const PolicySnapshot& policy) override;
   // Also true while the files must be rewritten before the next change.
   bool WantsSnapshot() const override;
   void Snapshot(const ReplayBuffer& buffer,
                 const std::vector<SnapshotPtr>& history) noexcept override;
+
+  // The policy a restored session serves, as its record was read (before the journal is
+  // shared): written into every snapshot until a newer one comes.
+  void SetStoredPolicy(std::string payload);
 
   // Waits for a write in progress; every later one is refused (404) until Reopen.
   void Close();
@@ -54,6 +61,7 @@ class FileJournal final : public SessionJournal {
 
  private:
   void Append(uint8_t type, const std::string& payload);
+  void AppendLocked(uint8_t type, const std::string& payload);  // requires mu_
   bool NeedsRewriteLocked() const;
   // Compact once the log outgrows the floor, the last snapshot and a full buffer's rows: a
   // session that never fills its buffer is never rewritten, and start-up reads at most about
@@ -74,6 +82,7 @@ class FileJournal final : public SessionJournal {
   bool rewrite_ = false;
   int rewrite_err_ = 0;  // the errno of the last failure, for the refusals' message
   uint64_t next_snapshot_at_ = 0;
+  std::string policy_;  // the newest policy's record (kPolicy); empty: none
 };
 
 }  // namespace sindyrl::store

@@ -7,48 +7,6 @@
 namespace sindyrl::store {
 namespace {
 
-void PutMatrix(ByteWriter* w, const Eigen::MatrixXd& m) {
-  w->Put<uint32_t>(static_cast<uint32_t>(m.rows()));
-  w->Put<uint32_t>(static_cast<uint32_t>(m.cols()));
-  w->PutDoubles(m.data(), static_cast<size_t>(m.size()));
-}
-
-Eigen::MatrixXd GetMatrix(ByteReader* r) {
-  const auto rows = r->Get<uint32_t>();
-  const auto cols = r->Get<uint32_t>();
-  r->Require(static_cast<uint64_t>(rows) * cols, sizeof(double));
-  Eigen::MatrixXd m(rows, cols);
-  r->GetDoubles(m.data(), static_cast<size_t>(m.size()));
-  return m;
-}
-
-void PutVector(ByteWriter* w, const Eigen::VectorXd& v) {
-  w->Put<uint32_t>(static_cast<uint32_t>(v.size()));
-  w->PutDoubles(v.data(), static_cast<size_t>(v.size()));
-}
-
-Eigen::VectorXd GetVector(ByteReader* r) {
-  const auto n = r->Get<uint32_t>();
-  r->Require(n, sizeof(double));
-  Eigen::VectorXd v(n);
-  r->GetDoubles(v.data(), n);
-  return v;
-}
-
-void PutStrings(ByteWriter* w, const std::vector<std::string>& s) {
-  w->Put<uint32_t>(static_cast<uint32_t>(s.size()));
-  for (const auto& x : s) w->PutString(x);
-}
-
-std::vector<std::string> GetStrings(ByteReader* r) {
-  const auto n = r->Get<uint32_t>();
-  r->Require(n, 4);  // each at least its length field
-  std::vector<std::string> out;
-  out.reserve(n);
-  for (uint32_t i = 0; i < n; ++i) out.push_back(r->GetString());
-  return out;
-}
-
 // ---- sindy, ls ----
 
 constexpr uint8_t kMembersTag = 1;

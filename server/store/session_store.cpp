@@ -11,6 +11,7 @@
 #include "core/error.hpp"
 #include "spdlog/spdlog.h"
 #include "store/model_codec.hpp"
+#include "store/policy_codec.hpp"
 #include "store/storage_failures.hpp"
 #include "store/store_format.hpp"
 
@@ -111,6 +112,8 @@ struct Replay {
   // Model records are decoded at the end, only the last history_limit of them: a long log
   // holds thousands that the history has dropped.
   std::vector<std::pair<std::string, std::string>> models;  // (payload, file)
+  // dyna: the last policy record (each one supersedes the previous), decoded at the end.
+  std::string policy, policy_where;
 
   explicit Replay(const SessionConfig& c)
       : capacity(c.buffer_capacity),
@@ -131,6 +134,13 @@ struct Replay {
     if (static_cast<int>(models.size()) > 2 * history_limit + 16) {
       models.erase(models.begin(), models.end() - history_limit);
     }
+  }
+  void AddPolicy(std::string_view payload, const std::string& where) {
+    policy.assign(payload);
+    policy_where = where;
+  }
+  void DecodePolicy(const SessionConfig& config) {
+    if (!policy.empty()) state.policy = store::DecodePolicy(policy, config, policy_where);
   }
   void DecodeModels(const Session& session) {
     const size_t keep = std::min(models.size(), static_cast<size_t>(history_limit));
@@ -165,6 +175,8 @@ uint64_t ReadSnapshot(const std::string& path, uint64_t generation, Replay* repl
       DecodeRows(p, replay->stride, path, &replay->state.rows);
     } else if (type == kModel) {
       replay->AddModel(p, path);
+    } else if (type == kPolicy) {
+      replay->AddPolicy(p, path);
     } else if (type == kSnapshotEnd) {
       ByteReader r(p, path);
       if (r.Get<uint64_t>() != records - 1) Fail(path + ": the end record counts other records");
@@ -200,6 +212,8 @@ std::shared_ptr<RecordLog> ReadLog(const std::string& path, const std::string& i
       replay->AddRows(p, path);
     } else if (type == kModel) {
       replay->AddModel(p, path);
+    } else if (type == kPolicy) {
+      replay->AddPolicy(p, path);
     } else {
       Fail(path + ": a record of unknown type " + std::to_string(type));
     }
@@ -252,11 +266,13 @@ std::string SessionStore::SessionDir(const std::string& id) const {
 }
 
 void SessionStore::Attach(Session* session, uint64_t generation, std::shared_ptr<RecordLog> log,
-                          uint64_t snapshot_bytes) {
+                          uint64_t snapshot_bytes, std::string policy) {
   auto journal =
       std::make_shared<FileJournal>(SessionDir(session->id()), session->id(), session->config(),
                                     JournalOptions{options_.fsync, options_.snapshot_min_bytes},
                                     flusher_, generation, std::move(log), snapshot_bytes, ops_);
+  // A restored policy stays in the snapshots that replace the log holding its record.
+  if (!policy.empty()) journal->SetStoredPolicy(std::move(policy));
   session->set_journal(journal);
   std::lock_guard lock(mu_);
   journals_[session->id()] = std::move(journal);
@@ -381,6 +397,7 @@ StoredSession SessionStore::LoadOne(const std::string& id, LoadReport* report) {
       ReadLog(dir + "/" + LogName(g.current), id, options_.fsync != FsyncPolicy::kNever, &replay,
               report, ops_);
   replay.DecodeModels(*session);
+  replay.DecodePolicy(c);
   // Models are stored in fit order; the newest is current.
   for (size_t i = 1; i < replay.state.history.size(); ++i) {
     if (replay.state.history[i]->version <= replay.state.history[i - 1]->version) {
@@ -396,7 +413,7 @@ StoredSession SessionStore::LoadOne(const std::string& id, LoadReport* report) {
   } catch (const Error& e) {
     Fail(dir + ": cannot restore the session: " + e.what());
   }
-  Attach(session.get(), g.current, std::move(log), snapshot_bytes);
+  Attach(session.get(), g.current, std::move(log), snapshot_bytes, std::move(replay.policy));
   return {std::move(stored.tenant), std::move(session)};
 }
 

@@ -70,8 +70,9 @@ class SessionStore final : public SessionPersistence {
 
  private:
   StoredSession LoadOne(const std::string& id, LoadReport* report);
+  // policy: the restored session's last policy record, or empty.
   void Attach(Session* session, uint64_t generation, std::shared_ptr<RecordLog> log,
-              uint64_t snapshot_bytes);
+              uint64_t snapshot_bytes, std::string policy = {});
 
   StoreOptions options_;
   FileOps& ops_;

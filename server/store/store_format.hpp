@@ -10,6 +10,7 @@
 //
 // Records of both kinds of file, and the transitions payload they share.
 
+#include <Eigen/Dense>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -30,6 +31,7 @@ inline constexpr std::string_view kSnapshotMagic = "SRLSNAP1";
 // Record types.
 inline constexpr uint8_t kTransitions = 1;
 inline constexpr uint8_t kModel = 2;
+inline constexpr uint8_t kPolicy = 3;  // dyna: a trained policy (policy_codec.hpp)
 inline constexpr uint8_t kSnapshotHeader = 10;
 inline constexpr uint8_t kSnapshotEnd = 11;
 
@@ -43,6 +45,16 @@ std::optional<uint64_t> Generation(const std::string& name, const std::string& p
 
 // Error(kInternal) with `message`: what a damaged or unreadable directory raises.
 [[noreturn]] void Fail(const std::string& message);
+
+// The codecs' parts: a matrix [u32 rows][u32 cols][doubles, column-major], a vector [u32 n]
+// [doubles], strings [u32 n][n × (u32 length, bytes)]. The readers check the sizes against
+// what is left before allocating.
+void PutMatrix(ByteWriter* w, const Eigen::MatrixXd& m);
+Eigen::MatrixXd GetMatrix(ByteReader* r);
+void PutVector(ByteWriter* w, const Eigen::VectorXd& v);
+Eigen::VectorXd GetVector(ByteReader* r);
+void PutStrings(ByteWriter* w, const std::vector<std::string>& s);
+std::vector<std::string> GetStrings(ByteReader* r);
 
 // A transitions payload: [u32 count][u32 stride][count × stride doubles], rows as
 // ReplayBuffer stores them (x, u, x_next, t).

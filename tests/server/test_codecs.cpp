@@ -1,7 +1,7 @@
 // The daemon's codecs without a daemon: session configurations of every kind through JSON and
 // back, stored configurations read without the request caps, the budget's two kinds of bound,
 // the messages the core's neutral field ids become, and every model kind through the store's
-// binary codec and back, bit for bit.
+// binary codec and back, bit for bit, and so a dyna session's trained policy.
 
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -17,6 +17,7 @@
 #include "limits/budget.hpp"
 #include "session/session.hpp"
 #include "store/model_codec.hpp"
+#include "store/policy_codec.hpp"
 
 namespace sindyrl {
 namespace {
@@ -248,6 +249,115 @@ TEST_CASE("a dqn session has no model to store", "[codec][store]") {
   const std::string bytes = store::EncodeModel(*sindy.Refit());
   CHECK_THAT(Message([&] { store::DecodeModel(bytes, dqn, "f.bin"); }),
              Catch::Contains("has no model"));
+}
+
+// The example pendulum as a dyna session (set here, not through JSON: the store's codec reads
+// the configuration however it was made), trained in the publishing call and small.
+SessionConfig DynaConfig(PolicyTrainerOptions::Kind trainer) {
+  SessionConfig c = ParseSessionConfig(Config("sindy"), ConfigSource::kRequest);
+  c.agent.kind = AgentKind::kDyna;
+  DynaOptions& d = c.agent.dyna;
+  d.train = DynaOptions::Train::kSync;
+  d.steps_per_fit = 400;
+  d.trainer.kind = trainer;
+  d.trainer.policy.hidden = {8, 8};
+  d.trainer.rollout_length = 20;
+  d.trainer.gradient.horizon = 10;
+  d.trainer.gradient.batch = 8;
+  d.trainer.ppo.batch = 200;
+  d.trainer.ppo.minibatch = 50;
+  d.trainer.ppo.epochs = 2;
+  d.trainer.ppo.value_hidden = {8};
+  d.sparse.samples = 400;
+  d.sparse.library.polynomial_degree = 2;
+  REQUIRE_FALSE(c.Validate().has_value());
+  return c;
+}
+
+TEST_CASE("a trained policy goes through the store's codec and back, bit for bit",
+          "[codec][store][dyna]") {
+  const auto trainer =
+      GENERATE(PolicyTrainerOptions::Kind::kGradient, PolicyTrainerOptions::Kind::kPpo);
+  CAPTURE(PolicyTrainerKindName(trainer));
+  const SessionConfig config = DynaConfig(trainer);
+  Session a("a", config, 1.0);
+  a.AddTransitions(Pendulum(80, 5), {});
+  a.Refit();
+  a.Refit();  // two trainings: a history of two
+  const PolicyPtr p = a.policy();
+  REQUIRE(p);
+  REQUIRE(p->history.size() == 2);
+  REQUIRE_FALSE(p->sparse.empty());
+  CHECK(p->value.has_value() == (trainer == PolicyTrainerOptions::Kind::kPpo));
+
+  const std::string bytes = store::EncodePolicy(*p);
+  const PolicyPtr back = store::DecodePolicy(bytes, config, "test");
+  REQUIRE(back);
+  CHECK(store::EncodePolicy(*back) == bytes);
+  CHECK(back->version == p->version);
+  CHECK(back->model_version == p->model_version);
+  CHECK(back->trainer == p->trainer);
+  REQUIRE(back->policy.net().num_layers() == p->policy.net().num_layers());
+  CHECK(back->policy.net().activation() == p->policy.net().activation());
+  for (int l = 0; l < p->policy.net().num_layers(); ++l) {
+    CHECK(back->policy.net().layers()[l].w == p->policy.net().layers()[l].w);
+    CHECK(back->policy.net().layers()[l].b == p->policy.net().layers()[l].b);
+  }
+  CHECK(back->policy.log_std() == p->policy.log_std());
+  CHECK(back->policy.obs_mean() == p->policy.obs_mean());
+  CHECK(back->policy.obs_std() == p->policy.obs_std());
+  CHECK(back->policy.centre() == p->policy.centre());
+  CHECK(back->policy.half_range() == p->policy.half_range());
+  REQUIRE(back->value.has_value() == p->value.has_value());
+  if (p->value) CHECK(back->value->layers().back().w == p->value->layers().back().w);
+  CHECK(back->sparse.coefficients() == p->sparse.coefficients());
+  CHECK(back->sparse.feature_names() == p->sparse.feature_names());
+  CHECK(back->sparse.Equations(config.action_names) == p->sparse.Equations(config.action_names));
+  CHECK(back->sparse_error == p->sparse_error);
+  CHECK(back->sparse_return == p->sparse_return);
+  CHECK(back->policy_return == p->policy_return);
+  CHECK(back->iterations == p->iterations);
+  CHECK(back->surrogate_steps == p->surrogate_steps);
+  CHECK(back->seconds == p->seconds);
+  REQUIRE(back->history.size() == p->history.size());
+  for (size_t i = 0; i < p->history.size(); ++i) {
+    CHECK(back->history[i].policy_version == p->history[i].policy_version);
+    CHECK(back->history[i].model_version == p->history[i].model_version);
+    CHECK(back->history[i].surrogate_return == p->history[i].surrogate_return);
+    CHECK(back->history[i].seconds == p->history[i].seconds);
+    CHECK(back->history[i].surrogate_steps == p->history[i].surrogate_steps);
+  }
+  // The same actions, to the bit, from the network and from the sparse policy.
+  for (const Transition& tr : Pendulum(20, 9)) {
+    const Eigen::VectorXd ua = p->policy.Act(tr.x), ub = back->policy.Act(tr.x);
+    CHECK(ua == ub);
+    CHECK(p->sparse.Act(tr.x) == back->sparse.Act(tr.x));
+  }
+
+  // A record cut short, grown, of another layout or for another session is refused, naming
+  // where.
+  CHECK_THAT(
+      Message([&] { store::DecodePolicy(bytes.substr(0, bytes.size() - 3), config, "f.bin"); }),
+      Catch::Contains("f.bin"));
+  CHECK_THAT(Message([&] { store::DecodePolicy(bytes + "x", config, "f.bin"); }),
+             Catch::Contains("longer than its contents"));
+  std::string other_layout = bytes;
+  other_layout[0] = 9;
+  CHECK_THAT(Message([&] { store::DecodePolicy(other_layout, config, "f.bin"); }),
+             Catch::Contains("layout 9"));
+  SessionConfig degree3 = config;
+  degree3.agent.dyna.sparse.library.polynomial_degree = 3;
+  CHECK_THAT(Message([&] { store::DecodePolicy(bytes, degree3, "f.bin"); }),
+             Catch::Contains("the library has"));
+  const SessionConfig mbrl = ParseSessionConfig(Config("sindy"), ConfigSource::kRequest);
+  CHECK_THAT(Message([&] { store::DecodePolicy(bytes, mbrl, "f.bin"); }),
+             Catch::Contains("agent.kind is mbrl"));
+  // A restored session serves it: act answers with the stored policy's action.
+  Session b("b", config, 1.0);
+  SessionRestore state;
+  state.policy = back;
+  b.Restore(std::move(state));
+  REQUIRE(b.policy() == back);
 }
 
 }  // namespace
