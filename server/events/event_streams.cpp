@@ -49,6 +49,23 @@ json RefitData(const ModelSnapshot& model, const ActivityState& now, const Sessi
   return data;
 }
 
+json Finite(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+// A trained policy's event: what the training reached (the trainer's surrogate return of its
+// last iteration, as GET .../policy's training), and its distilled sparse policy.
+json PolicyData(const PolicySnapshot& p) {
+  const double surrogate = p.history.empty() ? 0.0 : p.history.back().surrogate_return;
+  const double seconds = p.history.empty() ? 0.0 : p.history.back().seconds;
+  return {{"policy_version", p.version},
+          {"model_version", p.model_version},
+          {"trainer", p.trainer},
+          {"surrogate_return", Finite(surrogate)},
+          {"policy_return", Finite(p.policy_return)},
+          {"seconds", seconds},
+          {"sparse_nonzero", p.sparse.empty() ? json(nullptr) : json(p.sparse.nonzero())},
+          {"sparse_return", p.sparse.empty() ? json(nullptr) : Finite(p.sparse_return)}};
+}
+
 }  // namespace
 
 std::string EventStreamOptions::Validate() const {
@@ -68,20 +85,28 @@ std::string EventFrames(const std::optional<EventId>& seen, const ActivityState&
                         const Session& session, EventId* next) {
   std::string out;
   const SnapshotPtr model = session.current_model();  // at least now.model_version
+  const PolicyPtr policy = session.policy();          // at least now.policy_version
   const int64_t version = model ? model->version : 0;
   const int64_t seen_version = seen ? seen->model_version : 0;
+  const int64_t seen_policy = seen ? seen->policy_version : 0;
   if (!seen || seen->total_pushed != now.total_pushed) {
-    // The id keeps the version the reader has seen: should it go before the refit frame that
+    // The id keeps the versions the reader has seen: should it go before the refit frame that
     // follows, it resumes with that frame.
     const json data = {{"buffer_size", now.buffer_size},
                        {"total_pushed", now.total_pushed},
                        {"model_version", version}};
-    out += SseEvent(FormatEventId({now.total_pushed, seen_version}), "transitions", Dump(data));
+    out += SseEvent(FormatEventId({now.total_pushed, seen_version, seen_policy}), "transitions",
+                    Dump(data));
   }
-  EventId at{now.total_pushed, seen_version};
+  EventId at{now.total_pushed, seen_version, seen_policy};
   if (model && (!seen || seen->model_version != version)) {
     at.model_version = version;
     out += SseEvent(FormatEventId(at), "refit", Dump(RefitData(*model, now, session)));
+  }
+  // After the refit: a policy is trained in a model already published.
+  if (policy && policy->version != seen_policy) {
+    at.policy_version = policy->version;
+    out += SseEvent(FormatEventId(at), "policy", Dump(PolicyData(*policy)));
   }
   if (now.closed) out += SseEvent("", "end", R"({"reason":"deleted"})");
   *next = at;

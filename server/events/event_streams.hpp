@@ -7,13 +7,18 @@
 //   id: 1200:13  event: transitions  data: {"buffer_size", "total_pushed", "model_version"}
 //   id: 1200:14  event: refit        data: {"model_version", "refit_at", and the model's fit:
 //                                           "at_transition", "samples", "rmse", "nonzero", ...}
+//   id: 1200:14:3 event: policy      data: {"policy_version", "model_version", "trainer",
+//                                           "surrogate_return", "policy_return", "seconds",
+//                                           "sparse_nonzero", "sparse_return"} (dyna; null
+//                                           for a return that is not finite, or no sparse policy)
 //   : keep-alive                                  (after keep_alive seconds without a frame)
 //   event: end   data: {"reason": "deleted"}      (the session was deleted; the stream ends)
 //
 // A reader gets the latest state, never a queue: changes while it reads or while the stream
 // waits out min_interval coalesce into one transitions event (the latest counts) and at most
-// one refit event (the latest model; GET .../model/history has the ones between). The first
-// frames are the current state (transitions, and refit once there is a model), or, with
+// one refit event (the latest model; GET .../model/history has the ones between), and at most
+// one policy event (the latest policy). The first frames are the current state (transitions,
+// refit once there is a model, policy once there is one), or, with
 // Last-Event-ID, only what changed since that id. Each stream holds its connection's thread
 // (not a --threads slot) until it ends: the client goes, the session is deleted or the daemon
 // stops (within kPollSlice); hence the caps.

@@ -16,16 +16,26 @@ std::optional<int64_t> ParseCount(std::string_view text) {
 }  // namespace
 
 std::string FormatEventId(const EventId& id) {
-  return std::to_string(id.total_pushed) + ":" + std::to_string(id.model_version);
+  std::string out = std::to_string(id.total_pushed) + ":" + std::to_string(id.model_version);
+  if (id.policy_version > 0) out += ":" + std::to_string(id.policy_version);
+  return out;
 }
 
 std::optional<EventId> ParseEventId(std::string_view text) {
   const size_t colon = text.find(':');
   if (colon == std::string_view::npos) return std::nullopt;
+  std::string_view rest = text.substr(colon + 1);
+  const size_t second = rest.find(':');
   const std::optional<int64_t> total = ParseCount(text.substr(0, colon));
-  const std::optional<int64_t> version = ParseCount(text.substr(colon + 1));
+  const std::optional<int64_t> version = ParseCount(rest.substr(0, second));
   if (!total || !version) return std::nullopt;
-  return EventId{*total, *version};
+  EventId id{*total, *version};
+  if (second != std::string_view::npos) {
+    const std::optional<int64_t> policy = ParseCount(rest.substr(second + 1));
+    if (!policy) return std::nullopt;
+    id.policy_version = *policy;
+  }
+  return id;
 }
 
 std::string SseEvent(std::string_view id, std::string_view event, std::string_view data) {

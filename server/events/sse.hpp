@@ -3,7 +3,8 @@
 // GET /v1/sessions/{id}/events. No sockets here.
 //
 // An event's id is the state it brings the reader to, "TOTAL:VERSION" (transitions ever
-// stored, current model version), not a counter: a reader that reconnects with
+// stored, current model version), "TOTAL:VERSION:POLICY" once a dyna session has a trained
+// policy (its version), not a counter: a reader that reconnects with
 // Last-Event-ID gets exactly what changed since, whether the daemon restarted (with
 // --data-dir both numbers survive) or not, and no per-stream history has to be kept.
 
@@ -17,10 +18,11 @@ namespace sindyrl {
 struct EventId {
   int64_t total_pushed = 0;
   int64_t model_version = 0;
+  int64_t policy_version = 0;  // 0: none (and the id has two parts)
   bool operator==(const EventId&) const = default;
 };
 
-// "1200:14".
+// "1200:14", "1200:14:3".
 std::string FormatEventId(const EventId& id);
 // The id of FormatEventId, or nullopt for anything else (sign, spaces, overflow included).
 std::optional<EventId> ParseEventId(std::string_view text);

@@ -44,6 +44,25 @@ std::shared_ptr<Session> NewSession(const std::string& id = "s") {
       id, sindyrl::ParseSessionConfig(json::parse(kConfig), sindyrl::ConfigSource::kRequest), 0.0);
 }
 
+// The same system as a dyna session, its policy trained in the publishing call (set in C++:
+// the events read the session, however its configuration was made).
+std::shared_ptr<Session> NewDynaSession() {
+  sindyrl::SessionConfig c =
+      sindyrl::ParseSessionConfig(json::parse(kConfig), sindyrl::ConfigSource::kRequest);
+  c.agent.kind = sindyrl::AgentKind::kDyna;
+  sindyrl::DynaOptions& d = c.agent.dyna;
+  d.train = sindyrl::DynaOptions::Train::kSync;
+  d.steps_per_fit = 100;
+  d.trainer.kind = sindyrl::PolicyTrainerOptions::Kind::kGradient;
+  d.trainer.policy.hidden = {8};
+  d.trainer.rollout_length = 10;
+  d.trainer.gradient.horizon = 10;
+  d.trainer.gradient.batch = 8;
+  d.sparse.samples = 200;
+  d.sparse.library.polynomial_degree = 1;
+  return std::make_shared<Session>("d", c, 0.0);
+}
+
 json Transitions(int n, int offset = 0) {
   json list = json::array();
   for (int i = offset; i < offset + n; ++i) {
@@ -178,12 +197,16 @@ TEST_CASE("sse: an event's fields, one data line per line of data", "[events][ss
   CHECK(f[0].data == "a\nb");
 }
 
-TEST_CASE("sse: event ids are TOTAL:VERSION and nothing else", "[events][sse]") {
+TEST_CASE("sse: event ids are TOTAL:VERSION[:POLICY] and nothing else", "[events][sse]") {
   CHECK(sindyrl::FormatEventId({1200, 14}) == "1200:14");
   CHECK(sindyrl::ParseEventId("1200:14") == EventId{1200, 14});
   CHECK(sindyrl::ParseEventId("0:0") == EventId{0, 0});
-  for (const char* bad : {"", ":", "1:", ":1", "1", "1:2:3", "-1:2", "+1:2", " 1:2", "1:2 ",
-                          "1.0:2", "0x1:2", "1234567890123456789:1", "a:b"}) {
+  // A dyna session's, once it has a policy.
+  CHECK(sindyrl::FormatEventId({1200, 14, 3}) == "1200:14:3");
+  CHECK(sindyrl::ParseEventId("1200:14:3") == EventId{1200, 14, 3});
+  for (const char* bad :
+       {"", ":", "1:", ":1", "1", "1:2:", "1:2:3:4", "1::3", "1:2:-3", "-1:2", "+1:2", " 1:2",
+        "1:2 ", "1.0:2", "0x1:2", "1234567890123456789:1", "a:b"}) {
     INFO(bad);
     CHECK_FALSE(sindyrl::ParseEventId(bad));
   }
@@ -242,6 +265,49 @@ TEST_CASE("events: the frames from a reader's state to the session's", "[events]
   CHECK(f[0].event == "end");
   CHECK(f[0].id.empty());
   CHECK(json::parse(f[0].data)["reason"] == "deleted");
+}
+
+TEST_CASE("events: a dyna session's trained policy, after the refit it was trained in",
+          "[events][dyna]") {
+  auto s = NewDynaSession();
+  EventId next;
+  Push(*s, 12);
+  s->Refit();
+  std::vector<Frame> f =
+      Frames(sindyrl::EventFrames(std::nullopt, s->activity().Latest(), *s, &next));
+  REQUIRE(f.size() == 3);
+  CHECK(f[0].event == "transitions");
+  CHECK(f[0].id == "12:0");
+  CHECK(f[1].event == "refit");
+  CHECK(f[1].id == "12:1");
+  CHECK(f[2].event == "policy");
+  CHECK(f[2].id == "12:1:1");
+  const json policy = json::parse(f[2].data);
+  CHECK(policy["policy_version"] == 1);
+  CHECK(policy["model_version"] == 1);
+  CHECK(policy["trainer"] == "gradient");
+  CHECK((policy["surrogate_return"].is_number() || policy["surrogate_return"].is_null()));
+  CHECK((policy["sparse_nonzero"].is_number_integer() || policy["sparse_nonzero"].is_null()));
+  CHECK(next == EventId{12, 1, 1});
+  CHECK(sindyrl::EventFrames(next, s->activity().Latest(), *s, &next).empty());
+
+  // The next refit trains again: refit then policy; a reader at the refit gets only the policy.
+  s->Refit();
+  f = Frames(sindyrl::EventFrames(next, s->activity().Latest(), *s, &next));
+  REQUIRE(f.size() == 2);
+  CHECK(f[0].id == "12:2:1");
+  CHECK(f[1].event == "policy");
+  CHECK(f[1].id == "12:2:2");
+  f = Frames(sindyrl::EventFrames(EventId{12, 2, 1}, s->activity().Latest(), *s, &next));
+  REQUIRE(f.size() == 1);
+  CHECK(f[0].event == "policy");
+  CHECK(json::parse(f[0].data)["policy_version"] == 2);
+  // A session without a policy keeps two-part ids (above); pushes keep the policy's version.
+  Push(*s, 2, 12);
+  f = Frames(sindyrl::EventFrames(next, s->activity().Latest(), *s, &next));
+  REQUIRE(f.size() == 1);
+  CHECK(f[0].event == "transitions");
+  CHECK(f[0].id == "14:2:2");
 }
 
 TEST_CASE("events: a stream sends changes in order and ends when the session closes", "[events]") {
