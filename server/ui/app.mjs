@@ -175,6 +175,13 @@ class SessionPage {
     this.modelWork = Promise.resolve();
     this.modelWanted = 0; // highest version announced by a refit event
     this.actionsTimer = null;
+    this.policy = null; // dyna: GET .../policy
+    this.policyWork = Promise.resolve();
+    this.policyWanted = 0; // highest version announced by a policy event
+    this.policyPlot = new SeriesPlot($("policy-plot"), {
+      xLabel: "policy version",
+      yLabel: "surrogate return",
+    });
     this.coefPlot = new SeriesPlot($("coef-plot"), {
       xLabel: "transitions stored at the fit",
       yLabel: "coefficient",
@@ -192,7 +199,9 @@ class SessionPage {
     document.title = `sindyrld: ${s.name || s.id}`;
     $("session-title").textContent = s.name || s.id;
     const agent = s.agent && s.agent.kind && s.agent.kind !== "mbrl" ? s.agent.kind : null;
-    this.hasModel = !agent;
+    // dyna learns a model as mbrl does, and a policy in it.
+    this.isDyna = agent === "dyna";
+    this.hasModel = !agent || this.isDyna;
     $("session-meta").textContent =
       `${s.id} · ${agent || s.model.kind} · states ${s.state_names.join(", ")} · ` +
       `actions ${s.action_names.join(", ")} · dt ${s.dt}`;
@@ -203,6 +212,8 @@ class SessionPage {
     }
     await this.fetchCurrent();
     this.renderModel();
+    if (this.isDyna) await this.fetchPolicy();
+    this.renderPolicy();
     this.renderCounts();
     await this.refreshActions();
     this.feed = new EventFeed(sessionPath(this.id, "/events"), {
@@ -220,6 +231,15 @@ class SessionPage {
     } catch (e) {
       if (!(e instanceof ApiError && e.code === "not_ready")) throw e;
       this.current = null;
+    }
+  }
+
+  async fetchPolicy() {
+    try {
+      this.policy = await get(sessionPath(this.id, "/policy"));
+    } catch (e) {
+      if (!(e instanceof ApiError && e.code === "not_ready")) throw e;
+      this.policy = null;
     }
   }
 
@@ -269,6 +289,9 @@ class SessionPage {
       this.modelWanted = Math.max(this.modelWanted, data.model_version);
       this.renderCounts();
       this.queueModel();
+    } else if (e.type === "policy") {
+      this.policyWanted = Math.max(this.policyWanted, data.policy_version);
+      this.queuePolicy();
     } else if (e.type === "end") {
       this.ended("This session was deleted; what it showed last stays on the page.");
     }
@@ -288,6 +311,20 @@ class SessionPage {
         }
         await this.fetchCurrent();
         this.renderModel();
+      } catch (e) {
+        showError(e.message);
+      }
+    });
+  }
+
+  // Fetches the announced policy, one fetch at a time (its history holds the ones skipped).
+  queuePolicy() {
+    this.policyWork = this.policyWork.then(async () => {
+      const have = this.policy ? this.policy.policy_version : 0;
+      if (this.policyWanted <= have) return;
+      try {
+        await this.fetchPolicy();
+        this.renderPolicy();
       } catch (e) {
         showError(e.message);
       }
@@ -346,6 +383,28 @@ class SessionPage {
     $("history-note").textContent = models.length
       ? `${models.length} models, versions ${models[0].version} to ${models[models.length - 1].version}`
       : "no models yet";
+  }
+
+  renderPolicy() {
+    $("policy").hidden = !this.isDyna;
+    if (!this.isDyna) return;
+    const p = this.policy;
+    const eqs = $("policy-equations");
+    eqs.dataset.version = String(p ? p.policy_version : 0);
+    $("policy-facts").textContent = p ? fmt.policyFacts(p) : "No policy yet: it is trained after the first model.";
+    this.policyPlot.update(fmt.policyReturnSeries(p));
+    const sparse = p && p.sparse && Array.isArray(p.sparse.equations) ? p.sparse : null;
+    if (!p) {
+      eqs.replaceChildren();
+    } else if (!sparse) {
+      eqs.replaceChildren(el("p", { text: "No sparse policy: its fit failed after this training.", className: "note" }));
+    } else {
+      eqs.replaceChildren(...sparse.equations.map((line, i) => el("code", { text: line, className: "equation", attrs: { "data-action": String(i) } })));
+    }
+    const facts = [];
+    if (sparse && Number.isFinite(sparse.nonzero)) facts.push(`${sparse.nonzero} nonzero`);
+    if (sparse && sparse.surrogate_return !== undefined) facts.push(`surrogate return ${fmt.formatNumber(sparse.surrogate_return)}`);
+    $("policy-sparse-facts").textContent = facts.join(" · ");
   }
 
   renderCoefficients(m) {

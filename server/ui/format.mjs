@@ -124,6 +124,27 @@ export function rmseSeries(models) {
   return { x, series, versions: fitted.map((m) => m.version) };
 }
 
+// A dyna session's trainings (GET .../policy's training.history): x the policy version, one
+// series, the trainer's surrogate return (null, a gap, where it was not finite).
+export function policyReturnSeries(policy) {
+  const history = policy && policy.training && Array.isArray(policy.training.history) ? policy.training.history : [];
+  const x = history.map((h) => h.policy_version);
+  const values = history.map((h) => (Number.isFinite(h.surrogate_return) ? h.surrogate_return : null));
+  return { x, series: [{ label: "surrogate return", values }], versions: x };
+}
+
+// The facts line of a trained policy: "policy v3 · gradient · trained in model v5 · ...".
+export function policyFacts(policy) {
+  if (!policy) return "";
+  const t = policy.training || {};
+  const facts = [`policy v${policy.policy_version}`, policy.trainer, `trained in model v${policy.model_version}`];
+  if (Number.isFinite(t.iterations)) facts.push(`${t.iterations} iterations`);
+  if (Number.isFinite(t.surrogate_steps)) facts.push(`${t.surrogate_steps} surrogate steps`);
+  if (t.surrogate_return !== undefined) facts.push(`surrogate return ${formatNumber(t.surrogate_return)}`);
+  if (Number.isFinite(t.seconds)) facts.push(`${formatSeconds(t.seconds)} training`);
+  return facts.filter(Boolean).join(" · ");
+}
+
 // The page's routes: "/ui" is the list, "/ui/sessions/ID" one session.
 export function route(pathname) {
   const m = /^\/ui\/sessions\/([^/]+)$/.exec(pathname);

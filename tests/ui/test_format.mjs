@@ -106,3 +106,38 @@ test("routes", () => {
   assert.deepEqual(fmt.route("/ui/sessions/ab%2Fc"), { view: "session", id: "ab/c" });
   assert.deepEqual(fmt.route("/ui/sessions/a/b"), { view: "list" });
 });
+
+test("a dyna session's policy: its surrogate return per training and its facts", () => {
+  const policy = {
+    policy_version: 3,
+    model_version: 5,
+    trainer: "gradient",
+    training: {
+      iterations: 21,
+      surrogate_steps: 67200,
+      surrogate_return: -12.5,
+      seconds: 1.5,
+      history: [
+        { policy_version: 1, model_version: 1, surrogate_return: -80.25, seconds: 0.5 },
+        { policy_version: 2, model_version: 3, surrogate_return: null, seconds: 0.5 },
+        { policy_version: 3, model_version: 5, surrogate_return: -12.5, seconds: 0.5 },
+      ],
+    },
+  };
+  assert.deepEqual(fmt.policyReturnSeries(policy), {
+    x: [1, 2, 3],
+    series: [{ label: "surrogate return", values: [-80.25, null, -12.5] }],
+    versions: [1, 2, 3],
+  });
+  assert.deepEqual(fmt.policyReturnSeries(null), {
+    x: [],
+    series: [{ label: "surrogate return", values: [] }],
+    versions: [],
+  });
+  assert.equal(
+    fmt.policyFacts(policy),
+    "policy v3 · gradient · trained in model v5 · 21 iterations · 67200 surrogate steps · " +
+      "surrogate return -12.5000 · 1.50 s training",
+  );
+  assert.equal(fmt.policyFacts(null), "");
+});
