@@ -53,7 +53,8 @@ Eigen::RowVectorXd GetRow(ByteReader* r, Eigen::Index n, const char* what,
 }  // namespace
 
 FeatureLibrary SparsePolicyLibrary(const SessionConfig& config) {
-  return FeatureLibrary(config.agent.dyna.sparse.library, config.state_names);
+  // FitSparsePolicy's: over the states, with the angle pairs of the session's problem.
+  return FeatureLibrary(config.agent.dyna.sparse.library, config.state_names, config.angles);
 }
 
 std::string EncodePolicy(const PolicySnapshot& p) {

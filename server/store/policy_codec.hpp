@@ -32,7 +32,7 @@ PolicyPtr DecodePolicy(std::string_view payload, const SessionConfig& config,
                        const std::string& where);
 
 // The library a dyna session's sparse policy is fitted over (agent.policy.sparse.library over
-// the state names), as the learner builds it.
+// the state names, with the session's angle pairs), as FitSparsePolicy builds it.
 FeatureLibrary SparsePolicyLibrary(const SessionConfig& config);
 
 }  // namespace sindyrl::store
