@@ -739,11 +739,12 @@ paths:
         in: header
         required: false
         description: |
-          The id of the last event a reader saw (TOTAL:VERSION, as the events' `id` fields):
+          The id of the last event a reader saw (TOTAL:VERSION, or TOTAL:VERSION:POLICY once a
+          dyna session has a trained policy, as the events' `id` fields):
           the stream then starts with what changed since, and sends nothing until something
           does when nothing has. Without it the stream starts with the current state. Anything
           else is 400 `invalid_argument`.
-        schema: {type: string, pattern: "^[0-9]{1,18}:[0-9]{1,18}$", example: "1200:14"}
+        schema: {type: string, pattern: "^[0-9]{1,18}:[0-9]{1,18}(:[0-9]{1,18})?$", example: "1200:14"}
     get:
       operationId: sessionEvents
       summary: The session's changes as server-sent events
@@ -762,6 +763,12 @@ paths:
                    "at_transition": 1200, "samples": 400, "rmse": [0.01, 0.2], "nonzero": 5,
                    "iterations": 3, "seconds": 0.0001}
 
+            id: 1200:14:3
+            event: policy
+            data: {"policy_version": 3, "model_version": 14, "trainer": "gradient",
+                   "surrogate_return": -41.2, "policy_return": -40.8, "seconds": 2.1,
+                   "sparse_nonzero": 4, "sparse_return": -43.0}
+
             : keep-alive
 
             event: end
@@ -770,16 +777,23 @@ paths:
         (each data field is one line; wrapped here). `transitions`: transitions were stored;
         the session's counts and its current model version. `refit`: a model was published
         (a refit, automatic or asked for); `model_version` and the model's `fit` fields, as in
-        GET .../model, and `refit_at`. An event's id is the state the reader is at after it
-        (transitions ever stored : model version it has been told of), so a reader that
+        GET .../model, and `refit_at`. `policy` (agent.kind dyna): a policy was trained in
+        the model `model_version`; the trainer's surrogate return of its last iteration, the
+        network's and the sparse policy's returns on the same starts (null where not finite,
+        and the sparse ones when its distillation failed), its nonzero terms, the training's
+        seconds; GET .../policy has the rest. An event's id is the state the reader is at
+        after it (transitions ever stored : model version it has been told of, and : policy
+        version once there is a policy), so a reader that
         reconnects with Last-Event-ID gets exactly what it missed, also from a daemon
         restarted on its --data-dir.
 
         Coalesced: the stream sends the latest state, never a queue. Changes while it writes
         or within 0.1 s of its last frame are sent as one transitions event (the latest
-        counts) and at most one refit event (the latest model: GET .../model/history has any
-        between). The first frames are the current state (a transitions event, and a refit
-        event once there is a model), or, with Last-Event-ID, only what changed since.
+        counts), at most one refit event (the latest model: GET .../model/history has any
+        between) and at most one policy event (the latest policy; its training history has
+        any between). The first frames are the current state (a transitions event, a refit
+        event once there is a model, a policy event once there is a policy), or, with
+        Last-Event-ID, only what changed since.
 
         A comment (`: keep-alive`) is sent after `--event-keep-alive` seconds (default 5)
         without a frame. The stream ends with an `end` event when the session is deleted,
