@@ -149,6 +149,43 @@ TEST_CASE("policy: the mean is the bounds' centre plus half-range times the netw
   CHECK(policy.ActionStd()(0) == Approx(2.0));
 }
 
+TEST_CASE("policy: rebuilt from its stored parts, it acts bit for bit as the original",
+          "[policy]") {
+  Rng rng(4);
+  const Eigen::Vector2d low(-1.0, 0.0), high(3.0, 1.0);
+  PolicyOptions options;
+  options.hidden = {5, 4};
+  Policy policy(3, low, high, options, &rng);
+  policy.SetObservationFilter(Eigen::RowVector3d(0.5, -1.0, 2.0),
+                              Eigen::RowVector3d(2.0, 1.0, 4.0));
+  (*policy.mutable_log_std())(1) = -0.7;
+
+  const Mlp net(MlpParameters(policy.net().layers()), policy.net().activation());
+  const Policy back(net, policy.u_low(), policy.u_high(), policy.log_std(), policy.obs_mean(),
+                    policy.obs_std());
+  CHECK(back.centre() == policy.centre());
+  CHECK(back.half_range() == policy.half_range());
+  CHECK(back.ActionStd() == policy.ActionStd());
+  const Eigen::MatrixXd x = UniformStarts(9, 3, 3.0, 5);
+  Eigen::MatrixXd ua, ub;
+  PolicyWorkspace wa, wb;
+  policy.Act(x, &ua, &wa);
+  back.Act(x, &ub, &wb);
+  CHECK(ua == ub);
+
+  // Parts that do not fit are refused.
+  MlpParameters broken = policy.net().layers();
+  broken[1].w.resize(3, 4);  // reads 3, the layer before gives 5
+  CHECK_THROWS_AS(Mlp(broken, Activation::kTanh), Error);
+  CHECK_THROWS_AS(Mlp(MlpParameters{}, Activation::kTanh), Error);
+  CHECK_THROWS_AS(Policy(net, Eigen::VectorXd::Zero(3), Eigen::VectorXd::Ones(3),
+                         Eigen::RowVectorXd::Zero(3), policy.obs_mean(), policy.obs_std()),
+                  Error);
+  CHECK_THROWS_AS(Policy(net, low, high, policy.log_std(), policy.obs_mean(),
+                         Eigen::RowVector3d(1.0, 0.0, 1.0)),
+                  Error);
+}
+
 TEST_CASE("policy: MeanBackward is the mean's exact gradient", "[policy]") {
   Rng rng(3);
   PolicyOptions options;
