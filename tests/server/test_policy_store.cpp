@@ -1,6 +1,7 @@
 // A dyna session's policy in the store, without a daemon: each trained policy appended to the
 // log as a kPolicy record, and the newest one written into every snapshot, so compaction keeps
-// it (the restart through HTTP is tests/integration/test_persistence.cpp's).
+// it (a store loaded again: test_policy_restore.cpp; the restart through HTTP:
+// tests/integration/test_dyna_persistence.cpp).
 
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -53,8 +54,7 @@ SessionConfig DynaConfig() {
   d.trainer.rollout_length = 20;
   d.trainer.gradient.horizon = 10;
   d.trainer.gradient.batch = 8;
-  d.sparse.samples = 200;
-  d.sparse.library.polynomial_degree = 2;
+  d.sparse.samples = 200;  // the library: the default's, degree 3
   REQUIRE_FALSE(c.Validate().has_value());
   return c;
 }
