@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "codec/json_read.hpp"
 #include "codec/session_json.hpp"
 #include "core/error.hpp"
 
@@ -49,21 +50,20 @@ json RefitData(const ModelSnapshot& model, const ActivityState& now, const Sessi
   return data;
 }
 
-json Finite(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-
 // A trained policy's event: what the training reached (the trainer's surrogate return of its
 // last iteration, as GET .../policy's training), and its distilled sparse policy.
 json PolicyData(const PolicySnapshot& p) {
-  const double surrogate = p.history.empty() ? 0.0 : p.history.back().surrogate_return;
-  const double seconds = p.history.empty() ? 0.0 : p.history.back().seconds;
-  return {{"policy_version", p.version},
-          {"model_version", p.model_version},
-          {"trainer", p.trainer},
-          {"surrogate_return", Finite(surrogate)},
-          {"policy_return", Finite(p.policy_return)},
-          {"seconds", seconds},
-          {"sparse_nonzero", p.sparse.empty() ? json(nullptr) : json(p.sparse.nonzero())},
-          {"sparse_return", p.sparse.empty() ? json(nullptr) : Finite(p.sparse_return)}};
+  const bool trained = !p.history.empty();  // always, for a published policy
+  return {
+      {"policy_version", p.version},
+      {"model_version", p.model_version},
+      {"trainer", p.trainer},
+      {"surrogate_return",
+       trained ? codec::FiniteOrNull(p.history.back().surrogate_return) : json(nullptr)},
+      {"policy_return", codec::FiniteOrNull(p.policy_return)},
+      {"seconds", trained ? codec::FiniteOrNull(p.history.back().seconds) : json(nullptr)},
+      {"sparse_nonzero", p.sparse.empty() ? json(nullptr) : json(p.sparse.nonzero())},
+      {"sparse_return", p.sparse.empty() ? json(nullptr) : codec::FiniteOrNull(p.sparse_return)}};
 }
 
 }  // namespace

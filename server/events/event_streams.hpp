@@ -50,7 +50,8 @@ inline constexpr std::chrono::milliseconds kPollSlice{100};
 
 // The frames that bring a reader from `seen` (nullopt: it has seen nothing) to `now` and the
 // session's current model, and *next: the id it is then at. Empty when nothing changed. Ends
-// with the end event when `now.closed`.
+// with the end event when `now.closed`. A dyna session's policy event comes when the current
+// policy is not the one `seen` names (its id carries the policy version).
 std::string EventFrames(const std::optional<EventId>& seen, const ActivityState& now,
                         const Session& session, EventId* next);
 
