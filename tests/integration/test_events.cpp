@@ -307,6 +307,18 @@ TEST_CASE("events: a dyna session sends a policy event per trained policy", "[ev
   CHECK(data["model_version"] == 1);
   CHECK(data["trainer"] == "gradient");
   CHECK(data["surrogate_return"] == d.Get(S(id, "/policy")).body["training"]["surrogate_return"]);
+  CHECK(data.contains("sparse_nonzero"));
+  CHECK(data.contains("policy_return"));
+
+  // Last-Event-ID resumes after the policy: at it, nothing; at the refit before it, the policy.
+  EventReader at(d.port(), S(id, "/events"), {"Last-Event-ID: " + policy.id});
+  REQUIRE(at.status() == 200);
+  CHECK_FALSE(at.Next(0.5));
+  EventReader behind(d.port(), S(id, "/events"), {"Last-Event-ID: 40:1"});
+  const std::optional<Event> e = behind.Next();
+  REQUIRE(e);
+  CHECK(e->type == "policy");
+  CHECK(e->id == "40:1:1");
 }
 
 TEST_CASE("events: an automatic refit comes after the transitions that caused it", "[events]") {
