@@ -5,6 +5,7 @@ sindyrld with tokens, and the checks read the DOM.
   test_dashboard.py test --sindyrld PATH
       The page asks for the token, shows the equations GET /model gives, plots the history,
       updates the equations and the plot after a refit without reloading (the event stream),
+      shows a dyna session's surrogate return per training and its sparse policy's equations,
       lists only the tenant's sessions, shows another tenant's session as missing, notices a
       delete, and needs no exception to its Content-Security-Policy. About 10 s.
 
@@ -222,6 +223,35 @@ def run_test(args):
             c.check(page.eval("document.querySelectorAll('#actions tbody tr').length") == 10,
                     "the last ten actions are shown")
 
+            # A dyna session: its surrogate return per training and its sparse policy, each
+            # training reaching the page through its policy event.
+            dyna_config = oscillator_config("oscillator-dyna")
+            dyna_config["agent"] = {"kind": "dyna", "policy": {
+                "trainer": "gradient", "hidden": [8], "train": "sync", "steps_per_fit": 2000,
+                "sparse": {"library": {"polynomial_degree": 1}}}}
+            dyna = daemon.ok("POST", "/v1/sessions", dyna_config, TOKEN_ALICE, 201)["id"]
+            daemon.ok("POST", f"/v1/sessions/{dyna}/transitions",
+                      oscillator_transitions(200, 1.0, 0.5, 0), TOKEN_ALICE)
+            daemon.ok("POST", f"/v1/sessions/{dyna}/refit", {}, TOKEN_ALICE)
+            page.goto(f"{daemon.url}/ui/sessions/{dyna}")
+            page.wait_for("document.getElementById('policy-equations').dataset.version === '1'",
+                          what="policy version 1 on the page")
+            page.wait_for("document.getElementById('connection').dataset.state === 'live'",
+                          what="the dyna session's event stream to open")
+            daemon.ok("POST", f"/v1/sessions/{dyna}/refit", {}, TOKEN_ALICE)
+            policy = daemon.ok("GET", f"/v1/sessions/{dyna}/policy", token=TOKEN_ALICE)
+            page.wait_for("document.getElementById('policy-equations').dataset.version === '2'",
+                          what="policy version 2 on the page, without a reload")
+            c.check(page.eval("document.getElementById('policy-plot').dataset.points") == "2",
+                    "the surrogate return is plotted per training")
+            shown = page.eval("[...document.querySelectorAll('#policy-equations .equation')]"
+                              ".map((e) => e.textContent)")
+            expected = policy["sparse"]["equations"] if policy["sparse"] else []
+            c.check(shown == expected, "the sparse policy's equations are GET .../policy's",
+                    f"shown {shown}, policy {expected}")
+            c.check(not page.eval("document.getElementById('plots').hidden"),
+                    "a dyna session's model is plotted too")
+
             # Another tenant's session is a missing one, here as in the API.
             page.goto(f"{daemon.url}/ui/sessions/{bob}")
             message = page.wait_for("!document.getElementById('error').hidden && "
@@ -236,8 +266,11 @@ def run_test(args):
                           what="the session list")
             rows = page.eval("[...document.querySelectorAll('#sessions tbody tr')]"
                              ".map((r) => [...r.cells].map((td) => td.textContent))")
-            c.check(len(rows) == 1 and rows[0][0] == "oscillator-drift" and rows[0][1] == sid,
+            c.check(sorted(r[0] for r in rows) == ["oscillator-drift", "oscillator-dyna"],
                     "the list shows the tenant's sessions only", str(rows))
+            rows = [r for r in rows if r[1] == sid]
+            c.check(len(rows) == 1 and rows[0][0] == "oscillator-drift",
+                    "the list shows the session's name and id", str(rows))
             c.check(rows[0][3] == "400" and rows[0][4] == "2", "the list shows buffer and model",
                     str(rows))
             c.check(rows[0][5].endswith("ago") and rows[0][6].endswith("ms"),
