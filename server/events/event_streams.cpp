@@ -50,18 +50,20 @@ json RefitData(const ModelSnapshot& model, const ActivityState& now, const Sessi
   return data;
 }
 
-// A policy event's data: which policy, trained in which model, and how its last training went.
+// A trained policy's event: what the training reached (the trainer's surrogate return of its
+// last iteration, as GET .../policy's training), and its distilled sparse policy.
 json PolicyData(const PolicySnapshot& p) {
-  json data = {{"policy_version", p.version},
-               {"model_version", p.model_version},
-               {"trainer", p.trainer},
-               {"surrogate_return", nullptr},
-               {"seconds", nullptr}};
-  if (!p.history.empty()) {
-    data["surrogate_return"] = codec::FiniteOrNull(p.history.back().surrogate_return);
-    data["seconds"] = codec::FiniteOrNull(p.history.back().seconds);
-  }
-  return data;
+  const bool trained = !p.history.empty();  // always, for a published policy
+  return {
+      {"policy_version", p.version},
+      {"model_version", p.model_version},
+      {"trainer", p.trainer},
+      {"surrogate_return",
+       trained ? codec::FiniteOrNull(p.history.back().surrogate_return) : json(nullptr)},
+      {"policy_return", codec::FiniteOrNull(p.policy_return)},
+      {"seconds", trained ? codec::FiniteOrNull(p.history.back().seconds) : json(nullptr)},
+      {"sparse_nonzero", p.sparse.empty() ? json(nullptr) : json(p.sparse.nonzero())},
+      {"sparse_return", p.sparse.empty() ? json(nullptr) : codec::FiniteOrNull(p.sparse_return)}};
 }
 
 }  // namespace
@@ -80,29 +82,31 @@ std::string EventStreamOptions::Validate() const {
 }
 
 std::string EventFrames(const std::optional<EventId>& seen, const ActivityState& now,
-                        const Session& session, EventId* next, int64_t* policy_seen) {
+                        const Session& session, EventId* next) {
   std::string out;
   const SnapshotPtr model = session.current_model();  // at least now.model_version
+  const PolicyPtr policy = session.policy();          // at least now.policy_version
   const int64_t version = model ? model->version : 0;
   const int64_t seen_version = seen ? seen->model_version : 0;
+  const int64_t seen_policy = seen ? seen->policy_version : 0;
   if (!seen || seen->total_pushed != now.total_pushed) {
-    // The id keeps the version the reader has seen: should it go before the refit frame that
+    // The id keeps the versions the reader has seen: should it go before the refit frame that
     // follows, it resumes with that frame.
     const json data = {{"buffer_size", now.buffer_size},
                        {"total_pushed", now.total_pushed},
                        {"model_version", version}};
-    out += SseEvent(FormatEventId({now.total_pushed, seen_version}), "transitions", Dump(data));
+    out += SseEvent(FormatEventId({now.total_pushed, seen_version, seen_policy}), "transitions",
+                    Dump(data));
   }
-  EventId at{now.total_pushed, seen_version};
+  EventId at{now.total_pushed, seen_version, seen_policy};
   if (model && (!seen || seen->model_version != version)) {
     at.model_version = version;
     out += SseEvent(FormatEventId(at), "refit", Dump(RefitData(*model, now, session)));
   }
-  if (policy_seen && now.policy_version != *policy_seen) {
-    if (const PolicyPtr policy = session.policy(); policy && policy->version != *policy_seen) {
-      out += SseEvent(FormatEventId(at), "policy", Dump(PolicyData(*policy)));
-      *policy_seen = policy->version;
-    }
+  // After the refit: a policy is trained in a model already published.
+  if (policy && policy->version != seen_policy) {
+    at.policy_version = policy->version;
+    out += SseEvent(FormatEventId(at), "policy", Dump(PolicyData(*policy)));
   }
   if (now.closed) out += SseEvent("", "end", R"({"reason":"deleted"})");
   *next = at;
@@ -116,10 +120,9 @@ void RunEventStream(StreamSink& sink, const std::shared_ptr<Session>& session,
   const Clock::duration keep_alive = Seconds(options.keep_alive);
   Clock::time_point last_frame = Clock::now();
   ActivityState now = activity.Latest();
-  int64_t policy_seen = 0;
   while (true) {
     EventId next;
-    const std::string frames = EventFrames(seen, now, *session, &next, &policy_seen);
+    const std::string frames = EventFrames(seen, now, *session, &next);
     if (!frames.empty()) {
       if (!sink.Write(frames)) return;
       seen = next;

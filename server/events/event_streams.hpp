@@ -7,13 +7,18 @@
 //   id: 1200:13  event: transitions  data: {"buffer_size", "total_pushed", "model_version"}
 //   id: 1200:14  event: refit        data: {"model_version", "refit_at", and the model's fit:
 //                                           "at_transition", "samples", "rmse", "nonzero", ...}
+//   id: 1200:14:3 event: policy      data: {"policy_version", "model_version", "trainer",
+//                                           "surrogate_return", "policy_return", "seconds",
+//                                           "sparse_nonzero", "sparse_return"} (dyna; null
+//                                           for a return that is not finite, or no sparse policy)
 //   : keep-alive                                  (after keep_alive seconds without a frame)
 //   event: end   data: {"reason": "deleted"}      (the session was deleted; the stream ends)
 //
 // A reader gets the latest state, never a queue: changes while it reads or while the stream
 // waits out min_interval coalesce into one transitions event (the latest counts) and at most
-// one refit event (the latest model; GET .../model/history has the ones between). The first
-// frames are the current state (transitions, and refit once there is a model), or, with
+// one refit event (the latest model; GET .../model/history has the ones between), and at most
+// one policy event (the latest policy). The first frames are the current state (transitions,
+// refit once there is a model, policy once there is one), or, with
 // Last-Event-ID, only what changed since that id. Each stream holds its connection's thread
 // (not a --threads slot) until it ends: the client goes, the session is deleted or the daemon
 // stops (within kPollSlice); hence the caps.
@@ -45,12 +50,10 @@ inline constexpr std::chrono::milliseconds kPollSlice{100};
 
 // The frames that bring a reader from `seen` (nullopt: it has seen nothing) to `now` and the
 // session's current model, and *next: the id it is then at. Empty when nothing changed. Ends
-// with the end event when `now.closed`. With `policy_seen` (a dyna session's policy version the
-// reader has been sent, 0: none), a policy event when a newer policy is current, and the
-// version it announced in *policy_seen. The id does not carry it: a reader that resumes is
-// sent the current policy again.
+// with the end event when `now.closed`. A dyna session's policy event comes when the current
+// policy is not the one `seen` names (its id carries the policy version).
 std::string EventFrames(const std::optional<EventId>& seen, const ActivityState& now,
-                        const Session& session, EventId* next, int64_t* policy_seen = nullptr);
+                        const Session& session, EventId* next);
 
 // Streams `session`'s events into `sink` until the client or the server goes or the session is
 // closed. `seen`: the reader's Last-Event-ID.
