@@ -1,7 +1,9 @@
 #include "policy/policy.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <span>
 
 namespace sindyrl {
 
@@ -75,11 +77,30 @@ void Policy::Act(const Eigen::MatrixXd& x, Eigen::MatrixXd* u, PolicyWorkspace* 
   ClipActions(u_low_, u_high_, u);
 }
 
+void Policy::ActInto(const double* x, double* u, PolicyScratch* s) const {
+  const int nx = state_dim(), nu = action_dim();
+  if (s->z.rows() != 1 || s->z.cols() != nx) s->z.resize(1, nx);
+  for (int j = 0; j < nx; ++j) s->z(0, j) = (x[j] - obs_mean_(j)) / obs_std_(j);
+  if (s->a.size() < net_.layers().size()) s->a.resize(net_.layers().size());
+  // The one-row batch's own forward pass, not a row-vector copy of it: Eigen picks its kernels
+  // by the runtime shape (a one-row block's tanh takes libm's exp, a contiguous row vector's the
+  // vectorised one, and the products sum in other orders), so only this gives the same bits.
+  const auto y = net_.Forward(s->z, std::span<Eigen::MatrixXd>(s->a));
+  for (int j = 0; j < nu; ++j) {
+    const double mean = y(0, j) * half_(j) + centre_(j);
+    u[j] = std::min(std::max(mean, u_low_(j)), u_high_(j));  // ClipActions' order
+  }
+}
+
 Eigen::VectorXd Policy::Act(const Eigen::VectorXd& x) const {
-  PolicyWorkspace ws;
-  Eigen::MatrixXd u;
-  Act(Eigen::MatrixXd(x.transpose()), &u, &ws);
-  return u.row(0).transpose();
+  if (x.size() != state_dim()) {
+    throw Error(ErrorCode::kInternal, "Policy::Act: wrong state size");
+  }
+  // Per thread: the daemon's workers act for many sessions at once.
+  thread_local PolicyScratch scratch;
+  Eigen::VectorXd u(action_dim());
+  ActInto(x.data(), u.data(), &scratch);
+  return u;
 }
 
 Eigen::RowVectorXd Policy::ActionStd() const {

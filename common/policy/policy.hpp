@@ -41,6 +41,13 @@ struct PolicyWorkspace {
   Eigen::MatrixXd z, mean, dz;
 };
 
+// The buffers of a single-state act (Policy::ActInto): one row per layer, sized on first use to
+// the policy's shapes; a warm call for the same shapes does not allocate.
+struct PolicyScratch {
+  Eigen::MatrixXd z;
+  std::vector<Eigen::MatrixXd> a;
+};
+
 class Policy {
  public:
   Policy() = default;
@@ -55,6 +62,10 @@ class Policy {
 
   // Row i of *u: the mean action at row i of x, clipped to the bounds (what act serves).
   void Act(const Eigen::MatrixXd& x, Eigen::MatrixXd* u, PolicyWorkspace* ws) const;
+  // The same for one state: x holds state_dim() values, u receives action_dim(). The bits of
+  // the batched Act on a one-row batch, without its allocations (what act serves).
+  void ActInto(const double* x, double* u, PolicyScratch* scratch) const;
+  // ActInto on a scratch of the calling thread's; allocates the returned vector only.
   Eigen::VectorXd Act(const Eigen::VectorXd& x) const;
 
   // The unclipped mean μ(x) for the n rows of x, a view into ws->mean (kept for MeanBackward).

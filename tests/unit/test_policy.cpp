@@ -144,9 +144,51 @@ TEST_CASE("policy: the mean is the bounds' centre plus half-range times the netw
   policy.Act(x, &u, &ws);
   for (Eigen::Index r = 0; r < x.rows(); ++r) {
     for (int j = 0; j < 2; ++j) CHECK(u(r, j) == std::clamp(mean(r, j), low(j), high(j)));
-    CHECK((policy.Act(Eigen::VectorXd(x.row(r).transpose())) - u.row(r).transpose()).norm() == 0);
+    // Within rounding only: a row's last bits depend on where it sits in a batch (Eigen's
+    // vectorised exp for whole packets of rows, libm's for the rest); the single-state act has
+    // the one-row batch's bits (the next test).
+    const Eigen::VectorXd single = policy.Act(Eigen::VectorXd(x.row(r).transpose()));
+    CHECK((single - u.row(r).transpose()).norm() <= 1e-14);
   }
   CHECK(policy.ActionStd()(0) == Approx(2.0));
+}
+
+TEST_CASE("policy: the single-state act has the one-row batch's bits", "[policy]") {
+  const Activation activation = GENERATE(Activation::kTanh, Activation::kRelu);
+  CAPTURE(ActivationName(activation));
+  Rng rng(11);
+  PolicyOptions options;  // [64, 64], what act serves by default
+  options.activation = activation;
+  options.output_scale = 1.0;
+  const Eigen::Vector2d low(-2.0, -0.5), high(2.0, 1.5);
+  Policy policy(3, low, high, options, &rng);
+  policy.mutable_net()->mutable_layers()->back().w *= 5.0;  // |y| > 1 somewhere: clipped means
+  policy.SetObservationFilter(Eigen::RowVector3d(0.1, -0.2, 0.3),
+                              Eigen::RowVector3d(0.7, 1.3, 2.9));
+  const Eigen::MatrixXd x = UniformStarts(500, 3, 4.0, 12);
+  // A workspace that has seen a larger batch keeps its rows (views of the top one): the same bits.
+  PolicyWorkspace fresh, used;
+  Eigen::MatrixXd u_all, u_one;
+  policy.Act(x, &u_all, &used);
+  PolicyScratch scratch;
+  int clipped = 0;
+  for (Eigen::Index r = 0; r < x.rows(); ++r) {
+    const Eigen::VectorXd state = x.row(r).transpose();
+    Eigen::MatrixXd row = x.row(r);
+    policy.Act(row, &u_one, r % 2 ? &used : &fresh);
+    Eigen::Vector2d u;
+    policy.ActInto(state.data(), u.data(), &scratch);
+    const Eigen::VectorXd v = policy.Act(state);
+    for (int j = 0; j < 2; ++j) {
+      CAPTURE(r, j);
+      REQUIRE(u(j) == u_one(0, j));
+      REQUIRE(v(j) == u_one(0, j));
+      clipped += u(j) == low(j) || u(j) == high(j);
+    }
+  }
+  CHECK(clipped > 0);
+  CHECK(clipped < 2 * x.rows());
+  CHECK_THROWS_AS(policy.Act(Eigen::VectorXd::Zero(2)), Error);
 }
 
 TEST_CASE("policy: MeanBackward is the mean's exact gradient", "[policy]") {
