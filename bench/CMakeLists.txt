@@ -7,6 +7,12 @@ add_executable(sindyrl_bench bench_core.cpp)
 target_link_libraries(sindyrl_bench PRIVATE sindyrl_bench_problems benchmark::benchmark
   nlohmann_json::nlohmann_json)
 
+# The dyna policies: acting, the trainers' throughput and time to a return (against
+# bench/peers/torch_policy.py).
+add_executable(sindyrl_bench_policy bench_policy.cpp)
+target_link_libraries(sindyrl_bench_policy PRIVATE sindyrl_bench_problems benchmark::benchmark
+  nlohmann_json::nlohmann_json)
+
 # Against a real daemon on loopback; only bench_transport.cpp includes httplib.h.
 if(TARGET sindyrld AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_http.cpp)
   add_executable(sindyrl_bench_http bench_http.cpp bench_transport.cpp)
