@@ -84,6 +84,11 @@ class Report:
             f = os.path.join(results_dir, f"isa_{path}.json")
             if os.path.exists(f):
                 self.isa[path] = core_results(f)
+        # The dyna policies (sindyrl_bench_policy) and their PyTorch peer, when run.
+        policy_path = os.path.join(results_dir, "policy.json")
+        self.policy = core_results(policy_path) if os.path.exists(policy_path) else {}
+        torch_path = os.path.join(results_dir, "torch.json")
+        self.torch = load(torch_path) if os.path.exists(torch_path) else {}
         self.commit, self.flags = commit, flags
         self.ghz = self.core.get("clock/probe", {}).get("GHz", 0)  # the counter is in GHz
         self.cpu = self.cpuinfo()
@@ -500,6 +505,63 @@ class Report:
                      table(["batch", "time per batch", "transitions/s"], rows))
         return "\n\n".join(parts)
 
+    def policy_tables(self):
+        """Acting with a dyna policy and training one, against the PyTorch peer."""
+        if not self.policy:
+            return "(the policy benchmarks were not run)"
+        p = self.policy
+        sec = lambda name: p.get(name, {}).get("seconds")  # noqa: E731
+        torch_act = self.torch.get("act", {}).get("seconds")
+        rows = []
+        for label, name, peer in (
+                ("[64, 64] tanh, `Policy::ActInto` (caller's scratch)", "policy/act/64x64/into", True),
+                ("[64, 64] tanh, `Policy::Act(VectorXd)` (what act serves)", "policy/act/64x64/vector", True),
+                ("[64, 64] tanh, batched `Act` on one row, warm workspace", "policy/act/64x64/one_row_batch", False),
+                ("[64, 64] tanh, before: a workspace and matrices per call", "policy/act/64x64/fresh_batch", False),
+                (f"sparse policy, {int(p.get('sparse/act/pendulum', {}).get('terms', 0))} terms of the degree-3 "
+                 f"library, `SparsePolicy::Act(VectorXd)`", "sparse/act/pendulum", False)):
+            t = sec(name)
+            rows.append([label, fmt_time(t), fmt_time(torch_act) if peer else "–",
+                         fmt_ratio(ratio(torch_act, t)) if peer else "–"])
+        act = sec("policy/act/64x64/vector")
+        self.targets.append(("act: policy, [64, 64] tanh network, one state in process", fmt_time(act),
+                             f"PyTorch {fmt_time(torch_act)}", fmt_ratio(ratio(torch_act, act)), "≤ 2 µs",
+                             act is not None and act <= 2e-6))
+        sparse = sec("sparse/act/pendulum")
+        self.targets.append(("act: sparse policy, one state in process", fmt_time(sparse), "–", "–",
+                             "≤ 0.2 µs", sparse is not None and sparse <= 0.2e-6))
+        header = ["one action, one state (pendulum observation)", "ours", "PyTorch, batch 1",
+                  "PyTorch / ours"]
+        parts = [table(header, rows)]
+
+        def to_target(reached, cpu, steps):
+            if reached is None:
+                return "–"
+            return f"{cpu:.1f} s ({steps / 1e6:.2f} M steps)" if reached else \
+                f"not reached in {steps / 1e6:.2f} M steps ({cpu:.0f} s)"
+
+        rows = []
+        torch_ppo = self.torch.get("ppo", {})
+        ours_ppo = p.get("trainer/ppo/to_target", {})
+        for label, steps_name, run in (("PPO (ours)", "trainer/ppo/steps", ours_ppo),
+                                       ("gradient through the model (ours)", "trainer/gradient/steps",
+                                        p.get("trainer/gradient/to_target", {}))):
+            reached = None if not run else bool(run.get("reached"))
+            rows.append([label, f"{p.get(steps_name, {}).get('steps/s', 0):,.0f}",
+                         to_target(reached, run.get("cpu_seconds", 0), run.get("steps", 0)),
+                         f"{run.get('return', float('nan')):.1f}", f"{run.get('best_return', float('nan')):.1f}",
+                         f"{run.get('budget', 0) / 1e6:.2f} M"])
+        if torch_ppo:
+            rows.append(["PPO (PyTorch peer)", f"{torch_ppo['steps_per_second']:,.0f}",
+                         to_target(torch_ppo["reached"], torch_ppo["cpu_seconds"], torch_ppo["steps"]),
+                         f"{torch_ppo['return']:.1f}", f"{torch_ppo['best_return']:.1f}",
+                         f"{torch_ppo['budget'] / 1e6:.2f} M"])
+        target = ours_ppo.get("target", torch_ppo.get("target"))
+        header = ["trainer", "surrogate steps/s", f"CPU time to a mean-action return ≥ {target:.1f}",
+                  "last return", "best return", "budget"]
+        parts.append(table(header, rows))
+        return "\n\n".join(parts)
+
     def target_table(self):
         rows = [[w, o, ref, r, t, "met" if ok else "**missed**"] for w, o, ref, r, t, ok in self.targets]
         return table(["target", "ours", "reference", "ratio", "wanted", ""], rows)
@@ -536,6 +598,7 @@ def main():
         "HTTP_TABLES": r.http_tables(),
         "NN_ACT_TABLE": r.nn_act_table(),
         "SCALING_TABLES": r.scaling_tables(),
+        "POLICY_TABLES": r.policy_tables(),
         "LEAD_FIGURES": r.lead_figures(),
     }
     sections["TARGET_TABLE"] = r.target_table()  # after the others: they collect the targets
