@@ -36,7 +36,8 @@ double Draw(WeightInit init, int fan_in, int fan_out, Rng* rng) {
 
 // tanh x = 1 − 2/(e^{2x} + 1) for n contiguous doubles, in place, two at a time through
 // Eigen's vectorised exp (a fixed-size pair is one SSE2 packet; the odd last one is padded, so
-// every value takes the same path and a row's bits do not depend on the batch's shape). libm's
+// every value takes the same path: the activation adds no dependence on the batch's shape to
+// the GEMMs' own summation order). libm's
 // scalar tanh (Eigen's double tanh) was half of PPO's training time, SLEEF's SSE2 tanh more.
 // Absolute error ~1e-16 (the relative error grows only where |x| < 1e-8, harmless for an
 // activation); ±1 beyond |x| ≈ 19, never NaN for a finite x; baseline code, so the same bits

@@ -144,10 +144,11 @@ TEST_CASE("policy: the mean is the bounds' centre plus half-range times the netw
   policy.Act(x, &u, &ws);
   for (Eigen::Index r = 0; r < x.rows(); ++r) {
     for (int j = 0; j < 2; ++j) CHECK(u(r, j) == std::clamp(mean(r, j), low(j), high(j)));
-    // The same bits: every hidden value takes the same vectorised path wherever its row sits
-    // in a batch (nn/mlp.cpp's TanhInPlace), so the single-state act equals its batch row.
+    // Within rounding only: a batch's GEMM sums in another order than one row's product, so
+    // a row's last bits depend on the batch it is in; the single-state act has the one-row
+    // batch's bits (the next test).
     const Eigen::VectorXd single = policy.Act(Eigen::VectorXd(x.row(r).transpose()));
-    CHECK(single == u.row(r).transpose());
+    CHECK((single - u.row(r).transpose()).norm() <= 1e-14);
   }
   CHECK(policy.ActionStd()(0) == Approx(2.0));
 }
@@ -187,6 +188,7 @@ TEST_CASE("policy: rebuilt from its stored parts, it acts bit for bit as the ori
   CHECK_THROWS_AS(Policy(net, low, high, policy.log_std(), policy.obs_mean(),
                          Eigen::RowVector3d(1.0, 0.0, 1.0)),
                   Error);
+}
 
 TEST_CASE("policy: the single-state act has the one-row batch's bits", "[policy]") {
   const Activation activation = GENERATE(Activation::kTanh, Activation::kRelu);
