@@ -70,7 +70,9 @@ json Dyna(const Environment& env, uint64_t seed, const json& planner, const char
   policy["act"] = act;
   json refit = OnlineRefit(env);
   refit["every"] = d.dyna_refit_every;
-  return {{"model", SindyModel(env)},
+  json model = SindyModel(env);
+  model.update(d.dyna_model);
+  return {{"model", model},
           {"refit", refit},
           {"planner", planner},
           {"agent", {{"kind", "dyna"}, {"policy", policy}}}};

@@ -175,6 +175,10 @@ CLI::App* AddPaper(CLI::App* app, RawOptions* raw, CliCommand* cmd) {
                    "run only these experiments (ids as in results.json, or a prefix and '*', "
                    "e.g. cartpole-*)")
       ->type_name("NAME");
+  paper
+      ->add_option("--skip", cmd->paper.skip,
+                   "leave these experiments out (ids or a prefix and '*', e.g. gym-pendulum-dyna*)")
+      ->type_name("NAME");
   paper->add_flag("--quick", raw->quick,
                   "1 seed, 60-step episodes, unless --seeds/--steps say otherwise");
   paper->footer(TokenFooter(""));
@@ -321,7 +325,7 @@ void FinishPaper(const CLI::App& paper, const RawOptions& raw, CliCommand* cmd) 
   }
   cmd->paper.jobs = static_cast<int>(ParseUnsigned(raw.jobs, "--jobs", 0, 256));
   try {
-    SelectExperiments(cmd->paper.only);
+    SelectExperiments(cmd->paper.only, cmd->paper.skip);
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--only: ") + e.what());
   }

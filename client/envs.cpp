@@ -372,10 +372,12 @@ class GymPendulum : public Environment {
     d.nn_refit_every = 10;
     d.nn_steps = 200;
     // dyna: a training after every 50 transitions, 40,000 surrogate steps each (ten PPO
-    // iterations of 4,000), 10 epochs instead of sindy-rl's 30 — the paper's budget
-    // (docs/experiments.md: chosen on seeds 100–104).
+    // iterations of 4,000), 10 epochs instead of sindy-rl's 30 — the paper's budget — and
+    // midpoint targets, whose kinematic rows carry fewer spurious terms for the policy to
+    // exploit (docs/experiments.md: chosen on seeds 100–104).
     d.dyna_refit_every = 50;
     d.dyna_policy = {{"steps_per_fit", 40000}, {"ppo", {{"epochs", 10}}}};
+    d.dyna_model = {{"derivative", "midpoint"}};
     return d;
   }
 

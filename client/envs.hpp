@@ -50,6 +50,7 @@ struct EnvDefaults {
   // The dyna agents: agent.policy over the contract's defaults (the run's seed and train
   // "sync" are the client's), and the refit cadence that sets how often the policy trains.
   nlohmann::json dyna_policy = nlohmann::json::object();
+  nlohmann::json dyna_model = nlohmann::json::object();  // merged over the SINDy model's fields
   int64_t dyna_refit_every = 100;
 };
 

@@ -259,15 +259,20 @@ const std::vector<Experiment>& Experiments() {
   return experiments;
 }
 
-std::vector<int> SelectExperiments(const std::vector<std::string>& only) {
+namespace {
+
+// Marks the experiments `names` name (ids or 'prefix*'); throws for a name that names none.
+void MarkExperiments(const std::vector<std::string>& names, bool value, std::vector<bool>* marks) {
   const auto& ex = Experiments();
-  std::vector<bool> chosen(ex.size(), only.empty());
-  for (const std::string& name : only) {
+  for (const std::string& name : names) {
     const bool prefix = !name.empty() && name.back() == '*';
     const std::string stem = prefix ? name.substr(0, name.size() - 1) : name;
     bool found = false;
     for (size_t i = 0; i < ex.size(); ++i) {
-      if (prefix ? ex[i].id.rfind(stem, 0) == 0 : ex[i].id == name) chosen[i] = found = true;
+      if (prefix ? ex[i].id.rfind(stem, 0) == 0 : ex[i].id == name) {
+        (*marks)[i] = value;
+        found = true;
+      }
     }
     if (!found) {
       std::string known;
@@ -275,8 +280,17 @@ std::vector<int> SelectExperiments(const std::vector<std::string>& only) {
       throw std::invalid_argument("no experiment '" + name + "'; the experiments are " + known);
     }
   }
+}
+
+}  // namespace
+
+std::vector<int> SelectExperiments(const std::vector<std::string>& only,
+                                   const std::vector<std::string>& skip) {
+  std::vector<bool> chosen(Experiments().size(), only.empty());
+  MarkExperiments(only, true, &chosen);
+  MarkExperiments(skip, false, &chosen);
   std::vector<int> out;
-  for (size_t i = 0; i < ex.size(); ++i) {
+  for (size_t i = 0; i < chosen.size(); ++i) {
     if (chosen[i]) out.push_back(static_cast<int>(i));
   }
   return out;

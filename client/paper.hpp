@@ -37,7 +37,9 @@ struct Experiment {
 const std::vector<Experiment>& Experiments();
 // The experiments `only` names (all when empty), in the table's order. A name is an id or a
 // prefix ending in '*' ("cartpole-*"). Throws std::invalid_argument naming an unknown one.
-std::vector<int> SelectExperiments(const std::vector<std::string>& only);
+// `skip` names experiments to leave out of that selection, the same way.
+std::vector<int> SelectExperiments(const std::vector<std::string>& only,
+                                   const std::vector<std::string>& skip = {});
 
 struct PaperOptions {
   int seeds = 5;  // seeds 0..N-1
@@ -47,6 +49,7 @@ struct PaperOptions {
   int jobs = 0;                   // runs at a time; 0: number of cores
   std::optional<int> steps;       // shorter episodes (smoke tests); default the spec's
   std::vector<std::string> only;  // --only: a subset of the experiments (ids or 'prefix*')
+  std::vector<std::string> skip;  // --skip: experiments left out (ids or 'prefix*')
   bool live_progress = false;
 };
 

@@ -431,6 +431,7 @@ ordered_json ResultsJson(const PaperOptions& options, const std::vector<Job>& jo
   root["wall_seconds"] = seconds;
   root["study"] = {{"tracking_mse", kStudyMse}};
   if (!options.only.empty()) root["only"] = options.only;
+  if (!options.skip.empty()) root["skip"] = options.skip;
   ordered_json list = ordered_json::array();
   for (const size_t i : ExperimentsIn(jobs)) {
     const Experiment& e = ex[i];

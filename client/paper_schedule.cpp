@@ -69,7 +69,7 @@ double EstimatedWork(const Experiment& e, const PaperOptions& options) {
 std::vector<Job> PlanJobs(const PaperOptions& options) {
   std::vector<Job> jobs;
   const auto& ex = Experiments();
-  for (int i : SelectExperiments(options.only)) {
+  for (int i : SelectExperiments(options.only, options.skip)) {
     for (int s = 0; s < options.seeds; ++s) {
       Job j;
       j.experiment = i;

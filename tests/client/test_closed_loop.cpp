@@ -299,7 +299,7 @@ TEST_CASE("sindyrl paper --only runs a subset", "[closed_loop][cli]") {
                                         "cartpole-sindy-midpoint", "cartpole-ensemble",
                                         "cartpole-oracle", "cartpole-zero",
                                         "cartpole-sindy-ilqr", "cartpole-oracle-ilqr",
-                                        "cartpole-sindy-mass-matrix"});
+                                        "cartpole-sindy-mass-matrix", "cartpole-dyna"});
   CHECK_FALSE(std::filesystem::exists(out / "runs" / "oscillator-sindy-seed0"));
   const std::string report = ReadText(out / "report.md");
   CHECK_THAT(report, Catch::Contains("--only cartpole-* gym-pendulum-dqn") &&

@@ -690,7 +690,10 @@ def strip_volatile(value):
 
 
 def paper(sindyrl, out, seeds, server=None):
-    cmd = [sindyrl, "paper", "--seeds", str(seeds), "--out", out]
+    # The dyna rows' trainings would double the test's time and add nothing to what it
+    # checks (each session on its node, the same numbers through nginx as from one daemon).
+    cmd = [sindyrl, "paper", "--seeds", str(seeds), "--out", out,
+           "--skip", "gym-pendulum-dyna*", "cartpole-dyna", "oscillator-dyna"]
     if server:
         cmd += ["--server", server]
     started = time.monotonic()
