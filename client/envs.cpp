@@ -608,9 +608,13 @@ EnvDefaults Cartpole::defaults() const {
   d.mechanics = {
       {"coordinates", nlohmann::json::array({"x", {{"cos", "cos_th"}, {"sin", "sin_th"}}})},
       {"velocities", nlohmann::json::array({"xdot", "thdot"})}};
-  // dyna: as on Pendulum-v1, a training per 100 transitions (the paper's budget).
+  // dyna: as on Pendulum-v1, a training per 100 transitions (the paper's budget), in the
+  // mass-matrix model: in the explicit library's the policy finds rollouts the model lets
+  // grow without bound and the cart runs off (0 of 5); in the mechanics' own form it swings
+  // up and holds (seeds 100–102: from real step 838, 1223, 822; docs/experiments.md).
   d.dyna_refit_every = 100;
   d.dyna_policy = {{"steps_per_fit", 40000}, {"ppo", {{"epochs", 10}}}};
+  d.dyna_model = {{"form", "mass_matrix"}, {"derivative", "midpoint"}};
   return d;
 }
 

@@ -225,7 +225,9 @@ std::vector<Experiment> AllExperiments() {
           .With("agent.policy.trainer", "gradient"),
       E("gym-pendulum-dyna-guided", "gym-pendulum", "dyna-guided", 0.0,
         "dyna, PPO, the policy guides CEM", kDynaEpisodes, PlannerOptions::Kind::kCem),
-      E("cartpole-dyna", "cartpole", "dyna", 0.0, "dyna, PPO, the policy acts", kCartpoleEpisodes),
+      // Five episodes: the target is set at 2,000 real steps.
+      E("cartpole-dyna", "cartpole", "dyna", 0.0,
+        "dyna, PPO in the mass-matrix model, the policy acts", kDynaEpisodes),
       E("oscillator-dyna", "oscillator", "dyna", 0.0, "dyna, PPO, the policy acts"),
   };
   ex.insert(ex.end(), dyna.begin(), dyna.end());
