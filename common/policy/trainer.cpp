@@ -57,11 +57,10 @@ Issue PolicyTrainerOptions::Validate() const {
   if (rollout_length < 1 || rollout_length > 100000) {
     return FieldIssue{"rollout_length", IntegerRange(1, 100000)};
   }
-  if (kind == Kind::kGradient) {
-    if (Issue issue = gradient.Validate()) return issue->Under("gradient");
-  } else if (Issue issue = ppo.Validate()) {
-    return issue->Under("ppo");
-  }
+  // Both blocks, whichever trains: a session stores and echoes both, and a value it would
+  // refuse under the other trainer is refused now rather than kept silently.
+  if (Issue issue = gradient.Validate()) return issue->Under("gradient");
+  if (Issue issue = ppo.Validate()) return issue->Under("ppo");
   return std::nullopt;
 }
 

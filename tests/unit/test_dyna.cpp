@@ -145,9 +145,8 @@ TEST_CASE("dyna: guided act seeds the planner with the policy's rollout", "[dyna
   REQUIRE(a.plan.rows() == c.planner.horizon);
   // CEM's sample 0 is its mean, which the guide set: the plan costs no more than the policy's
   // own rollout in the model.
-  const Eigen::MatrixXd guide =
-      *s.learner().PlanGuide(*s.current_model()->dynamics(), c.Problem(), x, 0.0,
-                             c.planner.horizon);
+  const Eigen::MatrixXd guide = *s.learner().PlanGuide(*s.current_model()->dynamics(), c.Problem(),
+                                                       x, 0.0, c.planner.horizon);
   Eigen::VectorXd guide_cost;
   RolloutWorkspace ws;
   std::vector<Eigen::MatrixXd> steps;
@@ -194,6 +193,12 @@ TEST_CASE("dyna: agent.policy is validated under its own name", "[dyna]") {
   i = c.Validate();
   REQUIRE(i);
   CHECK(i->field == "agent.policy.ppo.clip");
+  // The block of the trainer that does not train is checked too.
+  c = DynaPendulum(DynaOptions::Train::kSync, PolicyTrainerOptions::Kind::kPpo);
+  c.agent.dyna.trainer.gradient.horizon = 0;
+  i = c.Validate();
+  REQUIRE(i);
+  CHECK(i->field == "agent.policy.gradient.horizon");
   c = DynaPendulum(DynaOptions::Train::kSync, PolicyTrainerOptions::Kind::kPpo);
   c.agent.dyna.trainer.rollout_length = 0;
   i = c.Validate();

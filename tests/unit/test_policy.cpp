@@ -287,7 +287,10 @@ TEST_CASE("policy: the options explain what is wrong", "[policy]") {
   o.ppo.minibatch = 5000;
   REQUIRE(o.Validate());
   CHECK(o.Validate()->field == "ppo.minibatch");
-  o.kind = PolicyTrainerOptions::Kind::kGradient;  // the other trainer's block is not checked
+  o.kind = PolicyTrainerOptions::Kind::kGradient;  // the other trainer's block is checked too
+  REQUIRE(o.Validate());
+  CHECK(o.Validate()->field == "ppo.minibatch");
+  o.ppo.minibatch = 128;
   CHECK_FALSE(o.Validate());
   o.gradient.horizon = 0;
   CHECK(o.Validate()->field == "gradient.horizon");
