@@ -30,15 +30,6 @@ Eigen::MatrixXd StartStates(const ReplayBuffer& buffer, int nx, const DynaOption
   return starts;
 }
 
-// Surrogate steps per turn of the scheduler: one iteration of the trainer.
-int64_t StepsPerIteration(const PolicyTrainerOptions& t) {
-  if (t.kind == PolicyTrainerOptions::Kind::kGradient) {
-    return static_cast<int64_t>(t.gradient.batch) * t.gradient.horizon;
-  }
-  const int64_t rows = (t.ppo.batch + t.rollout_length - 1) / t.rollout_length;
-  return rows * t.rollout_length;
-}
-
 }  // namespace
 
 DynaLearner::DynaLearner(const SessionConfig& config, std::unique_ptr<Learner> model_learner)
@@ -119,7 +110,6 @@ void DynaLearner::TrainLocked(const Job& job) {
         MakePolicyTrainer(trainer_options_, config_.state_dim(), config_.u_low, config_.u_high);
   }
   const ModelPtr model = job.model->dynamics();
-  const int64_t chunk = StepsPerIteration(trainer_options_);
   TrainResult total;
   for (int64_t left = options_.steps_per_fit; left > 0;) {
     {
@@ -129,7 +119,9 @@ void DynaLearner::TrainLocked(const Job& job) {
     TrainResult r;
     {
       const ComputeScheduler::Turn turn = host_ ? host_->Compute() : ComputeScheduler::Turn();
-      r = trainer_->Train(*model, problem_, job.starts, std::min(left, chunk), &rng_);
+      // One step asked is one whole iteration taken (a trainer runs at least one): a turn of
+      // the scheduler per iteration, its size the trainer's own (r.surrogate_steps).
+      r = trainer_->Train(*model, problem_, job.starts, 1, &rng_);
     }
     total.iterations += r.iterations;
     total.surrogate_steps += r.surrogate_steps;
