@@ -228,6 +228,17 @@ void Cartpole(const std::vector<Job>& jobs, std::ostream& md) {
 
 }  // namespace
 
+std::vector<double> MsPerEnvStep(const std::vector<const Job*>& runs) {
+  std::vector<double> ms;
+  for (const Job* j : runs) {
+    if (!j->result) continue;
+    const double steps =
+        static_cast<double>(j->result->episodes.back().summary["env_steps"].get<int64_t>());
+    if (steps > 0) ms.push_back(1000.0 * j->result->summary["wall_seconds"].get<double>() / steps);
+  }
+  return ms;
+}
+
 double MeanReturn(const RunResult& r, size_t first, size_t last) {
   double sum = 0;
   int n = 0;

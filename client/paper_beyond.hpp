@@ -42,6 +42,10 @@ int64_t StepsUntilUpright(const RunResult& result);
 // Mean of a run's returns over episodes first..last (1-based, clipped to what it has).
 double MeanReturn(const RunResult& r, size_t first, size_t last);
 
+// Milliseconds of wall time per environment step, one per finished run (simulation, HTTP,
+// planning and any training; the paper's other runs share the machine).
+std::vector<double> MsPerEnvStep(const std::vector<const Job*>& runs);
+
 // Writes the section when the jobs hold any gym-pendulum or cartpole experiment.
 void WriteBeyondTheStudy(const std::vector<Job>& jobs, std::ostream& md);
 // One line per experiment: environment steps, refits, wall time.

@@ -77,17 +77,6 @@ std::vector<double> PolicyValues(const std::vector<const Job*>& runs, const std:
   return out;
 }
 
-std::string MsPerStep(const std::vector<const Job*>& runs) {
-  std::vector<double> ms;
-  for (const Job* j : runs) {
-    if (!j->result) continue;
-    const json& s = j->result->episodes.back().summary;
-    const double steps = static_cast<double>(s["env_steps"].get<int64_t>());
-    if (steps > 0) ms.push_back(1000.0 * j->result->summary["wall_seconds"].get<double>() / steps);
-  }
-  return MeanCell(ms, 2);
-}
-
 // Return per episode (mean over seeds): the learning curve against real steps.
 void LearningCurves(const std::vector<Job>& jobs, const std::vector<size_t>& rows,
                     std::ostream& md) {
@@ -160,7 +149,8 @@ void WriteDynaPolicies(const std::vector<Job>& jobs, std::ostream& md) {
     const auto runs = JobsOf(jobs, static_cast<int>(i));
     md << "| `" << ex[i].id << "` | " << ex[i].title << " | " << ResultCell(ex[i], runs) << " | "
        << MeanCell(PolicyValues(runs, "/training/surrogate_steps"), 0) << " | "
-       << MeanCell(PolicyValues(runs, "/training/seconds"), 1) << " | " << MsPerStep(runs) << " | "
+       << MeanCell(PolicyValues(runs, "/training/seconds"), 1) << " | "
+       << MeanCell(MsPerEnvStep(runs), 2) << " | "
        << MeanCell(PolicyValues(runs, "/sparse/nonzero"), 1) << " | "
        << MeanCell(PolicyValues(runs, "/sparse/surrogate_return"), 1) << " / "
        << MeanCell(PolicyValues(runs, "/sparse/network_return"), 1) << " |\n";

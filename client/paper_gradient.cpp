@@ -78,13 +78,7 @@ std::string ResultCell(const std::string& env, const std::vector<const Job*>& ru
 // Wall time of a run over its environment steps (simulation, HTTP and planning; the paper's
 // other runs share the machine).
 std::string MsPerStep(const std::vector<const Job*>& runs) {
-  std::vector<double> ms;
-  for (const Job* j : runs) {
-    if (!j->result) continue;
-    const double steps =
-        static_cast<double>(j->result->episodes.back().summary["env_steps"].get<int64_t>());
-    if (steps > 0) ms.push_back(1000.0 * j->result->summary["wall_seconds"].get<double>() / steps);
-  }
+  const std::vector<double> ms = MsPerEnvStep(runs);
   return ms.empty() ? "—" : Fixed(Summarize(ms).mean, 2);
 }
 
