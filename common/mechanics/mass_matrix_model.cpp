@@ -108,6 +108,39 @@ MassMatrixModel::MassMatrixModel(ModelKind kind, MassMatrixBasisPtr basis, Eigen
                                                 std::vector<std::string>(l.begin() + 1, l.end()),
                                                 rhs, rhs_names));
   }
+  CompileKernelForm();
+}
+
+Eigen::MatrixXd MassMatrixModel::StackedCoefficients() const {
+  const int nx = state_dim(), nv = basis_->nv(), k = basis_->trig_size();
+  Eigen::MatrixXd c = Eigen::MatrixXd::Zero(nx + nv * nv, basis_->force_size());
+  c.topRows(nx) = fit_.coefficients;
+  // ψ's first K terms are φ·1 (mass_matrix_basis.hpp), so M's entries read over ψ too.
+  c.block(nx, 0, nv * nv, k) = mass_t_.transpose();
+  return c;
+}
+
+void MassMatrixModel::CompileKernelForm() {
+  const int nv = basis_->nv();
+  if (nv > kKernelMaxVelocities) return;
+  std::vector<int32_t> velocities;
+  for (int i = 0; i < nv; ++i) velocities.push_back(basis_->velocity(i));
+  program_ = CompileSolvedProgram(basis_->force(), StackedCoefficients(), state_dim(), action_dim(),
+                                  velocities);
+  form_.program = &program_;
+  if (members_.empty()) return;
+  std::vector<Eigen::MatrixXd> stacked;
+  for (const auto& m : members_) {
+    stacked.push_back(m->StackedCoefficients());
+    form_.members.push_back(&m->program_);
+    const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rm =
+        stacked.back();
+    member_table_.insert(member_table_.end(), rm.data(), rm.data() + rm.size());
+  }
+  union_program_ =
+      CompileUnionProgram(basis_->force(), stacked, state_dim(), action_dim(), velocities);
+  form_.union_program = &union_program_;
+  form_.member_table = &member_table_;
 }
 
 const DynamicsModel& MassMatrixModel::member(int m) const {

@@ -11,6 +11,7 @@
 
 #include "mechanics/mass_matrix_basis.hpp"
 #include "model/dynamics_model.hpp"
+#include "model/kernel_form.hpp"
 #include "model/model_kind.hpp"
 #include "optimizer/stlsq.hpp"
 
@@ -57,6 +58,14 @@ class MassMatrixModel : public DynamicsModel {
   // there is no angle): the smallest and the largest.
   std::pair<double, double> DetRange(int points = 16) const;
 
+  // The fused kernel's programs (r's and M's nonzero terms over ψ, whose first K terms are φ;
+  // the kernel solves M·ẇ = r by Cramer's rule), for nv ≤ kKernelMaxVelocities; nullptr beyond
+  // (the generic path's LU).
+  static constexpr int kKernelMaxVelocities = 3;
+  const KernelForm* kernel_form() const override { return form_.program ? &form_ : nullptr; }
+  MassMatrixModel(const MassMatrixModel&) = delete;
+  MassMatrixModel& operator=(const MassMatrixModel&) = delete;
+
  private:
   ModelKind kind_;
   MassMatrixBasisPtr basis_;
@@ -66,6 +75,14 @@ class MassMatrixModel : public DynamicsModel {
   Eigen::MatrixXd force_t_;  // |ψ| × nv: the velocity rows of Ξ, transposed
   std::vector<std::string> equations_;
   std::vector<std::shared_ptr<const MassMatrixModel>> members_;
+
+  // (nx + nv²) × |ψ|: every state's right-hand side, then M's entries row-major (SparseProgram).
+  Eigen::MatrixXd StackedCoefficients() const;
+  void CompileKernelForm();
+  SparseProgram program_;
+  SparseProgram union_program_;
+  std::vector<double> member_table_;
+  KernelForm form_;
 };
 
 // The equation of one row as the mass-matrix form prints it (rint(c·10³) = 0 dropped, "%.3f

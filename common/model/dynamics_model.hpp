@@ -14,6 +14,8 @@
 
 namespace sindyrl {
 
+struct KernelForm;  // model/kernel_form.hpp
+
 // Caller-owned scratch buffers a model may resize and reuse between calls.
 struct ModelScratch {
   std::vector<Eigen::MatrixXd> buffers;
@@ -43,6 +45,10 @@ class DynamicsModel {
   virtual int ensemble_size() const { return 0; }
   // 0 ≤ m < ensemble_size(); the member lives as long as this model.
   virtual const DynamicsModel& member(int m) const;
+
+  // The fused rollout kernel's programs (model/kernel_form.hpp), or nullptr: the planners then
+  // roll the model out through Derivative. Lives as long as the model.
+  virtual const KernelForm* kernel_form() const { return nullptr; }
 };
 
 using ModelPtr = std::shared_ptr<const DynamicsModel>;

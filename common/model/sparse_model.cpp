@@ -27,6 +27,7 @@ SparseModel::SparseModel(ModelKind kind, FeatureLibrary library, int state_dim, 
       time_(time),
       xi_t_(fit_.coefficients.transpose()) {
   program_ = CompileSparseProgram(library_, fit_.coefficients, state_dim_, action_dim_);
+  form_.program = &program_;
   if (members.empty()) return;
   const size_t stride = static_cast<size_t>(state_dim_) * static_cast<size_t>(library_.size());
   member_table_.reserve(members.size() * stride);
@@ -42,6 +43,9 @@ SparseModel::SparseModel(ModelKind kind, FeatureLibrary library, int state_dim, 
     member_table_.insert(member_table_.end(), rm.data(), rm.data() + rm.size());
   }
   union_program_ = CompileUnionProgram(library_, members, state_dim_, action_dim_);
+  for (const auto& m : members_) form_.members.push_back(&m->program());
+  form_.union_program = &union_program_;
+  form_.member_table = &member_table_;
 }
 
 const DynamicsModel& SparseModel::member(int m) const {

@@ -10,6 +10,7 @@
 
 #include "library/feature_library.hpp"
 #include "model/dynamics_model.hpp"
+#include "model/kernel_form.hpp"
 #include "model/model_kind.hpp"
 #include "model/sparse_program.hpp"
 #include "optimizer/stlsq.hpp"
@@ -49,6 +50,9 @@ class SparseModel : public DynamicsModel {
   const SparseProgram& program() const { return program_; }
   const SparseProgram& union_program() const { return union_program_; }
   const std::vector<double>& member_table() const { return member_table_; }
+  const KernelForm* kernel_form() const override { return &form_; }
+  SparseModel(const SparseModel&) = delete;  // form_ points into this model
+  SparseModel& operator=(const SparseModel&) = delete;
 
  private:
   ModelKind kind_;
@@ -64,6 +68,7 @@ class SparseModel : public DynamicsModel {
   SparseProgram program_;
   SparseProgram union_program_;
   std::vector<double> member_table_;
+  KernelForm form_;
 };
 
 }  // namespace sindyrl

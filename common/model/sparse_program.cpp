@@ -84,21 +84,31 @@ class Builder {
   std::map<int, std::pair<int, int>> trig_;  // variable → (sin slot, cos slot)
 };
 
-void CheckShape(const FeatureLibrary& library, const Eigen::MatrixXd& c, int nx, int nu) {
-  if (c.rows() != nx || c.cols() != library.size() || library.num_variables() != nx + nu) {
+// outputs: nx, or nx + nv² for a mass-matrix program.
+int Outputs(int nx, const std::vector<int32_t>& velocities) {
+  const int nv = static_cast<int>(velocities.size());
+  return nx + nv * nv;
+}
+
+void CheckShape(const FeatureLibrary& library, const Eigen::MatrixXd& c, int nx, int nu,
+                const std::vector<int32_t>& velocities) {
+  if (c.rows() != Outputs(nx, velocities) || c.cols() != library.size() ||
+      library.num_variables() != nx + nu) {
     throw Error(ErrorCode::kInternal, "CompileSparseProgram: coefficients do not fit the library");
+  }
+  for (int32_t v : velocities) {
+    if (v < 0 || v >= nx) throw Error(ErrorCode::kInternal, "CompileSparseProgram: a velocity");
   }
 }
 
-}  // namespace
-
-SparseProgram CompileSparseProgram(const FeatureLibrary& library,
-                                   const Eigen::MatrixXd& coefficients, int nx, int nu) {
-  CheckShape(library, coefficients, nx, nu);
+SparseProgram Compile(const FeatureLibrary& library, const Eigen::MatrixXd& coefficients, int nx,
+                      int nu, const std::vector<int32_t>& velocities) {
+  CheckShape(library, coefficients, nx, nu, velocities);
+  const int outputs = Outputs(nx, velocities);
   Builder b(nx, nu);
   const std::vector<Term>& terms = library.terms();
   std::vector<int> slot(terms.size(), -2);  // −2: not needed yet
-  for (int i = 0; i < nx; ++i) {
+  for (int i = 0; i < outputs; ++i) {
     for (int j = 0; j < library.size(); ++j) {
       if (coefficients(i, j) != 0.0 && slot[static_cast<size_t>(j)] == -2) {
         const Term& t = terms[static_cast<size_t>(j)];
@@ -108,7 +118,9 @@ SparseProgram CompileSparseProgram(const FeatureLibrary& library,
   }
   SparseProgram& p = b.program();
   p.features = library.size();
-  for (int i = 0; i < nx; ++i) {
+  p.nv = static_cast<int>(velocities.size());
+  p.velocities = velocities;
+  for (int i = 0; i < outputs; ++i) {
     SparseProgram::Output out;
     out.begin = static_cast<int32_t>(p.nonzeros.size());
     for (int j = 0; j < library.size(); ++j) {
@@ -127,14 +139,28 @@ SparseProgram CompileSparseProgram(const FeatureLibrary& library,
   return b.Finish();
 }
 
+}  // namespace
+
+SparseProgram CompileSparseProgram(const FeatureLibrary& library,
+                                   const Eigen::MatrixXd& coefficients, int nx, int nu) {
+  return Compile(library, coefficients, nx, nu, {});
+}
+
+SparseProgram CompileSolvedProgram(const FeatureLibrary& library,
+                                   const Eigen::MatrixXd& coefficients, int nx, int nu,
+                                   const std::vector<int32_t>& velocities) {
+  return Compile(library, coefficients, nx, nu, velocities);
+}
+
 SparseProgram CompileUnionProgram(const FeatureLibrary& library,
-                                  const std::vector<Eigen::MatrixXd>& members, int nx, int nu) {
-  Eigen::MatrixXd any = Eigen::MatrixXd::Zero(nx, library.size());
+                                  const std::vector<Eigen::MatrixXd>& members, int nx, int nu,
+                                  const std::vector<int32_t>& velocities) {
+  Eigen::MatrixXd any = Eigen::MatrixXd::Zero(Outputs(nx, velocities), library.size());
   for (const Eigen::MatrixXd& m : members) {
-    CheckShape(library, m, nx, nu);
+    CheckShape(library, m, nx, nu, velocities);
     any = (m.array() != 0.0).select(1.0, any);
   }
-  SparseProgram p = CompileSparseProgram(library, any, nx, nu);
+  SparseProgram p = Compile(library, any, nx, nu, velocities);
   for (SparseProgram::Output& o : p.outputs) o.bias = 0.0;
   for (SparseProgram::Nonzero& z : p.nonzeros) z.coef = 0.0;
   return p;

@@ -157,7 +157,10 @@ class Ilqr final : public Planner {
     warm_.resize(0, 0);
     mu_ = options_.ilqr.regularization.initial;
   }
-  void Guide(const Eigen::MatrixXd& actions) override { guide_ = actions; }
+  // The terminal cost is not used: the backward pass would need its Hessian (planner.hpp).
+  void Guide(const Eigen::MatrixXd& actions, TerminalCostPtr /*terminal*/) override {
+    guide_ = actions;
+  }
 
  private:
   // The previous plan shifted one step (warm_start), else as `init` says.

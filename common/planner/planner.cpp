@@ -26,6 +26,20 @@ Eigen::Index ArgMin(const Eigen::VectorXd& costs) {
   return best;
 }
 
+// costs (rows × copies) += terminal(states), states row s·rows + r for (r, s); a non-finite
+// terminal cost makes the sequence's +∞.
+void AddTerminal(const TerminalCost& terminal, const Eigen::MatrixXd& states,
+                 Eigen::VectorXd* scratch, Eigen::MatrixXd* costs) {
+  terminal.Evaluate(states, scratch);
+  if (scratch->size() != costs->size()) {
+    throw Error(ErrorCode::kInternal, "terminal cost: one value per state");
+  }
+  for (Eigen::Index i = 0; i < costs->size(); ++i) {
+    const double c = (*costs)(i) + (*scratch)(i);
+    (*costs)(i) = std::isfinite(c) ? c : kInf;
+  }
+}
+
 // What both planners share: the tape, the rollouts of the uncertainty mode, the candidate costs.
 class Candidates {
  public:
@@ -34,16 +48,20 @@ class Candidates {
   ActionTape& tape() { return tape_; }
   const Eigen::VectorXd& costs() const { return costs_; }
 
-  // Draws the tape as `draws` says and evaluates it through the uncertainty mode's copies.
+  // Draws the tape as `draws` says and evaluates it through the uncertainty mode's copies,
+  // each copy's cost with terminal(x_H) added where there is one.
   void Evaluate(const DynamicsModel& model, const ControlProblem& problem,
-                const Eigen::VectorXd& x0, double t0, const TapeDraws& draws) {
+                const Eigen::VectorXd& x0, double t0, const TapeDraws& draws,
+                const TerminalCost* terminal) {
     const DrawStream members{options_.seed, draws.stream.plan, draws.stream.iteration,
                              DrawPurpose::kMember};
     const UncertaintyBatch batch = MakeUncertaintyBatch(options_.uncertainty, model.ensemble_size(),
                                                         options_.particles, members);
     RolloutOptions ro;
     ro.integrator = options_.integrator;
-    DrawAndEvaluate(model, problem, x0, t0, draws, &tape_, batch.batch, ro, &copy_costs_, &ws_);
+    DrawAndEvaluate(model, problem, x0, t0, draws, &tape_, batch.batch, ro, &copy_costs_, &ws_,
+                    terminal ? &terminal_states_ : nullptr);
+    if (terminal) AddTerminal(*terminal, terminal_states_, &terminal_costs_, &copy_costs_);
     if (batch.batch.members.size() == 1) {
       costs_ = copy_costs_.col(0);
     } else {
@@ -57,6 +75,8 @@ class Candidates {
   Eigen::MatrixXd copy_costs_;
   Eigen::VectorXd costs_;
   RolloutWorkspace ws_;
+  Eigen::MatrixXd terminal_states_;
+  Eigen::VectorXd terminal_costs_;
 };
 
 // The report's planner: i.i.d. uniform sequences within bounds, first action of the cheapest.
@@ -71,7 +91,7 @@ class RandomShooting final : public Planner {
     tape.Resize(options_.population, options_.horizon, static_cast<int>(problem.u_low.size()));
     TapeDraws draws;
     draws.stream = {options_.seed, plan, 0, DrawPurpose::kUniformAction};
-    candidates_.Evaluate(model, problem, x0, t0, draws);
+    candidates_.Evaluate(model, problem, x0, t0, draws, terminal_.get());
     const Eigen::Index best = ArgMin(candidates_.costs());
     PlanResult r;
     r.plan = tape.Sequence(best < 0 ? 0 : best);
@@ -82,7 +102,13 @@ class RandomShooting final : public Planner {
       Eigen::VectorXd cost;
       std::vector<Eigen::MatrixXd> steps(static_cast<size_t>(options_.horizon));
       for (int k = 0; k < options_.horizon; ++k) steps[static_cast<size_t>(k)] = guide_.row(k);
-      EvaluateSequences(model, problem, x0, t0, steps, &cost, &guide_ws_, options_.integrator);
+      EvaluateSequences(model, problem, x0, t0, steps, &cost, &guide_ws_, options_.integrator,
+                        terminal_ ? &terminal_states_ : nullptr);
+      if (terminal_) {
+        Eigen::MatrixXd c = cost;
+        AddTerminal(*terminal_, terminal_states_, &terminal_costs_, &c);
+        cost = c.col(0);
+      }
       if (cost(0) < r.expected_cost) {
         r.plan = guide_;
         r.action = r.plan.row(0).transpose();
@@ -90,17 +116,24 @@ class RandomShooting final : public Planner {
       }
     }
     guide_.resize(0, 0);
+    terminal_.reset();
     return r;
   }
   void Reset() override {}
-  void Guide(const Eigen::MatrixXd& actions) override { guide_ = actions; }
+  void Guide(const Eigen::MatrixXd& actions, TerminalCostPtr terminal) override {
+    guide_ = actions;
+    terminal_ = std::move(terminal);
+  }
 
  private:
   PlannerOptions options_;
   Candidates candidates_;
   uint32_t plans_ = 0;
   Eigen::MatrixXd guide_;
+  TerminalCostPtr terminal_;  // the next plan's (Guide), then cleared
   RolloutWorkspace guide_ws_;
+  Eigen::MatrixXd terminal_states_;
+  Eigen::VectorXd terminal_costs_;
 };
 
 // Cross-entropy method: Gaussian sequences around a mean warm-started from the previous plan
@@ -138,7 +171,7 @@ class Cem final : public Planner {
       draws.stream = {options_.seed, plan, static_cast<uint32_t>(it), DrawPurpose::kNormalAction};
       draws.mean = &mean;
       draws.stddev = &stddev;
-      candidates_.Evaluate(model, problem, x0, t0, draws);
+      candidates_.Evaluate(model, problem, x0, t0, draws, terminal_.get());
       const Eigen::Index best = SelectElites(candidates_.costs(), elites);
       if (candidates_.costs()(best) < best_cost) {
         best_cost = candidates_.costs()(best);
@@ -148,6 +181,7 @@ class Cem final : public Planner {
     }
     warm_ = best_plan;
     guide_.resize(0, 0);
+    terminal_.reset();
     PlanResult r;
     r.plan = best_plan;
     r.action = best_plan.row(0).transpose();
@@ -156,7 +190,10 @@ class Cem final : public Planner {
   }
 
   void Reset() override { warm_.resize(0, 0); }
-  void Guide(const Eigen::MatrixXd& actions) override { guide_ = actions; }
+  void Guide(const Eigen::MatrixXd& actions, TerminalCostPtr terminal) override {
+    guide_ = actions;
+    terminal_ = std::move(terminal);
+  }
 
  private:
   // The `elites` cheapest rows, ties by index (a strict order, so the set is unique), into
@@ -249,7 +286,8 @@ class Cem final : public Planner {
   Candidates candidates_;
   uint32_t plans_ = 0;
   Eigen::MatrixXd warm_;
-  Eigen::MatrixXd guide_;  // the next plan's first mean (Guide), then cleared
+  Eigen::MatrixXd guide_;     // the next plan's first mean (Guide), then cleared
+  TerminalCostPtr terminal_;  // the next plan's terminal cost (Guide), then cleared
   std::vector<double> sorted_;
   std::vector<Eigen::Index> elite_rows_;
 };

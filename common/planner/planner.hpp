@@ -9,10 +9,11 @@
 // step. The cost of a sequence is Σ_{k=0}^{H−1} ℓ(x_k, u_k, t0 + k·dt). A rollout whose state
 // or cost turns non-finite gets cost +∞, so it can never be chosen over a finite one.
 //
-// A SparseModel is rolled out by the fused kernel (rollout_kernel.hpp): only the terms Ξ uses,
-// vectorised, the instruction set chosen at run time. Any other model goes through its
-// Derivative (the generic path). Both give, for a row, bits that depend on that row alone, so a
-// plan is the same on one thread or two.
+// A model with a kernel form (DynamicsModel::kernel_form: sparse models, explicit or mass-matrix
+// up to 3 velocities) is rolled out by the fused kernel (rollout_kernel.hpp): only the terms its
+// coefficients use, vectorised, the instruction set chosen at run time. Any other model goes
+// through its Derivative (the generic path). Both give, for a row, bits that depend on that row
+// alone, so a plan is the same on one thread or two.
 
 #include <Eigen/Dense>
 #include <cstdint>
@@ -167,7 +168,7 @@ enum class RolloutPath { kAuto, kKernel, kGeneric };
 
 struct RolloutOptions {
   Integrator integrator = Integrator::kEuler;
-  RolloutPath path = RolloutPath::kAuto;  // kAuto: the kernel for a SparseModel (tests force)
+  RolloutPath path = RolloutPath::kAuto;  // kAuto: the kernel where the model has a form
   std::optional<nn::KernelIsa> isa;       // the kernel's path; default ActiveKernelIsa()
   int threads = 0;                        // 0: as SetRolloutThreads says
 };
@@ -190,20 +191,24 @@ int RolloutThreads();
 void ProjectAngles(const std::vector<AnglePair>& angles, Eigen::MatrixXd* x);
 
 // costs: rows × copies, column s the candidates through copy s; +∞ where a state or the cost
-// turned non-finite.
+// turned non-finite. terminal (optional): resized (rows·copies) × nx, row s·rows + r the state
+// of candidate r through copy s after its last action (a terminal cost's input; that state's
+// finiteness then counts too).
 void EvaluateBatch(const DynamicsModel& model, const ControlProblem& problem,
                    const Eigen::VectorXd& x0, double t0, const ActionView& actions,
                    const RolloutBatch& batch, const RolloutOptions& options, Eigen::MatrixXd* costs,
-                   RolloutWorkspace* workspace);
+                   RolloutWorkspace* workspace, Eigen::MatrixXd* terminal = nullptr);
 
-// actions[k] is the population's action at step k (n × nu). costs resized to n.
+// actions[k] is the population's action at step k (n × nu). costs resized to n; terminal as
+// EvaluateBatch's.
 void EvaluateSequences(const DynamicsModel& model, const ControlProblem& problem,
                        const Eigen::VectorXd& x0, double t0,
                        const std::vector<Eigen::MatrixXd>& actions, Eigen::VectorXd* costs,
-                       RolloutWorkspace* workspace, Integrator integrator = Integrator::kEuler);
+                       RolloutWorkspace* workspace, Integrator integrator = Integrator::kEuler,
+                       Eigen::MatrixXd* terminal = nullptr);
 
 // One sequence u (H × nu) from x0: returns the H + 1 states (first row x0), the rollout the
-// planner's (the same kernel for a SparseModel: the same bits as that row in a plan).
+// planner's (the same kernel where the model has a form: the same bits as that row in a plan).
 Eigen::MatrixXd Rollout(const DynamicsModel& model, const ControlProblem& problem,
                         const Eigen::VectorXd& x0, double t0, const Eigen::MatrixXd& u,
                         Integrator integrator = Integrator::kEuler);
@@ -229,6 +234,15 @@ void AggregateCosts(const Eigen::MatrixXd& copy_costs, const UncertaintyBatch& b
 
 // ---- planners ------------------------------------------------------------------------------
 
+// A cost on the state after a plan's last action, added to each sequence's (Planner::Guide).
+// x: n × nx → cost: n values; a non-finite one makes the sequence cost +∞.
+class TerminalCost {
+ public:
+  virtual ~TerminalCost() = default;
+  virtual void Evaluate(const Eigen::MatrixXd& x, Eigen::VectorXd* cost) const = 0;
+};
+using TerminalCostPtr = std::shared_ptr<const TerminalCost>;
+
 class Planner {
  public:
   virtual ~Planner() = default;
@@ -239,8 +253,11 @@ class Planner {
   virtual void Reset() = 0;
   // The next plan starts from `actions` (horizon × nu; another shape is ignored) instead of its
   // warm start: CEM's first mean, iLQR's first nominal, one more candidate for random shooting.
-  // What dyna's guided act seeds the planner with (the policy's rollout).
-  virtual void Guide(const Eigen::MatrixXd& actions) = 0;
+  // What dyna's guided act seeds the planner with (the policy's rollout). terminal (optional):
+  // for that plan, the sampling planners add terminal(x_H) to every sequence's cost, x_H the
+  // state after its last action (the value network's −V); iLQR plans without it (its backward
+  // pass would need the value's second derivatives).
+  virtual void Guide(const Eigen::MatrixXd& actions, TerminalCostPtr terminal) = 0;
 };
 
 std::unique_ptr<Planner> MakePlanner(const PlannerOptions& options);

@@ -12,7 +12,7 @@
 #include <thread>
 
 #include "core/error.hpp"
-#include "model/sparse_model.hpp"
+#include "model/kernel_form.hpp"
 #include "planner/parallel.hpp"
 #include "planner/planner.hpp"
 #include "planner/rollout_internal.hpp"
@@ -162,6 +162,8 @@ struct Evaluation {
   bool last_step = false;                   // also step after the last action (Rollout)
   double* costs = nullptr;                  // rows × copies, column-major
   double* states = nullptr;                 // Rollout: (steps + 1) × nx per output row
+  double* terminal = nullptr;               // the state after the last action, column-major
+  int64_t terminal_ld = 0;                  // rows × copies
   const rollout::DrawArgs* draw = nullptr;  // draws fused into the kernel (one copy)
   bool draw_normal = false;
 };
@@ -227,12 +229,13 @@ class GenericRows {
           if (!g_.x.row(r).allFinite()) g_.bad[static_cast<size_t>(r)] = 1;
         }
       }
-      if (k + 1 == h && !e_.last_step) break;
+      if (k + 1 == h && !e_.last_step && !e_.terminal) break;
       if (member_ == kDrawnMember) DrawMembers(k);
       Step(t);
       ProjectAngles(e_.problem.angles, &g_.x);
-      Record(k + 1, steps);
+      if (e_.last_step || k + 1 < h) Record(k + 1, steps);
     }
+    if (e_.terminal) Terminal();
     if (!e_.costs) return;
     double* out = e_.costs + copy_ * e_.actions.rows + c0_;
     for (Eigen::Index r = 0; r < n_; ++r) {
@@ -248,6 +251,16 @@ class GenericRows {
     for (Eigen::Index r = 0; r < n_; ++r) {
       double* out = e_.states + ((copy_ * e_.actions.rows + c0_ + r) * (steps + 1) + s) * nx;
       for (int i = 0; i < nx; ++i) out[i] = g_.x(r, i);
+    }
+  }
+
+  // As the kernel: the state after the last action, which also counts as a state checked.
+  void Terminal() {
+    const Eigen::Index row0 = copy_ * e_.actions.rows + c0_;
+    for (Eigen::Index r = 0; r < n_; ++r) {
+      if (!g_.x.row(r).allFinite()) g_.bad[static_cast<size_t>(r)] = 1;
+      for (int i = 0; i < e_.model.state_dim(); ++i)
+        e_.terminal[i * e_.terminal_ld + row0 + r] = g_.x(r, i);
     }
   }
 
@@ -339,9 +352,12 @@ rollout::KernelProgram ProgramOf(const SparseProgram& p) {
   return {p.ops.data(), static_cast<int32_t>(p.ops.size()), p.outputs.data(), p.nonzeros.data()};
 }
 
-void RunKernel(const Evaluation& e, const SparseModel& model, nn::KernelIsa isa, RolloutScratch* s,
+void RunKernel(const Evaluation& e, const KernelForm& form, nn::KernelIsa isa, RolloutScratch* s,
                int threads) {
-  const int nx = model.state_dim(), h = e.actions.horizon;
+  const DynamicsModel& model = e.model;
+  const SparseProgram& program = *form.program;
+  const int nx = model.state_dim(), h = e.actions.horizon, nv = program.nv;
+  if (nv > 3) throw Error(ErrorCode::kInternal, "rollout: the kernel solves nv ≤ 3");
   const Eigen::Index n = e.actions.rows;
   rollout::KernelArgs a;
   a.nx = nx;
@@ -354,24 +370,25 @@ void RunKernel(const Evaluation& e, const SparseModel& model, nn::KernelIsa isa,
                                                 : rollout::Step::kEuler;
   a.dt = e.problem.dt;
   a.x0 = e.x0.data();
+  a.nv = nv;
+  a.velocities = program.velocities.data();
 
-  // Programs: 0 the model's own Ξ, 1 + m member m's; the union for drawn members.
+  // Programs: 0 the model's own, 1 + m member m's; the union for drawn members.
   const int members = model.ensemble_size();
   s->programs.clear();
-  s->programs.push_back(ProgramOf(model.program()));
-  int slot_base = model.program().slots;
-  for (int m = 0; m < members; ++m) {
-    const SparseProgram& p = model.sparse_member(m).program();
-    s->programs.push_back(ProgramOf(p));
-    slot_base = std::max(slot_base, p.slots);
+  s->programs.push_back(ProgramOf(program));
+  int slot_base = program.slots;
+  for (const SparseProgram* p : form.members) {
+    s->programs.push_back(ProgramOf(*p));
+    slot_base = std::max(slot_base, p->slots);
   }
   a.programs = s->programs.data();
   if (members > 0) {
-    a.gather = ProgramOf(model.union_program());
-    slot_base = std::max(slot_base, model.union_program().slots);
-    a.table = model.member_table().data();
-    a.features = model.library().size();
-    a.table_stride = static_cast<int64_t>(nx) * a.features;
+    a.gather = ProgramOf(*form.union_program);
+    slot_base = std::max(slot_base, form.union_program->slots);
+    a.table = form.member_table->data();
+    a.features = program.features;
+    a.table_stride = static_cast<int64_t>(nx + nv * nv) * a.features;
     a.members = members;
     const PhiloxKey key = e.batch.member_draws.Key();
     a.draw_key[0] = key[0];
@@ -380,7 +397,8 @@ void RunKernel(const Evaluation& e, const SparseModel& model, nn::KernelIsa isa,
     a.draw_word3 = e.batch.member_draws.Word3();
   }
   a.slot_base = slot_base;
-  a.slots = slot_base + 5 * nx + 2;
+  a.mass_base = slot_base + 5 * nx;
+  a.slots = a.mass_base + nv * nv + 2;
 
   s->angles.clear();
   for (const AnglePair& p : e.problem.angles) {
@@ -426,6 +444,8 @@ void RunKernel(const Evaluation& e, const SparseModel& model, nn::KernelIsa isa,
   a.ld = e.actions.ld;
   a.costs = e.costs;
   a.states = e.states;
+  a.terminal = e.terminal;
+  a.terminal_ld = e.terminal_ld;
   a.draw = e.draw;
   a.draw_normal = e.draw_normal;
 
@@ -458,14 +478,14 @@ void RunKernel(const Evaluation& e, const SparseModel& model, nn::KernelIsa isa,
 void Run(const Evaluation& e, const RolloutOptions& options, RolloutWorkspace* ws) {
   CheckShapes(e);
   if (!ws->scratch) ws->scratch = std::make_shared<RolloutScratch>();
-  const auto* sparse = dynamic_cast<const SparseModel*>(&e.model);
+  const KernelForm* form = e.model.kernel_form();
   const bool kernel = options.path == RolloutPath::kKernel ||
-                      (options.path == RolloutPath::kAuto && sparse != nullptr);
-  if (kernel && sparse == nullptr) {
+                      (options.path == RolloutPath::kAuto && form != nullptr);
+  if (kernel && form == nullptr) {
     throw Error(ErrorCode::kInternal, "rollout: the kernel path needs a sparse model");
   }
   if (kernel) {
-    RunKernel(e, *sparse, options.isa.value_or(nn::ActiveKernelIsa()), ws->scratch.get(),
+    RunKernel(e, *form, options.isa.value_or(nn::ActiveKernelIsa()), ws->scratch.get(),
               options.threads);
   } else {
     RunGeneric(e, ws->scratch.get(), options.threads);
@@ -477,33 +497,41 @@ void Run(const Evaluation& e, const RolloutOptions& options, RolloutWorkspace* w
 void EvaluateBatch(const DynamicsModel& model, const ControlProblem& problem,
                    const Eigen::VectorXd& x0, double t0, const ActionView& actions,
                    const RolloutBatch& batch, const RolloutOptions& options, Eigen::MatrixXd* costs,
-                   RolloutWorkspace* workspace) {
+                   RolloutWorkspace* workspace, Eigen::MatrixXd* terminal) {
   const Eigen::Index copies = static_cast<Eigen::Index>(batch.members.size());
   costs->setZero(actions.rows, copies);
+  if (terminal) terminal->setZero(actions.rows * copies, model.state_dim());
   if (actions.rows == 0 || copies == 0 || actions.horizon == 0) return;
   Evaluation e{model, problem, x0, t0, actions, batch, options.integrator};
   e.costs = costs->data();
+  if (terminal) {
+    e.terminal = terminal->data();
+    e.terminal_ld = terminal->rows();
+  }
   Run(e, options, workspace);
 }
 
 void DrawAndEvaluate(const DynamicsModel& model, const ControlProblem& problem,
                      const Eigen::VectorXd& x0, double t0, const TapeDraws& draws, ActionTape* tape,
                      const RolloutBatch& batch, const RolloutOptions& options,
-                     Eigen::MatrixXd* costs, RolloutWorkspace* workspace) {
-  const auto* sparse = dynamic_cast<const SparseModel*>(&model);
+                     Eigen::MatrixXd* costs, RolloutWorkspace* workspace,
+                     Eigen::MatrixXd* terminal) {
+  const KernelForm* form = model.kernel_form();
   const bool kernel = options.path == RolloutPath::kKernel ||
-                      (options.path == RolloutPath::kAuto && sparse != nullptr);
+                      (options.path == RolloutPath::kAuto && form != nullptr);
   const nn::KernelIsa isa = options.isa.value_or(nn::ActiveKernelIsa());
-  if (!kernel || sparse == nullptr || batch.members.size() != 1) {
+  if (!kernel || form == nullptr || batch.members.size() != 1) {
     if (draws.mean != nullptr) {
       DrawNormal(draws.stream, *draws.mean, *draws.stddev, problem, tape, isa, options.threads);
     } else {
       DrawUniform(draws.stream, problem, tape, isa, options.threads);
     }
-    EvaluateBatch(model, problem, x0, t0, ViewOf(*tape), batch, options, costs, workspace);
+    EvaluateBatch(model, problem, x0, t0, ViewOf(*tape), batch, options, costs, workspace,
+                  terminal);
     return;
   }
   costs->setZero(tape->rows(), 1);
+  if (terminal) terminal->setZero(tape->rows(), model.state_dim());
   DrawStorage storage;
   const rollout::DrawArgs d = MakeDrawArgs(draws, problem, tape, &storage);
   if (tape->rows() == 0 || tape->horizon() == 0) return;
@@ -512,13 +540,18 @@ void DrawAndEvaluate(const DynamicsModel& model, const ControlProblem& problem,
   e.costs = costs->data();
   e.draw = &d;
   e.draw_normal = draws.mean != nullptr;
+  if (terminal) {
+    e.terminal = terminal->data();
+    e.terminal_ld = terminal->rows();
+  }
   Run(e, options, workspace);
 }
 
 void EvaluateSequences(const DynamicsModel& model, const ControlProblem& problem,
                        const Eigen::VectorXd& x0, double t0,
                        const std::vector<Eigen::MatrixXd>& actions, Eigen::VectorXd* costs,
-                       RolloutWorkspace* workspace, Integrator integrator) {
+                       RolloutWorkspace* workspace, Integrator integrator,
+                       Eigen::MatrixXd* terminal) {
   const Eigen::Index n = actions.empty() ? 0 : actions[0].rows();
   std::vector<const double*> steps;
   for (const Eigen::MatrixXd& a : actions) {
@@ -534,7 +567,7 @@ void EvaluateSequences(const DynamicsModel& model, const ControlProblem& problem
   RolloutOptions options;
   options.integrator = integrator;
   Eigen::MatrixXd c;
-  EvaluateBatch(model, problem, x0, t0, view, batch, options, &c, workspace);
+  EvaluateBatch(model, problem, x0, t0, view, batch, options, &c, workspace, terminal);
   *costs = c.col(0);
 }
 

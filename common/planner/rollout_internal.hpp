@@ -50,6 +50,7 @@ rollout::DrawArgs MakeDrawArgs(const TapeDraws& draws, const ControlProblem& pro
 void DrawAndEvaluate(const DynamicsModel& model, const ControlProblem& problem,
                      const Eigen::VectorXd& x0, double t0, const TapeDraws& draws, ActionTape* tape,
                      const RolloutBatch& batch, const RolloutOptions& options,
-                     Eigen::MatrixXd* costs, RolloutWorkspace* workspace);
+                     Eigen::MatrixXd* costs, RolloutWorkspace* workspace,
+                     Eigen::MatrixXd* terminal = nullptr);
 
 }  // namespace sindyrl

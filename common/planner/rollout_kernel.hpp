@@ -84,7 +84,8 @@ struct KernelArgs {
   const double* x0 = nullptr;
 
   // Slots per block: the programs' (variables and temporaries) up to slot_base, then the
-  // kernel's own: derivatives (nx), RK4's saved state and stages (5·nx), cost, check.
+  // kernel's own: derivatives (nx), RK4's saved state and stages (5·nx), M's entries (nv²),
+  // cost, check.
   int32_t slots = 0;
   int32_t slot_base = 0;
 
@@ -99,6 +100,14 @@ struct KernelArgs {
   int32_t members = 0;
   uint32_t draw_key[2] = {0, 0};  // the member draws' stream (core/philox.hpp)
   uint32_t draw_plan = 0, draw_word3 = 0;
+
+  // A mass-matrix model (SparseProgram::nv > 0, every program of the call alike): the
+  // programs' outputs nx … nx + nv² − 1 are M's entries, evaluated into slots mass_base …, and
+  // the velocity states' derivatives become M⁻¹·r (Cramer's rule, nv ≤ 3). table_stride then
+  // counts nx + nv² outputs per member.
+  int32_t nv = 0;
+  const int32_t* velocities = nullptr;
+  int32_t mass_base = 0;
 
   const int32_t* angles = nullptr;  // pairs (cos slot, sin slot)
   int32_t num_angles = 0;
@@ -117,6 +126,11 @@ struct KernelArgs {
   const DrawArgs* draw = nullptr;
   bool draw_normal = false;
 
+  // Optional: output row r's state after its last action (one step past the scored states
+  // unless last_step) at terminal[i·terminal_ld + r], a terminal cost's input; that state
+  // counts in the finiteness check.
+  double* terminal = nullptr;
+  int64_t terminal_ld = 0;
   double* costs = nullptr;   // per output row; +∞ where a state or the cost turned non-finite
   double* states = nullptr;  // optional: output row r's state i after s steps at
                              // states[(r·(steps + 1) + s)·nx + i], s = 0 … steps

@@ -278,6 +278,43 @@ inline void Gathered(const Block& b, int64_t index, Vec* out) {
   for (int r = 0; r < kRows; ++r) d[r] = b.a.table[b.lane_member[r] * b.a.table_stride + index];
 }
 
+// M·ẇ = r in every lane: r in the velocity states' slots from f, M's entries row-major from
+// mass_base. Cramer's rule needs no pivoting: the fit's guard keeps det M at least 1e-3 of its
+// largest over the angle torus (mechanics/mass_matrix_fit.hpp).
+inline void Solve(Block& b, int f) {
+  const KernelArgs& a = b.a;
+  const int nv = a.nv;
+  auto m = [&](int i, int j, int v) { return b.S(a.mass_base + i * nv + j)[v]; };
+  Vec* r[3] = {nullptr, nullptr, nullptr};
+  for (int i = 0; i < nv; ++i) r[i] = b.S(f + a.velocities[i]);
+  for (int v = 0; v < kVecs; ++v) {
+    if (nv == 1) {
+      r[0][v] = r[0][v] / m(0, 0, v);
+    } else if (nv == 2) {
+      const Vec det = m(0, 0, v) * m(1, 1, v) - m(0, 1, v) * m(1, 0, v);
+      const Vec r0 = r[0][v], r1 = r[1][v];
+      r[0][v] = (r0 * m(1, 1, v) - m(0, 1, v) * r1) / det;
+      r[1][v] = (m(0, 0, v) * r1 - m(1, 0, v) * r0) / det;
+    } else {
+      // The cofactors cᵢⱼ; ẇ = adj(M)·r / det, adj(M)ᵢⱼ = cⱼᵢ.
+      const Vec m00 = m(0, 0, v), m01 = m(0, 1, v), m02 = m(0, 2, v);
+      const Vec m10 = m(1, 0, v), m11 = m(1, 1, v), m12 = m(1, 2, v);
+      const Vec m20 = m(2, 0, v), m21 = m(2, 1, v), m22 = m(2, 2, v);
+      const Vec c00 = m11 * m22 - m12 * m21, c01 = m12 * m20 - m10 * m22,
+                c02 = m10 * m21 - m11 * m20;
+      const Vec c10 = m02 * m21 - m01 * m22, c11 = m00 * m22 - m02 * m20,
+                c12 = m01 * m20 - m00 * m21;
+      const Vec c20 = m01 * m12 - m02 * m11, c21 = m02 * m10 - m00 * m12,
+                c22 = m00 * m11 - m01 * m10;
+      const Vec det = m00 * c00 + m01 * c01 + m02 * c02;
+      const Vec r0 = r[0][v], r1 = r[1][v], r2 = r[2][v];
+      r[0][v] = (c00 * r0 + c10 * r1 + c20 * r2) / det;
+      r[1][v] = (c01 * r0 + c11 * r1 + c21 * r2) / det;
+      r[2][v] = (c02 * r0 + c12 * r1 + c22 * r2) / det;
+    }
+  }
+}
+
 // f(slots 0 … nx+nu−1) into slots f … f+nx−1.
 inline void EvalModel(Block& b, int f) {
   const KernelArgs& a = b.a;
@@ -306,7 +343,8 @@ inline void EvalModel(Block& b, int f) {
       }
     }
   }
-  for (int i = 0; i < a.nx; ++i) {
+  const int outputs = a.nx + a.nv * a.nv;
+  for (int i = 0; i < outputs; ++i) {
     const SparseOutput& out = p.outputs[i];
     Vec acc[kVecs];
     if (!drawn) {
@@ -330,9 +368,10 @@ inline void EvalModel(Block& b, int f) {
         for (int v = 0; v < kVecs; ++v) acc[v] = Fma(c[v], x[v], acc[v]);
       }
     }
-    Vec* dst = b.S(f + i);
+    Vec* dst = b.S(i < a.nx ? f + i : a.mass_base + (i - a.nx));
     for (int v = 0; v < kVecs; ++v) dst[v] = acc[v];
   }
+  if (a.nv > 0) Solve(b, f);
 }
 
 // x ← base + h·k for every state (x in slots 0 … nx−1).
@@ -495,9 +534,16 @@ void RunRegisterBlock(Block& b) {
       Score(b, k);
       if (every_step) Check(b);
     }
-    if (k + 1 == a.horizon && !a.last_step) break;  // the state after the last action is not scored
+    // The state after the last action is not scored; only a terminal cost reads it.
+    if (k + 1 == a.horizon && !a.last_step && !a.terminal) break;
     ModelStep(b, k);
-    if (a.states) RecordStates(b, k + 1);
+    if (a.states && (a.last_step || k + 1 < a.horizon)) RecordStates(b, k + 1);
+  }
+  if (a.terminal) {
+    for (int i = 0; i < a.nx; ++i) {
+      const double* x = reinterpret_cast<const double*>(b.S(i));
+      for (int r = 0; r < b.rows; ++r) a.terminal[i * a.terminal_ld + b.out_row + r] = x[r];
+    }
   }
   if (!a.costs) return;
   if (!every_step) Check(b);

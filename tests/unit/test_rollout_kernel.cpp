@@ -15,6 +15,7 @@
 
 #include "core/random.hpp"
 #include "library/feature_library.hpp"
+#include "mechanics/mass_matrix_model.hpp"
 #include "model/sparse_model.hpp"
 #include "nn/kernel_isa.hpp"
 #include "planner/planner.hpp"
@@ -190,22 +191,138 @@ ControlProblem TrackingProblem() {
   return p;
 }
 
+// ---- mass-matrix models: the kernel solves M(q)·ẇ = r per lane (Cramer) -------------------
+
+std::shared_ptr<const MassMatrixModel> MakeMassMatrix(
+    const MassMatrixBasisPtr& basis, const Eigen::MatrixXd& mass, const Eigen::MatrixXd& force,
+    std::vector<std::shared_ptr<const MassMatrixModel>> members = {}) {
+  FitResult fit;
+  fit.coefficients = force;
+  fit.support = (force.array() != 0.0).matrix();
+  fit.nonzero = static_cast<int>(fit.support.count());
+  fit.rmse = Eigen::VectorXd::Zero(force.rows());
+  return std::make_shared<const MassMatrixModel>(ModelKind::kSindy, basis, mass, std::move(fit),
+                                                 std::move(members));
+}
+
+// The exact kinematic rows, as the fit writes them into r's library.
+void Kinematics(const MassMatrixBasis& b, Eigen::MatrixXd* force) {
+  for (int i = 0; i < b.nv(); ++i) {
+    const Coordinate& c = b.mechanics().coordinates[static_cast<size_t>(i)];
+    if (!c.angle) {
+      (*force)(c.index, b.force_index_velocity(0, i)) = 1.0;
+      continue;
+    }
+    (*force)(c.angle->cos_index, b.force_index_velocity(b.trig_sin(i), i)) = -1.0;
+    (*force)(c.angle->sin_index, b.force_index_velocity(b.trig_cos(i), i)) = 1.0;
+  }
+}
+
+// The cart-pole: x, x_dot, cos_th, sin_th, thdot; ẍ + 0.125 c·θ̈ = u − 0.1 ẋ + 0.125 s·θ̇²,
+// θ̈ + 3 c·ẍ = −29.46 s (scale perturbs the constants, for an ensemble's members).
+std::shared_ptr<const MassMatrixModel> MassCartpole(
+    double scale = 1.0, std::vector<std::shared_ptr<const MassMatrixModel>> members = {}) {
+  Mechanics m;
+  m.coordinates = {Coordinate{0, std::nullopt}, Coordinate{-1, AnglePair{2, 3}}};
+  m.velocities = {1, 4};
+  const auto b = std::make_shared<const MassMatrixBasis>(
+      m, Names{"x", "x_dot", "cos_th", "sin_th", "thdot"}, Names{"u"});
+  const int k = b->trig_size();
+  Eigen::MatrixXd mass = Eigen::MatrixXd::Zero(2, 2 * k);
+  mass(0, k + Column(b->trig(), "cos_th")) = 0.125 * scale;
+  mass(1, Column(b->trig(), "cos_th")) = 3.0;
+  Eigen::MatrixXd force = Eigen::MatrixXd::Zero(5, b->force_size());
+  Kinematics(*b, &force);
+  force(1, Column(b->force(), "u")) = 1.0;
+  force(1, Column(b->force(), "x_dot")) = -0.1 * scale;
+  force(1, Column(b->force(), "sin_th thdot^2")) = 0.125 * scale;
+  force(4, Column(b->force(), "sin_th")) = -29.46 / scale;
+  return MakeMassMatrix(b, mass, force, std::move(members));
+}
+
+std::shared_ptr<const MassMatrixModel> MassCartpoleEnsemble() {
+  std::vector<std::shared_ptr<const MassMatrixModel>> members;
+  for (double s : {0.9, 1.0, 1.15}) members.push_back(MassCartpole(s));
+  return MassCartpole(1.0, members);
+}
+
+// A cart with two poles: x, c1, s1, c2, s2, v, w1, w2; a full 3 × 3 M(q) with the coupling
+// through cos(θ₁ − θ₂) = c1 c2 + s1 s2.
+std::shared_ptr<const MassMatrixModel> MassDoublePendulum() {
+  Mechanics m;
+  m.coordinates = {Coordinate{0, std::nullopt}, Coordinate{-1, AnglePair{1, 2}},
+                   Coordinate{-1, AnglePair{3, 4}}};
+  m.velocities = {5, 6, 7};
+  const auto b = std::make_shared<const MassMatrixBasis>(
+      m, Names{"x", "c1", "s1", "c2", "s2", "v", "w1", "w2"}, Names{"u"});
+  const int k = b->trig_size();
+  auto trig = [&](const std::string& t) { return Column(b->trig(), t); };
+  Eigen::MatrixXd mass = Eigen::MatrixXd::Zero(3, 3 * k);
+  mass(0, k + trig("c1")) = 0.2;
+  mass(0, 2 * k + trig("c2")) = 0.05;
+  mass(1, trig("c1")) = 1.5;
+  mass(1, 2 * k + trig("c1 c2")) = 0.4;
+  mass(1, 2 * k + trig("s1 s2")) = 0.4;
+  mass(2, trig("c2")) = 1.2;
+  mass(2, k + trig("c1 c2")) = 0.8;
+  mass(2, k + trig("s1 s2")) = 0.8;
+  Eigen::MatrixXd force = Eigen::MatrixXd::Zero(8, b->force_size());
+  Kinematics(*b, &force);
+  auto psi = [&](const std::string& t) { return Column(b->force(), t); };
+  force(5, psi("u")) = 1.0;
+  force(5, psi("v")) = -0.1;
+  force(5, psi("s1 w1^2")) = 0.2;
+  force(6, psi("s1")) = -22.0;
+  force(6, psi("c1 s2 w2^2")) = 0.4;
+  force(6, psi("s1 c2 w2^2")) = -0.4;
+  force(7, psi("s2")) = -18.0;
+  force(7, psi("w2")) = -0.05;
+  return MakeMassMatrix(b, mass, force);
+}
+
+// bound: |u| ≤ bound (a tame one keeps the double pendulum out of its chaotic motion, where
+// any two paths' rounding would grow beyond the tolerance within the horizon).
+ControlProblem CartProblem(int nx, const std::vector<AnglePair>& angles, double bound = 10.0) {
+  ControlProblem p;
+  p.dt = 0.05;
+  p.u_low = Eigen::VectorXd::Constant(1, -bound);
+  p.u_high = Eigen::VectorXd::Constant(1, bound);
+  p.angles = angles;
+  std::vector<CostTerm> terms{Term(CostTerm::Kind::kState, 0, 0.0, 1.0)};
+  for (const AnglePair& a : angles) {
+    CostTerm t = Term(CostTerm::Kind::kAngle, a.cos_index, 0.0, 1.0);
+    t.sin_index = a.sin_index;
+    terms.push_back(t);
+  }
+  terms.push_back(Term(CostTerm::Kind::kState, nx - 1, 0.0, 0.01));
+  terms.push_back(Term(CostTerm::Kind::kAction, 0, 0.0, 0.001));
+  p.cost = Cost(terms);
+  return p;
+}
+
 struct Case {
   std::string name;
-  std::shared_ptr<const SparseModel> model;
+  std::shared_ptr<const DynamicsModel> model;
   ControlProblem problem;
   Eigen::VectorXd x0;
 };
 
 std::vector<Case> Cases() {
   const Eigen::Vector3d hanging(std::cos(0.3), std::sin(0.3), 0.2);
-  return {{"pendulum", Pendulum(), AngleProblem(), hanging},
-          {"pendulum, no noise", Pendulum(0.0), AngleProblem(), hanging},
-          {"trig", Trig(), AngleProblem(), hanging},
-          {"oscillator", Oscillator(), TrackingProblem(), Eigen::Vector2d(0.05, 0.0)},
-          {"oscillator, cubic", Oscillator(3), TrackingProblem(), Eigen::Vector2d(0.3, -0.2)},
-          {"oscillator, discrete", DiscreteOscillator(), TrackingProblem(),
-           Eigen::Vector2d(0.05, 0.0)}};
+  return {
+      {"pendulum", Pendulum(), AngleProblem(), hanging},
+      {"pendulum, no noise", Pendulum(0.0), AngleProblem(), hanging},
+      {"trig", Trig(), AngleProblem(), hanging},
+      {"oscillator", Oscillator(), TrackingProblem(), Eigen::Vector2d(0.05, 0.0)},
+      {"oscillator, cubic", Oscillator(3), TrackingProblem(), Eigen::Vector2d(0.3, -0.2)},
+      {"oscillator, discrete", DiscreteOscillator(), TrackingProblem(), Eigen::Vector2d(0.05, 0.0)},
+      {"mass-matrix cart-pole", MassCartpole(), CartProblem(5, {AnglePair{2, 3}}),
+       (Eigen::VectorXd(5) << 0.1, 0.0, std::cos(2.8), std::sin(2.8), 0.3).finished()},
+      {"mass-matrix cart-double-pendulum", MassDoublePendulum(),
+       CartProblem(8, {AnglePair{1, 2}, AnglePair{3, 4}}, 2.0),
+       (Eigen::VectorXd(8) << 0.0, std::cos(0.3), std::sin(0.3), std::cos(-0.2), std::sin(-0.2),
+        0.0, 0.2, -0.1)
+           .finished()}};
 }
 
 ActionTape Draws(int rows, int horizon, const ControlProblem& p, uint64_t seed) {
@@ -549,6 +666,38 @@ TEST_CASE("ensembles: copies of members agree with the generic path, on one thre
   }
 }
 
+TEST_CASE("ensembles: mass-matrix members and drawn members agree with the generic path",
+          "[rollout][kernel][ensemble][mass_matrix]") {
+  const auto model = MassCartpoleEnsemble();
+  REQUIRE(model->kernel_form() != nullptr);  // kAuto rolls it out in the kernel
+  const ControlProblem p = CartProblem(5, {AnglePair{2, 3}});
+  const Eigen::VectorXd x0 =
+      (Eigen::VectorXd(5) << 0.0, 0.2, std::cos(0.4), std::sin(0.4), -0.5).finished();
+  for (Uncertainty mode : {Uncertainty::kTsInf, Uncertainty::kTs1, Uncertainty::kMeanStd}) {
+    const UncertaintyBatch b =
+        MakeUncertaintyBatch(mode, model->ensemble_size(), 5, {4, 1, 2, DrawPurpose::kMember});
+    for (int n : {1, 65, 200}) {
+      const ActionTape tape = Draws(n, 25, p, 9);
+      for (Integrator integrator : {Integrator::kEuler, Integrator::kRk4}) {
+        CAPTURE(UncertaintyName(mode), n, IntegratorName(integrator));
+        const Eigen::MatrixXd generic =
+            Costs(*model, p, x0, tape, On(RolloutPath::kGeneric, {}, 1, integrator), b.batch);
+        CHECK(generic.allFinite());
+        for (KernelIsa isa : kAllIsas) {
+          if (!nn::KernelIsaAvailable(isa)) continue;
+          CAPTURE(nn::KernelIsaName(isa));
+          const Eigen::MatrixXd one =
+              Costs(*model, p, x0, tape, On(RolloutPath::kKernel, isa, 1, integrator), b.batch);
+          const Eigen::MatrixXd two =
+              Costs(*model, p, x0, tape, On(RolloutPath::kKernel, isa, 2, integrator), b.batch);
+          CHECK(CostDiff(one, generic) < kTolerance);
+          CHECK(SameBits(one, two));
+        }
+      }
+    }
+  }
+}
+
 TEST_CASE("ensembles: a fixed-member copy is that member's own rollout", "[rollout][ensemble]") {
   const auto model = PendulumEnsemble(4);
   const ControlProblem p = AngleProblem();
@@ -697,6 +846,75 @@ TEST_CASE("planners: every path chooses the portable path's actions", "[planner]
               Approx(portable[static_cast<size_t>(step)].expected_cost).epsilon(kTolerance));
       }
     }
+  }
+}
+
+TEST_CASE("kernel: the terminal states are the states after the last action, on every path",
+          "[rollout][kernel]") {
+  for (const Case& c : Cases()) {
+    const ActionTape tape = Draws(70, 12, c.problem, 3);
+    RolloutBatch b = Single();
+    Eigen::MatrixXd costs, plain, generic, terminal;
+    RolloutWorkspace ws;
+    EvaluateBatch(*c.model, c.problem, c.x0, 0.0, ViewOf(tape), b, On(RolloutPath::kGeneric),
+                  &costs, &ws, &generic);
+    EvaluateBatch(*c.model, c.problem, c.x0, 0.0, ViewOf(tape), b, On(RolloutPath::kGeneric),
+                  &plain, &ws);
+    CAPTURE(c.name);
+    CHECK(SameBits(costs, plain));  // asking for them changes no cost of a finite rollout
+    REQUIRE(generic.rows() == 70);
+    for (int r : {0, 33, 69}) {
+      const Eigen::MatrixXd states = Rollout(*c.model, c.problem, c.x0, 0.0, tape.Sequence(r));
+      CHECK(test::MaxScaledDiff(generic.row(r), states.bottomRows(1)) < 1e-12);
+    }
+    for (KernelIsa isa : kAllIsas) {
+      if (!nn::KernelIsaAvailable(isa)) continue;
+      CAPTURE(nn::KernelIsaName(isa));
+      EvaluateBatch(*c.model, c.problem, c.x0, 0.0, ViewOf(tape), b, On(RolloutPath::kKernel, isa),
+                    &costs, &ws, &terminal);
+      CHECK(test::MaxScaledDiff(terminal, generic) < 1e-9);
+    }
+  }
+}
+
+// −w·(first state): a terminal cost that prefers a large first state.
+class LinearTerminal final : public TerminalCost {
+ public:
+  explicit LinearTerminal(double w) : w_(w) {}
+  void Evaluate(const Eigen::MatrixXd& x, Eigen::VectorXd* cost) const override {
+    *cost = -w_ * x.col(0);
+  }
+
+ private:
+  double w_;
+};
+
+TEST_CASE("planners: a guide's terminal cost is in every sequence's cost for that plan only",
+          "[planner]") {
+  const Case c = Cases()[0];
+  for (auto kind : {PlannerOptions::Kind::kRandomShooting, PlannerOptions::Kind::kCem}) {
+    CAPTURE(PlannerKindName(kind));
+    PlannerOptions o;
+    o.kind = kind;
+    o.population = 300;
+    o.horizon = 15;
+    o.seed = 5;
+    auto planner = MakePlanner(o);
+    planner->Guide(Eigen::MatrixXd(), std::make_shared<const LinearTerminal>(50.0));
+    const PlanResult guided = planner->Plan(*c.model, c.problem, c.x0, 0.0);
+    std::vector<Eigen::MatrixXd> steps;
+    for (int k = 0; k < guided.plan.rows(); ++k) steps.push_back(guided.plan.row(k));
+    Eigen::VectorXd stage;
+    Eigen::MatrixXd last;
+    RolloutWorkspace ws;
+    EvaluateSequences(*c.model, c.problem, c.x0, 0.0, steps, &stage, &ws, o.integrator, &last);
+    CHECK(guided.expected_cost == Approx(stage(0) - 50.0 * last(0, 0)).epsilon(1e-12));
+    // The next plan has none again.
+    const PlanResult plain = planner->Plan(*c.model, c.problem, c.x0, 0.05);
+    steps.clear();
+    for (int k = 0; k < plain.plan.rows(); ++k) steps.push_back(plain.plan.row(k));
+    EvaluateSequences(*c.model, c.problem, c.x0, 0.05, steps, &stage, &ws, o.integrator);
+    CHECK(plain.expected_cost == Approx(stage(0)).epsilon(1e-12));
   }
 }
 
