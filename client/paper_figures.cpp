@@ -8,6 +8,7 @@
 #include "agents.hpp"
 #include "envs.hpp"
 #include "paper_beyond.hpp"
+#include "paper_gradient.hpp"
 #include "paper_parameters.hpp"
 #include "paper_stats.hpp"
 #include "simulate.hpp"
@@ -228,7 +229,8 @@ std::vector<Figure> MakeFigures(const fs::path& out, const std::vector<Job>& job
       const int panels = (panel_plots[0].empty() ? 0 : 1) + (panel_plots[1].empty() ? 0 : 1);
       const std::string caption =
           "Pendulum-v1: return per episode (mean ± std over seeds) against cumulative "
-          "environment steps; dashed: SAC and TD3 after 20,000 steps (rl-baselines3-zoo)" +
+          "environment steps; dashed: SAC and TD3 after 20,000 steps (rl-baselines3-zoo); "
+          "dotted black: the best achievable mean return (dynamic programming)" +
           std::string(panels > 1 ? ", in the top panel: DQN's returns, below, lie far under them"
                                  : "");
       std::ostringstream gp;
@@ -248,6 +250,11 @@ std::vector<Figure> MakeFigures(const fs::path& out, const std::vector<Job>& job
                    GpQuote(std::string(anchor.algorithm) + " " + Fixed(anchor.mean, 0) + " ± " +
                            Fixed(anchor.std, 0) + " (20,000 steps)");
       }
+      // The best achievable mean return (dynamic programming on a fine grid, random starts):
+      // what the learned policies and planners are measured against.
+      anchors += ", \\\n     " + Fixed(kPendulumV1Best, 0) +
+                 " with lines dt 3 lw 1.5 lc 'black' title " +
+                 GpQuote("best achievable " + Fixed(kPendulumV1Best, 0) + " (dynamic programming)");
       int drawn = 0;
       for (const std::string& plot : panel_plots) {
         if (plot.empty()) continue;

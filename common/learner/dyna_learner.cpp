@@ -136,7 +136,10 @@ void DynaLearner::TrainLocked(const Job& job) {
   snap->model_version = job.model->version;
   snap->trainer = trainer_->kind();
   snap->policy = trainer_->policy();
-  if (const Mlp* value = trainer_->value()) snap->value = *value;
+  if (const Mlp* value = trainer_->value()) {
+    snap->value = *value;
+    snap->value_scale = trainer_->value_scale();
+  }
   {
     const ComputeScheduler::Turn turn = host_ ? host_->Compute() : ComputeScheduler::Turn();
     // The same starts for the network's and the sparse policy's returns: the first rows of a
@@ -210,10 +213,10 @@ std::optional<ActResult> DynaLearner::Act(const Eigen::VectorXd& x, double /*t*/
   return r;
 }
 
-std::optional<Eigen::MatrixXd> DynaLearner::PlanGuide(const DynamicsModel& model,
-                                                      const ControlProblem& problem,
-                                                      const Eigen::VectorXd& x, double t,
-                                                      int horizon) const {
+std::optional<PlanGuidance> DynaLearner::PlanGuide(const DynamicsModel& model,
+                                                   const ControlProblem& problem,
+                                                   const Eigen::VectorXd& x, double t,
+                                                   int horizon) const {
   if (options_.act != DynaOptions::ActMode::kGuided) return std::nullopt;
   const PolicyPtr p = policy();
   if (!p) return std::nullopt;
@@ -238,7 +241,7 @@ std::optional<Eigen::MatrixXd> DynaLearner::PlanGuide(const DynamicsModel& model
     }
     state = next;
   }
-  return actions;
+  return PlanGuidance{std::move(actions), ValueTerminalCost(p)};
 }
 
 }  // namespace sindyrl

@@ -55,9 +55,9 @@ class DynaLearner final : public Learner {
   void RestorePolicy(const PolicyPtr& policy) override;
   std::optional<ActResult> Act(const Eigen::VectorXd& x, double t,
                                const ActOptions& options) override;
-  std::optional<Eigen::MatrixXd> PlanGuide(const DynamicsModel& model,
-                                           const ControlProblem& problem, const Eigen::VectorXd& x,
-                                           double t, int horizon) const override;
+  std::optional<PlanGuidance> PlanGuide(const DynamicsModel& model, const ControlProblem& problem,
+                                        const Eigen::VectorXd& x, double t,
+                                        int horizon) const override;
   PolicyPtr policy() const override;
 
   // Until no training is queued or running.

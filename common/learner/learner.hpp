@@ -50,6 +50,12 @@ struct ActResult {
 // One fit: the buffer's most recent `window` transitions (0: all of them), the version the fit
 // will publish (the seed of its random draws, e.g. an ensemble's), and, for an ensemble, the
 // members' rows and features when the caller gives them (POST .../refit).
+// What a learner seeds the session's next plan with (Learner::PlanGuide, Planner::Guide).
+struct PlanGuidance {
+  Eigen::MatrixXd actions;   // horizon × nu
+  TerminalCostPtr terminal;  // or null
+};
+
 struct FitRequest {
   int64_t window = 0;
   int64_t version = 1;
@@ -125,11 +131,12 @@ class Learner {
     return std::nullopt;
   }
   // When the session plans: the actions (horizon × nu) its planner should start from instead
-  // of its own warm start (dyna's guided act: the policy's rollout in `model`), or nothing.
-  virtual std::optional<Eigen::MatrixXd> PlanGuide(const DynamicsModel& model,
-                                                   const ControlProblem& problem,
-                                                   const Eigen::VectorXd& x, double t,
-                                                   int horizon) const {
+  // of its own warm start and a terminal cost for that plan (dyna's guided act: the policy's
+  // rollout in `model`, the value network's −V), or nothing (Planner::Guide).
+  virtual std::optional<PlanGuidance> PlanGuide(const DynamicsModel& model,
+                                                const ControlProblem& problem,
+                                                const Eigen::VectorXd& x, double t,
+                                                int horizon) const {
     (void)model, (void)problem, (void)x, (void)t, (void)horizon;
     return std::nullopt;
   }

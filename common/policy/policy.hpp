@@ -152,8 +152,10 @@ class PolicyTrainer {
   virtual TrainResult Train(const DynamicsModel& model, const ControlProblem& problem,
                             const Eigen::MatrixXd& start_states, int64_t steps, Rng* rng) = 0;
   virtual const Policy& policy() const = 0;
-  // The value network of a trainer that has one (ppo), else null.
+  // The value network of a trainer that has one (ppo), else null, and the factor that turns
+  // its output into the reward's units (PPO's reward scale).
   virtual const Mlp* value() const { return nullptr; }
+  virtual double value_scale() const { return 1.0; }
   // Continues from a stored policy (and value network, where the trainer has one and it is
   // given): what a restarted session trains on from. The optimizer's moments start afresh.
   virtual void Load(const Policy& policy, const Mlp* value) = 0;

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "nn/mlp.hpp"
+#include "planner/planner.hpp"
 #include "policy/policy.hpp"
 #include "policy/sparse_policy.hpp"
 
@@ -29,10 +30,14 @@ struct PolicySnapshot {
   std::string trainer;        // "ppo", "gradient"
   Policy policy;              // the network: mean, log-std, observation filter
   std::optional<Mlp> value;   // ppo's value network (reads the policy's filter)
-  SparsePolicy sparse;        // empty when the distillation failed
-  double sparse_error = 0;    // its held-out RMS error against the network's actions
-  double sparse_return = 0;   // the sparse policy's surrogate return
-  double policy_return = 0;   // the network's mean-action return on the same starts
+  // value's output × value_scale is the value in the reward's units (PPO's reward scaling
+  // divides by the return's std); NaN when unknown (a policy stored before it was kept), and
+  // then the value is not used as a terminal cost.
+  double value_scale = 1.0;
+  SparsePolicy sparse;       // empty when the distillation failed
+  double sparse_error = 0;   // its held-out RMS error against the network's actions
+  double sparse_return = 0;  // the sparse policy's surrogate return
+  double policy_return = 0;  // the network's mean-action return on the same starts
   // Totals over every training, and each training (oldest first, at most kHistory).
   int64_t iterations = 0;
   int64_t surrogate_steps = 0;
@@ -42,5 +47,9 @@ struct PolicySnapshot {
 };
 
 using PolicyPtr = std::shared_ptr<const PolicySnapshot>;
+
+// act "guided"'s terminal cost: −value_scale·V(filtered x), the value of the policy that
+// trained in the model; null without a usable value network.
+TerminalCostPtr ValueTerminalCost(const PolicyPtr& policy);
 
 }  // namespace sindyrl

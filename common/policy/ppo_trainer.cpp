@@ -240,6 +240,11 @@ double PpoTrainer::Collect(const DynamicsModel& model, const ControlProblem& pro
   return reward_.sum() / static_cast<double>(n);
 }
 
+double PpoTrainer::value_scale() const {
+  if (!options_.scale_rewards || return_stats_.count == 0) return 1.0;
+  return std::sqrt(return_stats_.var(0) + kVarEpsilon);
+}
+
 void PpoTrainer::Prepare() {
   const int n = rows_;
   const Eigen::Index total = x_.rows();

@@ -71,6 +71,8 @@ class PpoTrainer final : public PolicyTrainer {
   const Policy& policy() const override { return policy_; }
   const Mlp& value_net() const { return value_; }
   const Mlp* value() const override { return &value_; }
+  // The return's std the rewards were last divided by (1 without reward scaling).
+  double value_scale() const override;
   void Load(const Policy& policy, const Mlp* value) override;
 
  private:

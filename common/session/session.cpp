@@ -193,9 +193,9 @@ ActResult Session::Act(const Eigen::VectorXd& x, double t, const ActOptions& opt
   // The turn after plan_mu_: acts queued on this session wait here without holding a slot.
   const ComputeScheduler::Turn turn = Compute();
   const ModelPtr model = snapshot->dynamics();
-  if (std::optional<Eigen::MatrixXd> guide =
+  if (std::optional<PlanGuidance> guide =
           learner_->PlanGuide(*model, problem_, x, t, config_.planner.horizon)) {
-    planner_->Guide(*guide);
+    planner_->Guide(guide->actions, std::move(guide->terminal));
   }
   PlanResult plan = planner_->Plan(*model, problem_, x, t);
   r.u = plan.action;

@@ -1,5 +1,6 @@
 #include "store/policy_codec.hpp"
 
+#include <cmath>
 #include <memory>
 #include <utility>
 
@@ -8,7 +9,9 @@
 namespace sindyrl::store {
 namespace {
 
-constexpr uint8_t kLayout = 1;
+// Layout 2 adds the value's scale after the value network; layout 1 records still read (their
+// value is then not a terminal cost: its scale is unknown).
+constexpr uint8_t kLayout = 2;
 // Bounds on what a record may claim before anything is allocated for it.
 constexpr uint32_t kMaxLayers = 64;
 
@@ -71,7 +74,10 @@ std::string EncodePolicy(const PolicySnapshot& p) {
   PutRow(&w, pi.obs_mean());
   PutRow(&w, pi.obs_std());
   w.Put<uint8_t>(p.value ? 1 : 0);
-  if (p.value) PutNetwork(&w, *p.value);
+  if (p.value) {
+    PutNetwork(&w, *p.value);
+    w.Put<double>(p.value_scale);
+  }
   w.Put<uint8_t>(p.sparse.empty() ? 0 : 1);
   if (!p.sparse.empty()) {
     PutMatrix(&w, p.sparse.coefficients());
@@ -101,7 +107,7 @@ PolicyPtr DecodePolicy(std::string_view payload, const SessionConfig& c, const s
   }
   ByteReader r(payload, where);
   const auto layout = r.Get<uint8_t>();
-  if (layout != kLayout) {
+  if (layout != kLayout && layout != 1) {
     Fail(where + ": a policy record of layout " + std::to_string(layout) +
          "; this sindyrld reads " + std::to_string(kLayout));
   }
@@ -137,6 +143,7 @@ PolicyPtr DecodePolicy(std::string_view payload, const SessionConfig& c, const s
     if (p->value->input_dim() != c.state_dim() || p->value->output_dim() != 1) {
       Fail(where + ": a value network of the wrong size for this session's states");
     }
+    p->value_scale = layout == 1 ? NAN : r.Get<double>();
   }
   const auto has_sparse = r.Get<uint8_t>();
   if (has_sparse > 1) Fail(where + ": a policy with an unknown sparse-policy tag");

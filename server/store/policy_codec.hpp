@@ -1,11 +1,11 @@
 #pragma once
 // The binary form of a dyna session's trained policy (record type kPolicy): everything GET
 // .../policy and act need, doubles bit for bit, so a restarted daemon serves the same actions.
-// Layout 1 (docs/operations.md, "Record format"):
+// Layout 2 (docs/operations.md, "Record format"):
 //
-//   [u8 layout 1][i64 version][i64 model_version][string trainer]
+//   [u8 layout 2][i64 version][i64 model_version][string trainer]
 //   policy:  network, u_low, u_high (vectors), log_std, obs_mean, obs_std (1 × n matrices)
-//   value:   u8 0, or u8 1 then a network (ppo)
+//   value:   u8 0, or u8 1 then a network and f64 value_scale (ppo; layout 1 has no scale)
 //   sparse:  u8 0 (no distillation), or u8 1, coefficients (nu × features), feature names;
 //            the library itself is rebuilt from the session's configuration
 //   f64 sparse_error, f64 sparse_return, f64 policy_return,

@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "session/session.hpp"
+#include "test_util.hpp"
 
 namespace sindyrl {
 namespace {
@@ -145,8 +146,11 @@ TEST_CASE("dyna: guided act seeds the planner with the policy's rollout", "[dyna
   REQUIRE(a.plan.rows() == c.planner.horizon);
   // CEM's sample 0 is its mean, which the guide set: the plan costs no more than the policy's
   // own rollout in the model.
-  const Eigen::MatrixXd guide = *s.learner().PlanGuide(*s.current_model()->dynamics(), c.Problem(),
-                                                       x, 0.0, c.planner.horizon);
+  const std::optional<PlanGuidance> g =
+      s.learner().PlanGuide(*s.current_model()->dynamics(), c.Problem(), x, 0.0, c.planner.horizon);
+  REQUIRE(g.has_value());
+  CHECK(g->terminal == nullptr);  // the gradient trainer has no value network
+  const Eigen::MatrixXd& guide = g->actions;
   Eigen::VectorXd guide_cost;
   RolloutWorkspace ws;
   std::vector<Eigen::MatrixXd> steps;
@@ -154,6 +158,47 @@ TEST_CASE("dyna: guided act seeds the planner with the policy's rollout", "[dyna
   EvaluateSequences(*s.current_model()->dynamics(), c.Problem(), x, 0.0, steps, &guide_cost, &ws);
   REQUIRE(a.expected_cost.has_value());
   CHECK(*a.expected_cost <= guide_cost(0) + 1e-9);
+}
+
+TEST_CASE("dyna: guided act with ppo adds the value network as the terminal cost", "[dyna]") {
+  SessionConfig c = DynaPendulum(DynaOptions::Train::kSync, PolicyTrainerOptions::Kind::kPpo);
+  c.agent.dyna.act = DynaOptions::ActMode::kGuided;
+  Session s("d", c, 0.0);
+  s.AddTransitions(RandomTransitions(300, 7), {});
+  s.Refit();
+  const PolicyPtr p = s.policy();
+  REQUIRE(p != nullptr);
+  REQUIRE(p->value.has_value());
+  CHECK(std::isfinite(p->value_scale));
+  CHECK(p->value_scale > 0);
+  const TerminalCostPtr terminal = ValueTerminalCost(p);
+  REQUIRE(terminal != nullptr);
+  const Eigen::Vector3d x(std::cos(2.5), std::sin(2.5), 0.3);
+  ActOptions o;
+  o.return_plan = true;
+  const ActResult a = s.Act(x, 0.0, o);
+  CHECK(a.source == "planner");
+  REQUIRE(a.plan.rows() == c.planner.horizon);
+  REQUIRE(a.expected_cost.has_value());
+  // The plan's cost is its stage costs in the model plus −scale·V at the state after its last
+  // action, and that value is the network's at the filtered state.
+  const ModelPtr model = s.current_model()->dynamics();
+  std::vector<Eigen::MatrixXd> steps;
+  for (int k = 0; k < a.plan.rows(); ++k) steps.push_back(a.plan.row(k));
+  Eigen::VectorXd stage;
+  Eigen::MatrixXd last;
+  RolloutWorkspace ws;
+  EvaluateSequences(*model, c.Problem(), x, 0.0, steps, &stage, &ws, c.planner.integrator, &last);
+  const Eigen::MatrixXd states = Rollout(*model, c.Problem(), x, 0.0, a.plan, c.planner.integrator);
+  CHECK(test::MaxScaledDiff(last, states.bottomRows(1)) < 1e-12);
+  Eigen::VectorXd v;
+  terminal->Evaluate(last, &v);
+  const Eigen::RowVectorXd z =
+      (last.row(0) - p->policy.obs_mean()).array() / p->policy.obs_std().array();
+  MlpWorkspace mws;
+  CHECK(v(0) == Approx(-p->value_scale * p->value->Forward(z, &mws)(0, 0)).epsilon(1e-12));
+  CHECK(*a.expected_cost == Approx(stage(0) + v(0)).epsilon(1e-9));
+  CHECK(std::abs(v(0)) > 1e-6);  // the terminal cost is really there
 }
 
 TEST_CASE("dyna: background training serves the newest policy and stops with the session",
