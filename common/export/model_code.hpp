@@ -12,12 +12,19 @@
 //         jacobian(x, u, t=0.0) → (dfdx (n, nx, nx), dfdu (n, nx, nu)).
 // LaTeX:  one aligned equation per state with the session's names.
 // A discrete model's f is the next state x[k+1] = f(x[k], u[k]); the leading comment says so.
+//
+// A mass-matrix model (model.form mass_matrix) has the same functions: f forms M(q) and r
+// from their nonzero terms, solves M·ẇ = r (partial-pivot LU written into the C, batched
+// np.linalg.solve in NumPy) and writes the coordinates' rows as the exact kinematics; its
+// jacobian is ∂ẇ = M⁻¹·(∂r − ∂M·ẇ) from the same symbolic term derivatives, plus the
+// kinematics' own. Its LaTeX writes each velocity row implicitly, ẇᵢ + Σ a·φ·ẇⱼ = rᵢ.
 
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
 
+#include "mechanics/mass_matrix_model.hpp"
 #include "model/sparse_model.hpp"
 
 namespace sindyrl {
@@ -33,5 +40,7 @@ struct ModelCodeInfo {
 
 // The model's variable names are its library's (states, then actions).
 std::string ExportModelCode(const SparseModel& model, const ModelCodeInfo& info, CodeLanguage lang);
+std::string ExportModelCode(const MassMatrixModel& model, const ModelCodeInfo& info,
+                            CodeLanguage lang);
 
 }  // namespace sindyrl
