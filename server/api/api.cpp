@@ -195,12 +195,8 @@ ApiResponse Api::GetModelCode(const std::string& tenant, const std::string& id,
   // A network has no terms to write: its thousands of weights as code would be no more
   // readable than predict, and it evaluates in float32, so no export would match it.
   const SparseModel* sparse = snapshot->sparse();
-  if (snapshot->mass_matrix()) {
-    ThrowInvalid(asked +
-                 ": code export does not cover model.form mass_matrix yet (use predict or "
-                 "linearize to evaluate it)");
-  }
-  if (!sparse) {
+  const MassMatrixModel* mass = snapshot->mass_matrix();
+  if (!sparse && !mass) {
     ThrowInvalid(asked + ": a model of kind " + std::string(ModelKindName(snapshot->kind())) +
                  " has no equations to export; code export covers sindy and ls models (use "
                  "predict to evaluate this one)");
@@ -211,7 +207,7 @@ ApiResponse Api::GetModelCode(const std::string& tenant, const std::string& id,
     info.aggregate = EnsembleAggregateName(ensemble->aggregate);
   }
   ApiResponse r;
-  r.text = ExportModelCode(*sparse, info, *lang);
+  r.text = sparse ? ExportModelCode(*sparse, info, *lang) : ExportModelCode(*mass, info, *lang);
   r.content_type = "text/plain; charset=utf-8";
   return r;
 }

@@ -58,8 +58,8 @@ class Api {
   ApiResponse GetModel(const std::string& tenant, const std::string& id,
                        bool members = false) const;
   // GET .../model/code?lang=c|python|latex (the router has checked lang's value): the current
-  // sparse model as code (text/plain); an nn model or a session without a model is refused
-  // naming lang.
+  // sparse model, explicit or mass-matrix, as code (text/plain); an nn model or a session
+  // without a model is refused naming lang.
   ApiResponse GetModelCode(const std::string& tenant, const std::string& id,
                            const std::optional<std::string>& lang) const;
   // GET .../policy[?weights=true]: a dyna session's newest trained policy (the networks'

@@ -1,7 +1,9 @@
 // GET /v1/sessions/{id}/model/code on a real daemon: the generated C is compiled with
 // `cc -std=c99 -Wall -Werror` and run, the generated Python is run with /usr/bin/python3 and
 // NumPy, both on random points, against the daemon's own coefficients (GET .../model) and its
-// predict; their Jacobians against central differences of the exported f.
+// predict; their Jacobians against central differences of the exported f. A mass-matrix
+// cart-pole (fitted on true transitions, alone and as an ensemble) against the daemon's own
+// f (predict's Euler step) and exact Jacobians (linearize).
 
 #include <sys/wait.h>
 
@@ -11,6 +13,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "cartpole.hpp"
 #include "daemon.hpp"
 
 using namespace sindyrl_test;
@@ -175,46 +178,54 @@ std::vector<double> Numbers(const std::string& line) {
   return out;
 }
 
-// Compiles the exported C with a driver and evaluates it at the points.
-std::vector<Evaluated> RunC(const std::string& code, const std::vector<std::vector<double>>& pts) {
+// Compiles the exported C with a driver and evaluates it at the points (z = x then u).
+std::vector<Evaluated> RunC(const std::string& code, const std::vector<std::vector<double>>& pts,
+                            int nx = kNx, int nu = kNu) {
   const std::string dir = MakeTempDir();
   Write(dir + "/model.c", code);
   Write(dir + "/main.c", R"(#include <stdio.h>
 void f(const double* x, const double* u, double t, double* xdot);
 void jacobian(const double* x, const double* u, double t, double* dfdx, double* dfdu);
 int main(void) {
-  double x[3], u[1], xdot[3], dfdx[9], dfdu[3];
+  double z[NX + NU], xdot[NX], dfdx[NX * NX], dfdu[NX * NU];
   int i;
-  while (scanf("%lf %lf %lf %lf", &x[0], &x[1], &x[2], &u[0]) == 4) {
-    f(x, u, 0.0, xdot);
-    jacobian(x, u, 0.0, dfdx, dfdu);
-    for (i = 0; i < 3; ++i) printf("%.17g ", xdot[i]);
-    for (i = 0; i < 9; ++i) printf("%.17g ", dfdx[i]);
-    for (i = 0; i < 3; ++i) printf("%.17g ", dfdu[i]);
+  for (;;) {
+    for (i = 0; i < NX + NU; ++i) {
+      if (scanf("%lf", &z[i]) != 1) return i == 0 ? 0 : 1;
+    }
+    f(z, z + NX, 0.0, xdot);
+    jacobian(z, z + NX, 0.0, dfdx, dfdu);
+    for (i = 0; i < NX; ++i) printf("%.17g ", xdot[i]);
+    for (i = 0; i < NX * NX; ++i) printf("%.17g ", dfdx[i]);
+    for (i = 0; i < NX * NU; ++i) printf("%.17g ", dfdu[i]);
     printf("\n");
   }
-  return 0;
 }
 )");
   std::string input;
-  for (const auto& z : pts)
-    input += Num(z[0]) + " " + Num(z[1]) + " " + Num(z[2]) + " " + Num(z[3]) + "\n";
+  for (const auto& z : pts) {
+    for (double v : z) input += Num(v) + " ";
+    input += "\n";
+  }
   Write(dir + "/points.txt", input);
   std::string out;
-  const int built = Run("cc -std=c99 -Wall -Wextra -Werror -o '" + dir + "/model' '" + dir +
+  const int built = Run("cc -std=c99 -Wall -Wextra -Werror -DNX=" + std::to_string(nx) +
+                            " -DNU=" + std::to_string(nu) + " -o '" + dir + "/model' '" + dir +
                             "/model.c' '" + dir + "/main.c' -lm",
                         &out);
   INFO(code << out);
   REQUIRE(built == 0);
   REQUIRE(Run("'" + dir + "/model' < '" + dir + "/points.txt'", &out) == 0);
   RemoveDir(dir);
+  const size_t f_end = static_cast<size_t>(nx), a_end = f_end + static_cast<size_t>(nx * nx);
   std::vector<Evaluated> result;
   std::istringstream lines(out);
   for (std::string line; std::getline(lines, line);) {
     const std::vector<double> v = Numbers(line);
-    REQUIRE(v.size() == 15);
-    result.push_back(
-        {{v.begin(), v.begin() + 3}, {v.begin() + 3, v.begin() + 12}, {v.begin() + 12, v.end()}});
+    REQUIRE(v.size() == a_end + static_cast<size_t>(nx * nu));
+    result.push_back({{v.begin(), v.begin() + f_end},
+                      {v.begin() + f_end, v.begin() + a_end},
+                      {v.begin() + a_end, v.end()}});
   }
   REQUIRE(result.size() == pts.size());
   return result;
@@ -223,13 +234,13 @@ int main(void) {
 // Imports the exported Python and evaluates it at all points in one vectorised call (and the
 // first point alone as a 1-D row).
 std::vector<Evaluated> RunPython(const std::string& code,
-                                 const std::vector<std::vector<double>>& pts) {
+                                 const std::vector<std::vector<double>>& pts, int nx = kNx) {
   const std::string dir = MakeTempDir();
   Write(dir + "/exported.py", code);
   json x = json::array(), u = json::array();
   for (const auto& z : pts) {
-    x.push_back({z[0], z[1], z[2]});
-    u.push_back({z[3]});
+    x.push_back(std::vector<double>(z.begin(), z.begin() + nx));
+    u.push_back(std::vector<double>(z.begin() + nx, z.end()));
   }
   Write(dir + "/points.json", json({{"x", x}, {"u", u}}).dump());
   Write(dir + "/driver.py", R"(import json, sys
@@ -238,13 +249,14 @@ import numpy as np
 import exported
 p = json.load(open(sys.argv[1] + "/points.json"))
 x, u = np.array(p["x"]), np.array(p["u"])
+n, nx, nu = x.shape[0], x.shape[1], u.shape[1]
 f = exported.f(x, u, 0.0)
 dfdx, dfdu = exported.jacobian(x, u, 0.0)
 one = exported.f(x[0], u[0])
-assert f.shape == (len(x), 3) and dfdx.shape == (len(x), 3, 3) and dfdu.shape == (len(x), 3, 1)
-assert one.shape == (3,) and np.allclose(one, f[0], rtol=1e-14, atol=0)
-print(json.dumps({"f": f.tolist(), "dfdx": dfdx.reshape(len(x), -1).tolist(),
-                  "dfdu": dfdu.reshape(len(x), -1).tolist()}))
+assert f.shape == (n, nx) and dfdx.shape == (n, nx, nx) and dfdu.shape == (n, nx, nu)
+assert one.shape == (nx,) and np.allclose(one, f[0], rtol=1e-14, atol=0)
+print(json.dumps({"f": f.tolist(), "dfdx": dfdx.reshape(n, -1).tolist(),
+                  "dfdu": dfdu.reshape(n, -1).tolist()}))
 )");
   std::string out;
   const int status = Run("/usr/bin/python3 '" + dir + "/driver.py' '" + dir + "'", &out);
@@ -312,6 +324,80 @@ int NonzeroOf(const json& model) {
     for (const auto& c : row) n += c.get<double>() != 0.0;
   }
   return n;
+}
+
+// The cart-pole in model.form mass_matrix (as tests/integration/test_mass_matrix.cpp fits
+// it), predicting by Euler steps so that predict's first step is x + dt·f.
+json MassMatrixConfig(bool ensemble) {
+  json c = json::parse(R"({
+    "name": "code-export-mm",
+    "state_names": ["x", "x_dot", "cos_th", "sin_th", "thdot"],
+    "action_names": ["u"], "dt": 0.05,
+    "action_bounds": {"low": [-10], "high": [10]},
+    "angles": [{"cos": "cos_th", "sin": "sin_th"}],
+    "model": {"kind": "sindy", "form": "mass_matrix", "derivative": "midpoint",
+              "mechanics": {"coordinates": ["x", {"cos": "cos_th", "sin": "sin_th"}],
+                            "velocities": ["x_dot", "thdot"]},
+              "optimizer": {"threshold": 0.05, "alpha": 1e-5}},
+    "refit": {"every": 0, "window": 0, "min_samples": 10},
+    "planner": {"kind": "random_shooting", "horizon": 5, "population": 16, "seed": 1,
+                "integrator": "euler"},
+    "cost": {"terms": [{"action": "u", "weight": 1.0}]}
+  })");
+  if (ensemble) c["model"]["ensemble"] = {{"n_models", 5}, {"seed", 2}};
+  return c;
+}
+
+// Cart-pole points (x, x_dot, cos_th, sin_th, thdot, u), the angle on the circle.
+std::vector<std::vector<double>> CartpolePoints(int n, uint64_t seed) {
+  Lcg g{seed};
+  std::vector<std::vector<double>> out;
+  for (int i = 0; i < n; ++i) {
+    const double th = g.Uniform(-M_PI, M_PI);
+    out.push_back({g.Uniform(-1, 1), g.Uniform(-2, 2), std::cos(th), std::sin(th), g.Uniform(-3, 3),
+                   g.Uniform(-10, 10)});
+  }
+  return out;
+}
+
+// Largest |a − b| / max(1, |b|).
+double Worst(const std::vector<double>& a, const std::vector<double>& b) {
+  REQUIRE(a.size() == b.size());
+  double worst = 0.0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    worst = std::max(worst, std::abs(a[i] - b[i]) / std::max(1.0, std::abs(b[i])));
+  }
+  return worst;
+}
+
+std::vector<double> Flat(const json& rows) {
+  std::vector<double> out;
+  for (const auto& row : rows) {
+    for (const auto& v : row) out.push_back(v.get<double>());
+  }
+  return out;
+}
+
+// The daemon's own f and Jacobians at each point: linearize's A and B; f of the coordinate x
+// and the velocities from predict's first Euler step (its angle rows are put back on the
+// circle, so those are the exact kinematics −sin·thdot and cos·thdot).
+std::vector<Evaluated> FromDaemon(Daemon& d, const std::string& id,
+                                  const std::vector<std::vector<double>>& pts) {
+  std::vector<Evaluated> out;
+  for (const auto& z : pts) {
+    const json x(std::vector<double>(z.begin(), z.begin() + 5));
+    const Reply lin = d.Post(S(id, "/linearize"), {{"x", x}, {"u", {z[5]}}});
+    const Reply p = d.Post(S(id, "/predict"), {{"x", x}, {"u", {{z[5]}}}});
+    INFO(lin.text << p.text);
+    REQUIRE(lin.status == 200);
+    REQUIRE(p.status == 200);
+    std::vector<double> f(5);
+    for (int i : {0, 1, 4}) f[i] = (p.body["states"][1][i].get<double>() - z[i]) / 0.05;
+    f[2] = -z[3] * z[4];
+    f[3] = z[2] * z[4];
+    out.push_back({f, Flat(lin.body["A"]), Flat(lin.body["B"])});
+  }
+  return out;
 }
 
 }  // namespace
@@ -391,6 +477,59 @@ TEST_CASE("model/code: LaTeX has one aligned equation per state with the session
   CHECK(r.text.find("\\sin(\\mathrm{th})\\,\\mathrm{th}") != std::string::npos);
   CHECK(r.text.find("{\\mathrm{th}}^{3}\\,\\cos(\\mathrm{p})") != std::string::npos);
   CHECK(r.text.find("\\end{aligned}\n") != std::string::npos);
+}
+
+TEST_CASE("model/code: a mass-matrix model's C and Python are the daemon's f and Jacobians",
+          "[model][code][mass_matrix]") {
+  Daemon d;
+  for (const bool ensemble : {false, true}) {
+    CAPTURE(ensemble);
+    const std::string id = d.CreateSession(MassMatrixConfig(ensemble));
+    REQUIRE(d.Post(S(id, "/transitions"), cartpole::RandomTransitions(400, 0)).status == 200);
+    const Reply refit = d.Post(S(id, "/refit"), json::object());
+    INFO(refit.text);
+    REQUIRE(refit.status == 200);
+    const std::string version = std::to_string(refit.body["model"]["version"].get<int>());
+    const auto pts = CartpolePoints(20, 13);
+    const std::vector<Evaluated> want = FromDaemon(d, id, pts);
+    for (const char* lang : {"c", "python"}) {
+      CAPTURE(lang);
+      const Reply r = d.Get(S(id, std::string("/model/code?lang=") + lang));
+      INFO(r.text);
+      REQUIRE(r.status == 200);
+      CHECK(r.Header("Content-Type").rfind("text/plain", 0) == 0);
+      const std::string lead = std::string(lang) == "c" ? "/*\n * " : "# ";
+      CHECK(r.text.rfind(lead + "sindyrld model version " + version + ", kind sindy, continuous",
+                         0) == 0);
+      CHECK(r.text.find("form mass_matrix: M(q) wdot = r(q, w, u)") != std::string::npos);
+      CHECK((r.text.find("ensemble of 5 members: the served (median) coefficients") !=
+             std::string::npos) == ensemble);
+      const std::vector<Evaluated> got =
+          std::string(lang) == "c" ? RunC(r.text, pts, 5, 1) : RunPython(r.text, pts, 5);
+      double worst_f = 0.0, worst_j = 0.0;
+      for (size_t k = 0; k < pts.size(); ++k) {
+        worst_f = std::max(worst_f, Worst(got[k].f, want[k].f));
+        worst_j =
+            std::max({worst_j, Worst(got[k].dfdx, want[k].dfdx), Worst(got[k].dfdu, want[k].dfdu)});
+      }
+      CAPTURE(worst_f, worst_j);
+      CHECK(worst_f <= 1e-9);  // predict's step: x + 0.05·f rounded, ~1e-14 of f
+      CHECK(worst_j <= 1e-9);
+    }
+    const Reply tex = d.Get(S(id, "/model/code?lang=latex"));
+    INFO(tex.text);
+    REQUIRE(tex.status == 200);
+    CHECK(tex.text.rfind("% sindyrld model version " + version, 0) == 0);
+    CHECK(tex.text.find("\\begin{aligned}\n\\dot{\\mathrm{x}} &= \\mathrm{x\\_dot} \\\\\n"
+                        "\\dot{\\mathrm{x\\_dot}} + 0.12") != std::string::npos);
+    CHECK(tex.text.find("\\,\\mathrm{cos\\_th}\\,\\dot{\\mathrm{thdot}} &= ") != std::string::npos);
+    CHECK(tex.text.find(
+              "\\dot{\\mathrm{cos\\_th}} &= -\\mathrm{sin\\_th}\\,\\mathrm{thdot} \\\\\n") !=
+          std::string::npos);
+    CHECK(tex.text.find("\\dot{\\mathrm{thdot}} + 3") != std::string::npos);
+    CHECK(tex.text.find("\\,\\mathrm{cos\\_th}\\,\\dot{\\mathrm{x\\_dot}} &= -29.4") !=
+          std::string::npos);
+  }
 }
 
 TEST_CASE("model/code refuses a bad lang, an nn model and a dqn session, naming lang",
