@@ -478,7 +478,12 @@ paths:
         row-major nx × nu; needs only `<math.h>`. `python`: NumPy, `f(x, u, t=0.0)` with x of
         shape (n, nx) and u (n, nu) → (n, nx), `jacobian(x, u, t=0.0)` → (dfdx (n, nx, nx),
         dfdu (n, nx, nu)); 1-D inputs are one row. `latex`: an `aligned` block, one equation
-        per state with the session's names, coefficients to 6 significant digits. An nn
+        per state with the session's names, coefficients to 6 significant digits. A model
+        of form mass_matrix has the same functions and layouts: f forms M(q) and r from
+        their nonzero terms and solves M·ẇ = r at each point (a partial-pivot LU written
+        into the C, np.linalg.solve over the rows in NumPy), the coordinates' rows being the
+        exact kinematics; jacobian is exact, ∂ẇ = M⁻¹·(∂r − ∂M·ẇ) plus the kinematics' own
+        derivatives; latex writes each velocity row implicitly, ẇᵢ + Σ a·φ·ẇⱼ = rᵢ. An nn
         model is refused (400 naming lang: it has no equations and evaluates in float32, so
         no export would reproduce it; use predict), as is a dqn session (no model).
       parameters:

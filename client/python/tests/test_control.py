@@ -1,7 +1,10 @@
 """linearize, lqr, model_code and the ilqr planner's plan against a real sindyrld, on a model
 fitted exactly from a known linear system x' = A x + B u: the answers are checked against the
-truth and a plain-Python Riccati iteration, not against the daemon's own numbers."""
+truth and a plain-Python Riccati iteration, not against the daemon's own numbers. model_code of
+a mass-matrix model fitted exactly from a known M(q) w' = r against the truth, predict and
+linearize."""
 
+import math
 import random
 import unittest
 
@@ -83,6 +86,33 @@ def linear_config(**overrides):
     }
     config.update(overrides)
     return config
+
+
+def mass_matrix_config():
+    """A cart-pole-like session in model.form mass_matrix (Euler planner steps)."""
+    return {
+        "name": "mass-matrix",
+        "state_names": ["x", "x_dot", "cos_th", "sin_th", "thdot"],
+        "action_names": ["u"],
+        "dt": DT,
+        "action_bounds": {"low": [-5], "high": [5]},
+        "angles": [{"cos": "cos_th", "sin": "sin_th"}],
+        "model": {"kind": "sindy", "form": "mass_matrix", "derivative": "forward",
+                  "mechanics": {"coordinates": ["x", {"cos": "cos_th", "sin": "sin_th"}],
+                                "velocities": ["x_dot", "thdot"]},
+                  "optimizer": {"threshold": 0.01, "alpha": 1e-8}},
+        "refit": {"every": 0, "window": 0, "min_samples": 0},
+        "planner": {"horizon": 5, "population": 16, "seed": 3},
+        "cost": {"terms": [{"action": "u", "weight": 1.0}]},
+    }
+
+
+def mass_matrix_f(state, u):
+    """The true x' of [[1, a c], [a c, 1]] (x_dot', thdot') = (u, -9 s), a = 0.5."""
+    x, v, c, s, w = state
+    a, det = 0.5, 1.0 - 0.25 * c * c
+    rx, rt = u[0], -9.0 * s
+    return [v, (rx - a * c * rt) / det, -s * w, c * w, (rt - a * c * rx) / det]
 
 
 class ControlTest(unittest.TestCase):
@@ -247,6 +277,54 @@ class ControlTest(unittest.TestCase):
             lin = s.linearize(x, u)
             self.assertLess(worst(dfdx[0], lin.A), 1e-12)
             self.assertLess(worst(dfdu[0], lin.B), 1e-12)
+
+    def test_model_code_of_a_mass_matrix_model(self):
+        s = self.client.create_session(mass_matrix_config())
+        self.addCleanup(s.delete)
+        rng = random.Random(7)
+        xs, us, nexts = [], [], []
+        for _ in range(300):
+            th = rng.uniform(-3.1, 3.1)
+            x = [rng.uniform(-1, 1), rng.uniform(-2, 2), math.cos(th), math.sin(th),
+                 rng.uniform(-2, 2)]
+            u = [rng.uniform(-5, 5)]
+            xs.append(x)
+            us.append(u)
+            nexts.append([a + DT * b for a, b in zip(x, mass_matrix_f(x, u))])
+        s.push_many(xs, us, nexts)
+        model = s.refit()
+        self.assertEqual(model.raw["form"], "mass_matrix")
+        text = s.model_code("python")
+        self.assertIn("sindyrld model version {}".format(model.version), text)
+        self.assertIn("form mass_matrix", text)
+        self.assertIn("\\dot{\\mathrm{thdot}} + 0.5\\,\\mathrm{cos\\_th}\\,"
+                      "\\dot{\\mathrm{x\\_dot}} &= -9\\,\\mathrm{sin\\_th}",
+                      s.model_code("latex"))
+        self.assertIn("sindyrl_lu_factor", s.model_code("c"))
+        if not _arrays.have_numpy():
+            self.skipTest("the exported Python needs NumPy, which is hidden or absent")
+        import numpy as np
+        namespace = {}
+        exec(compile(text, "<model_code>", "exec"), namespace)
+        f, jacobian = namespace["f"], namespace["jacobian"]
+        for _ in range(5):
+            th = rng.uniform(-3.1, 3.1)
+            x = [rng.uniform(-1, 1), rng.uniform(-2, 2), math.cos(th), math.sin(th),
+                 rng.uniform(-2, 2)]
+            u = [rng.uniform(-5, 5)]
+            xdot = f(np.array(x), np.array(u))
+            self.assertLess(worst([xdot.tolist()], [mass_matrix_f(x, u)]), 1e-6)
+            # predict's first step is one Euler step of the same f (the angle rows are put
+            # back on the circle after it, so only x, x_dot and thdot compare).
+            predicted = as_lists(s.predict(x, [u])[1])
+            for i in (0, 1, 4):
+                self.assertLess(abs(x[i] + DT * xdot[i] - predicted[i]), 1e-12)
+            dfdx, dfdu = jacobian(np.array([x]), np.array([u]))
+            lin = s.linearize(x, u)
+            self.assertLess(worst(dfdx[0], lin.A), 1e-9)
+            self.assertLess(worst(dfdu[0], lin.B), 1e-9)
+            # The truth's dx_dot'/du = 1 / det M.
+            self.assertLess(abs(dfdu[0][1][0] - 1.0 / (1.0 - 0.25 * x[2] ** 2)), 1e-6)
 
     def test_model_code_each_language_and_a_bad_one(self):
         s = self.fitted(A_TRUE, B_TRUE)
