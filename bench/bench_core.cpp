@@ -32,6 +32,7 @@
 #include "optimizer/gram_stlsq.hpp"
 #include "optimizer/stlsq.hpp"
 #include "planner/planner.hpp"
+#include "planner/rollout_internal.hpp"
 #include "replay/replay_buffer.hpp"
 #include "replay/window_stats.hpp"
 
@@ -67,6 +68,7 @@ const PlanCase& CachedPlan(const std::string& name) {
                  : name == "oscillator-nn"     ? OscillatorNnCase()
                  : name == "pendulum-ensemble" ? EnsemblePendulumCase(kEnsembleMembers)
                  : name == "pendulum-member"   ? EnsembleMemberCase(kEnsembleMembers)
+                 : name == "cartpole-mm"       ? CartpoleMassMatrixCase()
                                                : PendulumNnCase();
     it = cache.emplace(name, std::move(c)).first;
   }
@@ -199,6 +201,34 @@ void Rollout(benchmark::State& state, const std::string& model, int population, 
   }
   SetPlanCounters(state, c, static_cast<double>(population) * (horizon - 1));
   state.SetLabel(nn::KernelIsaName(nn::ActiveKernelIsa()));
+}
+
+// One path forced: the fused kernel against the generic path through Derivative, same rows.
+void RolloutOn(benchmark::State& state, const std::string& model, int population, int horizon,
+               RolloutPath path, Integrator integrator) {
+  const PlanCase& c = CachedPlan(model);
+  const ActionTape tape = [&] {
+    ActionTape t;
+    t.Resize(population, horizon, static_cast<int>(c.problem.u_low.size()));
+    DrawUniform({kSeed, 0, 0, DrawPurpose::kUniformAction}, c.problem, &t, nn::KernelIsa::kBaseline,
+                1);
+    return t;
+  }();
+  RolloutOptions o;
+  o.path = path;
+  o.integrator = integrator;
+  o.threads = 1;
+  RolloutBatch batch;
+  batch.members = {kAggregateMember};
+  Eigen::MatrixXd costs;
+  RolloutWorkspace ws;
+  for (auto _ : state) {
+    EvaluateBatch(*c.model, c.problem, c.x0, 0.0, ViewOf(tape), batch, o, &costs, &ws);
+    benchmark::DoNotOptimize(costs.data());
+  }
+  SetPlanCounters(state, c, static_cast<double>(population) * (horizon - 1));
+  state.SetLabel(path == RolloutPath::kGeneric ? "generic"
+                                               : nn::KernelIsaName(nn::ActiveKernelIsa()));
 }
 
 // The model evaluation alone (Θ(x, u)·Ξᵀ on a batch), the part the flop count describes.
@@ -458,6 +488,17 @@ void RegisterAll() {
         ->Unit(benchmark::kMillisecond);
   }
   // The ensemble target: 20 members, tsinf with 20 particles, against one member alone.
+  // The mass-matrix form in the kernel (Cramer per lane) against its generic path (LU per row).
+  for (const auto& [name, integrator] :
+       {std::pair{"euler", Integrator::kEuler}, std::pair{"rk4", Integrator::kRk4}}) {
+    for (const auto& [path_name, path] :
+         {std::pair{"kernel", RolloutPath::kKernel}, std::pair{"generic", RolloutPath::kGeneric}}) {
+      RegisterBenchmark(
+          ("rollout/cartpole-mm/1000x30/" + std::string(name) + "/" + path_name).c_str(), RolloutOn,
+          "cartpole-mm", 1000, 30, path, integrator)
+          ->Unit(benchmark::kMicrosecond);
+    }
+  }
   RegisterBenchmark("plan/rs/pendulum-ensemble/tsinf20/1000x30", PlanTsInf, 20, 1000, 30)
       ->Unit(benchmark::kMillisecond);
   RegisterBenchmark("plan/rs/pendulum-member/1000x30", Plan, "pendulum-member",

@@ -1,11 +1,13 @@
 #include "bench_problems.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <stdexcept>
 
 #include "core/random.hpp"
 #include "library/feature_library.hpp"
+#include "mechanics/mass_matrix_model.hpp"
 #include "model/nn_model.hpp"
 #include "model/sparse_model.hpp"
 
@@ -112,6 +114,49 @@ PlanCase OscillatorCase() {
   return c;
 }
 
+PlanCase CartpoleMassMatrixCase() {
+  Mechanics m;
+  m.coordinates = {Coordinate{0, std::nullopt}, Coordinate{-1, AnglePair{2, 3}}};
+  m.velocities = {1, 4};
+  const auto b = std::make_shared<const MassMatrixBasis>(
+      m, std::vector<std::string>{"x", "x_dot", "cos_th", "sin_th", "thdot"},
+      std::vector<std::string>{"u"});
+  auto column = [](const FeatureLibrary& lib, const std::string& name) {
+    const std::vector<std::string> n = lib.names();
+    return static_cast<int>(std::find(n.begin(), n.end(), name) - n.begin());
+  };
+  const int k = b->trig_size();
+  Eigen::MatrixXd mass = Eigen::MatrixXd::Zero(2, 2 * k);
+  mass(0, k + column(b->trig(), "cos_th")) = 0.125;
+  mass(1, column(b->trig(), "cos_th")) = 3.0;
+  FitResult fit;
+  fit.coefficients = Eigen::MatrixXd::Zero(5, b->force_size());
+  Eigen::MatrixXd& f = fit.coefficients;
+  f(0, b->force_index_velocity(0, 0)) = 1.0;  // the kinematic rows, exact
+  f(2, b->force_index_velocity(b->trig_sin(1), 1)) = -1.0;
+  f(3, b->force_index_velocity(b->trig_cos(1), 1)) = 1.0;
+  f(1, column(b->force(), "u")) = 1.0;
+  f(1, column(b->force(), "x_dot")) = -0.1;
+  f(1, column(b->force(), "sin_th thdot^2")) = 0.125;
+  f(4, column(b->force(), "sin_th")) = -29.46;
+  fit.support = (f.array() != 0.0).matrix();
+  fit.nonzero = static_cast<int>(fit.support.count());
+  fit.rmse = Eigen::VectorXd::Zero(5);
+  PlanCase c;
+  c.name = "cartpole-mm";
+  c.model = std::make_shared<const MassMatrixModel>(ModelKind::kSindy, b, mass, std::move(fit));
+  c.problem.dt = kDt;
+  c.problem.u_low = Eigen::VectorXd::Constant(1, -10.0);
+  c.problem.u_high = Eigen::VectorXd::Constant(1, 10.0);
+  c.problem.angles = {AnglePair{2, 3}};
+  CostTerm angle = Term(CostTerm::Kind::kAngle, 2, 0.0, 1.0);
+  angle.sin_index = 3;
+  c.problem.cost = Cost({Term(CostTerm::Kind::kState, 0, 0.0, 1.0), angle,
+                         Term(CostTerm::Kind::kAction, 0, 0.0, 0.001)});
+  c.x0 = (Eigen::VectorXd(5) << 0.0, 0.0, std::cos(3.0), std::sin(3.0), 0.1).finished();
+  return c;
+}
+
 double KernelFlops(const DynamicsModel& model) {
   const auto* sparse = dynamic_cast<const SparseModel*>(&model);
   if (sparse == nullptr) return 0.0;
@@ -155,9 +200,9 @@ PlanCase EnsemblePendulumCase(int members) {
   fit.coefficients = mean;
   fit.support = (mean.array() != 0.0).matrix();
   fit.rmse = Eigen::VectorXd::Zero(3);
-  c.model = std::make_shared<const SparseModel>(ModelKind::kSindy, truth.library(), 3, 1,
-                                                std::move(fit), std::vector<std::string>{},
-                                                ModelTime::kContinuous, m);
+  c.model =
+      std::make_shared<const SparseModel>(ModelKind::kSindy, truth.library(), 3, 1, std::move(fit),
+                                          std::vector<std::string>{}, ModelTime::kContinuous, m);
   c.name = "pendulum-ensemble" + std::to_string(members);
   c.flops_per_eval = KernelFlops(static_cast<const SparseModel&>(*c.model).sparse_member(0));
   return c;

@@ -37,6 +37,10 @@ PlanCase OscillatorCase();
 // single-model reference of the same sparsity is member 0 (EnsembleMemberCase).
 PlanCase EnsemblePendulumCase(int members);
 PlanCase EnsembleMemberCase(int members);
+// The cart-pole (x, x_dot, cos_th, sin_th, thdot; u) as a mass-matrix model with its true
+// constants: ẍ + 0.125 cos θ·θ̈ = u − 0.1 ẋ + 0.125 sin θ·θ̇², θ̈ + 3 cos θ·ẍ = −29.46 sin θ;
+// x0 hanging down, slightly off; the swing-up's cost.
+PlanCase CartpoleMassMatrixCase();
 // Useful flops of one kernel row-step of a sparse model: its products, 2 per nonzero, its biases
 // and the Euler step (2 per state); not the insides of sin/cos, atan2, √ or the cost.
 double KernelFlops(const DynamicsModel& model);
