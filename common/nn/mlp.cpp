@@ -42,15 +42,19 @@ double Draw(WeightInit init, int fan_in, int fan_out, Rng* rng) {
 // Absolute error ~1e-16 (the relative error grows only where |x| < 1e-8, harmless for an
 // activation); ±1 beyond |x| ≈ 19, never NaN for a finite x; baseline code, so the same bits
 // on every x86-64.
-void TanhInPlace(double* p, Eigen::Index n) {
+// n values at p[0], p[stride], ...: two per packet exp. Each lane's value depends on its own
+// input alone, so how the values are paired changes no bit.
+void TanhInPlace(double* p, Eigen::Index n, Eigen::Index stride = 1) {
   const auto tanh2 = [](Eigen::Array2d v) { return (1.0 - 2.0 / ((2.0 * v).exp() + 1.0)).eval(); };
   Eigen::Index i = 0;
   for (; i + 2 <= n; i += 2) {
-    const Eigen::Array2d v = tanh2(Eigen::Array2d(p[i], p[i + 1]));
-    p[i] = v[0];
-    p[i + 1] = v[1];
+    double& a = p[i * stride];
+    double& b = p[(i + 1) * stride];
+    const Eigen::Array2d v = tanh2(Eigen::Array2d(a, b));
+    a = v[0];
+    b = v[1];
   }
-  if (i < n) p[i] = tanh2(Eigen::Array2d(p[i], 0.0))[0];
+  if (i < n) p[i * stride] = tanh2(Eigen::Array2d(p[i * stride], 0.0))[0];
 }
 
 // A hidden layer's output from its pre-activation, in place.
@@ -58,6 +62,11 @@ template <typename Block>
 void Activate(Activation activation, Block&& h) {
   if (activation == Activation::kRelu) {
     h = h.cwiseMax(0.0);
+  } else if (h.rows() == 1) {
+    // One row (act's forward pass): pair the values across the columns, or every value would
+    // take a packet exp of its own.
+    TanhInPlace(&h.coeffRef(0, 0), h.cols(),
+                h.cols() > 1 ? &h.coeffRef(0, 1) - &h.coeffRef(0, 0) : 1);
   } else {
     for (Eigen::Index c = 0; c < h.cols(); ++c) TanhInPlace(&h.coeffRef(0, c), h.rows());
   }
