@@ -218,31 +218,46 @@ struct Options {
 
 // ---- scenarios -------------------------------------------------------------------------------
 
-// One client: HTTP act round trips, then the same session config planning in process.
-json ActSingle(const Options& o, int port, int population, int horizon, bool nn = false) {
-  SessionSpec spec;
-  spec.population = population;
-  spec.horizon = horizon;
-  spec.nn = nn;
-  const json config = PendulumSession(spec);
-  const std::vector<Transition> data = PendulumTransitions(400, 0.01, 21);
-  const std::string body = TransitionsBody(data, 0, data.size());
-  // The NN plan costs several SINDy plans: fewer acts keep the scenario to seconds.
-  const int n = o.quick ? 200 : (nn || population * horizon >= 10000 ? 3000 : 10000);
+// What an act scenario runs on: the session's config, what every answer must say acted
+// ("planner") and the seed of the 400 pendulum transitions pushed and acted on.
+struct ActLoad {
+  json config;
+  std::string source;
+  uint64_t seed = 0;
+};
 
-  BenchClient c("127.0.0.1", port);
-  const std::string id = CreateSession(c, config);
+// Creates a session of `config` and pushes `body`, which fits the first model.
+std::string PreparedSession(BenchClient& c, const ActLoad& load, const std::string& body) {
+  const std::string id = CreateSession(c, load.config);
   const json pushed = Expect(c.Post("/v1/sessions/" + id + "/transitions", body), 200, "push");
   if (pushed["model_version"].get<int>() < 1) throw std::runtime_error("act: no model fitted");
+  return id;
+}
+
+// Bodies prepared before the timing: the client thread spends its share of the two cores on
+// the round trip, not on formatting numbers.
+std::vector<std::string> ActBodies(const std::vector<Transition>& data) {
+  std::vector<std::string> bodies;
+  for (size_t i = 0; i < data.size(); ++i)
+    bodies.push_back(ActBody(data[i].x_next, 0.05 * static_cast<double>(i)));
+  return bodies;
+}
+
+// One client: `n` HTTP act round trips and as many GET /healthz (the floor), then the same
+// config and data acting through Session::Act in process (the act without HTTP and JSON).
+json ActRoundTrips(int port, const ActLoad& load, int n) {
+  const std::vector<Transition> data = PendulumTransitions(400, 0.01, load.seed);
+  const std::vector<std::string> acts = ActBodies(data);
+  BenchClient c("127.0.0.1", port);
+  const std::string id = PreparedSession(c, load, TransitionsBody(data, 0, data.size()));
+  const std::string path = "/v1/sessions/" + id + "/act";
   std::vector<double> http, health, local;
   for (int i = -100; i < n; ++i) {
-    const std::string act =
-        ActBody(data[static_cast<size_t>((i + 100) % 400)].x_next, 0.05 * (i + 100));
     const auto t0 = Clock::now();
-    const HttpReply r = c.Post("/v1/sessions/" + id + "/act", act);
+    const HttpReply r = c.Post(path, acts[static_cast<size_t>(i + 100) % 400]);
     const auto t1 = Clock::now();
     const json j = Expect(r, 200, "act");
-    if (j["source"] != "planner") throw std::runtime_error("act: not planned");
+    if (j["source"] != load.source) throw std::runtime_error("act: source " + j["source"].dump());
     if (i >= 0) http.push_back(Ms(t1 - t0));
   }
   for (int i = -100; i < n; ++i) {
@@ -253,46 +268,67 @@ json ActSingle(const Options& o, int port, int population, int horizon, bool nn 
     if (i >= 0) health.push_back(Ms(t1 - t0));
   }
 
-  // The same configuration and data in process: the plan itself, without HTTP and JSON.
   // Parsed from the text, as the daemon does (in-memory integers are signed, wire ones not).
-  Session session("local",
-                  ParseSessionConfig(json::parse(config.dump()), sindyrl::ConfigSource::kRequest),
-                  0.0);
+  Session session(
+      "local", ParseSessionConfig(json::parse(load.config.dump()), sindyrl::ConfigSource::kRequest),
+      0.0);
   session.AddTransitions(data, std::vector<bool>(data.size(), false));
   if (session.model_version() < 1) throw std::runtime_error("act: no local model");
   for (int i = -100; i < n; ++i) {
     const Eigen::VectorXd& x = data[static_cast<size_t>((i + 100) % 400)].x_next;
     const auto t0 = Clock::now();
-    const ActResult r = session.Act(x, 0.05 * (i + 100), ActOptions{});
+    const ActResult r = session.Act(x, 0.05 * ((i + 100) % 400), ActOptions{});
     const auto t1 = Clock::now();
-    if (r.source != "planner") throw std::runtime_error("act: not planned locally");
+    if (r.source != load.source) throw std::runtime_error("act: local source " + r.source);
     if (i >= 0) local.push_back(Ms(t1 - t0));
   }
   const Percentiles h = Summarise(http), l = Summarise(local), g = Summarise(health);
-  return {{"model", nn ? "nn" : "sindy"},
-          {"population", population},
-          {"horizon", horizon},
-          {"http", ToJson(h)},
+  return {{"http", ToJson(h)},
           {"in_process", ToJson(l)},
           {"healthz", ToJson(g)},
           {"overhead_p50_ms", h.p50 - l.p50}};
 }
 
-// `clients` threads, one connection and one session each, acting as fast as they can.
-json ActConcurrent(const Options& o, int port, int clients, int population, int horizon) {
+// One client planning: the API's pendulum example at population × horizon, SINDy or NN.
+json ActSingle(const Options& o, int port, int population, int horizon, bool nn = false) {
   SessionSpec spec;
   spec.population = population;
   spec.horizon = horizon;
-  const json config = PendulumSession(spec);
-  const std::vector<Transition> data = PendulumTransitions(400, 0.01, 22);
+  spec.nn = nn;
+  // The NN plan costs several SINDy plans: fewer acts keep the scenario to seconds.
+  const int n = o.quick ? 200 : (nn || population * horizon >= 10000 ? 3000 : 10000);
+  json r = ActRoundTrips(port, ActLoad{PendulumSession(spec), "planner", 21}, n);
+  r.update({{"model", nn ? "nn" : "sindy"}, {"population", population}, {"horizon", horizon}});
+  return r;
+}
+
+// One client thread's timed loop: acts on `path` until `end`, each answer 200 from `source`.
+// A substring test, not a parse: the client threads share the daemon's cores.
+void ActLoop(BenchClient& c, const std::string& path, const std::vector<std::string>& acts,
+             const std::string& source, const Clock::time_point& end, std::vector<double>* ms) {
+  const std::string want = "\"source\":\"" + source + "\"";
+  for (size_t i = 0; Clock::now() < end; ++i) {
+    const auto t0 = Clock::now();
+    const HttpReply r = c.Post(path, acts[i % acts.size()]);
+    const auto t1 = Clock::now();
+    if (r.status != 200 || r.body.find(want) == std::string::npos) {
+      throw std::runtime_error("act: HTTP " + std::to_string(r.status) + " " + r.body);
+    }
+    ms->push_back(Ms(t1 - t0));
+  }
+}
+
+// `clients` threads, one keep-alive connection each, acting as fast as they can: each on a
+// session of its own (one daemon worker each), or all on one shared session.
+json ActConcurrent(const Options& o, int port, const ActLoad& load, int clients, bool shared) {
+  const std::vector<Transition> data = PendulumTransitions(400, 0.01, load.seed);
+  const std::vector<std::string> acts = ActBodies(data);
   const std::string body = TransitionsBody(data, 0, data.size());
   std::vector<std::string> ids;
   {
     BenchClient c("127.0.0.1", port);
-    for (int i = 0; i < clients; ++i) {
-      ids.push_back(CreateSession(c, config));
-      Expect(c.Post("/v1/sessions/" + ids.back() + "/transitions", body), 200, "push");
-    }
+    for (int i = 0; i < clients; ++i)
+      ids.push_back(shared && i > 0 ? ids[0] : PreparedSession(c, load, body));
   }
   const double seconds = o.quick ? 0.5 : 3.0;
   std::vector<std::vector<double>> latencies(static_cast<size_t>(clients));
@@ -306,18 +342,13 @@ json ActConcurrent(const Options& o, int port, int clients, int population, int 
       try {
         BenchClient c("127.0.0.1", port);
         const std::string path = "/v1/sessions/" + ids[static_cast<size_t>(k)] + "/act";
-        for (int i = 0; i < 20; ++i)
-          Expect(c.Post(path, ActBody(data[static_cast<size_t>(i)].x_next, 0.0)), 200, "act");
+        for (size_t i = 0; i < 20; ++i) {
+          const json j = Expect(c.Post(path, acts[i]), 200, "act");
+          if (j["source"] != load.source) throw std::runtime_error("source " + j["source"].dump());
+        }
         ++ready;
         while (!go) std::this_thread::yield();
-        for (int i = 0; Clock::now() < end; ++i) {
-          const std::string act = ActBody(data[static_cast<size_t>(i % 400)].x_next, 0.05 * i);
-          const auto t0 = Clock::now();
-          const HttpReply r = c.Post(path, act);
-          const auto t1 = Clock::now();
-          Expect(r, 200, "act");
-          latencies[static_cast<size_t>(k)].push_back(Ms(t1 - t0));
-        }
+        ActLoop(c, path, acts, load.source, end, &latencies[static_cast<size_t>(k)]);
       } catch (const std::exception& e) {
         errors[static_cast<size_t>(k)] = e.what();
         ++ready;
@@ -337,11 +368,20 @@ json ActConcurrent(const Options& o, int port, int clients, int population, int 
   for (const auto& l : latencies) all.insert(all.end(), l.begin(), l.end());
   const Percentiles p = Summarise(all);
   return {{"clients", clients},
-          {"population", population},
-          {"horizon", horizon},
+          {"shared_session", shared},
           {"seconds", elapsed},
           {"acts_per_second", static_cast<double>(p.count) / elapsed},
           {"latency", ToJson(p)}};
+}
+
+// 8 clients planning, one session each (the API's pendulum example at population × horizon).
+json ActConcurrentPlanner(const Options& o, int port, int population, int horizon) {
+  SessionSpec spec;
+  spec.population = population;
+  spec.horizon = horizon;
+  json r = ActConcurrent(o, port, ActLoad{PendulumSession(spec), "planner", 22}, 8, false);
+  r.update({{"population", population}, {"horizon", horizon}});
+  return r;
 }
 
 // Transitions pushed in batches of `batch` into one session (refit every 25, window 400).
@@ -497,7 +537,7 @@ int Main(int argc, char** argv) {
     if (o.Run("concurrent")) {
       for (auto [n, h] : {std::pair{100, 10}, std::pair{500, 20}}) {
         const std::string key = "act_8clients_" + std::to_string(n) + "x" + std::to_string(h);
-        r[key] = ActConcurrent(o, d.port(), 8, n, h);
+        r[key] = ActConcurrentPlanner(o, d.port(), n, h);
         std::cout << key << ": " << r[key]["acts_per_second"] << " act/s, p50 "
                   << r[key]["latency"]["p50_ms"] << " ms, p99 " << r[key]["latency"]["p99_ms"]
                   << " ms, max " << r[key]["latency"]["max_ms"] << " ms" << std::endl;
