@@ -1,13 +1,15 @@
 // Benchmarks against a real sindyrld on loopback, keep-alive with TCP_NODELAY: act round trips
 // (p50/p99) for one client, against the same session's in-process plan time (SINDy, and the
-// NN model at 500 × 20), and for 8 concurrent clients; ingest rates in batches of 1 and 1,000; a
-// refit round trip at 200,000 transitions; the daemon's resident memory with 1,000 sessions of
-// 10,000 transitions.
+// NN model at 500 × 20), and for 8 concurrent clients; the same for a dyna session acting by
+// its [64, 64] policy (8 clients on one shared session and on one each); ingest rates in
+// batches of 1 and 1,000; a refit round trip at 200,000 transitions; the daemon's resident
+// memory with 1,000 sessions of 10,000 transitions.
 //
 //   sindyrl_bench_http [--daemon PATH] [--threads N] [--out FILE] [--quick]
-//                      [--only act,act_nn,concurrent,ingest,refit,memory] [--port P]
+//                      [--only act,act_nn,concurrent,policy,ingest,refit,memory] [--port P]
 //
-// act runs every one-client act scenario; act_nn only the two the NN / SINDy ratio needs.
+// act runs every one-client act scenario; act_nn only the two the NN / SINDy ratio needs;
+// policy the dyna ones (one client and 8).
 // --port P uses a daemon already listening on 127.0.0.1:P (to run it under a profiler); the
 // memory scenario always starts its own.
 //
@@ -104,8 +106,24 @@ struct SessionSpec {
   int population = 500, horizon = 20;
   int64_t capacity = 100000;
   int64_t every = 25, window = 400;
-  bool nn = false;  // model.kind nn with its defaults (4-64-64-3) instead of SINDy
+  bool nn = false;    // model.kind nn with its defaults (4-64-64-3) instead of SINDy
+  bool dyna = false;  // agent.kind dyna acting by its policy (DynaAgent)
 };
+
+// A [64, 64] tanh PPO policy that serves act. train sync with one PPO iteration (4,000
+// surrogate steps) per fit: the push that fits the first model returns with a policy trained,
+// a second or two later, and acts never race a training.
+json DynaAgent() {
+  return {{"kind", "dyna"},
+          {"policy",
+           {{"trainer", "ppo"},
+            {"hidden", {64, 64}},
+            {"activation", "tanh"},
+            {"seed", 1},
+            {"train", "sync"},
+            {"steps_per_fit", 4000},
+            {"act", "policy"}}}};
+}
 
 // The API's pendulum example (SINDy, degree 2, random shooting) with the given sizes.
 json PendulumSession(const SessionSpec& s) {
@@ -128,6 +146,7 @@ json PendulumSession(const SessionSpec& s) {
                  {"buffer", {{"capacity", s.capacity}}},
                  {"refit", {{"every", s.every}, {"window", s.window}, {"min_samples", 100}}}});
   if (s.nn) config["model"] = {{"kind", "nn"}};
+  if (s.dyna) config["agent"] = DynaAgent();
   return config;
 }
 
@@ -219,18 +238,24 @@ struct Options {
 // ---- scenarios -------------------------------------------------------------------------------
 
 // What an act scenario runs on: the session's config, what every answer must say acted
-// ("planner") and the seed of the 400 pendulum transitions pushed and acted on.
+// ("planner", "policy") and the seed of the 400 pendulum transitions pushed and acted on.
 struct ActLoad {
   json config;
   std::string source;
   uint64_t seed = 0;
 };
 
-// Creates a session of `config` and pushes `body`, which fits the first model.
+// Creates a session of `config`, pushes `body` (which fits the first model) and checks that the
+// session answers acts from `source`'s side: a fitted model, and for a dyna policy a trained one.
 std::string PreparedSession(BenchClient& c, const ActLoad& load, const std::string& body) {
   const std::string id = CreateSession(c, load.config);
   const json pushed = Expect(c.Post("/v1/sessions/" + id + "/transitions", body), 200, "push");
   if (pushed["model_version"].get<int>() < 1) throw std::runtime_error("act: no model fitted");
+  if (load.source == "policy") {
+    // train: sync, so the push returned after the training; 409 here means it trained nothing.
+    const json p = Expect(c.Get("/v1/sessions/" + id + "/policy"), 200, "GET policy");
+    if (p["policy_version"].get<int>() < 1) throw std::runtime_error("act: no policy trained");
+  }
   return id;
 }
 
@@ -384,6 +409,29 @@ json ActConcurrentPlanner(const Options& o, int port, int population, int horizo
   return r;
 }
 
+// A dyna session acting by its [64, 64] policy: one client against Session::Act in process,
+// then 8 clients on one shared session and on a session each.
+void PolicyScenarios(const Options& o, int port, json* results) {
+  SessionSpec spec;
+  spec.dyna = true;
+  const ActLoad load{PendulumSession(spec), "policy", 26};
+  json& r = *results;
+  r["policy_act_1client"] = ActRoundTrips(port, load, o.quick ? 200 : 10000);
+  r["policy_act_1client"]["agent"] = load.config["agent"];
+  const json& one = r["policy_act_1client"];
+  std::cout << "policy_act_1client: http p50 " << one["http"]["p50_ms"] << " ms, p99 "
+            << one["http"]["p99_ms"] << " ms; in process p50 " << one["in_process"]["p50_ms"]
+            << " ms" << std::endl;
+  for (const bool shared : {true, false}) {
+    const std::string key = shared ? "policy_act_8clients_shared" : "policy_act_8clients_own";
+    r[key] = ActConcurrent(o, port, load, 8, shared);
+    r[key]["agent"] = load.config["agent"];
+    std::cout << key << ": " << r[key]["acts_per_second"] << " act/s, p50 "
+              << r[key]["latency"]["p50_ms"] << " ms, p99 " << r[key]["latency"]["p99_ms"]
+              << " ms, max " << r[key]["latency"]["max_ms"] << " ms" << std::endl;
+  }
+}
+
 // Transitions pushed in batches of `batch` into one session (refit every 25, window 400).
 json Ingest(const Options& o, int port, int batch, int64_t total) {
   if (o.quick) total = std::min<int64_t>(total, batch * int64_t{20});
@@ -502,7 +550,7 @@ int Main(int argc, char** argv) {
       for (std::string s; std::getline(ss, s, ',');) o.only.insert(s);
     } else {
       std::cerr << "usage: sindyrl_bench_http [--daemon PATH] [--threads N] [--out FILE] [--quick] "
-                   "[--only act,act_nn,concurrent,ingest,refit,memory] [--port P]\n";
+                   "[--only act,act_nn,concurrent,policy,ingest,refit,memory] [--port P]\n";
       return 2;
     }
   }
@@ -543,6 +591,7 @@ int Main(int argc, char** argv) {
                   << " ms, max " << r[key]["latency"]["max_ms"] << " ms" << std::endl;
       }
     }
+    if (o.Run("policy")) PolicyScenarios(o, d.port(), &r);
     if (o.Run("ingest")) {
       for (auto [b, total] : {std::pair{1, int64_t{10000}}, std::pair{1000, int64_t{400000}}}) {
         const std::string key = "ingest_batch" + std::to_string(b);
