@@ -27,6 +27,7 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <iterator>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -48,6 +49,29 @@ using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
 double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
+
+// User + system CPU seconds of a process, all its threads ("self" for this one), from
+// /proc/PID/stat; -1 when unreadable.
+double CpuSeconds(const std::string& pid) {
+  std::ifstream in("/proc/" + pid + "/stat");
+  std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const size_t paren = stat.rfind(')');  // the command name may hold spaces
+  if (paren == std::string::npos) return -1;
+  std::istringstream fields(stat.substr(paren + 2));
+  std::string skip;
+  for (int i = 3; i < 14; ++i) fields >> skip;  // state .. cmajflt: fields 3 to 13
+  long utime = 0, stime = 0;
+  if (!(fields >> utime >> stime)) return -1;
+  return static_cast<double>(utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+// The 1-minute load average: the machine is shared, so a throughput needs it beside it.
+double LoadAverage() {
+  std::ifstream in("/proc/loadavg");
+  double load = -1;
+  in >> load;
+  return load;
+}
 
 // ---- the daemon ------------------------------------------------------------------------------
 
@@ -84,6 +108,7 @@ class Daemon {
     rmdir(dir_.c_str());
   }
   int port() const { return port_; }
+  pid_t pid() const { return pid_; }
   // VmRSS / VmHWM from /proc, in KiB.
   long Status(const char* key) const {
     std::ifstream in("/proc/" + std::to_string(pid_) + "/status");
@@ -231,7 +256,8 @@ struct Options {
   bool quick = false;
   std::set<std::string> only;
   std::string out;
-  int port = 0;  // a daemon already running (e.g. under a profiler); 0: start one
+  int port = 0;          // a daemon already running (e.g. under a profiler); 0: start one
+  pid_t daemon_pid = 0;  // the daemon this run started (its CPU time per act); 0: unknown
   bool Run(const std::string& name) const { return only.empty() || only.count(name) > 0; }
 };
 
@@ -381,22 +407,33 @@ json ActConcurrent(const Options& o, int port, const ActLoad& load, int clients,
     });
   }
   while (ready < clients) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  // Where the two cores went: the client threads' CPU and the daemon's, over the timed window.
+  const std::string daemon = std::to_string(o.daemon_pid);
+  const double load_avg = LoadAverage(), client0 = CpuSeconds("self");
+  const double daemon0 = o.daemon_pid ? CpuSeconds(daemon) : -1;
   start = Clock::now();
   end = start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
   go = true;
   for (auto& t : threads) t.join();
   const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+  const double client_cpu = CpuSeconds("self") - client0;
+  const double daemon_cpu = o.daemon_pid ? CpuSeconds(daemon) - daemon0 : -1;
   for (const std::string& e : errors) {
     if (!e.empty()) throw std::runtime_error("concurrent act: " + e);
   }
   std::vector<double> all;
   for (const auto& l : latencies) all.insert(all.end(), l.begin(), l.end());
   const Percentiles p = Summarise(all);
-  return {{"clients", clients},
-          {"shared_session", shared},
-          {"seconds", elapsed},
-          {"acts_per_second", static_cast<double>(p.count) / elapsed},
-          {"latency", ToJson(p)}};
+  const double timed = static_cast<double>(std::max<size_t>(p.count, 1));
+  return {
+      {"clients", clients},
+      {"shared_session", shared},
+      {"seconds", elapsed},
+      {"acts_per_second", static_cast<double>(p.count) / elapsed},
+      {"latency", ToJson(p)},
+      {"load_average_1min", load_avg},
+      {"client_cpu_us_per_act", client_cpu * 1e6 / timed},
+      {"daemon_cpu_us_per_act", daemon_cpu < 0 ? json(nullptr) : json(daemon_cpu * 1e6 / timed)}};
 }
 
 // 8 clients planning, one session each (the API's pendulum example at population × horizon).
@@ -428,7 +465,10 @@ void PolicyScenarios(const Options& o, int port, json* results) {
     r[key]["agent"] = load.config["agent"];
     std::cout << key << ": " << r[key]["acts_per_second"] << " act/s, p50 "
               << r[key]["latency"]["p50_ms"] << " ms, p99 " << r[key]["latency"]["p99_ms"]
-              << " ms, max " << r[key]["latency"]["max_ms"] << " ms" << std::endl;
+              << " ms, max " << r[key]["latency"]["max_ms"] << " ms; CPU per act: client "
+              << r[key]["client_cpu_us_per_act"] << " µs, daemon "
+              << r[key]["daemon_cpu_us_per_act"] << " µs (load " << r[key]["load_average_1min"]
+              << ")" << std::endl;
   }
 }
 
@@ -555,6 +595,7 @@ int Main(int argc, char** argv) {
     }
   }
   json out = {{"daemon", o.daemon},
+              {"load_average_1min_at_start", LoadAverage()},
               {"daemon_threads", o.threads},
               {"quick", o.quick},
               {"hardware_threads", std::thread::hardware_concurrency()}};
@@ -566,6 +607,7 @@ int Main(int argc, char** argv) {
       int p;
       int port() const { return p; }
     } d{own ? own->port() : o.port};
+    if (own) o.daemon_pid = own->pid();
     struct ActCase {
       int n, h;
       bool nn;
