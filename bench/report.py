@@ -562,6 +562,46 @@ class Report:
         parts.append(table(header, rows))
         return "\n\n".join(parts)
 
+    def policy_http_table(self):
+        """A dyna session acting by its policy over HTTP (sindyrl_bench_http's policy scenarios)."""
+        h = self.http
+        one = h.get("policy_act_1client")
+        if not one and "policy_act_8clients_shared" not in h:
+            return "(the HTTP policy scenarios were not run)"
+        us = lambda ms: fmt_time(ms * 1e-3)  # noqa: E731 — the in-process act is µs
+        parts = []
+        if one:
+            parts.append("One client:\n\n" + table(
+                ["HTTP p50", "HTTP p99", "in-process p50 (`Session::Act`)", "in-process p99",
+                 "p50 overhead", "GET /healthz p50"],
+                [[us(one["http"]["p50_ms"]), us(one["http"]["p99_ms"]), us(one["in_process"]["p50_ms"]),
+                  us(one["in_process"]["p99_ms"]), us(one["overhead_p50_ms"]), us(one["healthz"]["p50_ms"])]]))
+        rows = []
+        for key, label in (("policy_act_8clients_shared", "one shared session"),
+                           ("policy_act_8clients_own", "a session each")):
+            r = h.get(key)
+            if not r:
+                continue
+            lat = r["latency"]
+            client, daemon = r.get("client_cpu_us_per_act"), r.get("daemon_cpu_us_per_act")
+            # What the 2 cores could serve if the run had them to itself: cores / CPU per act.
+            cores = self.cpu["cores"] or 2
+            bound = f"{cores / (client + daemon) * 1e6:,.0f}" if client and daemon else "–"
+            cpu = f"{client:.1f} / {daemon:.1f} µs" if client and daemon else "–"
+            rows.append([label, f"{r['acts_per_second']:,.0f}", us(lat["p50_ms"]), us(lat["p99_ms"]),
+                         us(lat["max_ms"]), lat["count"], cpu, bound,
+                         f"{r.get('load_average_1min', float('nan')):.1f}"])
+            if key == "policy_act_8clients_shared":
+                self.targets.append(("act: policy over HTTP, 8 clients on one dyna session, on 2 cores",
+                                     f"{r['acts_per_second']:.0f} act/s, p99 {lat['p99_ms']:.2f} ms "
+                                     f"(cores ÷ CPU per act: {bound})",
+                                     "–", "–", "≥ 40,000 act/s", r["acts_per_second"] >= 40000))
+        if rows:
+            parts.append("Eight concurrent clients, one connection each, acting as fast as they can (3 s):\n\n" +
+                         table(["8 clients on", "act/s", "p50", "p99", "max", "requests",
+                                "CPU per act, client / daemon", "cores ÷ CPU per act", "load average"], rows))
+        return "\n\n".join(parts)
+
     def target_table(self):
         rows = [[w, o, ref, r, t, "met" if ok else "**missed**"] for w, o, ref, r, t, ok in self.targets]
         return table(["target", "ours", "reference", "ratio", "wanted", ""], rows)
@@ -599,6 +639,7 @@ def main():
         "NN_ACT_TABLE": r.nn_act_table(),
         "SCALING_TABLES": r.scaling_tables(),
         "POLICY_TABLES": r.policy_tables(),
+        "POLICY_HTTP_TABLE": r.policy_http_table(),
         "LEAD_FIGURES": r.lead_figures(),
     }
     sections["TARGET_TABLE"] = r.target_table()  # after the others: they collect the targets
