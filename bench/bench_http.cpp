@@ -1,13 +1,15 @@
 // Benchmarks against a real sindyrld on loopback, keep-alive with TCP_NODELAY: act round trips
 // (p50/p99) for one client, against the same session's in-process plan time (SINDy, and the
-// NN model at 500 × 20), and for 8 concurrent clients; ingest rates in batches of 1 and 1,000; a
-// refit round trip at 200,000 transitions; the daemon's resident memory with 1,000 sessions of
-// 10,000 transitions.
+// NN model at 500 × 20), and for 8 concurrent clients; the same for a dyna session acting by
+// its [64, 64] policy (8 clients on one shared session and on one each); ingest rates in
+// batches of 1 and 1,000; a refit round trip at 200,000 transitions; the daemon's resident
+// memory with 1,000 sessions of 10,000 transitions.
 //
 //   sindyrl_bench_http [--daemon PATH] [--threads N] [--out FILE] [--quick]
-//                      [--only act,act_nn,concurrent,ingest,refit,memory] [--port P]
+//                      [--only act,act_nn,concurrent,policy,ingest,refit,memory] [--port P]
 //
-// act runs every one-client act scenario; act_nn only the two the NN / SINDy ratio needs.
+// act runs every one-client act scenario; act_nn only the two the NN / SINDy ratio needs;
+// policy the dyna ones (one client and 8).
 // --port P uses a daemon already listening on 127.0.0.1:P (to run it under a profiler); the
 // memory scenario always starts its own.
 //
@@ -25,6 +27,7 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <iterator>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -46,6 +49,29 @@ using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
 double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
+
+// User + system CPU seconds of a process, all its threads ("self" for this one), from
+// /proc/PID/stat; -1 when unreadable.
+double CpuSeconds(const std::string& pid) {
+  std::ifstream in("/proc/" + pid + "/stat");
+  std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const size_t paren = stat.rfind(')');  // the command name may hold spaces
+  if (paren == std::string::npos) return -1;
+  std::istringstream fields(stat.substr(paren + 2));
+  std::string skip;
+  for (int i = 3; i < 14; ++i) fields >> skip;  // state .. cmajflt: fields 3 to 13
+  long utime = 0, stime = 0;
+  if (!(fields >> utime >> stime)) return -1;
+  return static_cast<double>(utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+// The 1-minute load average: the machine is shared, so a throughput needs it beside it.
+double LoadAverage() {
+  std::ifstream in("/proc/loadavg");
+  double load = -1;
+  in >> load;
+  return load;
+}
 
 // ---- the daemon ------------------------------------------------------------------------------
 
@@ -82,6 +108,7 @@ class Daemon {
     rmdir(dir_.c_str());
   }
   int port() const { return port_; }
+  pid_t pid() const { return pid_; }
   // VmRSS / VmHWM from /proc, in KiB.
   long Status(const char* key) const {
     std::ifstream in("/proc/" + std::to_string(pid_) + "/status");
@@ -104,8 +131,24 @@ struct SessionSpec {
   int population = 500, horizon = 20;
   int64_t capacity = 100000;
   int64_t every = 25, window = 400;
-  bool nn = false;  // model.kind nn with its defaults (4-64-64-3) instead of SINDy
+  bool nn = false;    // model.kind nn with its defaults (4-64-64-3) instead of SINDy
+  bool dyna = false;  // agent.kind dyna acting by its policy (DynaAgent)
 };
+
+// A [64, 64] tanh PPO policy that serves act. train sync with one PPO iteration (4,000
+// surrogate steps) per fit: the push that fits the first model returns with a policy trained,
+// a second or two later, and acts never race a training.
+json DynaAgent() {
+  return {{"kind", "dyna"},
+          {"policy",
+           {{"trainer", "ppo"},
+            {"hidden", {64, 64}},
+            {"activation", "tanh"},
+            {"seed", 1},
+            {"train", "sync"},
+            {"steps_per_fit", 4000},
+            {"act", "policy"}}}};
+}
 
 // The API's pendulum example (SINDy, degree 2, random shooting) with the given sizes.
 json PendulumSession(const SessionSpec& s) {
@@ -128,6 +171,7 @@ json PendulumSession(const SessionSpec& s) {
                  {"buffer", {{"capacity", s.capacity}}},
                  {"refit", {{"every", s.every}, {"window", s.window}, {"min_samples", 100}}}});
   if (s.nn) config["model"] = {{"kind", "nn"}};
+  if (s.dyna) config["agent"] = DynaAgent();
   return config;
 }
 
@@ -212,37 +256,59 @@ struct Options {
   bool quick = false;
   std::set<std::string> only;
   std::string out;
-  int port = 0;  // a daemon already running (e.g. under a profiler); 0: start one
+  int port = 0;          // a daemon already running (e.g. under a profiler); 0: start one
+  pid_t daemon_pid = 0;  // the daemon this run started (its CPU time per act); 0: unknown
   bool Run(const std::string& name) const { return only.empty() || only.count(name) > 0; }
 };
 
 // ---- scenarios -------------------------------------------------------------------------------
 
-// One client: HTTP act round trips, then the same session config planning in process.
-json ActSingle(const Options& o, int port, int population, int horizon, bool nn = false) {
-  SessionSpec spec;
-  spec.population = population;
-  spec.horizon = horizon;
-  spec.nn = nn;
-  const json config = PendulumSession(spec);
-  const std::vector<Transition> data = PendulumTransitions(400, 0.01, 21);
-  const std::string body = TransitionsBody(data, 0, data.size());
-  // The NN plan costs several SINDy plans: fewer acts keep the scenario to seconds.
-  const int n = o.quick ? 200 : (nn || population * horizon >= 10000 ? 3000 : 10000);
+// What an act scenario runs on: the session's config, what every answer must say acted
+// ("planner", "policy") and the seed of the 400 pendulum transitions pushed and acted on.
+struct ActLoad {
+  json config;
+  std::string source;
+  uint64_t seed = 0;
+};
 
-  BenchClient c("127.0.0.1", port);
-  const std::string id = CreateSession(c, config);
+// Creates a session of `config`, pushes `body` (which fits the first model) and checks that the
+// session answers acts from `source`'s side: a fitted model, and for a dyna policy a trained one.
+std::string PreparedSession(BenchClient& c, const ActLoad& load, const std::string& body) {
+  const std::string id = CreateSession(c, load.config);
   const json pushed = Expect(c.Post("/v1/sessions/" + id + "/transitions", body), 200, "push");
   if (pushed["model_version"].get<int>() < 1) throw std::runtime_error("act: no model fitted");
+  if (load.source == "policy") {
+    // train: sync, so the push returned after the training; 409 here means it trained nothing.
+    const json p = Expect(c.Get("/v1/sessions/" + id + "/policy"), 200, "GET policy");
+    if (p["policy_version"].get<int>() < 1) throw std::runtime_error("act: no policy trained");
+  }
+  return id;
+}
+
+// Bodies prepared before the timing: the client thread spends its share of the two cores on
+// the round trip, not on formatting numbers.
+std::vector<std::string> ActBodies(const std::vector<Transition>& data) {
+  std::vector<std::string> bodies;
+  for (size_t i = 0; i < data.size(); ++i)
+    bodies.push_back(ActBody(data[i].x_next, 0.05 * static_cast<double>(i)));
+  return bodies;
+}
+
+// One client: `n` HTTP act round trips and as many GET /healthz (the floor), then the same
+// config and data acting through Session::Act in process (the act without HTTP and JSON).
+json ActRoundTrips(int port, const ActLoad& load, int n) {
+  const std::vector<Transition> data = PendulumTransitions(400, 0.01, load.seed);
+  const std::vector<std::string> acts = ActBodies(data);
+  BenchClient c("127.0.0.1", port);
+  const std::string id = PreparedSession(c, load, TransitionsBody(data, 0, data.size()));
+  const std::string path = "/v1/sessions/" + id + "/act";
   std::vector<double> http, health, local;
   for (int i = -100; i < n; ++i) {
-    const std::string act =
-        ActBody(data[static_cast<size_t>((i + 100) % 400)].x_next, 0.05 * (i + 100));
     const auto t0 = Clock::now();
-    const HttpReply r = c.Post("/v1/sessions/" + id + "/act", act);
+    const HttpReply r = c.Post(path, acts[static_cast<size_t>(i + 100) % 400]);
     const auto t1 = Clock::now();
     const json j = Expect(r, 200, "act");
-    if (j["source"] != "planner") throw std::runtime_error("act: not planned");
+    if (j["source"] != load.source) throw std::runtime_error("act: source " + j["source"].dump());
     if (i >= 0) http.push_back(Ms(t1 - t0));
   }
   for (int i = -100; i < n; ++i) {
@@ -253,46 +319,67 @@ json ActSingle(const Options& o, int port, int population, int horizon, bool nn 
     if (i >= 0) health.push_back(Ms(t1 - t0));
   }
 
-  // The same configuration and data in process: the plan itself, without HTTP and JSON.
   // Parsed from the text, as the daemon does (in-memory integers are signed, wire ones not).
-  Session session("local",
-                  ParseSessionConfig(json::parse(config.dump()), sindyrl::ConfigSource::kRequest),
-                  0.0);
+  Session session(
+      "local", ParseSessionConfig(json::parse(load.config.dump()), sindyrl::ConfigSource::kRequest),
+      0.0);
   session.AddTransitions(data, std::vector<bool>(data.size(), false));
   if (session.model_version() < 1) throw std::runtime_error("act: no local model");
   for (int i = -100; i < n; ++i) {
     const Eigen::VectorXd& x = data[static_cast<size_t>((i + 100) % 400)].x_next;
     const auto t0 = Clock::now();
-    const ActResult r = session.Act(x, 0.05 * (i + 100), ActOptions{});
+    const ActResult r = session.Act(x, 0.05 * ((i + 100) % 400), ActOptions{});
     const auto t1 = Clock::now();
-    if (r.source != "planner") throw std::runtime_error("act: not planned locally");
+    if (r.source != load.source) throw std::runtime_error("act: local source " + r.source);
     if (i >= 0) local.push_back(Ms(t1 - t0));
   }
   const Percentiles h = Summarise(http), l = Summarise(local), g = Summarise(health);
-  return {{"model", nn ? "nn" : "sindy"},
-          {"population", population},
-          {"horizon", horizon},
-          {"http", ToJson(h)},
+  return {{"http", ToJson(h)},
           {"in_process", ToJson(l)},
           {"healthz", ToJson(g)},
           {"overhead_p50_ms", h.p50 - l.p50}};
 }
 
-// `clients` threads, one connection and one session each, acting as fast as they can.
-json ActConcurrent(const Options& o, int port, int clients, int population, int horizon) {
+// One client planning: the API's pendulum example at population × horizon, SINDy or NN.
+json ActSingle(const Options& o, int port, int population, int horizon, bool nn = false) {
   SessionSpec spec;
   spec.population = population;
   spec.horizon = horizon;
-  const json config = PendulumSession(spec);
-  const std::vector<Transition> data = PendulumTransitions(400, 0.01, 22);
+  spec.nn = nn;
+  // The NN plan costs several SINDy plans: fewer acts keep the scenario to seconds.
+  const int n = o.quick ? 200 : (nn || population * horizon >= 10000 ? 3000 : 10000);
+  json r = ActRoundTrips(port, ActLoad{PendulumSession(spec), "planner", 21}, n);
+  r.update({{"model", nn ? "nn" : "sindy"}, {"population", population}, {"horizon", horizon}});
+  return r;
+}
+
+// One client thread's timed loop: acts on `path` until `end`, each answer 200 from `source`.
+// A substring test, not a parse: the client threads share the daemon's cores.
+void ActLoop(BenchClient& c, const std::string& path, const std::vector<std::string>& acts,
+             const std::string& source, const Clock::time_point& end, std::vector<double>* ms) {
+  const std::string want = "\"source\":\"" + source + "\"";
+  for (size_t i = 0; Clock::now() < end; ++i) {
+    const auto t0 = Clock::now();
+    const HttpReply r = c.Post(path, acts[i % acts.size()]);
+    const auto t1 = Clock::now();
+    if (r.status != 200 || r.body.find(want) == std::string::npos) {
+      throw std::runtime_error("act: HTTP " + std::to_string(r.status) + " " + r.body);
+    }
+    ms->push_back(Ms(t1 - t0));
+  }
+}
+
+// `clients` threads, one keep-alive connection each, acting as fast as they can: each on a
+// session of its own (one daemon worker each), or all on one shared session.
+json ActConcurrent(const Options& o, int port, const ActLoad& load, int clients, bool shared) {
+  const std::vector<Transition> data = PendulumTransitions(400, 0.01, load.seed);
+  const std::vector<std::string> acts = ActBodies(data);
   const std::string body = TransitionsBody(data, 0, data.size());
   std::vector<std::string> ids;
   {
     BenchClient c("127.0.0.1", port);
-    for (int i = 0; i < clients; ++i) {
-      ids.push_back(CreateSession(c, config));
-      Expect(c.Post("/v1/sessions/" + ids.back() + "/transitions", body), 200, "push");
-    }
+    for (int i = 0; i < clients; ++i)
+      ids.push_back(shared && i > 0 ? ids[0] : PreparedSession(c, load, body));
   }
   const double seconds = o.quick ? 0.5 : 3.0;
   std::vector<std::vector<double>> latencies(static_cast<size_t>(clients));
@@ -306,18 +393,13 @@ json ActConcurrent(const Options& o, int port, int clients, int population, int 
       try {
         BenchClient c("127.0.0.1", port);
         const std::string path = "/v1/sessions/" + ids[static_cast<size_t>(k)] + "/act";
-        for (int i = 0; i < 20; ++i)
-          Expect(c.Post(path, ActBody(data[static_cast<size_t>(i)].x_next, 0.0)), 200, "act");
+        for (size_t i = 0; i < 20; ++i) {
+          const json j = Expect(c.Post(path, acts[i]), 200, "act");
+          if (j["source"] != load.source) throw std::runtime_error("source " + j["source"].dump());
+        }
         ++ready;
         while (!go) std::this_thread::yield();
-        for (int i = 0; Clock::now() < end; ++i) {
-          const std::string act = ActBody(data[static_cast<size_t>(i % 400)].x_next, 0.05 * i);
-          const auto t0 = Clock::now();
-          const HttpReply r = c.Post(path, act);
-          const auto t1 = Clock::now();
-          Expect(r, 200, "act");
-          latencies[static_cast<size_t>(k)].push_back(Ms(t1 - t0));
-        }
+        ActLoop(c, path, acts, load.source, end, &latencies[static_cast<size_t>(k)]);
       } catch (const std::exception& e) {
         errors[static_cast<size_t>(k)] = e.what();
         ++ready;
@@ -325,23 +407,69 @@ json ActConcurrent(const Options& o, int port, int clients, int population, int 
     });
   }
   while (ready < clients) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  // Where the two cores went: the client threads' CPU and the daemon's, over the timed window.
+  const std::string daemon = std::to_string(o.daemon_pid);
+  const double load_avg = LoadAverage(), client0 = CpuSeconds("self");
+  const double daemon0 = o.daemon_pid ? CpuSeconds(daemon) : -1;
   start = Clock::now();
   end = start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
   go = true;
   for (auto& t : threads) t.join();
   const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+  const double client_cpu = CpuSeconds("self") - client0;
+  const double daemon_cpu = o.daemon_pid ? CpuSeconds(daemon) - daemon0 : -1;
   for (const std::string& e : errors) {
     if (!e.empty()) throw std::runtime_error("concurrent act: " + e);
   }
   std::vector<double> all;
   for (const auto& l : latencies) all.insert(all.end(), l.begin(), l.end());
   const Percentiles p = Summarise(all);
-  return {{"clients", clients},
-          {"population", population},
-          {"horizon", horizon},
-          {"seconds", elapsed},
-          {"acts_per_second", static_cast<double>(p.count) / elapsed},
-          {"latency", ToJson(p)}};
+  const double timed = static_cast<double>(std::max<size_t>(p.count, 1));
+  return {
+      {"clients", clients},
+      {"shared_session", shared},
+      {"seconds", elapsed},
+      {"acts_per_second", static_cast<double>(p.count) / elapsed},
+      {"latency", ToJson(p)},
+      {"load_average_1min", load_avg},
+      {"client_cpu_us_per_act", client_cpu * 1e6 / timed},
+      {"daemon_cpu_us_per_act", daemon_cpu < 0 ? json(nullptr) : json(daemon_cpu * 1e6 / timed)}};
+}
+
+// 8 clients planning, one session each (the API's pendulum example at population × horizon).
+json ActConcurrentPlanner(const Options& o, int port, int population, int horizon) {
+  SessionSpec spec;
+  spec.population = population;
+  spec.horizon = horizon;
+  json r = ActConcurrent(o, port, ActLoad{PendulumSession(spec), "planner", 22}, 8, false);
+  r.update({{"population", population}, {"horizon", horizon}});
+  return r;
+}
+
+// A dyna session acting by its [64, 64] policy: one client against Session::Act in process,
+// then 8 clients on one shared session and on a session each.
+void PolicyScenarios(const Options& o, int port, json* results) {
+  SessionSpec spec;
+  spec.dyna = true;
+  const ActLoad load{PendulumSession(spec), "policy", 26};
+  json& r = *results;
+  r["policy_act_1client"] = ActRoundTrips(port, load, o.quick ? 200 : 10000);
+  r["policy_act_1client"]["agent"] = load.config["agent"];
+  const json& one = r["policy_act_1client"];
+  std::cout << "policy_act_1client: http p50 " << one["http"]["p50_ms"] << " ms, p99 "
+            << one["http"]["p99_ms"] << " ms; in process p50 " << one["in_process"]["p50_ms"]
+            << " ms" << std::endl;
+  for (const bool shared : {true, false}) {
+    const std::string key = shared ? "policy_act_8clients_shared" : "policy_act_8clients_own";
+    r[key] = ActConcurrent(o, port, load, 8, shared);
+    r[key]["agent"] = load.config["agent"];
+    std::cout << key << ": " << r[key]["acts_per_second"] << " act/s, p50 "
+              << r[key]["latency"]["p50_ms"] << " ms, p99 " << r[key]["latency"]["p99_ms"]
+              << " ms, max " << r[key]["latency"]["max_ms"] << " ms; CPU per act: client "
+              << r[key]["client_cpu_us_per_act"] << " µs, daemon "
+              << r[key]["daemon_cpu_us_per_act"] << " µs (load " << r[key]["load_average_1min"]
+              << ")" << std::endl;
+  }
 }
 
 // Transitions pushed in batches of `batch` into one session (refit every 25, window 400).
@@ -462,11 +590,12 @@ int Main(int argc, char** argv) {
       for (std::string s; std::getline(ss, s, ',');) o.only.insert(s);
     } else {
       std::cerr << "usage: sindyrl_bench_http [--daemon PATH] [--threads N] [--out FILE] [--quick] "
-                   "[--only act,act_nn,concurrent,ingest,refit,memory] [--port P]\n";
+                   "[--only act,act_nn,concurrent,policy,ingest,refit,memory] [--port P]\n";
       return 2;
     }
   }
   json out = {{"daemon", o.daemon},
+              {"load_average_1min_at_start", LoadAverage()},
               {"daemon_threads", o.threads},
               {"quick", o.quick},
               {"hardware_threads", std::thread::hardware_concurrency()}};
@@ -478,6 +607,7 @@ int Main(int argc, char** argv) {
       int p;
       int port() const { return p; }
     } d{own ? own->port() : o.port};
+    if (own) o.daemon_pid = own->pid();
     struct ActCase {
       int n, h;
       bool nn;
@@ -497,12 +627,13 @@ int Main(int argc, char** argv) {
     if (o.Run("concurrent")) {
       for (auto [n, h] : {std::pair{100, 10}, std::pair{500, 20}}) {
         const std::string key = "act_8clients_" + std::to_string(n) + "x" + std::to_string(h);
-        r[key] = ActConcurrent(o, d.port(), 8, n, h);
+        r[key] = ActConcurrentPlanner(o, d.port(), n, h);
         std::cout << key << ": " << r[key]["acts_per_second"] << " act/s, p50 "
                   << r[key]["latency"]["p50_ms"] << " ms, p99 " << r[key]["latency"]["p99_ms"]
                   << " ms, max " << r[key]["latency"]["max_ms"] << " ms" << std::endl;
       }
     }
+    if (o.Run("policy")) PolicyScenarios(o, d.port(), &r);
     if (o.Run("ingest")) {
       for (auto [b, total] : {std::pair{1, int64_t{10000}}, std::pair{1000, int64_t{400000}}}) {
         const std::string key = "ingest_batch" + std::to_string(b);
