@@ -599,8 +599,7 @@ paths:
         policy's with serve `sparse`), clipped to the bounds: `source: policy`, the
         `policy_version` that acted, the model_version it was last trained in, expected_cost
         null. With act `guided` the planner plans, starting from the policy's rollout, with
-        ppo's value network as the terminal cost of random_shooting and cem (ilqr: the
-        rollout only) (`source: planner`). `explore: true` gives an exploration action as for mbrl.
+        ppo's value network as the terminal cost (`source: planner`). `explore: true` gives an exploration action as for mbrl.
       requestBody:
         required: true
         content:
@@ -1378,7 +1377,7 @@ components:
           type: string
           enum: [policy, guided]
           default: policy
-          description: "After the first trained policy: policy serves its mean action (source policy); guided runs the session's planner seeded with the policy's rollout and, where the trainer has a value network (ppo), the value as the terminal cost of the sampling planners (random_shooting, cem; ilqr takes the rollout only) (source planner). Before it the planner acts."
+          description: "After the first trained policy: policy serves its mean action (source policy); guided runs the session's planner seeded with the policy's rollout and, where the trainer has a value network (ppo), the value as the terminal cost (ilqr: its gradient starts the backward pass, the Hessian taken as 0) (source planner). Before it the planner acts."
         serve:
           type: string
           enum: [nn, sparse]

@@ -117,10 +117,11 @@ class Ilqr final : public Planner {
         lin = LinearizeTrajectory(model, problem, options_.integrator, x, u, t0);
         stale = false;
       }
-      bool solved = Backward(lin, problem, u);
+      const Eigen::VectorXd vx = TerminalGradient(x.row(h).transpose());
+      bool solved = Backward(lin, problem, u, vx);
       while (!solved && mu_ < reg.max) {
         mu_ = std::min(reg.max, mu_ * reg.factor);
-        solved = Backward(lin, problem, u);
+        solved = Backward(lin, problem, u, vx);
       }
       if (!solved) break;
       gains_ = feedback_;
@@ -144,6 +145,7 @@ class Ilqr final : public Planner {
     } else {
       warm_.resize(0, 0);
     }
+    terminal_.reset();
     PlanResult r;
     r.plan = u;
     r.action = u.row(0).transpose();
@@ -157,9 +159,9 @@ class Ilqr final : public Planner {
     warm_.resize(0, 0);
     mu_ = options_.ilqr.regularization.initial;
   }
-  // The terminal cost is not used: the backward pass would need its Hessian (planner.hpp).
-  void Guide(const Eigen::MatrixXd& actions, TerminalCostPtr /*terminal*/) override {
+  void Guide(const Eigen::MatrixXd& actions, TerminalCostPtr terminal) override {
     guide_ = actions;
+    terminal_ = std::move(terminal);
   }
 
  private:
@@ -232,19 +234,32 @@ class Ilqr final : public Planner {
                double t0, const Eigen::MatrixXd& u) {
     actions_.resize(static_cast<size_t>(u.rows()));
     for (Eigen::Index k = 0; k < u.rows(); ++k) actions_[static_cast<size_t>(k)] = u.row(k);
-    EvaluateSequences(model, problem, x0, t0, actions_, &costs_, &ws_, options_.integrator);
+    Evaluate(model, problem, x0, t0);
     return costs_(0);
+  }
+
+  // costs_ of actions_, with the guide's terminal cost where there is one.
+  void Evaluate(const DynamicsModel& model, const ControlProblem& problem,
+                const Eigen::VectorXd& x0, double t0) {
+    EvaluateSequences(model, problem, x0, t0, actions_, &costs_, &ws_, options_.integrator,
+                      terminal_ ? &terminal_states_ : nullptr);
+    if (!terminal_) return;
+    terminal_->Evaluate(terminal_states_, &terminal_costs_);
+    for (Eigen::Index i = 0; i < costs_.size(); ++i) {
+      const double c = costs_(i) + terminal_costs_(i);
+      costs_(i) = std::isfinite(c) ? c : std::numeric_limits<double>::infinity();
+    }
   }
 
   // The backward pass at regularization mu_ into feedforward_, feedback_; false where
   // Q_uu + μI is not positive definite or the value function turns non-finite.
   bool Backward(const TrajectoryLinearization& lin, const ControlProblem& problem,
-                const Eigen::MatrixXd& u) {
+                const Eigen::MatrixXd& u, const Eigen::VectorXd& terminal_vx) {
     const auto h = static_cast<int>(lin.a.size());
     const Eigen::Index nx = lin.a[0].rows(), nu = lin.b[0].cols();
     feedforward_.resize(static_cast<size_t>(h));
     feedback_.resize(static_cast<size_t>(h));
-    Eigen::VectorXd vx = Eigen::VectorXd::Zero(nx);
+    Eigen::VectorXd vx = terminal_vx;
     Eigen::MatrixXd vxx = Eigen::MatrixXd::Zero(nx, nx);
     for (int k = h - 1; k >= 0; --k) {
       const auto s = static_cast<size_t>(k);
@@ -308,7 +323,17 @@ class Ilqr final : public Planner {
       step = step.cwiseMax(lo.replicate(n, 1)).cwiseMin(hi.replicate(n, 1));
       if (k + 1 < h) stepper.Step(step, t0 + static_cast<double>(k) * problem.dt, &xs);
     }
-    EvaluateSequences(model, problem, x0, t0, actions_, &costs_, &ws_, options_.integrator);
+    Evaluate(model, problem, x0, t0);
+  }
+
+  // V_x at the horizon: the terminal cost's gradient at x_H, 0 without one (or where it has
+  // none or it is not finite).
+  Eigen::VectorXd TerminalGradient(const Eigen::VectorXd& x_h) const {
+    Eigen::VectorXd g;
+    if (terminal_ && terminal_->Gradient(x_h, &g) && g.size() == x_h.size() && g.allFinite()) {
+      return g;
+    }
+    return Eigen::VectorXd::Zero(x_h.size());
   }
 
   // The cheapest candidate below `cost` (the larger step on ties); -1 if none is.
@@ -328,6 +353,9 @@ class Ilqr final : public Planner {
   uint32_t plans_ = 0;
   Eigen::MatrixXd warm_, warm_states_;  // the previous plan and its nominal states
   Eigen::MatrixXd guide_;               // the next plan's first nominal (Guide), then cleared
+  TerminalCostPtr terminal_;            // the next plan's terminal cost (Guide), then cleared
+  Eigen::MatrixXd terminal_states_;
+  Eigen::VectorXd terminal_costs_;
   std::vector<Eigen::MatrixXd> warm_gains_;
   std::vector<Eigen::VectorXd> feedforward_;
   std::vector<Eigen::MatrixXd> feedback_, gains_;

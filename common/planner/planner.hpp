@@ -240,6 +240,12 @@ class TerminalCost {
  public:
   virtual ~TerminalCost() = default;
   virtual void Evaluate(const Eigen::MatrixXd& x, Eigen::VectorXd* cost) const = 0;
+  // ∂cost/∂x at one state (nx), for iLQR's backward pass (its Hessian is taken as 0); false
+  // when the cost has none.
+  virtual bool Gradient(const Eigen::VectorXd& x, Eigen::VectorXd* grad) const {
+    (void)x, (void)grad;
+    return false;
+  }
 };
 using TerminalCostPtr = std::shared_ptr<const TerminalCost>;
 
@@ -254,9 +260,10 @@ class Planner {
   // The next plan starts from `actions` (horizon × nu; another shape is ignored) instead of its
   // warm start: CEM's first mean, iLQR's first nominal, one more candidate for random shooting.
   // What dyna's guided act seeds the planner with (the policy's rollout). terminal (optional):
-  // for that plan, the sampling planners add terminal(x_H) to every sequence's cost, x_H the
-  // state after its last action (the value network's −V); iLQR plans without it (its backward
-  // pass would need the value's second derivatives).
+  // for that plan, terminal(x_H) is added to every sequence's cost, x_H the state after its
+  // last action (the value network's −V); iLQR also starts its backward pass from its gradient
+  // (a first-order terminal: the value's Hessian is taken as 0).
+
   virtual void Guide(const Eigen::MatrixXd& actions, TerminalCostPtr terminal) = 0;
 };
 

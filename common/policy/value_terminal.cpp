@@ -20,6 +20,16 @@ class ValueTerminal final : public TerminalCost {
     *cost = -policy_->value_scale * policy_->value->Forward(z, &ws).col(0);
   }
 
+  // ∂(−s·V(z))/∂x with z = (x − mean)/std: the network's exact input gradient through the filter.
+  bool Gradient(const Eigen::VectorXd& x, Eigen::VectorXd* grad) const override {
+    const Policy& p = policy_->policy;
+    const Eigen::VectorXd z =
+        ((x.transpose() - p.obs_mean()).array() / p.obs_std().array()).transpose();
+    const Eigen::RowVectorXd dz = policy_->value->InputJacobian(z).row(0);
+    *grad = (-policy_->value_scale * dz.array() / p.obs_std().array()).transpose();
+    return true;
+  }
+
  private:
   PolicyPtr policy_;  // keeps the network and the filter alive while a plan uses them
 };

@@ -199,6 +199,19 @@ TEST_CASE("dyna: guided act with ppo adds the value network as the terminal cost
   CHECK(v(0) == Approx(-p->value_scale * p->value->Forward(z, &mws)(0, 0)).epsilon(1e-12));
   CHECK(*a.expected_cost == Approx(stage(0) + v(0)).epsilon(1e-9));
   CHECK(std::abs(v(0)) > 1e-6);  // the terminal cost is really there
+  // Its gradient (iLQR's backward pass starts from it) against central differences.
+  Eigen::VectorXd g;
+  REQUIRE(terminal->Gradient(last.row(0).transpose(), &g));
+  REQUIRE(g.size() == 3);
+  for (int i = 0; i < 3; ++i) {
+    Eigen::MatrixXd hi = last, lo = last;
+    hi(0, i) += 1e-6;
+    lo(0, i) -= 1e-6;
+    Eigen::VectorXd vh, vl;
+    terminal->Evaluate(hi, &vh);
+    terminal->Evaluate(lo, &vl);
+    CHECK(g(i) == Approx((vh(0) - vl(0)) / 2e-6).epsilon(1e-5).margin(1e-8));
+  }
 }
 
 TEST_CASE("dyna: background training serves the newest policy and stops with the session",

@@ -877,28 +877,37 @@ TEST_CASE("kernel: the terminal states are the states after the last action, on 
   }
 }
 
-// −w·(first state): a terminal cost that prefers a large first state.
+// −w·(first state): a terminal cost that prefers a large first state; with_gradient: it tells
+// iLQR its gradient.
 class LinearTerminal final : public TerminalCost {
  public:
-  explicit LinearTerminal(double w) : w_(w) {}
+  explicit LinearTerminal(double w, bool with_gradient = true) : w_(w), grad_(with_gradient) {}
   void Evaluate(const Eigen::MatrixXd& x, Eigen::VectorXd* cost) const override {
     *cost = -w_ * x.col(0);
+  }
+  bool Gradient(const Eigen::VectorXd& x, Eigen::VectorXd* g) const override {
+    *g = Eigen::VectorXd::Zero(x.size());
+    (*g)(0) = -w_;
+    return grad_;
   }
 
  private:
   double w_;
+  bool grad_;
 };
 
 TEST_CASE("planners: a guide's terminal cost is in every sequence's cost for that plan only",
           "[planner]") {
   const Case c = Cases()[0];
-  for (auto kind : {PlannerOptions::Kind::kRandomShooting, PlannerOptions::Kind::kCem}) {
+  for (auto kind : {PlannerOptions::Kind::kRandomShooting, PlannerOptions::Kind::kCem,
+                    PlannerOptions::Kind::kIlqr}) {
     CAPTURE(PlannerKindName(kind));
     PlannerOptions o;
     o.kind = kind;
     o.population = 300;
     o.horizon = 15;
     o.seed = 5;
+    o.ilqr.iterations = 5;
     auto planner = MakePlanner(o);
     planner->Guide(Eigen::MatrixXd(), std::make_shared<const LinearTerminal>(50.0));
     const PlanResult guided = planner->Plan(*c.model, c.problem, c.x0, 0.0);
@@ -916,6 +925,26 @@ TEST_CASE("planners: a guide's terminal cost is in every sequence's cost for tha
     EvaluateSequences(*c.model, c.problem, c.x0, 0.05, steps, &stage, &ws, o.integrator);
     CHECK(plain.expected_cost == Approx(stage(0)).epsilon(1e-12));
   }
+}
+
+TEST_CASE("ilqr: a terminal cost's gradient starts the backward pass", "[planner][ilqr]") {
+  // The pendulum from near the bottom, its stage cost asking for the top: a terminal cost that
+  // rewards cos θ at the horizon pulls the other way. Told the gradient, iLQR finds a cheaper
+  // plan for the whole cost than with the value alone (its line search only accepts what the
+  // backward pass proposes).
+  const Case c = Cases()[0];
+  PlannerOptions o;
+  o.kind = PlannerOptions::Kind::kIlqr;
+  o.horizon = 20;
+  o.ilqr.iterations = 10;
+  auto with = MakePlanner(o), without = MakePlanner(o);
+  with->Guide(Eigen::MatrixXd(), std::make_shared<const LinearTerminal>(200.0, true));
+  without->Guide(Eigen::MatrixXd(), std::make_shared<const LinearTerminal>(200.0, false));
+  const PlanResult a = with->Plan(*c.model, c.problem, c.x0, 0.0);
+  const PlanResult b = without->Plan(*c.model, c.problem, c.x0, 0.0);
+  CAPTURE(a.expected_cost, b.expected_cost, a.states(o.horizon, 0), b.states(o.horizon, 0));
+  CHECK(a.expected_cost < b.expected_cost);
+  CHECK(a.states(o.horizon, 0) > b.states(o.horizon, 0));
 }
 
 TEST_CASE("planners: the same bits on one thread or two, with ensembles too", "[planner][kernel]") {
