@@ -1383,6 +1383,11 @@ components:
           enum: [nn, sparse]
           default: nn
           description: "The network, or the sparse policy distilled from it (the network while a distillation is missing)."
+        terminal:
+          type: string
+          enum: [value, none]
+          default: value
+          description: "An extension of the contract: act guided's terminal cost, the value network's (value: the contract's behaviour, where the trainer has one) or none (the planner seeded with the policy's rollout alone). docs/experiments.md has what the value does on Pendulum-v1."
         sparse:
           type: object
           additionalProperties: false
@@ -1400,6 +1405,7 @@ components:
         rollout: {length: 200, start: buffer}
         act: policy
         serve: nn
+        terminal: value
         sparse: {library: {polynomial_degree: 3}}
     PolicyLayers:
       type: array

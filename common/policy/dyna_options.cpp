@@ -70,6 +70,16 @@ const char* DynaServeName(DynaOptions::Serve s) {
   return "nn";
 }
 
+const char* DynaTerminalName(DynaOptions::Terminal t) {
+  switch (t) {
+    case DynaOptions::Terminal::kValue:
+      return "value";
+    case DynaOptions::Terminal::kNone:
+      return "none";
+  }
+  return "value";
+}
+
 std::optional<DynaOptions::Start> ParseDynaStart(std::string_view name) {
   static constexpr DynaOptions::Start kAll[] = {DynaOptions::Start::kBuffer,
                                                 DynaOptions::Start::kInitial};
@@ -92,6 +102,12 @@ std::optional<DynaOptions::Serve> ParseDynaServe(std::string_view name) {
   static constexpr DynaOptions::Serve kAll[] = {DynaOptions::Serve::kNn,
                                                 DynaOptions::Serve::kSparse};
   return ParseName(name, kAll, &DynaServeName);
+}
+
+std::optional<DynaOptions::Terminal> ParseDynaTerminal(std::string_view name) {
+  static constexpr DynaOptions::Terminal kAll[] = {DynaOptions::Terminal::kValue,
+                                                   DynaOptions::Terminal::kNone};
+  return ParseName(name, kAll, &DynaTerminalName);
 }
 
 std::optional<PolicyTrainerOptions::Kind> ParsePolicyTrainerKind(std::string_view name) {

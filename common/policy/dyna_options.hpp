@@ -22,6 +22,9 @@ struct DynaOptions {
   // policy: the policy's mean action; guided: the planner seeded with the policy's rollout.
   enum class ActMode { kPolicy, kGuided };
   enum class Serve { kNn, kSparse };
+  // guided: whether the planner adds the value network's −V as its terminal cost (value, the
+  // contract's behaviour, where the trainer has one) or plans with the rollout alone (none).
+  enum class Terminal { kValue, kNone };
 
   PolicyTrainerOptions trainer;  // kind, policy network, seed, rollout length, ppo, gradient
   Train train = Train::kBackground;
@@ -31,6 +34,7 @@ struct DynaOptions {
   static constexpr int64_t kInitialStates = 200;
   ActMode act = ActMode::kPolicy;
   Serve serve = Serve::kNn;
+  Terminal terminal = Terminal::kValue;
   SparsePolicyOptions sparse;
 
   Issue Validate() const;  // "steps_per_fit", "ppo.clip", "sparse.library.polynomial_degree"
@@ -40,10 +44,12 @@ const char* DynaStartName(DynaOptions::Start s);  // "buffer", "initial"
 const char* DynaTrainName(DynaOptions::Train t);  // "background", "sync"
 const char* DynaActName(DynaOptions::ActMode a);  // "policy", "guided"
 const char* DynaServeName(DynaOptions::Serve s);  // "nn", "sparse"
+const char* DynaTerminalName(DynaOptions::Terminal t);  // "value", "none"
 std::optional<DynaOptions::Start> ParseDynaStart(std::string_view name);
 std::optional<DynaOptions::Train> ParseDynaTrain(std::string_view name);
 std::optional<DynaOptions::ActMode> ParseDynaAct(std::string_view name);
 std::optional<DynaOptions::Serve> ParseDynaServe(std::string_view name);
+std::optional<DynaOptions::Terminal> ParseDynaTerminal(std::string_view name);
 std::optional<PolicyTrainerOptions::Kind> ParsePolicyTrainerKind(std::string_view name);
 
 }  // namespace sindyrl

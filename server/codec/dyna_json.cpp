@@ -52,7 +52,7 @@ void ReadDynaAgent(const json& v, bool request, AgentOptions* a) {
   if (!block) return;  // every default
   Fields f(*block, "agent.policy",
            {"trainer", "hidden", "activation", "seed", "train", "steps_per_fit", "rollout", "ppo",
-            "gradient", "act", "serve", "sparse"});
+            "gradient", "act", "serve", "terminal", "sparse"});
   DynaOptions& d = a->dyna;
   PolicyTrainerOptions& t = d.trainer;
   if (const json* x = f.Find("trainer")) {
@@ -82,6 +82,8 @@ void ReadDynaAgent(const json& v, bool request, AgentOptions* a) {
     d.act = Choice(*x, f.Path("act"), &ParseDynaAct, "policy or guided");
   if (const json* x = f.Find("serve"))
     d.serve = Choice(*x, f.Path("serve"), &ParseDynaServe, "nn or sparse");
+  if (const json* x = f.Find("terminal"))
+    d.terminal = Choice(*x, f.Path("terminal"), &ParseDynaTerminal, "value or none");
   if (const json* s = f.Find("sparse")) {
     Fields sf(*s, f.Path("sparse"), {"library"});
     if (const json* lib = sf.Find("library")) {
@@ -130,6 +132,7 @@ json DynaAgentOptionsToJson(const AgentOptions& a, const SessionConfig& c) {
                    {"gamma", g.gamma}}},
                  {"act", DynaActName(d.act)},
                  {"serve", DynaServeName(d.serve)},
+                 {"terminal", DynaTerminalName(d.terminal)},
                  {"sparse", {{"library", LibraryOptionsToJson(d.sparse.library, identities)}}}};
   return {{"kind", "dyna"}, {"policy", std::move(policy)}};
 }

@@ -111,7 +111,7 @@ TEST_CASE("dyna: the session echoes agent.policy with every default", "[dyna]") 
               "batch": 4000, "minibatch": 128, "epochs": 30, "value_clip": 0.2,
               "grad_clip": 0.5, "value_coef": 0.5, "entropy_coef": 0.0},
       "gradient": {"horizon": 50, "batch": 64, "learning_rate": 1e-3, "gamma": 0.99},
-      "act": "policy", "serve": "nn",
+      "act": "policy", "serve": "nn", "terminal": "value",
       "sparse": {"library": {"polynomial_degree": 3, "include_bias": true, "terms": [],
                              "angle_identities": "reduce"}}}})"));
   // The echo is a configuration the daemon takes back as it is.
@@ -295,6 +295,7 @@ TEST_CASE("dyna: a bad agent.policy is 400 naming the field, and nothing is crea
       {"steps", {{"steps_per_fit", 0}}, "agent.policy.steps_per_fit"},
       {"act", {{"act", "planner"}}, "agent.policy.act"},
       {"serve", {{"serve", "table"}}, "agent.policy.serve"},
+      {"terminal", {{"terminal", "critic"}}, "agent.policy.terminal must be value or none"},
       {"horizon",
        {{"trainer", "gradient"}, {"gradient", {{"horizon", 0}}}},
        "agent.policy.gradient.horizon"},

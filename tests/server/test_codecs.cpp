@@ -60,6 +60,7 @@ json Config(const std::string& kind) {
                     {"gradient", {{"horizon", 10}, {"batch", 4}}},
                     {"act", "guided"},
                     {"serve", "sparse"},
+                    {"terminal", "none"},
                     {"sparse", {{"library", {{"terms", {"sin_th", "thdot"}}}}}}}}};
   } else if (kind == "ensemble") {
     c["model"]["derivative"] = "midpoint";

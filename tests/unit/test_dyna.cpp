@@ -199,6 +199,16 @@ TEST_CASE("dyna: guided act with ppo adds the value network as the terminal cost
   CHECK(v(0) == Approx(-p->value_scale * p->value->Forward(z, &mws)(0, 0)).epsilon(1e-12));
   CHECK(*a.expected_cost == Approx(stage(0) + v(0)).epsilon(1e-9));
   CHECK(std::abs(v(0)) > 1e-6);  // the terminal cost is really there
+  // terminal: none (an extension) plans with the rollout alone.
+  SessionConfig none = c;
+  none.agent.dyna.terminal = DynaOptions::Terminal::kNone;
+  Session n("n", none, 0.0);
+  n.AddTransitions(RandomTransitions(300, 7), {});
+  n.Refit();
+  const std::optional<PlanGuidance> plain =
+      n.learner().PlanGuide(*n.current_model()->dynamics(), none.Problem(), x, 0.0, 10);
+  REQUIRE(plain.has_value());
+  CHECK(plain->terminal == nullptr);
   // Its gradient (iLQR's backward pass starts from it) against central differences.
   Eigen::VectorXd g;
   REQUIRE(terminal->Gradient(last.row(0).transpose(), &g));
