@@ -241,9 +241,9 @@ std::optional<PlanGuidance> DynaLearner::PlanGuide(const DynamicsModel& model,
     }
     state = next;
   }
-  return PlanGuidance{std::move(actions),
-                      options_.terminal == DynaOptions::Terminal::kValue ? ValueTerminalCost(p)
-                                                                          : nullptr};
+  return PlanGuidance{std::move(actions), options_.terminal == DynaOptions::Terminal::kValue
+                                              ? ValueTerminalCost(p)
+                                              : nullptr};
 }
 
 }  // namespace sindyrl
