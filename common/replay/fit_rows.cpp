@@ -61,6 +61,10 @@ double FitRows::Weight(double age) const { return half_life ? std::exp2(-age / *
 void FitRows::BuildWeighted(const TransitionBatch& window, Eigen::MatrixXd* theta,
                             Eigen::MatrixXd* y, Eigen::VectorXd* weights) const {
   Build(window, theta, y);
+  Weigh(theta, y, weights);
+}
+
+void FitRows::Weigh(Eigen::MatrixXd* theta, Eigen::MatrixXd* y, Eigen::VectorXd* weights) const {
   const Eigen::Index n = theta->rows();
   if (weights) weights->setOnes(n);
   if (!half_life) return;

@@ -46,6 +46,8 @@ struct FitRows {
   // newest row last, age 0); the weights in `weights` when not null.
   void BuildWeighted(const TransitionBatch& window, Eigen::MatrixXd* theta, Eigen::MatrixXd* y,
                      Eigen::VectorXd* weights = nullptr) const;
+  // BuildWeighted's scaling on rows built some other way (the last row the newest).
+  void Weigh(Eigen::MatrixXd* theta, Eigen::MatrixXd* y, Eigen::VectorXd* weights = nullptr) const;
 };
 
 }  // namespace sindyrl

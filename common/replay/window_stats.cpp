@@ -9,24 +9,36 @@
 namespace sindyrl {
 
 WindowStats::WindowStats(FitRows rows, int state_dim, int64_t window, int64_t capacity)
+    : WindowStats(
+          rows,
+          [rows](const TransitionBatch& b, Eigen::MatrixXd* theta, Eigen::MatrixXd* y) {
+            rows.Build(b, theta, y);
+          },
+          rows.library ? rows.library->size() : 0, state_dim, state_dim,
+          rows.library ? rows.library->num_variables() - state_dim : 0, window, capacity) {}
+
+WindowStats::WindowStats(FitRows rows, Columns columns, int features, int targets, int state_dim,
+                         int action_dim, int64_t window, int64_t capacity)
     : rows_(std::move(rows)),
+      columns_(std::move(columns)),
       nx_(state_dim),
+      nu_(action_dim),
       window_(window > 0 ? std::min(window, capacity) : capacity) {
-  if (!rows_.library || window_ < 1 || state_dim < 1 || !(rows_.dt > 0)) {
+  if (!columns_ || features < 1 || targets < 1 || window_ < 1 || state_dim < 1 || action_dim < 0 ||
+      !(rows_.dt > 0)) {
     throw Error(ErrorCode::kInternal, "WindowStats: bad arguments");
   }
-  const Eigen::Index p = rows_.library->size();
-  stats_.gram.setZero(p, p);
-  stats_.cross.setZero(p, nx_);
-  stats_.yy.setZero(nx_);
-  mass_.setZero(p);
+  stats_.gram.setZero(features, features);
+  stats_.cross.setZero(features, targets);
+  stats_.yy.setZero(targets);
+  mass_.setZero(features);
 }
 
 void WindowStats::Update(const TransitionBatch& batch, const Eigen::VectorXd& weights,
                          double sign) {
   if (batch.rows() == 0) return;
   Eigen::MatrixXd theta, y;
-  rows_.Build(batch, &theta, &y);
+  columns_(batch, &theta, &y);
   if (rows_.half_life) {
     const Eigen::VectorXd s = weights.cwiseSqrt();
     theta = s.asDiagonal() * theta;
@@ -53,9 +65,8 @@ void WindowStats::Retire(const ReplayBuffer& buffer, int64_t incoming) {
   const int64_t leaving = std::max<int64_t>(0, held + incoming - window_);
   if (leaving == 0) return;
   TransitionBatch out;
-  const int nu = rows_.library->num_variables() - nx_;
   out.x.resize(leaving, nx_);
-  out.u.resize(leaving, nu);
+  out.u.resize(leaving, nu_);
   out.x_next.resize(leaving, nx_);
   out.t.resize(leaving);
   const int64_t first = buffer.size() - held;  // oldest row of the window
@@ -98,7 +109,8 @@ void WindowStats::Admit(const ReplayBuffer& buffer, int64_t pushed) {
 void WindowStats::Rebuild(const ReplayBuffer& buffer) {
   const TransitionBatch window = buffer.Recent(window_);
   Eigen::MatrixXd theta, y;
-  rows_.BuildWeighted(window, &theta, &y);
+  columns_(window, &theta, &y);
+  rows_.Weigh(&theta, &y);
   stats_ = GramStats::FromData(theta, y);
   mass_ = stats_.gram.diagonal();
   updates_ = 0;

@@ -18,10 +18,14 @@
 // decays everything by 2^(−k/h) and adds the new rows with theirs ("decay, then add"). The
 // rounding bookkeeping (mass) decays with them.
 //
+// The columns need not be a library's: a mass-matrix form keeps the statistics of its distinct
+// regression columns (mechanics/mass_matrix_fit.hpp), given as a Columns builder.
+//
 // Not thread-safe: the session serialises writers, as for the buffer.
 
 #include <Eigen/Dense>
 #include <cstdint>
+#include <functional>
 
 #include "optimizer/gram_stlsq.hpp"
 #include "replay/fit_rows.hpp"
@@ -33,9 +37,16 @@ class WindowStats {
  public:
   static constexpr double kMaxDrift = 8.0;
 
+  // Θ (n × features) and targets (n × targets) of a batch, unweighted.
+  using Columns =
+      std::function<void(const TransitionBatch&, Eigen::MatrixXd* theta, Eigen::MatrixXd* y)>;
+
   // The rows `rows` defines (its library must outlive this object) over the most recent
   // `window` transitions of a buffer of `capacity` (window 0: all).
   WindowStats(FitRows rows, int state_dim, int64_t window, int64_t capacity);
+  // Columns of another kind; `rows` gives only the weights (its library is not read).
+  WindowStats(FitRows rows, Columns columns, int features, int targets, int state_dim,
+              int action_dim, int64_t window, int64_t capacity);
 
   // Call before pushing `incoming` transitions: subtracts the rows that will leave the
   // window (they may be overwritten by the push).
@@ -58,7 +69,8 @@ class WindowStats {
   void Decay(double factor);
 
   FitRows rows_;
-  int nx_;
+  Columns columns_;
+  int nx_, nu_;
   int64_t window_;
   GramStats stats_;
   Eigen::VectorXd mass_;  // Σθ_j² over every row added or removed since the last build
