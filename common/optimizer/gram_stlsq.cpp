@@ -53,6 +53,34 @@ void Finish(const GramStats& s, Clock::time_point start, FitResult* r) {
   r->seconds = std::chrono::duration<double>(Clock::now() - start).count();
 }
 
+// Whether every decision STLSQ takes on ridge weights w (kept: |w| ≥ threshold; then
+// nonzero: |w| > kNonzeroWeight) is more than tolerance·‖w‖ from its boundary.
+bool Decided(const Eigen::VectorXd& w, double threshold, double tolerance) {
+  const double d = tolerance * w.norm();
+  for (Index j = 0; j < w.size(); ++j) {
+    const double a = std::abs(w(j));
+    if (std::abs(a - threshold) <= d) return false;
+    if (a >= threshold && a - stlsq_internal::kNonzeroWeight <= d) return false;
+  }
+  return true;
+}
+
+// The column scales and the scaled statistics of FitStlsq's normalize_columns.
+struct Scaled {
+  Scaled(const GramStats& s, bool normalize) : reg(Eigen::VectorXd::Ones(s.features())) {
+    // ‖column j‖ = √G_jj; a zero column keeps scale 1, as in FitStlsq.
+    if (normalize) {
+      for (Index j = 0; j < reg.size(); ++j) {
+        if (s.gram(j, j) > 0) reg(j) = 1.0 / std::sqrt(s.gram(j, j));
+      }
+    }
+    gram = reg.asDiagonal() * s.gram * reg.asDiagonal();
+    cross = reg.asDiagonal() * s.cross;
+  }
+  Eigen::VectorXd reg;
+  Eigen::MatrixXd gram, cross;
+};
+
 }  // namespace
 
 GramStats GramStats::FromData(const Eigen::MatrixXd& theta, const Eigen::MatrixXd& y) {
@@ -93,24 +121,14 @@ bool GramPathApplies(const GramStats& stats, double ridge, double drift) {
 FitResult FitStlsqGram(const GramStats& s, const StlsqOptions& options) {
   const auto start = Clock::now();
   CheckStats(s);
-  const Index p = s.features();
-
-  // Column scaling: ‖column j‖ = √G_jj; a zero column keeps scale 1, as in FitStlsq.
-  Eigen::VectorXd reg = Eigen::VectorXd::Ones(p);
-  if (options.normalize_columns) {
-    for (Index j = 0; j < p; ++j) {
-      if (s.gram(j, j) > 0) reg(j) = 1.0 / std::sqrt(s.gram(j, j));
-    }
-  }
-  const Eigen::MatrixXd gn = reg.asDiagonal() * s.gram * reg.asDiagonal();
-  const Eigen::MatrixXd bn = reg.asDiagonal() * s.cross;
+  const Scaled n(s, options.normalize_columns);
 
   // FitStlsq's thresholding loop, with the normal equations in place of the data.
   FitResult result;
   result.coefficients = stlsq_internal::ThresholdLoop(
-      SolveNormal(gn, bn).transpose(), reg, options,
+      SolveNormal(n.gram, n.cross).transpose(), n.reg, options,
       [&](Index i, const std::vector<Index>& cols) {
-        return SolveOn(gn, bn, i, cols, options.alpha);
+        return SolveOn(n.gram, n.cross, i, cols, options.alpha);
       },
       [&](Index i, const std::vector<Index>& cols) {
         return SolveOn(s.gram, s.cross, i, cols, 0.0);
@@ -144,6 +162,47 @@ std::optional<FitResult> TryFitRidgeGram(const GramStats& stats, const RidgeOpti
                                          double drift) {
   if (!GramPathApplies(stats, options.alpha, drift)) return std::nullopt;
   return FitRidgeGram(stats, options);
+}
+
+std::optional<FitResult> TryFitStlsqGramSupport(const GramStats& s, const StlsqOptions& options,
+                                                double drift, double* condition) {
+  const auto start = Clock::now();
+  CheckStats(s);
+  if (s.samples < s.features() || !(drift >= 1.0) || !std::isfinite(drift)) return std::nullopt;
+  const Scaled n(s, options.normalize_columns);
+  double kappa = condition ? *condition : NAN;
+  if (!std::isfinite(kappa)) kappa = ScaledCondition(n.gram, options.alpha);
+  if (condition) *condition = kappa;
+  if (!(kappa * drift <= kMaxSupportCondition)) return std::nullopt;
+  const double tolerance = kDecisionMargin * kappa * drift;
+
+  const Eigen::MatrixXd initial = SolveNormal(n.gram, n.cross).transpose();
+  bool certain = (initial.array() != 0.0).all();
+  FitResult result;
+  result.coefficients = stlsq_internal::ThresholdLoop(
+      initial, n.reg, options,
+      [&](Index i, const std::vector<Index>& cols) {
+        Eigen::VectorXd w = SolveOn(n.gram, n.cross, i, cols, options.alpha);
+        certain = certain && Decided(w, options.threshold, tolerance);
+        return w;
+      },
+      [&](Index i, const std::vector<Index>& cols) {
+        certain = certain && ScaledCondition(s.gram(cols, cols)) * drift <= kMaxGramCondition;
+        return SolveOn(s.gram, s.cross, i, cols, 0.0);
+      },
+      &result.iterations);
+  // Without the unbias the last ridge pass is the result: the rule for its matrix.
+  for (Index i = 0; certain && !options.unbias && i < s.targets(); ++i) {
+    std::vector<Index> cols;
+    for (Index j = 0; j < s.features(); ++j) {
+      if (result.coefficients(i, j) != 0.0) cols.push_back(j);
+    }
+    certain = cols.empty() ||
+              ScaledCondition(n.gram(cols, cols), options.alpha) * drift <= kMaxGramCondition;
+  }
+  if (!certain) return std::nullopt;
+  Finish(s, start, &result);
+  return result;
 }
 
 }  // namespace sindyrl

@@ -15,6 +15,19 @@
 // for terms within that distance of the threshold. A singular Gram (e.g. a degree-2 library
 // on unit-circle data, where 1 = cos² + sin²) has κ = ∞ and always takes the exact path.
 //
+// STLSQ has a weaker condition (TryFitStlsqGramSupport) for libraries whose Gram matrix is
+// ill-conditioned by design, as a mass-matrix row's (κ ~10⁶: det M and adj(M)·r lie in its
+// libraries). FitStlsq's ridge passes solve the normal equations too (Cholesky, as sklearn),
+// so there the two paths differ only by the statistics' rounding: their weights agree to
+// about κ₂(Â)·drift·ε·‖w‖, Â the unit-diagonal scaling of all columns' ridge matrix (a pass
+// solves a principal submatrix, no worse conditioned). The initial least squares only seeds
+// the support's pattern, and the unbias solves the final support alone. So the fits agree
+// when κ₂(Â)·drift ≤ kMaxSupportCondition (1e10), every decision of every pass (|w| against
+// the threshold, then against 1e-14) is more than kDecisionMargin (1e-13, ~1000 ε) ·
+// κ₂(Â)·drift·‖w‖ from its boundary, the initial solution has no zero, and the final
+// support's Gram matrix passes the rule above (without the unbias: the last pass's ridge
+// matrix, whose solution is then the result). The fit checks these as it goes.
+//
 // rmse comes from the statistics, rss = Σy² − 2·cᵀΘᵀy + cᵀΘᵀΘc (clamped at 0): its absolute
 // error is about ε·Σy², i.e. rmse is exact to ~1e-8 of the rms of y, not relative to itself.
 
@@ -27,6 +40,8 @@
 namespace sindyrl {
 
 inline constexpr double kMaxGramCondition = 1e6;
+inline constexpr double kMaxSupportCondition = 1e10;
+inline constexpr double kDecisionMargin = 1e-13;
 
 struct GramStats {
   Eigen::MatrixXd gram;   // p × p, ΘᵀΘ (both triangles)
@@ -57,5 +72,11 @@ std::optional<FitResult> TryFitStlsqGram(const GramStats& stats, const StlsqOpti
                                          double drift = 1.0);
 std::optional<FitResult> TryFitRidgeGram(const GramStats& stats, const RidgeOptions& options,
                                          double drift = 1.0);
+
+// STLSQ under the weaker condition above; nullopt when a check fails. condition: κ₂(Â), read
+// when finite (a bound the caller has, e.g. a superset of these columns' by interlacing), else
+// computed and written back; null: computed.
+std::optional<FitResult> TryFitStlsqGramSupport(const GramStats& stats, const StlsqOptions& options,
+                                                double drift = 1.0, double* condition = nullptr);
 
 }  // namespace sindyrl

@@ -13,6 +13,9 @@ namespace sindyrl::stlsq_internal {
 
 using BoolMatrix = Eigen::Matrix<bool, Eigen::Dynamic, Eigen::Dynamic>;
 
+// After the passes, a scaled weight above this is a term (PySINDy's 1e-14).
+inline constexpr double kNonzeroWeight = 1e-14;
+
 inline std::vector<Eigen::Index> SupportOf(const BoolMatrix& ind, Eigen::Index row) {
   std::vector<Eigen::Index> cols;
   for (Eigen::Index j = 0; j < ind.cols(); ++j) {
@@ -57,7 +60,7 @@ Eigen::MatrixXd ThresholdLoop(Eigen::MatrixXd coef, const Eigen::VectorXd& reg,
     previous_pattern = pattern;
   }
 
-  ind = coef.array().abs() > 1e-14;
+  ind = coef.array().abs() > kNonzeroWeight;
   coef = coef * reg.asDiagonal();
   if (options.unbias) {
     for (Eigen::Index i = 0; i < targets; ++i) {

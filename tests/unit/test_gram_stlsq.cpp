@@ -262,6 +262,91 @@ TEST_CASE("Gram ridge equals FitRidge", "[gram][ls]") {
   }
 }
 
+Eigen::MatrixXd UnitDiagonal(const Eigen::MatrixXd& g) {
+  const Eigen::VectorXd d = g.diagonal().cwiseSqrt().cwiseInverse();
+  return d.asDiagonal() * g * d.asDiagonal();
+}
+
+// Noise-free oscillator data with two extra columns unrelated to y that are nearly equal:
+// κ(Ĝ) ~ 1/δ², far past the rule, while every decision STLSQ takes is clear.
+Data NearlyDependent(int rows, double delta) {
+  Data d = Oscillator(rows, 11, 0.0);
+  Rng rng(12);
+  Eigen::MatrixXd theta(rows, d.theta.cols() + 2);
+  theta.leftCols(d.theta.cols()) = d.theta;
+  for (int i = 0; i < rows; ++i) {
+    const double z = rng.Uniform(-1, 1);
+    theta(i, d.theta.cols()) = z;
+    theta(i, d.theta.cols() + 1) = z + delta * rng.Uniform(-1, 1);
+  }
+  d.theta = theta;
+  return d;
+}
+
+TEST_CASE("The support condition fits what the rule refuses when every decision is clear",
+          "[gram][support]") {
+  const Data d = NearlyDependent(2000, 1e-4);
+  const GramStats s = GramStats::FromData(d.theta, d.y);
+  StlsqOptions o;
+  o.threshold = 0.05;
+  o.alpha = GENERATE(1e-5, 1e-3);
+  o.normalize_columns = GENERATE(false, true);
+  if (o.normalize_columns) o.threshold *= 20.0;  // scaled units: column norms are ~20-40
+  CAPTURE(o.alpha, o.normalize_columns, ScaledCondition(s.gram));
+  REQUIRE(ScaledCondition(s.gram) > kMaxGramCondition);
+  CHECK_FALSE(TryFitStlsqGram(s, o).has_value());
+  double condition = NAN;
+  const std::optional<FitResult> gram = TryFitStlsqGramSupport(s, o, 1.0, &condition);
+  REQUIRE(gram.has_value());
+  CheckSameFit(*gram, FitStlsq(d.theta, d.y, o));
+  CHECK(gram->nonzero == 4);
+  // Written back: κ of the ridge passes' matrix (scaled columns take α on a unit diagonal).
+  CHECK(condition == ScaledCondition(o.normalize_columns ? UnitDiagonal(s.gram) : s.gram, o.alpha));
+  if (!o.normalize_columns) CHECK(condition > kMaxGramCondition);
+  // A bound the caller gives is used, and the drift multiplies it.
+  double huge = 2 * kMaxSupportCondition;
+  CHECK_FALSE(TryFitStlsqGramSupport(s, o, 1.0, &huge).has_value());
+  CHECK_FALSE(TryFitStlsqGramSupport(s, o, 1.01 * kMaxSupportCondition / condition).has_value());
+  CHECK_FALSE(TryFitStlsqGramSupport(s, o, std::nan("")).has_value());
+}
+
+TEST_CASE("The support condition refuses a decision on the threshold", "[gram][support]") {
+  const Data d = NearlyDependent(2000, 1e-4);
+  const GramStats s = GramStats::FromData(d.theta, d.y);
+  StlsqOptions o;
+  o.threshold = 0.05;
+  o.alpha = 1e-5;
+  o.max_iter = 1;
+  o.unbias = false;
+  const FitResult first = FitStlsqGram(s, o);  // the first ridge pass's weights, thresholded
+  REQUIRE(first.coefficients(1, 2) == Approx(-0.3).epsilon(1e-6));
+  o.max_iter = 20;
+  o.unbias = true;
+  REQUIRE(TryFitStlsqGramSupport(s, o).has_value());
+  o.threshold = std::abs(first.coefficients(1, 2));  // v's weight: kept or not by rounding
+  CHECK_FALSE(TryFitStlsqGramSupport(s, o).has_value());
+  o.threshold *= 1.0 + 1e-3;  // clear again
+  CHECK(TryFitStlsqGramSupport(s, o).has_value());
+}
+
+TEST_CASE("The support condition refuses an ill-conditioned final support", "[gram][support]") {
+  // The two near-equal columns carry y's v term: both stay, and the unbias on them would
+  // square their condition number.
+  Data d = NearlyDependent(2000, 1e-4);
+  d.y.col(1) += 0.5 * (d.theta.col(20) + d.theta.col(21));
+  const GramStats s = GramStats::FromData(d.theta, d.y);
+  StlsqOptions o;
+  o.threshold = 0.05;
+  o.alpha = 1e-5;
+  o.unbias = GENERATE(true, false);  // without it, the last ridge pass on them is the result
+  CAPTURE(o.unbias);
+  CHECK_FALSE(TryFitStlsqGramSupport(s, o).has_value());
+  // The exact fit is what the caller falls back to; the pair shares v's term.
+  const FitResult exact = FitStlsq(d.theta, d.y, o);
+  CHECK(exact.coefficients(1, 20) != 0.0);
+  CHECK(exact.coefficients(1, 21) != 0.0);
+}
+
 // A buffer of oscillator-like transitions (p, v, u), pushed in batches of varying size.
 struct Stream {
   Rng rng{8};
