@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <optional>
 
 #include "core/error.hpp"
@@ -18,25 +19,59 @@ struct RowFit {
   int iterations = 0;
 };
 
-// Row i by the session's optimizer on the left-hand columns −ẇⱼ·φₖ that `allowed` (nv·K) keeps,
-// (j, k) order, then ψ.
-RowFit FitRow(const MassMatrixBasis& b, int i, const Eigen::MatrixXd& phi,
-              const Eigen::MatrixXd& psi, const Eigen::MatrixXd& y, const Eigen::VectorXd& sw,
-              const std::vector<bool>& allowed, const MassMatrixFitOptions& options) {
-  const int nv = b.nv(), k = b.trig_size();
+// Fits row i on its left-hand columns that `allowed` (nv·K) keeps; the fit on the row's
+// regression or on its part of the statistics (FitMassMatrixFromStats).
+using RowSolver = std::function<RowFit(int i, const std::vector<bool>& allowed)>;
+
+// Row i's left-hand columns (indices into nv·K): those `allowed` keeps, (j, k) order, j ≠ i.
+std::vector<int> RowLhs(const MassMatrixBasis& b, int i, const std::vector<bool>& allowed) {
+  const int k = b.trig_size();
   std::vector<int> cols;
-  for (int c = 0; c < nv * k; ++c) {
+  for (int c = 0; c < b.nv() * k; ++c) {
     if (c / k != i && allowed[static_cast<size_t>(c)]) cols.push_back(c);
   }
+  return cols;
+}
+
+// A row's fit over its columns (`lhs`, then ψ) back in the model's layout.
+RowFit Unpack(const MassMatrixBasis& b, const std::vector<int>& lhs, const FitResult& f) {
+  const auto m = static_cast<Eigen::Index>(lhs.size());
+  RowFit out{Eigen::RowVectorXd::Zero(b.nv() * b.trig_size()),
+             f.coefficients.row(0).tail(b.force_size()), f.iterations};
+  for (Eigen::Index c = 0; c < m; ++c) out.lhs(lhs[static_cast<size_t>(c)]) = f.coefficients(0, c);
+  return out;
+}
+
+// The regressors of the data: φ and ψ at the points, √weights.
+struct RowData {
+  RowData(const MassMatrixBasis& b, const Eigen::MatrixXd& x, const Eigen::MatrixXd& u,
+          const Eigen::MatrixXd& y, const Eigen::VectorXd& weights)
+      : y(y) {
+    // φ and ψ allocated before √weights: the other order faults a third more heap pages, and
+    // a cart-pole fit took 40 % longer.
+    b.trig().Evaluate(x, u, &phi);
+    b.force().Evaluate(x, u, &psi);
+    sw = weights.size() == x.rows() ? weights.cwiseSqrt().eval() : Eigen::VectorXd::Ones(x.rows());
+  }
+  const Eigen::MatrixXd& y;
+  Eigen::MatrixXd phi, psi;
+  Eigen::VectorXd sw;
+};
+
+// Row i by the session's optimizer on the regression built from the data.
+RowFit FitRow(const MassMatrixBasis& b, int i, const RowData& d, const std::vector<bool>& allowed,
+              const MassMatrixFitOptions& options) {
+  const int k = b.trig_size();
+  const std::vector<int> cols = RowLhs(b, i, allowed);
   const auto m = static_cast<Eigen::Index>(cols.size());
-  Eigen::MatrixXd theta(phi.rows(), m + psi.cols());
+  Eigen::MatrixXd theta(d.phi.rows(), m + d.psi.cols());
   for (Eigen::Index c = 0; c < m; ++c) {
     const int col = cols[static_cast<size_t>(c)];
-    theta.col(c) = -(y.col(b.velocity(col / k)).array() * phi.col(col % k).array()).matrix();
+    theta.col(c) = -(d.y.col(b.velocity(col / k)).array() * d.phi.col(col % k).array()).matrix();
   }
-  theta.rightCols(psi.cols()) = psi;
-  theta = sw.asDiagonal() * theta;
-  const Eigen::MatrixXd target = sw.cwiseProduct(y.col(b.velocity(i)));
+  theta.rightCols(d.psi.cols()) = d.psi;
+  theta = d.sw.asDiagonal() * theta;
+  const Eigen::MatrixXd target = d.sw.cwiseProduct(d.y.col(b.velocity(i)));
   // From the row's Gram matrix where that agrees with the exact fit (gram_stlsq.hpp's rule):
   // STLSQ's repeated least squares then cost a p × p solve each instead of an n × p one.
   const GramStats stats = GramStats::FromData(theta, target);
@@ -46,10 +81,7 @@ RowFit FitRow(const MassMatrixBasis& b, int i, const Eigen::MatrixXd& phi,
   const FitResult f = gram                             ? *gram
                       : options.kind == ModelKind::kLs ? FitRidge(theta, target, options.ridge)
                                                        : FitStlsq(theta, target, options.stlsq);
-  RowFit out{Eigen::RowVectorXd::Zero(nv * k), f.coefficients.row(0).tail(psi.cols()),
-             f.iterations};
-  for (Eigen::Index c = 0; c < m; ++c) out.lhs(cols[static_cast<size_t>(c)]) = f.coefficients(0, c);
-  return out;
+  return Unpack(b, cols, f);
 }
 
 // The symmetric-support rule. A mechanical M is D·S with S symmetric and D = diag(1/S_ii)
@@ -119,47 +151,27 @@ std::shared_ptr<const MassMatrixModel> Publish(
                                                  std::move(fit), std::move(members));
 }
 
-}  // namespace
-
-std::optional<std::string> MassMatrixGuard(const MassMatrixModel& model, int points, double ratio) {
-  const auto [lo, hi] = model.DetRange(points);
-  if (std::isfinite(lo) && std::isfinite(hi) && hi > 0 && lo >= ratio * hi) return std::nullopt;
-  char buf[320];
-  std::snprintf(buf, sizeof buf,
-                "the fitted mass matrix is near singular: det M over a %d-point grid per angle "
-                "ranges from %.3g to %.3g, and its smallest must be at least %g of its largest; "
-                "the fit was refused and the previous model kept",
-                points, lo, hi, ratio);
-  return std::string(buf);
-}
-
-std::shared_ptr<const MassMatrixModel> FitMassMatrix(
-    MassMatrixBasisPtr basis, const Eigen::MatrixXd& x, const Eigen::MatrixXd& u,
-    const Eigen::MatrixXd& y, const Eigen::VectorXd& weights, const MassMatrixFitOptions& options) {
-  const auto start = std::chrono::steady_clock::now();
+// Every velocity row by `solve`, the symmetric-support passes, the exact kinematic rows, then
+// the published model.
+std::shared_ptr<const MassMatrixModel> Solve(MassMatrixBasisPtr basis, const RowSolver& solve,
+                                             const Eigen::MatrixXd& x, const Eigen::MatrixXd& u,
+                                             const Eigen::MatrixXd& y,
+                                             const MassMatrixFitOptions& options,
+                                             std::chrono::steady_clock::time_point start) {
   const MassMatrixBasis& b = *basis;
   const int nv = b.nv(), k = b.trig_size(), p = b.force_size(), nx = b.state_dim();
-  const Eigen::Index n = x.rows();
-  Eigen::MatrixXd phi, psi;
-  b.trig().Evaluate(x, u, &phi);
-  b.force().Evaluate(x, u, &psi);
-  const Eigen::VectorXd sw =
-      weights.size() == n ? weights.cwiseSqrt().eval() : Eigen::VectorXd::Ones(n);
-
   std::vector<std::vector<bool>> allowed(static_cast<size_t>(nv),
                                          std::vector<bool>(static_cast<size_t>(nv * k), true));
   std::vector<RowFit> rows;
-  for (int i = 0; i < nv; ++i) {
-    rows.push_back(FitRow(b, i, phi, psi, y, sw, allowed[static_cast<size_t>(i)], options));
-  }
+  for (int i = 0; i < nv; ++i) rows.push_back(solve(i, allowed[static_cast<size_t>(i)]));
   // ls keeps every term, so only STLSQ's supports can disagree; each pass only removes terms.
   for (int pass = 0; options.kind == ModelKind::kSindy && pass <= nv; ++pass) {
     std::vector<bool> refit(static_cast<size_t>(nv), false);
     if (!ApplySymmetricSupport(b, &rows, &allowed, &refit)) break;
     for (int i = 0; i < nv; ++i) {
-      if (!refit[static_cast<size_t>(i)]) continue;
-      rows[static_cast<size_t>(i)] =
-          FitRow(b, i, phi, psi, y, sw, allowed[static_cast<size_t>(i)], options);
+      if (refit[static_cast<size_t>(i)]) {
+        rows[static_cast<size_t>(i)] = solve(i, allowed[static_cast<size_t>(i)]);
+      }
     }
   }
   Eigen::MatrixXd mass(nv, nv * k);
@@ -182,6 +194,90 @@ std::shared_ptr<const MassMatrixModel> FitMassMatrix(
     }
   }
   return Publish(options, std::move(basis), std::move(mass), std::move(fit), x, u, y, {}, start);
+}
+
+}  // namespace
+
+std::optional<std::string> MassMatrixGuard(const MassMatrixModel& model, int points, double ratio) {
+  const auto [lo, hi] = model.DetRange(points);
+  if (std::isfinite(lo) && std::isfinite(hi) && hi > 0 && lo >= ratio * hi) return std::nullopt;
+  char buf[320];
+  std::snprintf(buf, sizeof buf,
+                "the fitted mass matrix is near singular: det M over a %d-point grid per angle "
+                "ranges from %.3g to %.3g, and its smallest must be at least %g of its largest; "
+                "the fit was refused and the previous model kept",
+                points, lo, hi, ratio);
+  return std::string(buf);
+}
+
+std::shared_ptr<const MassMatrixModel> FitMassMatrix(
+    MassMatrixBasisPtr basis, const Eigen::MatrixXd& x, const Eigen::MatrixXd& u,
+    const Eigen::MatrixXd& y, const Eigen::VectorXd& weights, const MassMatrixFitOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  const MassMatrixBasis& b = *basis;  // Solve holds it
+  const RowData data(b, x, u, y, weights);
+  const RowSolver solve = [&](int i, const std::vector<bool>& allowed) {
+    return FitRow(b, i, data, allowed, options);
+  };
+  return Solve(std::move(basis), solve, x, u, y, options, start);
+}
+
+int MassMatrixColumnCount(const MassMatrixBasis& basis) {
+  return basis.nv() * basis.trig_size() + basis.force_size();
+}
+
+void MassMatrixColumns(const MassMatrixBasis& basis, const Eigen::MatrixXd& x,
+                       const Eigen::MatrixXd& u, const Eigen::MatrixXd& y, Eigen::MatrixXd* theta,
+                       Eigen::MatrixXd* targets) {
+  const int nv = basis.nv(), k = basis.trig_size();
+  Eigen::MatrixXd phi, psi;
+  basis.trig().Evaluate(x, u, &phi);
+  basis.force().Evaluate(x, u, &psi);
+  theta->resize(x.rows(), MassMatrixColumnCount(basis));
+  targets->resize(x.rows(), nv);
+  for (int j = 0; j < nv; ++j) {
+    const auto w = y.col(basis.velocity(j)).array();
+    targets->col(j) = w.matrix();
+    for (int t = 0; t < k; ++t) theta->col(j * k + t) = -(w * phi.col(t).array()).matrix();
+  }
+  theta->rightCols(psi.cols()) = psi;
+}
+
+std::shared_ptr<const MassMatrixModel> FitMassMatrixFromStats(
+    MassMatrixBasisPtr basis, const GramStats& stats, double drift, const Eigen::MatrixXd& x,
+    const Eigen::MatrixXd& u, const Eigen::MatrixXd& y, const Eigen::VectorXd& weights,
+    const MassMatrixFitOptions& options, int* data_fits) {
+  const auto start = std::chrono::steady_clock::now();
+  const MassMatrixBasis& b = *basis;
+  if (data_fits) *data_fits = 0;
+  if (stats.features() != MassMatrixColumnCount(b) || stats.targets() != b.nv()) {
+    throw Error(ErrorCode::kInternal, "FitMassMatrixFromStats: statistics of other columns");
+  }
+  // κ of each row's first regression: its later fits keep a subset of those columns, a
+  // principal submatrix, whose scaled condition number is no larger (eigenvalue interlacing).
+  std::vector<double> condition(static_cast<size_t>(b.nv()), NAN);
+  std::optional<RowData> data;  // built only for a row the checks send to the data
+  const RowSolver solve = [&](int i, const std::vector<bool>& allowed) {
+    const std::vector<int> lhs = RowLhs(b, i, allowed);
+    std::vector<Eigen::Index> cols(lhs.begin(), lhs.end());
+    for (int m = 0; m < b.force_size(); ++m) cols.push_back(b.nv() * b.trig_size() + m);
+    GramStats row;
+    row.gram = stats.gram(cols, cols);
+    row.cross = stats.cross(cols, Eigen::seqN(i, 1));
+    row.yy = stats.yy.segment(i, 1);
+    row.samples = stats.samples;
+    // ls solves the normal equations on the data too, so the rule is the one to keep; STLSQ
+    // takes the support condition, which its rows (κ ~10⁶ by design) need.
+    const std::optional<FitResult> f =
+        options.kind == ModelKind::kLs
+            ? TryFitRidgeGram(row, options.ridge, drift)
+            : TryFitStlsqGramSupport(row, options.stlsq, drift, &condition[static_cast<size_t>(i)]);
+    if (f) return Unpack(b, lhs, *f);
+    if (!data) data.emplace(b, x, u, y, weights);
+    if (data_fits) ++*data_fits;
+    return FitRow(b, i, *data, allowed, options);
+  };
+  return Solve(std::move(basis), solve, x, u, y, options, start);
 }
 
 std::shared_ptr<const MassMatrixModel> FitMassMatrixEnsemble(

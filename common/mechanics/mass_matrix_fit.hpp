@@ -14,6 +14,7 @@
 
 #include "mechanics/mass_matrix_model.hpp"
 #include "optimizer/ensemble.hpp"
+#include "optimizer/gram_stlsq.hpp"
 
 namespace sindyrl {
 
@@ -31,6 +32,27 @@ struct MassMatrixFitOptions {
 std::shared_ptr<const MassMatrixModel> FitMassMatrix(
     MassMatrixBasisPtr basis, const Eigen::MatrixXd& x, const Eigen::MatrixXd& u,
     const Eigen::MatrixXd& y, const Eigen::VectorXd& weights, const MassMatrixFitOptions& options);
+
+// The form's distinct regression columns, the union of every velocity row's: −ẇⱼ·φₖ for every
+// j and k (column j·K + k; row i's own block is its target times −φₖ, which it does not use),
+// then ψ (column nv·K + m), against the targets ẇ (n × nv, in velocity order). Their Gram
+// matrix holds each row's as a submatrix, so running statistics of these columns
+// (replay/window_stats.hpp) serve every row's least squares.
+int MassMatrixColumnCount(const MassMatrixBasis& basis);
+void MassMatrixColumns(const MassMatrixBasis& basis, const Eigen::MatrixXd& x,
+                       const Eigen::MatrixXd& u, const Eigen::MatrixXd& y, Eigen::MatrixXd* theta,
+                       Eigen::MatrixXd* targets);
+
+// FitMassMatrix with every row's least squares on its submatrix of `stats`, the statistics of
+// MassMatrixColumns over the same rows with the weights applied (drift: theirs). A row fit
+// the Gram conditions refuse (optimizer/gram_stlsq.hpp: STLSQ's support condition, ls's rule)
+// is fitted from x, u, y, weights as FitMassMatrix fits it; they also give the rmse. The
+// model equals FitMassMatrix's to ~1e-9. data_fits, when given: how many row fits went to
+// the data.
+std::shared_ptr<const MassMatrixModel> FitMassMatrixFromStats(
+    MassMatrixBasisPtr basis, const GramStats& stats, double drift, const Eigen::MatrixXd& x,
+    const Eigen::MatrixXd& u, const Eigen::MatrixXd& y, const Eigen::VectorXd& weights,
+    const MassMatrixFitOptions& options, int* data_fits = nullptr);
 
 // An ensemble (model.ensemble, without library_ensemble): member m fitted by FitMassMatrix on
 // rows[m] (indices into x, u, y, weights); the served A and Ξ are the members' element-wise

@@ -9,7 +9,9 @@
 
 #include "core/random.hpp"
 #include "mechanics/mass_matrix_fit.hpp"
+#include "optimizer/gram_stlsq.hpp"
 #include "session/session.hpp"
+#include "test_util.hpp"
 
 namespace sindyrl {
 namespace {
@@ -197,6 +199,91 @@ TEST_CASE("ls fits the same form", "[mass_matrix]") {
   const auto model = FitMassMatrix(CartpoleBasis(), d.x, d.u, d.y, Eigen::VectorXd(), o);
   CHECK(model->kind() == "ls");
   CHECK(model->lhs_coefficients(1)(2) == Approx(3.0).epsilon(1e-5));
+}
+
+// The statistics the learner keeps, built at once: the form's distinct columns, rows scaled by
+// √weight.
+GramStats StatsOf(const MassMatrixBasis& b, const Data& d, const Eigen::VectorXd& weights) {
+  Eigen::MatrixXd theta, targets;
+  MassMatrixColumns(b, d.x, d.u, d.y, &theta, &targets);
+  REQUIRE(theta.cols() == MassMatrixColumnCount(b));
+  REQUIRE(targets.cols() == b.nv());
+  if (weights.size() == d.x.rows()) {
+    theta = weights.cwiseSqrt().asDiagonal() * theta;
+    targets = weights.cwiseSqrt().asDiagonal() * targets;
+  }
+  return GramStats::FromData(theta, targets);
+}
+
+void CheckSameModel(const MassMatrixModel& got, const MassMatrixModel& want) {
+  CHECK(test::MaxScaledDiff(got.mass_coefficients(), want.mass_coefficients()) < 1e-9);
+  CHECK(test::MaxScaledDiff(got.coefficients(), want.coefficients()) < 1e-9);
+  CHECK(((got.coefficients().array() != 0) == (want.coefficients().array() != 0)).all());
+  CHECK(((got.mass_coefficients().array() != 0) == (want.mass_coefficients().array() != 0)).all());
+  CHECK(got.fit().nonzero == want.fit().nonzero);
+  CHECK(got.fit().samples == want.fit().samples);
+  CHECK(test::MaxScaledDiff(got.fit().rmse, want.fit().rmse) < 1e-9);
+  CHECK(got.equations() == want.equations());
+}
+
+TEST_CASE("the fit from the distinct columns' statistics equals the fit from the rows",
+          "[mass_matrix][mass_matrix_stats]") {
+  const MassMatrixBasisPtr b = CartpoleBasis();
+  CHECK(MassMatrixColumnCount(*b) == 2 * 5 + 35);
+  Data d = CartpoleData(400, 9);
+  for (int i = 0; i < 200; ++i) d.y.row(i) *= 1.5;  // an older half the weights leave out
+  MassMatrixFitOptions o;
+  o.stlsq.threshold = 0.01;
+  o.stlsq.alpha = 1e-5;
+  o.kind = GENERATE(ModelKind::kSindy, ModelKind::kLs);
+  o.ridge.alpha = 1e-10;
+  Eigen::VectorXd weights = Eigen::VectorXd::Ones(400);
+  weights.head(200).setZero();
+  for (const Eigen::VectorXd& w : {Eigen::VectorXd(), weights}) {
+    CAPTURE(ModelKindName(o.kind), w.size());
+    int data_fits = -1;
+    const auto got =
+        FitMassMatrixFromStats(b, StatsOf(*b, d, w), 1.0, d.x, d.u, d.y, w, o, &data_fits);
+    CheckSameModel(*got, *FitMassMatrix(b, d.x, d.u, d.y, w, o));
+    if (o.kind == ModelKind::kSindy && w.size()) {
+      CHECK(data_fits == 0);
+      CHECK(got->fit().nonzero == 6);  // the newer half's system exactly
+    }
+  }
+  // Statistics of other columns are a caller's bug.
+  const GramStats other =
+      GramStats::FromData(Eigen::MatrixXd::Ones(3, 4), Eigen::MatrixXd::Ones(3, 2));
+  CHECK_THROWS_AS(FitMassMatrixFromStats(b, other, 1.0, d.x, d.u, d.y, {}, o), Error);
+}
+
+TEST_CASE("the fit from statistics keeps the det-M guard", "[mass_matrix][mass_matrix_stats]") {
+  // M = [[1, c], [c, 1]] (det = sin²θ) on data with |cos θ| ≤ 0.9, as the guard's test below.
+  const MassMatrixBasisPtr b = CartpoleBasis();
+  Rng rng(5);
+  Data d{Eigen::MatrixXd(300, 5), Eigen::MatrixXd(300, 1), Eigen::MatrixXd::Zero(300, 5)};
+  for (int i = 0; i < 300; ++i) {
+    double th = 0;
+    do {
+      th = rng.Uniform(-M_PI, M_PI);
+    } while (std::abs(std::cos(th)) > 0.9);
+    const double c = std::cos(th), s = std::sin(th);
+    d.x.row(i) << 0.0, rng.Uniform(-2, 2), c, s, rng.Uniform(-3, 3);
+    d.u(i, 0) = rng.Uniform(-5, 5);
+    const Eigen::Vector2d a = (Eigen::Matrix2d() << 1.0, c, c, 1.0).finished().inverse() *
+                              Eigen::Vector2d(d.u(i, 0), -9.0 * s);
+    d.y(i, 1) = a(0);
+    d.y(i, 4) = a(1);
+  }
+  MassMatrixFitOptions o;
+  o.stlsq.threshold = 0.01;
+  o.stlsq.alpha = 1e-8;
+  try {
+    FitMassMatrixFromStats(b, StatsOf(*b, d, {}), 1.0, d.x, d.u, d.y, {}, o);
+    FAIL("the guard let a singular mass matrix through");
+  } catch (const Error& e) {
+    CHECK(e.code() == ErrorCode::kNotReady);
+    CHECK_THAT(e.what(), Catch::Contains("near singular"));
+  }
 }
 
 TEST_CASE("Derivative solves M w' = r and the Jacobian is exact", "[mass_matrix]") {
