@@ -1,5 +1,7 @@
 #include "learner/mass_matrix_learner.hpp"
 
+#include <algorithm>
+
 namespace sindyrl {
 namespace {
 
@@ -16,8 +18,37 @@ MassMatrixBasisPtr BuildBasis(const SessionConfig& c) {
 
 }  // namespace
 
+WindowStats MassMatrixWindowStats(const SessionConfig& config, MassMatrixBasisPtr basis,
+                                  const FitRows& rows) {
+  const int columns = MassMatrixColumnCount(*basis), nv = basis->nv();
+  WindowStats::Columns build = [basis = std::move(basis), rows](const TransitionBatch& batch,
+                                                                Eigen::MatrixXd* theta,
+                                                                Eigen::MatrixXd* targets) {
+    Eigen::MatrixXd points, y;
+    rows.Points(batch, &points, &y);
+    MassMatrixColumns(*basis, points, batch.u, y, theta, targets);
+  };
+  return WindowStats(rows, std::move(build), columns, nv, config.state_dim(), config.action_dim(),
+                     config.refit.window, config.buffer_capacity);
+}
+
 MassMatrixLearner::MassMatrixLearner(const SessionConfig& config)
-    : config_(config), basis_(BuildBasis(config)), rows_(config.fit_rows(&basis_->force())) {}
+    : config_(config), basis_(BuildBasis(config)), rows_(config.fit_rows(&basis_->force())) {
+  // An ensemble never solves from them: its bagged members need the rows.
+  if (!config.model.ensemble) stats_.emplace(MassMatrixWindowStats(config, basis_, rows_));
+}
+
+void MassMatrixLearner::Retire(const ReplayBuffer& buffer, int64_t incoming) {
+  if (stats_) stats_->Retire(buffer, incoming);
+}
+
+void MassMatrixLearner::Admit(const ReplayBuffer& buffer, std::span<const Transition> batch) {
+  if (stats_) stats_->Admit(buffer, static_cast<int64_t>(batch.size()));
+}
+
+void MassMatrixLearner::Restore(const ReplayBuffer& buffer, const ModelSnapshot* /*current*/) {
+  if (stats_ && !buffer.empty()) stats_->Rebuild(buffer);
+}
 
 ModelSnapshot::Fitted MassMatrixLearner::Fit(const ReplayBuffer& buffer,
                                              const FitRequest& request) {
@@ -43,7 +74,16 @@ ModelSnapshot::Fitted MassMatrixLearner::Fit(const ReplayBuffer& buffer,
   o.kind = config_.model.kind;
   o.stlsq = config_.model.stlsq;
   o.ridge = config_.model.ridge;
-  if (!ensemble) return FitMassMatrix(basis_, points, data.u, y, weights, o);
+  if (!ensemble) {
+    // The statistics' window when it is the one asked for (as the explicit form's learner).
+    const int64_t effective =
+        request.window > 0 ? std::min(request.window, buffer.capacity()) : buffer.capacity();
+    if (stats_ && effective == stats_->window()) {
+      return FitMassMatrixFromStats(basis_, stats_->stats(), stats_->drift(), points, data.u, y,
+                                    weights, o);
+    }
+    return FitMassMatrix(basis_, points, data.u, y, weights, o);
+  }
   // Seeded by the session's seed and the fit's version, as the explicit form's ensembles are.
   const int64_t n = points.rows();
   std::vector<std::vector<int64_t>> rows;
