@@ -29,3 +29,11 @@ if(TARGET sindyrld_lib)
   add_executable(sindyrl_bench_startup bench_startup.cpp)
   target_link_libraries(sindyrl_bench_startup PRIVATE sindyrld_lib)
 endif()
+
+# The mechanical systems' refits, the mass-matrix form beside explicit degree 3: the client's
+# simulators for the data, the daemon's parser for the sessions' configurations.
+if(TARGET sindyrl_client_lib AND TARGET sindyrld_lib)
+  add_executable(sindyrl_bench_fit bench_fit.cpp)
+  target_link_libraries(sindyrl_bench_fit PRIVATE sindyrl_client_lib sindyrld_lib
+    benchmark::benchmark nlohmann_json::nlohmann_json)
+endif()

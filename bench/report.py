@@ -89,6 +89,9 @@ class Report:
         self.policy = core_results(policy_path) if os.path.exists(policy_path) else {}
         torch_path = os.path.join(results_dir, "torch.json")
         self.torch = load(torch_path) if os.path.exists(torch_path) else {}
+        # The mechanical systems' refits (sindyrl_bench_fit), when run.
+        fit_path = os.path.join(results_dir, "fit.json")
+        self.mech = core_results(fit_path) if os.path.exists(fit_path) else {}
         self.commit, self.flags = commit, flags
         self.ghz = self.core.get("clock/probe", {}).get("GHz", 0)  # the counter is in GHz
         self.cpu = self.cpuinfo()
@@ -234,6 +237,29 @@ class Report:
                                      r is not None and r >= 10 and diff <= 1e-9))
         header = ["rows × features", "exact (QR/COD)", "statistics + solve", "solve only",
                   "NumPy peer", "peer / exact", "peer / ours", "κ(Ĝ)", "ΔΞ exact / Gram", "threshold margin"]
+        return table(header, rows)
+
+    def mechanical_fit_table(self):
+        """The mass-matrix refit beside explicit degree 3 (sindyrl_bench_fit), 2,000 transitions."""
+        if not self.mech:
+            return "(the mechanical refit benchmarks were not run)"
+        rows = []
+        for system in ("cartpole", "cart-double-pendulum"):
+            now = self.mech.get(f"refit/mechanical/{system}", {})
+            before = self.mech.get(f"refit/mechanical/{system}/rows", {})
+            if not now:
+                continue
+            r = now.get("ratio")
+            rows.append([system, int(now.get("features_explicit3", 0)), int(now.get("row_columns_mass_matrix", 0)),
+                         fmt_ms(now.get("explicit3_ms")), fmt_ms(now.get("mass_matrix_ms")), fmt_ratio(r),
+                         fmt_ms(before.get("mass_matrix_ms")), fmt_ratio(before.get("ratio")),
+                         f"{fmt_ms(now.get('ingest25_explicit3_ms'))} / {fmt_ms(now.get('ingest25_mass_matrix_ms'))}"])
+            if system == "cart-double-pendulum":
+                self.targets.append(("mass-matrix refit vs explicit degree 3, cart-double-pendulum, 2,000 transitions",
+                                     fmt_ms(now.get("mass_matrix_ms")), f"explicit {fmt_ms(now.get('explicit3_ms'))}",
+                                     fmt_ratio(r), "≤ 2×", r is not None and r <= 2))
+        header = ["system", "explicit features", "mass-matrix row columns", "explicit refit", "mass-matrix refit",
+                  "ratio", "before: from the rows", "ratio before", "ingest of 25, explicit / mass-matrix"]
         return table(header, rows)
 
     def per_row_step(self, name, rows, horizon, copies=1):
@@ -587,6 +613,7 @@ def main():
     sections = {
         "MACHINE": r.machine(),
         "FIT_TABLE": r.fit_table(),
+        "MECHANICAL_FIT_TABLE": r.mechanical_fit_table(),
         "PLAN_TABLE": r.plan_table(),
         "ISA_TABLE": r.isa_table(),
         "PLAN_CHECK": r.plan_check(),

@@ -36,7 +36,7 @@ if [[ ! -f "$BUILD_DIR/CMakeCache.txt" ]]; then
   cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 fi
 cmake --build "$BUILD_DIR" -j "$(nproc)" --target sindyrl_bench sindyrl_bench_policy \
-  sindyrl_bench_http sindyrld
+  sindyrl_bench_fit sindyrl_bench_http sindyrld
 if [[ ! -x "$BUILD_DIR/bench/sindyrl_bench" ]]; then
   echo "bench.sh: no benchmarks were built (is libbenchmark-dev installed?)" >&2
   exit 1
@@ -56,6 +56,9 @@ fi
 echo "== ours: fits, planners, scaling (single-threaded)"
 "$BUILD_DIR/bench/sindyrl_bench" --export "$OUT/data" --benchmark_min_time="$MIN_TIME" \
   --benchmark_out="$OUT/core.json" --benchmark_out_format=json
+echo "== ours: the mechanical systems' refits, mass-matrix form beside explicit degree 3"
+"$BUILD_DIR/bench/sindyrl_bench_fit" --benchmark_min_time="$MIN_TIME" \
+  --benchmark_out="$OUT/fit.json" --benchmark_out_format=json
 echo "== ours, per instruction set (forced with SINDYRL_KERNEL)"
 for isa in baseline avx2 avx512; do
   SINDYRL_KERNEL=$isa "$BUILD_DIR/bench/sindyrl_bench" --isa --benchmark_min_time="$MIN_TIME" \
