@@ -61,7 +61,6 @@ class MassMatrixModel : public DynamicsModel {
   // The fused kernel's programs (r's and M's nonzero terms over ψ, whose first K terms are φ;
   // the kernel solves M·ẇ = r by Cramer's rule), for nv ≤ kKernelMaxVelocities; nullptr beyond
   // (the generic path's LU).
-  static constexpr int kKernelMaxVelocities = 3;
   const KernelForm* kernel_form() const override { return form_.program ? &form_ : nullptr; }
   MassMatrixModel(const MassMatrixModel&) = delete;
   MassMatrixModel& operator=(const MassMatrixModel&) = delete;

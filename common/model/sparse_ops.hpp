@@ -6,6 +6,10 @@
 
 namespace sindyrl {
 
+// The most velocities a mass-matrix program may have: the fused kernel solves M·ẇ = r by
+// Cramer's rule, written out for nv ≤ 3.
+constexpr int32_t kKernelMaxVelocities = 3;
+
 struct SparseOp {
   enum Kind : int32_t { kMul, kSin, kCos, kSinCos };
   Kind kind = kMul;

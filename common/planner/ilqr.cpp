@@ -243,12 +243,7 @@ class Ilqr final : public Planner {
                 const Eigen::VectorXd& x0, double t0) {
     EvaluateSequences(model, problem, x0, t0, actions_, &costs_, &ws_, options_.integrator,
                       terminal_ ? &terminal_states_ : nullptr);
-    if (!terminal_) return;
-    terminal_->Evaluate(terminal_states_, &terminal_costs_);
-    for (Eigen::Index i = 0; i < costs_.size(); ++i) {
-      const double c = costs_(i) + terminal_costs_(i);
-      costs_(i) = std::isfinite(c) ? c : std::numeric_limits<double>::infinity();
-    }
+    if (terminal_) AddTerminalCosts(*terminal_, terminal_states_, costs_, &terminal_costs_);
   }
 
   // The backward pass at regularization mu_ into feedforward_, feedback_; false where

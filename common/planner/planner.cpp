@@ -26,20 +26,6 @@ Eigen::Index ArgMin(const Eigen::VectorXd& costs) {
   return best;
 }
 
-// costs (rows × copies) += terminal(states), states row s·rows + r for (r, s); a non-finite
-// terminal cost makes the sequence's +∞.
-void AddTerminal(const TerminalCost& terminal, const Eigen::MatrixXd& states,
-                 Eigen::VectorXd* scratch, Eigen::MatrixXd* costs) {
-  terminal.Evaluate(states, scratch);
-  if (scratch->size() != costs->size()) {
-    throw Error(ErrorCode::kInternal, "terminal cost: one value per state");
-  }
-  for (Eigen::Index i = 0; i < costs->size(); ++i) {
-    const double c = (*costs)(i) + (*scratch)(i);
-    (*costs)(i) = std::isfinite(c) ? c : kInf;
-  }
-}
-
 // What both planners share: the tape, the rollouts of the uncertainty mode, the candidate costs.
 class Candidates {
  public:
@@ -61,7 +47,12 @@ class Candidates {
     ro.integrator = options_.integrator;
     DrawAndEvaluate(model, problem, x0, t0, draws, &tape_, batch.batch, ro, &copy_costs_, &ws_,
                     terminal ? &terminal_states_ : nullptr);
-    if (terminal) AddTerminal(*terminal, terminal_states_, &terminal_costs_, &copy_costs_);
+    if (terminal) {
+      // Copy s of candidate r is row s·rows + r of the states, element s·rows + r of the costs.
+      AddTerminalCosts(*terminal, terminal_states_,
+                       Eigen::Map<Eigen::VectorXd>(copy_costs_.data(), copy_costs_.size()),
+                       &terminal_costs_);
+    }
     if (batch.batch.members.size() == 1) {
       costs_ = copy_costs_.col(0);
     } else {
@@ -104,11 +95,7 @@ class RandomShooting final : public Planner {
       for (int k = 0; k < options_.horizon; ++k) steps[static_cast<size_t>(k)] = guide_.row(k);
       EvaluateSequences(model, problem, x0, t0, steps, &cost, &guide_ws_, options_.integrator,
                         terminal_ ? &terminal_states_ : nullptr);
-      if (terminal_) {
-        Eigen::MatrixXd c = cost;
-        AddTerminal(*terminal_, terminal_states_, &terminal_costs_, &c);
-        cost = c.col(0);
-      }
+      if (terminal_) AddTerminalCosts(*terminal_, terminal_states_, cost, &terminal_costs_);
       if (cost(0) < r.expected_cost) {
         r.plan = guide_;
         r.action = r.plan.row(0).transpose();

@@ -357,7 +357,9 @@ void RunKernel(const Evaluation& e, const KernelForm& form, nn::KernelIsa isa, R
   const DynamicsModel& model = e.model;
   const SparseProgram& program = *form.program;
   const int nx = model.state_dim(), h = e.actions.horizon, nv = program.nv;
-  if (nv > 3) throw Error(ErrorCode::kInternal, "rollout: the kernel solves nv ≤ 3");
+  if (nv > kKernelMaxVelocities) {
+    throw Error(ErrorCode::kInternal, "rollout: the kernel solves nv ≤ 3");
+  }
   const Eigen::Index n = e.actions.rows;
   rollout::KernelArgs a;
   a.nx = nx;
@@ -545,6 +547,18 @@ void DrawAndEvaluate(const DynamicsModel& model, const ControlProblem& problem,
     e.terminal_ld = terminal->rows();
   }
   Run(e, options, workspace);
+}
+
+void AddTerminalCosts(const TerminalCost& terminal, const Eigen::MatrixXd& states,
+                      Eigen::Ref<Eigen::VectorXd> costs, Eigen::VectorXd* scratch) {
+  terminal.Evaluate(states, scratch);
+  if (scratch->size() != costs.size()) {
+    throw Error(ErrorCode::kInternal, "terminal cost: one value per state");
+  }
+  for (Eigen::Index i = 0; i < costs.size(); ++i) {
+    const double c = costs(i) + (*scratch)(i);
+    costs(i) = std::isfinite(c) ? c : kInf;
+  }
 }
 
 void EvaluateSequences(const DynamicsModel& model, const ControlProblem& problem,

@@ -43,6 +43,12 @@ struct DrawStorage {
 rollout::DrawArgs MakeDrawArgs(const TapeDraws& draws, const ControlProblem& problem,
                                ActionTape* tape, DrawStorage* storage);
 
+// costs(i) += terminal(states row i), +∞ where the sum is not finite: a guide's terminal cost
+// on a planner's sequences (Planner::Guide), states as EvaluateBatch's terminal output and
+// costs its copy costs in the same order. scratch receives the terminal costs.
+void AddTerminalCosts(const TerminalCost& terminal, const Eigen::MatrixXd& states,
+                      Eigen::Ref<Eigen::VectorXd> costs, Eigen::VectorXd* scratch);
+
 // Draws *tape (already sized) as `draws` says and evaluates the batch on it. With one copy of
 // the candidates on the kernel path the draws are made inside the rollout, block by block just
 // before their actions are used, so the sampling overlaps the rollout's divisions; otherwise the

@@ -285,7 +285,7 @@ inline void Solve(Block& b, int f) {
   const KernelArgs& a = b.a;
   const int nv = a.nv;
   auto m = [&](int i, int j, int v) { return b.S(a.mass_base + i * nv + j)[v]; };
-  Vec* r[3] = {nullptr, nullptr, nullptr};
+  Vec* r[kKernelMaxVelocities] = {};
   for (int i = 0; i < nv; ++i) r[i] = b.S(f + a.velocities[i]);
   for (int v = 0; v < kVecs; ++v) {
     if (nv == 1) {
