@@ -177,6 +177,43 @@ void SparsePolicy::Act(const Eigen::MatrixXd& x, Eigen::MatrixXd* u) const {
   }
 }
 
+namespace {
+
+// One threshold's fit: coefficients in action units, its held-out RMS error, its terms.
+struct SparseCandidate {
+  Eigen::MatrixXd coefficients;
+  double threshold = 0, error = 0;
+  int64_t terms = 0;
+};
+
+SparseCandidate ChooseCandidate(const std::vector<SparseCandidate>& candidates, int64_t max_terms,
+                                double half_max) {
+  // The smallest error among the fits within max_terms; errors equal to rounding (an exact
+  // fit's noise terms, at threshold 0) go to the fewer terms. None within: the fewest terms.
+  const auto fewer = [](const SparseCandidate& a, const SparseCandidate& b) {
+    const bool lower = a.error < b.error || (std::isfinite(a.error) && !std::isfinite(b.error));
+    return a.terms < b.terms || (a.terms == b.terms && lower);
+  };
+  const SparseCandidate* best = nullptr;
+  for (const SparseCandidate& c : candidates) {
+    if (c.terms > max_terms || !std::isfinite(c.error)) continue;
+    if (!best || c.error < best->error) best = &c;
+  }
+  if (best) {
+    const double tie = best->error * (1 + 1e-6) + 1e-12 * half_max;
+    for (const SparseCandidate& c : candidates) {
+      if (c.terms <= max_terms && c.error <= tie && fewer(c, *best)) best = &c;
+    }
+  } else {
+    for (const SparseCandidate& c : candidates) {
+      if (!best || fewer(c, *best)) best = &c;
+    }
+  }
+  return *best;
+}
+
+}  // namespace
+
 SparsePolicyFit FitSparsePolicy(const Policy& policy, const DynamicsModel& model,
                                 const ControlProblem& problem, Integrator integrator,
                                 const Eigen::MatrixXd& starts, int rollout_length,
@@ -233,12 +270,7 @@ SparsePolicyFit FitSparsePolicy(const Policy& policy, const DynamicsModel& model
   Eigen::MatrixXd theta;
   library.Evaluate(x_train, &theta);
 
-  struct Candidate {
-    Eigen::MatrixXd coefficients;
-    double threshold = 0, error = 0;
-    int64_t terms = 0;
-  };
-  std::vector<Candidate> candidates;
+  std::vector<SparseCandidate> candidates;
   Eigen::MatrixXd u_sparse;
   for (const double threshold : options.thresholds) {
     StlsqOptions stlsq;
@@ -253,28 +285,7 @@ SparsePolicyFit FitSparsePolicy(const Policy& policy, const DynamicsModel& model
     const int64_t terms = MaxTermsPerAction(xi);
     candidates.push_back({std::move(xi), threshold, error, terms});
   }
-  // The smallest error among the fits within max_terms; errors equal to rounding (an exact
-  // fit's noise terms, at threshold 0) go to the fewer terms. None within: the fewest terms.
-  const auto fewer = [](const Candidate& a, const Candidate& b) {
-    const bool lower = a.error < b.error || (std::isfinite(a.error) && !std::isfinite(b.error));
-    return a.terms < b.terms || (a.terms == b.terms && lower);
-  };
-  const Candidate* best = nullptr;
-  for (const Candidate& c : candidates) {
-    if (c.terms > options.max_terms || !std::isfinite(c.error)) continue;
-    if (!best || c.error < best->error) best = &c;
-  }
-  if (best) {
-    const double tie = best->error * (1 + 1e-6) + 1e-12 * half.maxCoeff();
-    for (const Candidate& c : candidates) {
-      if (c.terms <= options.max_terms && c.error <= tie && fewer(c, *best)) best = &c;
-    }
-  } else {
-    for (const Candidate& c : candidates) {
-      if (!best || fewer(c, *best)) best = &c;
-    }
-  }
-  Candidate chosen = *best;
+  SparseCandidate chosen = ChooseCandidate(candidates, options.max_terms, half.maxCoeff());
   SparsePolicyFit fit;
   fit.policy = SparsePolicy(std::move(library), std::move(chosen.coefficients), policy.u_low(),
                             policy.u_high());
