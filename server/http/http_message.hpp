@@ -81,9 +81,8 @@ HttpResponse ErrorResponse(int status, std::string_view code, std::string_view m
 // The reason phrase of a status ("Not Found"); "Unknown" for one not used here.
 std::string_view ReasonPhrase(int status);
 
-// Decodes every %XX (the caller has checked them); with plus_is_space also '+' → ' '.
-std::string PercentDecode(std::string_view text, bool plus_is_space);
-// "a=1&b=%20" → {a: 1, b: " "}; pairs without '=' have an empty value, empty pairs are skipped.
+// "a=1&b=%20" → {a: 1, b: " "}, each name and value through PercentDecode ('+' is a space);
+// pairs without '=' have an empty value, empty pairs are skipped.
 std::multimap<std::string, std::string> ParseQuery(std::string_view raw_query);
 // Client-chosen bytes from the request line or a header, for a message or log line: printable
 // ASCII as is, every other byte as %XX (core's ShownText, so a NUL or a newline cannot cut or

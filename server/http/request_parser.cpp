@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <limits>
 
+#include "http/percent.hpp"
+
 namespace sindyrl {
 namespace {
 
@@ -29,10 +31,6 @@ bool IsTchar(char c) {
     default:
       return false;
   }
-}
-
-bool IsHex(char c) {
-  return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f') || (c >= 'A' && c <= 'F');
 }
 
 // Field values: VCHAR, obs-text, SP and HTAB (RFC 9110 §5.5).
@@ -228,13 +226,12 @@ bool RequestParser::Step(char c) {
                                     "(origin-form), not an absolute URI or an authority");
       }
       if (u < 0x21 || u > 0x7e) {
-        return fail(400, "the request target holds the byte %" +
-                             std::string(1, "0123456789ABCDEF"[u >> 4]) +
-                             std::string(1, "0123456789ABCDEF"[u & 15]) + "; percent-encode it");
+        return fail(400, "the request target holds the byte " + Shown(std::string_view(&c, 1)) +
+                             "; percent-encode it");
       }
       if (c == '#') return fail(400, "the request target holds a fragment ('#'); leave it out");
       if (pending_hex_ > 0) {
-        if (!IsHex(c)) {
+        if (HexDigitValue(c) < 0) {
           return fail(400, "the request target has a '%' not followed by two hex digits");
         }
         --pending_hex_;

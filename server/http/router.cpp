@@ -5,6 +5,7 @@
 #include <new>
 
 #include "codec/json_body.hpp"
+#include "http/percent.hpp"
 #include "spdlog/spdlog.h"
 #include "ui/ui_assets.hpp"
 
