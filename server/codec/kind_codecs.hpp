@@ -2,7 +2,7 @@
 // The JSON of each learner kind, one file per kind (sparse_json.cpp: sindy and ls;
 // nn_json.cpp; dqn_json.cpp): its configuration section, read and written, and the model report
 // GET .../model answers. A new kind adds a file here and a case where these are dispatched
-// (session_config_codec.cpp, model_report.cpp).
+// (session_config_codec.cpp; the model report in session_json.cpp).
 
 #include <nlohmann/json.hpp>
 
