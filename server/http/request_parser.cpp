@@ -153,177 +153,208 @@ void RequestParser::ReadBody() {
   state_ = body_left_ > 0 ? State::kBody : State::kDone;
 }
 
+bool RequestParser::Reject(int status, std::string message) {
+  Fail(status, std::move(message));
+  return false;
+}
+
 bool RequestParser::Step(char c) {
-  const auto fail = [this](int status, std::string message) {
-    Fail(status, std::move(message));
-    return false;
-  };
   const bool in_head = state_ >= State::kFieldStart && state_ <= State::kHeadLf;
   if (in_head && ++header_bytes_ > limits_.max_header_bytes) {
-    return fail(431, "the header section is larger than " +
-                         std::to_string(limits_.max_header_bytes) + " bytes");
+    return Reject(431, "the header section is larger than " +
+                           std::to_string(limits_.max_header_bytes) + " bytes");
   }
   switch (state_) {
     case State::kStart:
-      if (c == '\r') {
-        state_ = State::kStartLf;
-        return true;
-      }
-      if (c == '\n') return fail(400, "a bare LF before the request line (lines end with CRLF)");
-      if (!IsTchar(c)) {
-        return fail(400,
-                    "the request does not start with an HTTP method (is it TLS or another "
-                    "protocol?)");
-      }
-      request_.method.push_back(c);
-      state_ = State::kMethod;
-      return true;
+      return StepStart(c);
     case State::kStartLf:
-      if (c != '\n') return fail(400, "a bare CR before the request line (lines end with CRLF)");
-      if (++leading_empty_lines_ > kMaxLeadingEmptyLines) {
-        return fail(400, "more than " + std::to_string(kMaxLeadingEmptyLines) +
-                             " empty lines before the request line");
-      }
-      state_ = State::kStart;
-      return true;
+      return StepStartLf(c);
     case State::kMethod:
-      if (c == ' ') {
-        if (IsRoutedMethod(request_.method)) {
-          state_ = State::kTarget;
-          return true;
-        }
-        if (IsRoutedMethod(Upper(request_.method))) {
-          return fail(400, "the method '" + Shown(request_.method) +
-                               "' is not one this daemon serves: methods are case-sensitive (" +
-                               MethodList() + ")");
-        }
-        return fail(400, "the method '" + Shown(request_.method) +
-                             "' is not one this daemon serves (" + MethodList() + ")");
-      }
-      if (!IsTchar(c) || request_.method.size() >= kMaxMethodBytes) {
-        return fail(400, "the request line does not start with a method and a space (" +
-                             MethodList() + ")");
-      }
-      request_.method.push_back(c);
-      return true;
-    case State::kTarget: {
-      if (c == ' ') {
-        if (target_.empty()) {
-          return fail(400, "the request line must be METHOD TARGET VERSION with single spaces");
-        }
-        if (!CheckTarget()) return false;
-        state_ = State::kVersion;
-        return true;
-      }
-      if (c == '\r' || c == '\n') {
-        return fail(400, "the request line has no HTTP version (HTTP/0.9 is not served)");
-      }
-      const auto u = static_cast<unsigned char>(c);
-      if (target_.empty() && c != '/') {
-        return fail(400, c == '*' ? "the request target '*' (asterisk-form) is not served; send "
-                                    "a path starting with '/'"
-                                  : "the request target must be a path starting with '/' "
-                                    "(origin-form), not an absolute URI or an authority");
-      }
-      if (u < 0x21 || u > 0x7e) {
-        return fail(400, "the request target holds the byte " + Shown(std::string_view(&c, 1)) +
-                             "; percent-encode it");
-      }
-      if (c == '#') return fail(400, "the request target holds a fragment ('#'); leave it out");
-      if (pending_hex_ > 0) {
-        if (HexDigitValue(c) < 0) {
-          return fail(400, "the request target has a '%' not followed by two hex digits");
-        }
-        --pending_hex_;
-      } else if (c == '%') {
-        pending_hex_ = 2;
-      }
-      if (target_.size() >= limits_.max_target_bytes) {
-        return fail(414, "the request target is longer than " +
-                             std::to_string(limits_.max_target_bytes) + " bytes");
-      }
-      target_.push_back(c);
-      return true;
-    }
+      return StepMethod(c);
+    case State::kTarget:
+      return StepTarget(c);
     case State::kVersion:
-      if (c == '\r') return EndRequestLine();
-      if (c == '\n') return fail(400, "a bare LF ends the request line (lines end with CRLF)");
-      if (c == ' ') return fail(400, "the request line has more than three parts");
-      if (version_.size() >= kVersionBytes) {
-        return fail(
-            400, "the HTTP version '" + Shown(version_ + c) + "...' is not HTTP/1.0 or HTTP/1.1");
-      }
-      version_.push_back(c);
-      return true;
+      return StepVersion(c);
     case State::kRequestLineLf:
-      if (c != '\n') return fail(400, "a bare CR in the request line (lines end with CRLF)");
+      if (c != '\n') return Reject(400, "a bare CR in the request line (lines end with CRLF)");
       state_ = State::kFieldStart;
       return true;
     case State::kFieldStart:
-      if (c == '\r') {
-        state_ = State::kHeadLf;
-        return true;
-      }
-      if (c == '\n') return fail(400, "a bare LF in the header section (lines end with CRLF)");
-      if (c == ' ' || c == '\t') {
-        return fail(400, request_.headers.empty()
-                             ? "whitespace between the request line and the first header field"
-                             : "a header line starts with whitespace (obsolete line folding is "
-                               "not accepted)");
-      }
-      if (c == ':') return fail(400, "a header line has an empty field name");
-      if (!IsTchar(c)) return fail(400, "a header field name starts with an invalid character");
-      name_.assign(1, c);
-      value_.clear();
-      state_ = State::kFieldName;
-      return true;
+      return StepFieldStart(c);
     case State::kFieldName:
-      if (c == ':') {
-        state_ = State::kFieldValue;
-        return true;
-      }
-      if (c == ' ' || c == '\t') {
-        return fail(
-            400, "whitespace between the header field name '" + Shown(name_) + "' and the colon");
-      }
-      if (c == '\r' || c == '\n') {
-        return fail(400, "the header line '" + Shown(name_) + "' has no colon");
-      }
-      if (!IsTchar(c)) {
-        return fail(400,
-                    "the header field name '" + Shown(name_ + c) + "' holds an invalid character");
-      }
-      name_.push_back(c);
-      return true;
+      return StepFieldName(c);
     case State::kFieldValue:
-      if (c == '\r') {
-        state_ = State::kFieldLf;
-        return true;
-      }
-      if (c == '\n') {
-        return fail(400,
-                    "a bare LF ends the header field '" + Shown(name_) + "' (lines end with CRLF)");
-      }
-      if (!IsFieldValueByte(c)) {
-        return fail(400,
-                    "the value of the header field '" + Shown(name_) + "' holds a control byte");
-      }
-      if (value_.empty() && (c == ' ' || c == '\t')) return true;  // leading OWS
-      value_.push_back(c);
-      return true;
+      return StepFieldValue(c);
     case State::kFieldLf:
       if (c != '\n') {
-        return fail(400,
-                    "a bare CR in the header field '" + Shown(name_) + "' (lines end with CRLF)");
+        return Reject(400,
+                      "a bare CR in the header field '" + Shown(name_) + "' (lines end with CRLF)");
       }
       state_ = State::kFieldStart;
       return EndField();
     case State::kHeadLf:
-      if (c != '\n') return fail(400, "a bare CR ends the header section (lines end with CRLF)");
+      if (c != '\n') return Reject(400, "a bare CR ends the header section (lines end with CRLF)");
       return EndHead();
     default:
-      return fail(400, "internal: the parser was fed in a state that takes no bytes");
+      return Reject(400, "internal: the parser was fed in a state that takes no bytes");
   }
+}
+
+bool RequestParser::StepStart(char c) {
+  if (c == '\r') {
+    state_ = State::kStartLf;
+    return true;
+  }
+  if (c == '\n') return Reject(400, "a bare LF before the request line (lines end with CRLF)");
+  if (!IsTchar(c)) {
+    return Reject(400,
+                  "the request does not start with an HTTP method (is it TLS or another "
+                  "protocol?)");
+  }
+  request_.method.push_back(c);
+  state_ = State::kMethod;
+  return true;
+}
+
+bool RequestParser::StepStartLf(char c) {
+  if (c != '\n') return Reject(400, "a bare CR before the request line (lines end with CRLF)");
+  if (++leading_empty_lines_ > kMaxLeadingEmptyLines) {
+    return Reject(400, "more than " + std::to_string(kMaxLeadingEmptyLines) +
+                           " empty lines before the request line");
+  }
+  state_ = State::kStart;
+  return true;
+}
+
+bool RequestParser::StepMethod(char c) {
+  if (c == ' ') {
+    if (IsRoutedMethod(request_.method)) {
+      state_ = State::kTarget;
+      return true;
+    }
+    if (IsRoutedMethod(Upper(request_.method))) {
+      return Reject(400, "the method '" + Shown(request_.method) +
+                             "' is not one this daemon serves: methods are case-sensitive (" +
+                             MethodList() + ")");
+    }
+    return Reject(400, "the method '" + Shown(request_.method) +
+                           "' is not one this daemon serves (" + MethodList() + ")");
+  }
+  if (!IsTchar(c) || request_.method.size() >= kMaxMethodBytes) {
+    return Reject(
+        400, "the request line does not start with a method and a space (" + MethodList() + ")");
+  }
+  request_.method.push_back(c);
+  return true;
+}
+
+bool RequestParser::StepTarget(char c) {
+  if (c == ' ') {
+    if (target_.empty()) {
+      return Reject(400, "the request line must be METHOD TARGET VERSION with single spaces");
+    }
+    if (!CheckTarget()) return false;
+    state_ = State::kVersion;
+    return true;
+  }
+  if (c == '\r' || c == '\n') {
+    return Reject(400, "the request line has no HTTP version (HTTP/0.9 is not served)");
+  }
+  const auto u = static_cast<unsigned char>(c);
+  if (target_.empty() && c != '/') {
+    return Reject(400, c == '*' ? "the request target '*' (asterisk-form) is not served; send "
+                                  "a path starting with '/'"
+                                : "the request target must be a path starting with '/' "
+                                  "(origin-form), not an absolute URI or an authority");
+  }
+  if (u < 0x21 || u > 0x7e) {
+    return Reject(400, "the request target holds the byte " + Shown(std::string_view(&c, 1)) +
+                           "; percent-encode it");
+  }
+  if (c == '#') return Reject(400, "the request target holds a fragment ('#'); leave it out");
+  if (pending_hex_ > 0) {
+    if (HexDigitValue(c) < 0) {
+      return Reject(400, "the request target has a '%' not followed by two hex digits");
+    }
+    --pending_hex_;
+  } else if (c == '%') {
+    pending_hex_ = 2;
+  }
+  if (target_.size() >= limits_.max_target_bytes) {
+    return Reject(414, "the request target is longer than " +
+                           std::to_string(limits_.max_target_bytes) + " bytes");
+  }
+  target_.push_back(c);
+  return true;
+}
+
+bool RequestParser::StepVersion(char c) {
+  if (c == '\r') return EndRequestLine();
+  if (c == '\n') return Reject(400, "a bare LF ends the request line (lines end with CRLF)");
+  if (c == ' ') return Reject(400, "the request line has more than three parts");
+  if (version_.size() >= kVersionBytes) {
+    return Reject(400,
+                  "the HTTP version '" + Shown(version_ + c) + "...' is not HTTP/1.0 or HTTP/1.1");
+  }
+  version_.push_back(c);
+  return true;
+}
+
+bool RequestParser::StepFieldStart(char c) {
+  if (c == '\r') {
+    state_ = State::kHeadLf;
+    return true;
+  }
+  if (c == '\n') return Reject(400, "a bare LF in the header section (lines end with CRLF)");
+  if (c == ' ' || c == '\t') {
+    return Reject(400, request_.headers.empty()
+                           ? "whitespace between the request line and the first header field"
+                           : "a header line starts with whitespace (obsolete line folding is "
+                             "not accepted)");
+  }
+  if (c == ':') return Reject(400, "a header line has an empty field name");
+  if (!IsTchar(c)) return Reject(400, "a header field name starts with an invalid character");
+  name_.assign(1, c);
+  value_.clear();
+  state_ = State::kFieldName;
+  return true;
+}
+
+bool RequestParser::StepFieldName(char c) {
+  if (c == ':') {
+    state_ = State::kFieldValue;
+    return true;
+  }
+  if (c == ' ' || c == '\t') {
+    return Reject(400,
+                  "whitespace between the header field name '" + Shown(name_) + "' and the colon");
+  }
+  if (c == '\r' || c == '\n') {
+    return Reject(400, "the header line '" + Shown(name_) + "' has no colon");
+  }
+  if (!IsTchar(c)) {
+    return Reject(400,
+                  "the header field name '" + Shown(name_ + c) + "' holds an invalid character");
+  }
+  name_.push_back(c);
+  return true;
+}
+
+bool RequestParser::StepFieldValue(char c) {
+  if (c == '\r') {
+    state_ = State::kFieldLf;
+    return true;
+  }
+  if (c == '\n') {
+    return Reject(400,
+                  "a bare LF ends the header field '" + Shown(name_) + "' (lines end with CRLF)");
+  }
+  if (!IsFieldValueByte(c)) {
+    return Reject(400, "the value of the header field '" + Shown(name_) + "' holds a control byte");
+  }
+  if (value_.empty() && (c == ' ' || c == '\t')) return true;  // leading OWS
+  value_.push_back(c);
+  return true;
 }
 
 bool RequestParser::CheckTarget() {

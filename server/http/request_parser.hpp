@@ -88,7 +88,18 @@ class RequestParser {
   };
 
   Status Fail(int status, std::string message);
-  bool Step(char c);  // one byte of the head; false on an error
+  bool Reject(int status, std::string message);  // Fail(), and false for Step()
+  // One byte of the head; false on an error. It counts the header section's bytes and hands
+  // the byte to the step of the state it is in.
+  bool Step(char c);
+  bool StepStart(char c);    // kStart: an empty line's CR, or the method's first byte
+  bool StepStartLf(char c);  // kStartLf
+  bool StepMethod(char c);   // kMethod: up to the space
+  bool StepTarget(char c);   // kTarget: up to the space, checked byte by byte
+  bool StepVersion(char c);  // kVersion: up to the CR
+  bool StepFieldStart(char c);
+  bool StepFieldName(char c);   // up to the colon
+  bool StepFieldValue(char c);  // up to the CR, leading whitespace dropped
   bool EndRequestLine();
   bool EndField();
   bool EndHead();
