@@ -50,10 +50,9 @@ struct Flags {
   int threads_per_tenant = 0;  // 0: half of --threads
 };
 
-// Fills *f from argv; nullopt to go on, else the exit status (0 after --help and --version).
-std::optional<int> ParseFlags(int argc, char** argv, Flags* f) {
-  CLI::App app{
-      "sindyrld: a planning service for model-based RL with sparse (SINDy) dynamics models"};
+// The flags of the process and its connections: address, threads, connection and event-stream
+// limits, timeouts, logging, the port file. --help lists the groups in this order.
+void AddServerFlags(CLI::App& app, Flags* f) {
   app.add_option("--host", f->http.host, "Address to listen on")->capture_default_str();
   app.add_option("--port", f->http.port, "TCP port (0: any free port)")
       ->check(CLI::Range(0, 65535))
@@ -106,6 +105,10 @@ std::optional<int> ParseFlags(int argc, char** argv, Flags* f) {
       ->capture_default_str();
   app.add_option("--port-file", f->port_file,
                  "Write the bound port and a newline to FILE once connections are accepted");
+}
+
+// The flags of sessions and tenants: ids, counts, tokens and the per-session work limits.
+void AddSessionFlags(CLI::App& app, Flags* f) {
   app.add_option("--node-id", f->registry.node_id,
                  "Start every session id this daemon creates with NAME- (letters and digits, "
                  "at most 32), so a proxy can route by the prefix")
@@ -149,6 +152,10 @@ std::optional<int> ParseFlags(int argc, char** argv, Flags* f) {
                  "Largest history_limit of a session (more: 429)")
       ->check(CLI::Range(1, sindyrl::kMaxHistoryLimit))
       ->capture_default_str();
+}
+
+// The flags of --data-dir and how it is written.
+void AddStoreFlags(CLI::App& app, Flags* f) {
   app.add_option("--data-dir", f->store.dir,
                  "Keep every session (configuration, transitions, models) in DIR and serve them "
                  "again after a restart. Without it: in memory only");
@@ -165,6 +172,15 @@ std::optional<int> ParseFlags(int argc, char** argv, Flags* f) {
                  "With --data-dir: a session's log is replaced by a snapshot once it holds this "
                  "many bytes and more than the last snapshot (0: never)")
       ->capture_default_str();
+}
+
+// Fills *f from argv; nullopt to go on, else the exit status (0 after --help and --version).
+std::optional<int> ParseFlags(int argc, char** argv, Flags* f) {
+  CLI::App app{
+      "sindyrld: a planning service for model-based RL with sparse (SINDy) dynamics models"};
+  AddServerFlags(app, f);
+  AddSessionFlags(app, f);
+  AddStoreFlags(app, f);
   app.set_version_flag("--version", std::string("sindyrld ") + SINDYRL_VERSION);
   try {
     app.parse(argc, argv);
