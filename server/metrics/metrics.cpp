@@ -48,6 +48,60 @@ void Sample(std::ostringstream& out, const char* name, const std::string& labels
   out << ' ' << Number(value) << '\n';
 }
 
+// Gauges of the registry, read now.
+void RenderRegistryGauges(std::ostringstream& out, const SessionRegistry& registry) {
+  size_t sessions = 0;
+  int64_t stored = 0;
+  for (const auto& [tenant, session] : registry.ListAll()) {
+    ++sessions;
+    stored += session->buffer_size();
+  }
+  Header(out, "sindyrld_sessions", "gauge", "Sessions held, all tenants together.");
+  Sample(out, "sindyrld_sessions", "", static_cast<double>(sessions));
+  Header(out, "sindyrld_transitions_stored", "gauge",
+         "Transitions held in the sessions' replay buffers, all sessions together.");
+  Sample(out, "sindyrld_transitions_stored", "", static_cast<double>(stored));
+}
+
+void RenderStorageFailures(std::ostringstream& out) {
+  Header(out, "sindyrld_storage_failures_total", "counter",
+         "Writes or syncs to --data-dir that failed, by what the store was doing (append: a "
+         "request's record, answered 507; flush: a --fsync batch sync; snapshot; create; "
+         "delete).");
+  const auto storage = store::StorageFailureCounts();
+  for (int i = 0; i < store::kStorageOperations; ++i) {
+    Sample(out, "sindyrld_storage_failures_total",
+           std::string("operation=\"") +
+               store::StorageOperationName(static_cast<store::StorageOperation>(i)) + "\"",
+           static_cast<double>(storage[static_cast<size_t>(i)]));
+  }
+}
+
+void RenderConnections(std::ostringstream& out, const ConnectionCounters& c) {
+  Header(out, "sindyrld_connections_open", "gauge", "Open client connections.");
+  Sample(out, "sindyrld_connections_open", "", static_cast<double>(c.open.load()));
+  Header(out, "sindyrld_connections_accepted_total", "counter", "Connections accepted and served.");
+  Sample(out, "sindyrld_connections_accepted_total", "", static_cast<double>(c.accepted.load()));
+  Header(out, "sindyrld_connections_refused_total", "counter",
+         "Connections answered 503 at once because --max-connections were open.");
+  Sample(out, "sindyrld_connections_refused_total", "", static_cast<double>(c.refused.load()));
+  Header(out, "sindyrld_connections_refused_per_address_total", "counter",
+         "Connections answered 503 at once because their address had "
+         "--max-connections-per-address open.");
+  Sample(out, "sindyrld_connections_refused_per_address_total", "",
+         static_cast<double>(c.refused_per_address.load()));
+  Header(out, "sindyrld_connections_closed_total", "counter",
+         "Connections the daemon closed early, by reason.");
+  Sample(out, "sindyrld_connections_closed_total", "reason=\"request_timeout\"",
+         static_cast<double>(c.request_timeouts.load()));
+  Sample(out, "sindyrld_connections_closed_total", "reason=\"idle_timeout\"",
+         static_cast<double>(c.idle_timeouts.load()));
+  Sample(out, "sindyrld_connections_closed_total", "reason=\"evicted\"",
+         static_cast<double>(c.evicted.load()));
+  Sample(out, "sindyrld_connections_closed_total", "reason=\"bad_request\"",
+         static_cast<double>(c.bad_requests.load()));
+}
+
 }  // namespace
 
 const char* MethodLabel(const std::string& method) {
@@ -114,7 +168,21 @@ std::string Metrics::Render(const SessionRegistry& registry) const {
   Sample(out, "sindyrld_build_info", "version=\"" + Escape(SINDYRL_VERSION) + "\",api=\"v1\"", 1);
   Header(out, "sindyrld_start_time_seconds", "gauge", "When the daemon started, Unix time.");
   Sample(out, "sindyrld_start_time_seconds", "", start_time_);
+  RenderRequests(out);
+  Header(out, "sindyrld_auth_failures_total", "counter",
+         "Requests refused with 401: no bearer token, or one that matches no tenant.");
+  Sample(out, "sindyrld_auth_failures_total", "reason=\"missing\"",
+         static_cast<double>(auth_missing_.load()));
+  Sample(out, "sindyrld_auth_failures_total", "reason=\"invalid\"",
+         static_cast<double>(auth_invalid_.load()));
+  RenderRegistryGauges(out, registry);
+  RenderLearning(out);
+  RenderStorageFailures(out);
+  RenderConnections(out, connections_);
+  return out.str();
+}
 
+void Metrics::RenderRequests(std::ostringstream& out) const {
   // Copies under the lock, formatting outside it.
   std::map<std::tuple<std::string, std::string, int>, uint64_t> requests;
   std::vector<std::pair<std::string, Histogram::Snapshot>> durations;
@@ -145,25 +213,9 @@ std::string Metrics::Render(const SessionRegistry& registry) const {
     Sample(out, "sindyrld_request_duration_seconds_sum", label, s.sum);
     Sample(out, "sindyrld_request_duration_seconds_count", label, static_cast<double>(s.count));
   }
-  Header(out, "sindyrld_auth_failures_total", "counter",
-         "Requests refused with 401: no bearer token, or one that matches no tenant.");
-  Sample(out, "sindyrld_auth_failures_total", "reason=\"missing\"",
-         static_cast<double>(auth_missing_.load()));
-  Sample(out, "sindyrld_auth_failures_total", "reason=\"invalid\"",
-         static_cast<double>(auth_invalid_.load()));
+}
 
-  // Gauges of the registry, read now.
-  size_t sessions = 0;
-  int64_t stored = 0;
-  for (const auto& [tenant, session] : registry.ListAll()) {
-    ++sessions;
-    stored += session->buffer_size();
-  }
-  Header(out, "sindyrld_sessions", "gauge", "Sessions held, all tenants together.");
-  Sample(out, "sindyrld_sessions", "", static_cast<double>(sessions));
-  Header(out, "sindyrld_transitions_stored", "gauge",
-         "Transitions held in the sessions' replay buffers, all sessions together.");
-  Sample(out, "sindyrld_transitions_stored", "", static_cast<double>(stored));
+void Metrics::RenderLearning(std::ostringstream& out) const {
   Header(out, "sindyrld_transitions_accepted_total", "counter",
          "Transitions accepted by transitions and step requests.");
   Sample(out, "sindyrld_transitions_accepted_total", "",
@@ -179,42 +231,6 @@ std::string Metrics::Render(const SessionRegistry& registry) const {
   Header(out, "sindyrld_fit_seconds_total", "counter",
          "Wall time spent in those fits, as each fit reports it.");
   Sample(out, "sindyrld_fit_seconds_total", "", fit_seconds);
-  Header(out, "sindyrld_storage_failures_total", "counter",
-         "Writes or syncs to --data-dir that failed, by what the store was doing (append: a "
-         "request's record, answered 507; flush: a --fsync batch sync; snapshot; create; "
-         "delete).");
-  const auto storage = store::StorageFailureCounts();
-  for (int i = 0; i < store::kStorageOperations; ++i) {
-    Sample(out, "sindyrld_storage_failures_total",
-           std::string("operation=\"") +
-               store::StorageOperationName(static_cast<store::StorageOperation>(i)) + "\"",
-           static_cast<double>(storage[static_cast<size_t>(i)]));
-  }
-
-  const ConnectionCounters& c = connections_;
-  Header(out, "sindyrld_connections_open", "gauge", "Open client connections.");
-  Sample(out, "sindyrld_connections_open", "", static_cast<double>(c.open.load()));
-  Header(out, "sindyrld_connections_accepted_total", "counter", "Connections accepted and served.");
-  Sample(out, "sindyrld_connections_accepted_total", "", static_cast<double>(c.accepted.load()));
-  Header(out, "sindyrld_connections_refused_total", "counter",
-         "Connections answered 503 at once because --max-connections were open.");
-  Sample(out, "sindyrld_connections_refused_total", "", static_cast<double>(c.refused.load()));
-  Header(out, "sindyrld_connections_refused_per_address_total", "counter",
-         "Connections answered 503 at once because their address had "
-         "--max-connections-per-address open.");
-  Sample(out, "sindyrld_connections_refused_per_address_total", "",
-         static_cast<double>(c.refused_per_address.load()));
-  Header(out, "sindyrld_connections_closed_total", "counter",
-         "Connections the daemon closed early, by reason.");
-  Sample(out, "sindyrld_connections_closed_total", "reason=\"request_timeout\"",
-         static_cast<double>(c.request_timeouts.load()));
-  Sample(out, "sindyrld_connections_closed_total", "reason=\"idle_timeout\"",
-         static_cast<double>(c.idle_timeouts.load()));
-  Sample(out, "sindyrld_connections_closed_total", "reason=\"evicted\"",
-         static_cast<double>(c.evicted.load()));
-  Sample(out, "sindyrld_connections_closed_total", "reason=\"bad_request\"",
-         static_cast<double>(c.bad_requests.load()));
-  return out.str();
 }
 
 }  // namespace sindyrl

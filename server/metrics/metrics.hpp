@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <iosfwd>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -70,6 +71,8 @@ class Metrics {
   std::string Render(const SessionRegistry& registry) const;
 
  private:
+  void RenderRequests(std::ostringstream& out) const;  // counts and latencies by route
+  void RenderLearning(std::ostringstream& out) const;  // transitions accepted, fits
   const double start_time_;
   mutable std::mutex mu_;  // requests_, durations_
   std::map<std::tuple<std::string, std::string, int>, uint64_t> requests_;
