@@ -1,5 +1,7 @@
 # The daemon, a folder per concept (docs/design.md). The HTTP layer (server/http/) is our own
 # on POSIX sockets; httplib is only the client's, the tests' and the benchmarks' library.
+# Includes point down: main → app/ (router, request gate, the handler) → api, events, ui, auth,
+# metrics, ... → http/ (the transport), which includes no other folder of server/.
 file(GLOB_RECURSE SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(FILTER SERVER_SOURCES EXCLUDE REGEX ".*/server/main\\.cpp$")
 add_library(sindyrld_lib STATIC ${SERVER_SOURCES})

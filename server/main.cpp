@@ -20,10 +20,10 @@
 
 #include "api/api.hpp"
 #include "auth/auth.hpp"
-#include "http/api_handler.hpp"
+#include "app/api_handler.hpp"
 #include "http/http_server.hpp"
-#include "http/request_gate.hpp"
-#include "http/router.hpp"
+#include "app/request_gate.hpp"
+#include "app/router.hpp"
 #include "limits/budget.hpp"
 #include "metrics/metrics.hpp"
 #include "registry/session_registry.hpp"

@@ -1,6 +1,6 @@
 #pragma once
 // The v1 endpoints as plain functions of (path parameters, parsed body) → (status, JSON), so
-// the HTTP layer stays thin. Failures throw sindyrl::Error; the router (http/router.cpp) maps
+// the HTTP layer stays thin. Failures throw sindyrl::Error; the router (app/router.cpp) maps
 // them to statuses in one place.
 
 #include <map>

@@ -7,9 +7,9 @@
 #include <functional>
 #include <string>
 
+#include "http/connection_counters.hpp"
 #include "http/http_handler.hpp"
 #include "http/http_server.hpp"
-#include "metrics/metrics.hpp"
 
 namespace sindyrl {
 

@@ -24,9 +24,9 @@
 #include <memory>
 #include <string>
 
+#include "http/connection_counters.hpp"
 #include "http/http_handler.hpp"
 #include "http/request_parser.hpp"
-#include "metrics/metrics.hpp"
 
 namespace sindyrl {
 

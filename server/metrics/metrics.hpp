@@ -14,6 +14,8 @@
 #include <tuple>
 #include <vector>
 
+#include "http/connection_counters.hpp"
+
 namespace sindyrl {
 
 class SessionRegistry;
@@ -40,18 +42,6 @@ class Histogram {
   std::vector<uint64_t> counts_;  // per bucket (not cumulative), last is +Inf
   double sum_ = 0.0;
   uint64_t count_ = 0;
-};
-
-// The connection server (server/http/http_server.cpp) counts here.
-struct ConnectionCounters {
-  std::atomic<int64_t> open{0};
-  std::atomic<uint64_t> accepted{0};
-  std::atomic<uint64_t> refused{0};              // over --max-connections: 503
-  std::atomic<uint64_t> refused_per_address{0};  // over --max-connections-per-address: 503
-  std::atomic<uint64_t> bad_requests{0};         // closed after a framing error (400/414/431)
-  std::atomic<uint64_t> request_timeouts{0};     // a request not in within --read-timeout
-  std::atomic<uint64_t> idle_timeouts{0};        // idle past --keep-alive-timeout
-  std::atomic<uint64_t> evicted{0};              // idle connections closed early under pressure
 };
 
 class Metrics {

@@ -19,7 +19,7 @@
 #include "codec/request_codec.hpp"
 #include "core/error.hpp"
 #include "http/request_parser.hpp"
-#include "http/router.hpp"
+#include "app/router.hpp"
 #include "learner/dqn_learner.hpp"
 #include "limits/budget.hpp"
 #include "metrics/metrics.hpp"

@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "http/request_parser.hpp"
-#include "http/router.hpp"
+#include "app/router.hpp"
 
 namespace sindyrl_fuzz {
 namespace {

@@ -16,9 +16,9 @@
 #include "codec/session_config_codec.hpp"
 #include "events/event_streams.hpp"
 #include "events/sse.hpp"
-#include "http/request_gate.hpp"
+#include "app/request_gate.hpp"
 #include "http/request_parser.hpp"
-#include "http/router.hpp"
+#include "app/router.hpp"
 #include "ui/ui_assets.hpp"
 
 using nlohmann::json;

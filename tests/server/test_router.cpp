@@ -1,13 +1,13 @@
-// The router (server/http/router.hpp) on a real registry and Api: matching per decoded
+// The router (server/app/router.hpp) on a real registry and Api: matching per decoded
 // segment, 404/405/OPTIONS, and the one mapping of errors to the contract.
 
-#include "http/router.hpp"
+#include "app/router.hpp"
 
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "http/request_gate.hpp"
+#include "app/request_gate.hpp"
 #include "http/request_parser.hpp"
 
 using nlohmann::json;

@@ -16,8 +16,8 @@
 #include <thread>
 
 #include "../support/faulty_file_ops.hpp"
-#include "http/request_gate.hpp"
-#include "http/router.hpp"
+#include "app/request_gate.hpp"
+#include "app/router.hpp"
 #include "store/session_store.hpp"
 #include "store/storage_failures.hpp"
 

@@ -21,7 +21,7 @@
 #include "../../support/crash_workload.hpp"
 #include "../../support/faulty_file_ops.hpp"
 #include "api/api.hpp"
-#include "http/router.hpp"
+#include "app/router.hpp"
 #include "spdlog/spdlog.h"
 #include "store/session_store.hpp"
 

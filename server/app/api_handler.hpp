@@ -6,9 +6,9 @@
 #include <memory>
 #include <optional>
 
+#include "app/request_gate.hpp"
+#include "app/router.hpp"
 #include "http/http_handler.hpp"
-#include "http/request_gate.hpp"
-#include "http/router.hpp"
 #include "metrics/metrics.hpp"
 
 namespace sindyrl {

@@ -1,4 +1,4 @@
-#include "http/router.hpp"
+#include "app/router.hpp"
 
 #include <algorithm>
 #include <limits>

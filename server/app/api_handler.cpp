@@ -1,4 +1,4 @@
-#include "http/api_handler.hpp"
+#include "app/api_handler.hpp"
 
 #include "spdlog/spdlog.h"
 

@@ -1,4 +1,4 @@
-#include "http/request_gate.hpp"
+#include "app/request_gate.hpp"
 
 #include <string>
 
