@@ -14,12 +14,12 @@
 #include <vector>
 
 #include "api/api.hpp"
+#include "app/router.hpp"
 #include "codec/fast_transitions.hpp"
 #include "codec/json_body.hpp"
 #include "codec/request_codec.hpp"
 #include "core/error.hpp"
 #include "http/request_parser.hpp"
-#include "app/router.hpp"
 #include "learner/dqn_learner.hpp"
 #include "limits/budget.hpp"
 #include "metrics/metrics.hpp"

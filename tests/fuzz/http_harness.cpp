@@ -7,8 +7,8 @@
 #include <string_view>
 #include <vector>
 
-#include "http/request_parser.hpp"
 #include "app/router.hpp"
+#include "http/request_parser.hpp"
 
 namespace sindyrl_fuzz {
 namespace {

@@ -12,13 +12,13 @@
 #include <thread>
 #include <vector>
 
+#include "app/request_gate.hpp"
+#include "app/router.hpp"
 #include "codec/request_codec.hpp"
 #include "codec/session_config_codec.hpp"
 #include "events/event_streams.hpp"
 #include "events/sse.hpp"
-#include "app/request_gate.hpp"
 #include "http/request_parser.hpp"
-#include "app/router.hpp"
 #include "ui/ui_assets.hpp"
 
 using nlohmann::json;
