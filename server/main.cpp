@@ -19,11 +19,11 @@
 #include <thread>
 
 #include "api/api.hpp"
-#include "auth/auth.hpp"
 #include "app/api_handler.hpp"
-#include "http/http_server.hpp"
 #include "app/request_gate.hpp"
 #include "app/router.hpp"
+#include "auth/auth.hpp"
+#include "http/http_server.hpp"
 #include "limits/budget.hpp"
 #include "metrics/metrics.hpp"
 #include "registry/session_registry.hpp"
@@ -112,7 +112,11 @@ void AddSessionFlags(CLI::App& app, Flags* f) {
   app.add_option("--node-id", f->registry.node_id,
                  "Start every session id this daemon creates with NAME- (letters and digits, "
                  "at most 32), so a proxy can route by the prefix")
-      ->check([](const std::string& name) { return sindyrl::ValidateNodeId(name); });
+      ->check([](const std::string& name) {
+        // CLI11 prints "--node-id: " and the sentence; empty: valid.
+        const sindyrl::Issue issue = sindyrl::ValidateNodeId(name);
+        return issue ? issue->Sentence() : std::string();
+      });
   app.add_option("--max-sessions", f->registry.max_sessions,
                  "Sessions in all (more: 429 resource_exhausted)")
       ->check(CLI::Range(size_t{1}, size_t{1} << 32))

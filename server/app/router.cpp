@@ -124,7 +124,10 @@ int HttpStatusOf(ErrorCode code) {
   return 500;
 }
 
-std::string RouterOptions::Validate() const { return events.Validate(); }
+Issue RouterOptions::Validate() const {
+  if (const Issue issue = events.Validate()) return issue->Under("events");
+  return std::nullopt;
+}
 
 HttpResponse ToHttpResponse(const ApiResponse& r) {
   HttpResponse out;

@@ -30,8 +30,8 @@ int HttpStatusOf(ErrorCode code);
 // Session work is not gated here: its plans and fits take turns in the sessions'
 // ComputeScheduler, after each session's own lock (session/compute_scheduler.hpp).
 struct RouterOptions {
-  EventStreamOptions events;     // GET .../events
-  std::string Validate() const;  // empty when valid, else why not
+  EventStreamOptions events;  // GET .../events
+  Issue Validate() const;     // the first field that is wrong ("events.max_streams"), or nothing
 };
 
 // A query parameter a route's method takes: its name and the kind of its value.

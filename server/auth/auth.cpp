@@ -64,22 +64,24 @@ inline void Opaque(unsigned& v) { asm volatile("" : "+r"(v)); }
 
 }  // namespace
 
-std::string ValidateTenantName(const std::string& name) {
-  if (name.empty()) return "the tenant name is empty";
+Issue ValidateTenantName(const std::string& name) {
+  const auto issue = [](std::string sentence) {
+    return FieldIssue{"", std::move(sentence), false};
+  };
+  if (name.empty()) return issue("the tenant name is empty");
   if (name.size() > kMaxTenantLength) {
-    return "the tenant name has " + std::to_string(name.size()) + " characters; at most " +
-           std::to_string(kMaxTenantLength) + " are allowed";
+    return issue("the tenant name has " + std::to_string(name.size()) + " characters; at most " +
+                 std::to_string(kMaxTenantLength) + " are allowed");
   }
   for (const char c : name) {
-    if (!TenantChar(c)) {
-      return "the tenant name '" + name + "' may hold only A-Z a-z 0-9 _ . -";
-    }
+    if (!TenantChar(c))
+      return issue("the tenant name '" + name + "' may hold only A-Z a-z 0-9 _ . -");
   }
   if (name == kAnonymousTenant) {
-    return std::string("the tenant name '") + kAnonymousTenant +
-           "' is reserved for a daemon without --tokens";
+    return issue(std::string("the tenant name '") + kAnonymousTenant +
+                 "' is reserved for a daemon without --tokens");
   }
-  return {};
+  return std::nullopt;
 }
 
 Authenticator Authenticator::Parse(const std::string& text, const std::string& source) {
@@ -101,7 +103,7 @@ Authenticator Authenticator::Parse(const std::string& text, const std::string& s
            (fields.size() == 1 ? "" : "s"));
     }
     if (const std::string p = TokenProblem(fields[0]); !p.empty()) fail(p);
-    if (const std::string p = ValidateTenantName(fields[1]); !p.empty()) fail(p);
+    if (const Issue issue = ValidateTenantName(fields[1])) fail(issue->Sentence());
     const auto [it, inserted] = seen.emplace(fields[0], number);
     if (!inserted) fail("repeats the token of line " + std::to_string(it->second));
     auth.entries_.push_back(Entry{fields[0], fields[0].size(), fields[1]});

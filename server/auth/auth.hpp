@@ -9,6 +9,8 @@
 #include <string_view>
 #include <vector>
 
+#include "core/error.hpp"
+
 namespace sindyrl {
 
 inline constexpr size_t kMinTokenLength = 16;
@@ -45,7 +47,8 @@ class Authenticator {
   std::string warning_;
 };
 
-// Empty when `name` is a valid tenant name, else a sentence saying why not.
-std::string ValidateTenantName(const std::string& name);
+// Nothing when `name` is a valid tenant name, else why not (field "": the issue is the name's
+// as a whole, and its Sentence() quotes the name where it helps).
+Issue ValidateTenantName(const std::string& name);
 
 }  // namespace sindyrl

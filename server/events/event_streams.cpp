@@ -68,17 +68,22 @@ json PolicyData(const PolicySnapshot& p) {
 
 }  // namespace
 
-std::string EventStreamOptions::Validate() const {
-  if (max_streams < 1) return "max_streams must be at least 1, not " + std::to_string(max_streams);
+Issue EventStreamOptions::Validate() const {
+  if (max_streams < 1) {
+    return FieldIssue{"max_streams", "must be at least 1, not " + std::to_string(max_streams),
+                      false};
+  }
   if (max_streams_per_tenant < 1) {
-    return "max_streams_per_tenant must be at least 1, not " +
-           std::to_string(max_streams_per_tenant);
+    return FieldIssue{"max_streams_per_tenant",
+                      "must be at least 1, not " + std::to_string(max_streams_per_tenant), false};
   }
-  if (!(keep_alive > 0) || !std::isfinite(keep_alive)) return "keep_alive must be positive";
+  if (!(keep_alive > 0) || !std::isfinite(keep_alive)) {
+    return FieldIssue{"keep_alive", "must be positive"};
+  }
   if (!(min_interval >= 0) || !std::isfinite(min_interval)) {
-    return "min_interval must be zero or positive";
+    return FieldIssue{"min_interval", "must be zero or positive"};
   }
-  return "";
+  return std::nullopt;
 }
 
 std::string EventFrames(const std::optional<EventId>& seen, const ActivityState& now,

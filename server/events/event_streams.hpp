@@ -31,6 +31,7 @@
 #include <optional>
 #include <string>
 
+#include "core/error.hpp"
 #include "events/sse.hpp"
 #include "http/http_message.hpp"
 #include "session/session.hpp"
@@ -42,7 +43,7 @@ struct EventStreamOptions {
   int max_streams_per_tenant = 16;  // per tenant (--max-event-streams-per-tenant)
   double keep_alive = 5.0;          // seconds without a frame before a comment is sent
   double min_interval = 0.1;        // seconds between two rounds of events (coalescing)
-  std::string Validate() const;     // empty when valid, else why not
+  Issue Validate() const;           // the first field that is wrong ("max_streams"), or nothing
 };
 
 // How often a waiting stream looks whether its client or the daemon has gone.

@@ -148,19 +148,26 @@ void WarnRarely(std::atomic<int64_t>& last, const std::string& message) {
 
 }  // namespace
 
-std::string HttpServerOptions::Validate() const {
-  if (port < 0 || port > 65535) return "port must be from 0 to 65535, not " + std::to_string(port);
-  if (max_connections < 1) return "max_connections must be at least 1";
-  if (max_connections_per_address < 1) return "max_connections_per_address must be at least 1";
+Issue HttpServerOptions::Validate() const {
+  if (port < 0 || port > 65535) {
+    return FieldIssue{"port", "must be from 0 to 65535, not " + std::to_string(port), false};
+  }
+  if (max_connections < 1) return FieldIssue{"max_connections", "must be at least 1"};
+  if (max_connections_per_address < 1) {
+    return FieldIssue{"max_connections_per_address", "must be at least 1"};
+  }
+  // One sentence for the three (field "": about the options as a whole).
   if (!(read_timeout > 0) || !(keep_alive_timeout > 0) || !(write_timeout > 0)) {
-    return "the read, keep-alive and write timeouts must be positive";
+    return FieldIssue{"", "the read, keep-alive and write timeouts must be positive"};
   }
-  if (max_requests_per_connection < 1) return "max_requests_per_connection must be at least 1";
-  if (!(thread_idle_exit > 0)) return "thread_idle_exit must be positive";
+  if (max_requests_per_connection < 1) {
+    return FieldIssue{"max_requests_per_connection", "must be at least 1"};
+  }
+  if (!(thread_idle_exit > 0)) return FieldIssue{"thread_idle_exit", "must be positive"};
   if (parser.max_target_bytes < 1 || parser.max_header_bytes < 1 || parser.max_headers < 1) {
-    return "the parser limits must be positive";
+    return FieldIssue{"", "the parser limits must be positive"};
   }
-  return "";
+  return std::nullopt;
 }
 
 struct HttpServer::Impl {
@@ -198,7 +205,7 @@ struct HttpServer::Impl {
 
 HttpServer::HttpServer(HttpServerOptions options, HttpHandler* handler,
                        ConnectionCounters* counters) {
-  if (const std::string why = options.Validate(); !why.empty()) throw std::invalid_argument(why);
+  if (const Issue issue = options.Validate()) throw std::invalid_argument(issue->Sentence());
   impl_ = std::make_unique<Impl>(std::move(options), handler, counters);
   impl_->wake_fd = eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
   if (impl_->wake_fd < 0) throw std::runtime_error("eventfd: " + std::string(strerror(errno)));

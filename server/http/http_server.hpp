@@ -24,6 +24,7 @@
 #include <memory>
 #include <string>
 
+#include "core/error.hpp"
 #include "http/connection_counters.hpp"
 #include "http/http_handler.hpp"
 #include "http/request_parser.hpp"
@@ -45,8 +46,8 @@ struct HttpServerOptions {
   size_t spare_threads = 4;
   double thread_idle_exit = 10.0;
   ParserLimits parser;
-  // Empty when valid, else a sentence naming the first bad field.
-  std::string Validate() const;
+  // The first field that is wrong ("max_connections"), or nothing.
+  Issue Validate() const;
 };
 
 // Idle connections are evicted under pressure after this long (seconds) without a request:
@@ -55,8 +56,8 @@ inline constexpr double kEvictAfter = 0.5;
 
 class HttpServer {
  public:
-  // Neither is owned; both outlive the server. Throws std::invalid_argument when
-  // options.Validate() says why.
+  // Neither is owned; both outlive the server. Throws std::invalid_argument with the
+  // Sentence() of options.Validate()'s issue.
   HttpServer(HttpServerOptions options, HttpHandler* handler, ConnectionCounters* counters);
   ~HttpServer();
   HttpServer(const HttpServer&) = delete;

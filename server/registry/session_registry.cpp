@@ -8,24 +8,26 @@
 
 namespace sindyrl {
 
-std::string ValidateNodeId(const std::string& name) {
-  if (name.empty()) return "the node id is empty";
+Issue ValidateNodeId(const std::string& name) {
+  const auto issue = [](std::string sentence) {
+    return FieldIssue{"", std::move(sentence), false};
+  };
+  if (name.empty()) return issue("the node id is empty");
   if (name.size() > kMaxNodeIdLength) {
-    return "the node id '" + name.substr(0, kMaxNodeIdLength) + "...' is longer than " +
-           std::to_string(kMaxNodeIdLength) + " characters";
+    return issue("the node id '" + name.substr(0, kMaxNodeIdLength) + "...' is longer than " +
+                 std::to_string(kMaxNodeIdLength) + " characters");
   }
   for (const char c : name) {
     if (!std::isalnum(static_cast<unsigned char>(c))) {
-      return "the node id '" + name + "' may hold only letters and digits";
+      return issue("the node id '" + name + "' may hold only letters and digits");
     }
   }
-  return {};
+  return std::nullopt;
 }
 
 SessionRegistry::SessionRegistry(RegistryOptions options) : options_(std::move(options)) {
   if (!options_.node_id.empty()) {
-    const std::string problem = ValidateNodeId(options_.node_id);
-    if (!problem.empty()) ThrowInvalid(problem);
+    if (const Issue issue = ValidateNodeId(options_.node_id)) ThrowInvalid(issue->Sentence());
   }
 }
 

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "core/error.hpp"
 #include "registry/session_persistence.hpp"
 #include "session/session.hpp"
 
@@ -37,8 +38,9 @@ struct RegistryOptions {
 };
 
 inline constexpr size_t kMaxNodeIdLength = 32;
-// Empty when `name` is a valid node id, else a sentence saying what is wrong.
-std::string ValidateNodeId(const std::string& name);
+// Nothing when `name` is a valid node id, else what is wrong (field "": the issue is the id's as
+// a whole, and its Sentence() quotes the id).
+Issue ValidateNodeId(const std::string& name);
 
 class SessionRegistry {
  public:
