@@ -6,12 +6,15 @@
 
 #include <atomic>
 #include <cstdint>
+#include <iosfwd>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <string>
 #include <tuple>
 #include <vector>
+
+#include "http/connection_counters.hpp"
 
 namespace sindyrl {
 
@@ -41,18 +44,6 @@ class Histogram {
   uint64_t count_ = 0;
 };
 
-// The connection server (server/http/http_server.cpp) counts here.
-struct ConnectionCounters {
-  std::atomic<int64_t> open{0};
-  std::atomic<uint64_t> accepted{0};
-  std::atomic<uint64_t> refused{0};              // over --max-connections: 503
-  std::atomic<uint64_t> refused_per_address{0};  // over --max-connections-per-address: 503
-  std::atomic<uint64_t> bad_requests{0};         // closed after a framing error (400/414/431)
-  std::atomic<uint64_t> request_timeouts{0};     // a request not in within --read-timeout
-  std::atomic<uint64_t> idle_timeouts{0};        // idle past --keep-alive-timeout
-  std::atomic<uint64_t> evicted{0};              // idle connections closed early under pressure
-};
-
 class Metrics {
  public:
   Metrics();
@@ -70,6 +61,8 @@ class Metrics {
   std::string Render(const SessionRegistry& registry) const;
 
  private:
+  void RenderRequests(std::ostringstream& out) const;  // counts and latencies by route
+  void RenderLearning(std::ostringstream& out) const;  // transitions accepted, fits
   const double start_time_;
   mutable std::mutex mu_;  // requests_, durations_
   std::map<std::tuple<std::string, std::string, int>, uint64_t> requests_;

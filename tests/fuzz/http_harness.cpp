@@ -7,8 +7,8 @@
 #include <string_view>
 #include <vector>
 
+#include "app/router.hpp"
 #include "http/request_parser.hpp"
-#include "http/router.hpp"
 
 namespace sindyrl_fuzz {
 namespace {

@@ -1,10 +1,11 @@
-#include "http/router.hpp"
+#include "app/router.hpp"
 
 #include <algorithm>
 #include <limits>
 #include <new>
 
 #include "codec/json_body.hpp"
+#include "http/percent.hpp"
 #include "spdlog/spdlog.h"
 #include "ui/ui_assets.hpp"
 
@@ -123,7 +124,10 @@ int HttpStatusOf(ErrorCode code) {
   return 500;
 }
 
-std::string RouterOptions::Validate() const { return events.Validate(); }
+Issue RouterOptions::Validate() const {
+  if (const Issue issue = events.Validate()) return issue->Under("events");
+  return std::nullopt;
+}
 
 HttpResponse ToHttpResponse(const ApiResponse& r) {
   HttpResponse out;
