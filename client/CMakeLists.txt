@@ -2,6 +2,9 @@
 # Only client/http*.cpp include httplib.h.
 file(GLOB CLIENT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(FILTER CLIENT_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
+# The study's experiments, report and figures (`sindyrl paper`).
+file(GLOB CLIENT_PAPER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/paper/*.cpp)
+list(APPEND CLIENT_SOURCES ${CLIENT_PAPER_SOURCES})
 if(CLIENT_SOURCES)
   add_library(sindyrl_client_lib STATIC ${CLIENT_SOURCES})
   target_include_directories(sindyrl_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

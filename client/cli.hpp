@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "paper.hpp"
+#include "paper/paper.hpp"
 #include "runner.hpp"
 #include "sessions.hpp"
 #include "simulate.hpp"

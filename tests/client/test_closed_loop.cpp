@@ -11,8 +11,8 @@
 #include "cli.hpp"
 #include "daemon.hpp"
 #include "http_client.hpp"
-#include "lqr_balance.hpp"
-#include "paper.hpp"
+#include "paper/lqr_balance.hpp"
+#include "paper/paper.hpp"
 #include "process.hpp"
 #include "runner.hpp"
 

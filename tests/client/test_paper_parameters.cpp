@@ -3,8 +3,8 @@
 #include <cmath>
 
 #include "envs.hpp"
-#include "paper.hpp"
-#include "paper_parameters.hpp"
+#include "paper/paper.hpp"
+#include "paper/parameters.hpp"
 #include "runner.hpp"
 
 namespace sindyrl {

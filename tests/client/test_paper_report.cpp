@@ -4,8 +4,8 @@
 #include <string>
 #include <vector>
 
-#include "paper.hpp"
-#include "paper_report.hpp"
+#include "paper/paper.hpp"
+#include "paper/report.hpp"
 #include "runner.hpp"
 
 namespace sindyrl {

@@ -1,4 +1,4 @@
-#include "paper_beyond.hpp"
+#include "paper/beyond.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -6,8 +6,8 @@
 #include <string>
 
 #include "agents.hpp"
-#include "paper_report.hpp"
-#include "paper_stats.hpp"
+#include "paper/report.hpp"
+#include "paper/stats.hpp"
 
 namespace sindyrl {
 

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "paper.hpp"
+#include "paper/paper.hpp"
 #include "progress.hpp"
 #include "runner.hpp"
 

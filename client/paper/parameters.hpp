@@ -10,8 +10,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "paper.hpp"
-#include "paper_schedule.hpp"
+#include "paper/paper.hpp"
+#include "paper/schedule.hpp"
 
 namespace sindyrl {
 

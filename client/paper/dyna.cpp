@@ -1,10 +1,10 @@
-#include "paper_dyna.hpp"
+#include "paper/dyna.hpp"
 
 #include <cmath>
 
-#include "paper_beyond.hpp"
-#include "paper_gradient.hpp"
-#include "paper_stats.hpp"
+#include "paper/beyond.hpp"
+#include "paper/gradient.hpp"
+#include "paper/stats.hpp"
 
 namespace sindyrl {
 

@@ -1,4 +1,4 @@
-#include "paper_stats.hpp"
+#include "paper/stats.hpp"
 
 #include <cmath>
 #include <cstdio>

@@ -1,4 +1,4 @@
-#include "paper.hpp"
+#include "paper/paper.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -7,12 +7,12 @@
 #include <thread>
 
 #include "http_client.hpp"
-#include "lqr_balance.hpp"
-#include "paper_figures.hpp"
-#include "paper_gradient.hpp"
-#include "paper_mechanics.hpp"
-#include "paper_report.hpp"
-#include "paper_schedule.hpp"
+#include "paper/figures.hpp"
+#include "paper/gradient.hpp"
+#include "paper/lqr_balance.hpp"
+#include "paper/mechanics.hpp"
+#include "paper/report.hpp"
+#include "paper/schedule.hpp"
 #include "progress.hpp"
 
 namespace sindyrl {

@@ -1,4 +1,4 @@
-#include "paper_schedule.hpp"
+#include "paper/schedule.hpp"
 
 #include <algorithm>
 #include <atomic>

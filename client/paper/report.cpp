@@ -1,4 +1,4 @@
-#include "paper_report.hpp"
+#include "paper/report.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -9,12 +9,12 @@
 #include <sstream>
 
 #include "agents.hpp"
-#include "paper_beyond.hpp"
-#include "paper_dyna.hpp"
-#include "paper_gradient.hpp"
-#include "paper_mechanics.hpp"
-#include "paper_parameters.hpp"
-#include "paper_stats.hpp"
+#include "paper/beyond.hpp"
+#include "paper/dyna.hpp"
+#include "paper/gradient.hpp"
+#include "paper/mechanics.hpp"
+#include "paper/parameters.hpp"
+#include "paper/stats.hpp"
 
 namespace sindyrl {
 

@@ -1,4 +1,4 @@
-#include "mechanics_fit.hpp"
+#include "paper/mechanics_fit.hpp"
 
 #include <algorithm>
 #include <chrono>

@@ -1,4 +1,4 @@
-#include "paper_figures.hpp"
+#include "paper/figures.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,10 +7,10 @@
 
 #include "agents.hpp"
 #include "envs.hpp"
-#include "paper_beyond.hpp"
-#include "paper_gradient.hpp"
-#include "paper_parameters.hpp"
-#include "paper_stats.hpp"
+#include "paper/beyond.hpp"
+#include "paper/gradient.hpp"
+#include "paper/parameters.hpp"
+#include "paper/stats.hpp"
 #include "simulate.hpp"
 
 namespace sindyrl {

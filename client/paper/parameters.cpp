@@ -1,4 +1,4 @@
-#include "paper_parameters.hpp"
+#include "paper/parameters.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,8 +8,8 @@
 #include <utility>
 
 #include "envs.hpp"
-#include "paper_report.hpp"
-#include "paper_stats.hpp"
+#include "paper/report.hpp"
+#include "paper/stats.hpp"
 
 namespace sindyrl {
 

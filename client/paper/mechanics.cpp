@@ -1,12 +1,12 @@
-#include "paper_mechanics.hpp"
+#include "paper/mechanics.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <map>
 #include <sstream>
 
-#include "paper_beyond.hpp"
-#include "paper_stats.hpp"
+#include "paper/beyond.hpp"
+#include "paper/stats.hpp"
 
 namespace sindyrl {
 

@@ -1,11 +1,11 @@
-#include "paper_gradient.hpp"
+#include "paper/gradient.hpp"
 
 #include <cmath>
 
 #include "agents.hpp"
 #include "envs.hpp"
-#include "paper_beyond.hpp"
-#include "paper_stats.hpp"
+#include "paper/beyond.hpp"
+#include "paper/stats.hpp"
 
 namespace sindyrl {
 

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "paper_schedule.hpp"
+#include "paper/schedule.hpp"
 
 namespace sindyrl {
 

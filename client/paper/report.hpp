@@ -7,10 +7,10 @@
 #include <string>
 #include <vector>
 
-#include "lqr_balance.hpp"
-#include "mechanics_fit.hpp"
-#include "paper_figures.hpp"
-#include "paper_schedule.hpp"
+#include "paper/figures.hpp"
+#include "paper/lqr_balance.hpp"
+#include "paper/mechanics_fit.hpp"
+#include "paper/schedule.hpp"
 
 namespace sindyrl {
 

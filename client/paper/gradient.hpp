@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "lqr_balance.hpp"
-#include "paper_schedule.hpp"
+#include "paper/lqr_balance.hpp"
+#include "paper/schedule.hpp"
 
 namespace sindyrl {
 

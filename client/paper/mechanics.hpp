@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "mechanics_fit.hpp"
-#include "paper_schedule.hpp"
+#include "paper/mechanics_fit.hpp"
+#include "paper/schedule.hpp"
 
 namespace sindyrl {
 

@@ -1,4 +1,4 @@
-#include "lqr_balance.hpp"
+#include "paper/lqr_balance.hpp"
 
 #include <algorithm>
 #include <cmath>
