@@ -27,6 +27,9 @@ constexpr int kLearningEpisodes = 10;
 // Cart-pole: three episodes (1,200 steps) cover the target's first 1,000 environment steps.
 constexpr int kCartpoleEpisodes = 3;
 constexpr int kDynaEpisodes = 5;
+// The planners the gradient and mass-matrix rows name.
+constexpr auto kIlqr = PlannerOptions::Kind::kIlqr;
+constexpr auto kCem = PlannerOptions::Kind::kCem;
 
 Experiment E(std::string id, std::string env, std::string agent, double noise, std::string title,
              int episodes = 1, std::optional<PlannerOptions::Kind> planner = std::nullopt) {
@@ -66,14 +69,16 @@ std::string IdPart(const std::string& mode) { return mode == "mean_std" ? "mean-
 
 // E-SINDy on the noisy online pendulum under each mode; the aggregate row is
 // "pendulum-ensemble".
-void AddOnlineEnsembleRows(std::vector<Experiment>* out) {
+std::vector<Experiment> OnlineEnsembleRows() {
+  std::vector<Experiment> out;
   for (const std::string mode : kModes) {
     const std::string id =
         mode == "aggregate" ? "pendulum-ensemble" : "pendulum-ensemble-" + IdPart(mode);
-    out->push_back(Ensemble(
+    out.push_back(Ensemble(
         Midpoint(E(id, "pendulum", "sindy", 0.01, "E-SINDy online, midpoint, reduce, " + mode)),
         mode));
   }
+  return out;
 }
 
 // Forgetting inside the oscillator's 100-transition window; chosen on seeds 10–14.
@@ -82,7 +87,8 @@ constexpr double kLinearHalfLife = 4;
 
 // The offline short-data pendulum under each uncertainty mode: forward and midpoint, 50 and
 // 100 clean transitions, an ensemble of 20.
-void AddUncertaintyRows(std::vector<Experiment>* out) {
+std::vector<Experiment> UncertaintyRows() {
+  std::vector<Experiment> out;
   for (const char* target : {"forward", "midpoint"}) {
     for (const int n : {50, 100}) {
       for (const char* mode : kModes) {
@@ -94,14 +100,18 @@ void AddUncertaintyRows(std::vector<Experiment>* out) {
                            .Offline(n)
                            .With("model.derivative", target)
                            .With("model.library.angle_identities", "reduce");
-        out->push_back(Ensemble(e, mode));
+        out.push_back(Ensemble(e, mode));
       }
     }
   }
+  return out;
 }
 
-std::vector<Experiment> AllExperiments() {
-  std::vector<Experiment> ex = {
+// The experiments, a list per section of the report.
+
+// The study's own: the pendulum swing-up and the drifting oscillator, every agent.
+std::vector<Experiment> StudyRows() {
+  return {
       E("pendulum-sindy", "pendulum", "sindy", 0.01, "SINDy-RL online"),
       E("pendulum-sindy-offline", "pendulum", "sindy-offline", 0.0, "SINDy offline"),
       E("oscillator-sindy", "oscillator", "sindy", 0.0, "SINDy-RL online"),
@@ -113,7 +123,12 @@ std::vector<Experiment> AllExperiments() {
       E("oscillator-ls", "oscillator", "ls", 0.0, "LS (ridge α = 1e-4)"),
       E("oscillator-oracle", "oscillator", "oracle", 0.0, "oracle (true model; spec ≈ 0.010)"),
       E("oscillator-zero", "oscillator", "zero", 0.0, "zero action (spec 0.50)"),
-      // Beyond the study: the coefficient additions on the study's problems.
+  };
+}
+
+// Beyond the study: the coefficient additions on the study's pendulum.
+std::vector<Experiment> PendulumCoefficientRows() {
+  return {
       Midpoint(E("pendulum-sindy-midpoint", "pendulum", "sindy", 0.01,
                  "SINDy-RL online, midpoint, reduce")),
       Midpoint(E("pendulum-sindy-midpoint-clean", "pendulum", "sindy", 0.0,
@@ -125,8 +140,11 @@ std::vector<Experiment> AllExperiments() {
       Discrete(E("pendulum-sindy-offline-discrete", "pendulum", "sindy-offline", 0.0,
                  "SINDy offline, discrete map, reduce")),
   };
-  AddOnlineEnsembleRows(&ex);
-  const std::vector<Experiment> oscillator = {
+}
+
+// The coefficient additions on the oscillator, and forgetting.
+std::vector<Experiment> OscillatorCoefficientRows() {
+  return {
       E("oscillator-sindy-midpoint", "oscillator", "sindy", 0.0, "SINDy-RL online, midpoint")
           .With("model.derivative", "midpoint"),
       E("oscillator-sindy-forget", "oscillator", "sindy", 0.0,
@@ -149,11 +167,12 @@ std::vector<Experiment> AllExperiments() {
           .With("model.derivative", "discrete")
           .With("model.optimizer.threshold", 0.0025),
   };
-  ex.insert(ex.end(), oscillator.begin(), oscillator.end());
-  AddUncertaintyRows(&ex);
-  const std::vector<Experiment> beyond = {
-      // Beyond the study: learning across episodes on Gymnasium's Pendulum-v1, and PILCO's
-      // cart-pole swing-up (docs/experiments.md).
+}
+
+// Beyond the study: learning across episodes on Gymnasium's Pendulum-v1, and PILCO's
+// cart-pole swing-up (docs/experiments.md).
+std::vector<Experiment> BeyondRows() {
+  return {
       E("gym-pendulum-sindy-rs", "gym-pendulum", "sindy", 0.0, "SINDy-RL, random shooting",
         kLearningEpisodes, PlannerOptions::Kind::kRandomShooting),
       E("gym-pendulum-sindy-cem", "gym-pendulum", "sindy", 0.0, "SINDy-RL, CEM", kLearningEpisodes,
@@ -177,12 +196,12 @@ std::vector<Experiment> AllExperiments() {
       E("cartpole-oracle", "cartpole", "oracle", 0.0, "oracle (true model, same planner)"),
       E("cartpole-zero", "cartpole", "zero", 0.0, "zero action"),
   };
-  ex.insert(ex.end(), beyond.begin(), beyond.end());
-  // Gradient-based planning: iLQR (each environment's settings, client/envs.cpp) beside the
-  // rows above that sample, and the oracle with each planner (docs/experiments.md).
-  constexpr auto kIlqr = PlannerOptions::Kind::kIlqr;
-  constexpr auto kCem = PlannerOptions::Kind::kCem;
-  const std::vector<Experiment> gradient = {
+}
+
+// Gradient-based planning: iLQR (each environment's settings, client/envs.cpp) beside the
+// rows above that sample, and the oracle with each planner (docs/experiments.md).
+std::vector<Experiment> GradientRows() {
+  return {
       E("pendulum-sindy-ilqr", "pendulum", "sindy", 0.01, "SINDy-RL online, iLQR", 1, kIlqr),
       E("pendulum-oracle-ilqr", "pendulum", "oracle", 0.0, "oracle, iLQR", 1, kIlqr),
       E("gym-pendulum-sindy-ilqr", "gym-pendulum", "sindy", 0.0, "SINDy-RL, iLQR",
@@ -199,12 +218,14 @@ std::vector<Experiment> AllExperiments() {
       E("cdp-sindy-ilqr", "cart-double-pendulum", "sindy", 0.0, "SINDy-RL (degree 2), iLQR", 1,
         kIlqr),
   };
-  ex.insert(ex.end(), gradient.begin(), gradient.end());
-  // Mass-matrix models (docs/experiments.md): the learned mechanics in the loop.
+}
+
+// Mass-matrix models (docs/experiments.md): the learned mechanics in the loop.
+std::vector<Experiment> MassMatrixRows() {
   const auto mass_matrix = [](Experiment e) {
     return e.With("model.form", "mass_matrix").With("model.derivative", "midpoint");
   };
-  const std::vector<Experiment> mechanics = {
+  return {
       mass_matrix(E("cartpole-sindy-mass-matrix", "cartpole", "sindy", 0.0,
                     "SINDy-RL, mass-matrix form, midpoint", kCartpoleEpisodes)),
       // Two iterations per act (chosen on seeds 100–102: 3/3 swing up and hold within three
@@ -213,10 +234,12 @@ std::vector<Experiment> AllExperiments() {
                     "SINDy-RL, mass-matrix form, midpoint, iLQR 40 × 2", kCartpoleEpisodes, kIlqr))
           .With("planner.ilqr.iterations", 2),
   };
-  ex.insert(ex.end(), mechanics.begin(), mechanics.end());
-  // Policies learned in the model (docs/experiments.md): dyna with each trainer, the policy
-  // guiding CEM, the policy alone on the cart-pole and on the drifting oscillator.
-  const std::vector<Experiment> dyna = {
+}
+
+// Policies learned in the model (docs/experiments.md): dyna with each trainer, the policy
+// guiding CEM, the policy alone on the cart-pole and on the drifting oscillator.
+std::vector<Experiment> DynaRows() {
+  return {
       // Five episodes: the target is set at 1,000 real steps.
       E("gym-pendulum-dyna", "gym-pendulum", "dyna", 0.0, "dyna, PPO, the policy acts",
         kDynaEpisodes),
@@ -230,7 +253,17 @@ std::vector<Experiment> AllExperiments() {
         "dyna, PPO in the mass-matrix model, the policy acts", kDynaEpisodes),
       E("oscillator-dyna", "oscillator", "dyna", 0.0, "dyna, PPO, the policy acts"),
   };
-  ex.insert(ex.end(), dyna.begin(), dyna.end());
+}
+
+// Every experiment, in the report's order (results.json's, --only's).
+std::vector<Experiment> AllExperiments() {
+  std::vector<Experiment> ex;
+  for (const auto section :
+       {StudyRows, PendulumCoefficientRows, OnlineEnsembleRows, OscillatorCoefficientRows,
+        UncertaintyRows, BeyondRows, GradientRows, MassMatrixRows, DynaRows}) {
+    const std::vector<Experiment> rows = section();
+    ex.insert(ex.end(), rows.begin(), rows.end());
+  }
   return ex;
 }
 
