@@ -418,6 +418,47 @@ std::string Report(const PaperOptions& options, const std::vector<Job>& jobs,
   return md.str();
 }
 
+namespace {
+
+// What an experiment's aggregate is made of, gathered from its finished runs' summaries.
+struct RunTally {
+  std::vector<double> mse, ret, from;  // tracking_mse, return, upright_from_step
+  int ok = 0, success = 0;             // runs that finished, runs that succeeded
+};
+
+// results.json's runs of one experiment: each run's seed, directory and summary (or error),
+// and its recovered parameters; `tally` gathers the numbers the aggregate reads.
+ordered_json RunsJson(const Experiment& e, const std::vector<const Job*>& runs_of,
+                      RunTally* tally) {
+  auto& [mse, ret, from, ok, success] = *tally;
+  ordered_json runs = ordered_json::array();
+  for (const Job* j : runs_of) {
+    ordered_json r;
+    r["seed"] = j->seed;
+    r["dir"] = j->dir;
+    if (!j->result) {
+      r["error"] = j->error;
+    } else {
+      ++ok;
+      for (const auto& [k, v] : j->result->summary.items()) r[k] = v;
+      if (ordered_json p = RunParameters(e, *j->result); !p.is_null()) r["parameters"] = p;
+      const auto& s = j->result->summary;
+      if (s.contains("tracking_mse") && s["tracking_mse"].is_number()) {
+        mse.push_back(s["tracking_mse"].get<double>());
+      }
+      if (s.contains("return")) ret.push_back(s["return"].get<double>());
+      if (s.value("success", false)) ++success;
+      if (s.contains("upright_from_step") && s["upright_from_step"].is_number()) {
+        from.push_back(s["upright_from_step"].get<double>());
+      }
+    }
+    runs.push_back(r);
+  }
+  return runs;
+}
+
+}  // namespace
+
 ordered_json ResultsJson(const PaperOptions& options, const std::vector<Job>& jobs,
                          const json& daemon, double seconds) {
   const auto& ex = Experiments();
@@ -442,32 +483,9 @@ ordered_json ResultsJson(const PaperOptions& options, const std::vector<Job>& jo
     item["noise"] = e.noise;
     if (e.episodes > 1) item["episodes"] = e.episodes;
     if (e.planner) item["planner"] = PlannerKindName(*e.planner);
-    ordered_json runs = ordered_json::array();
-    std::vector<double> mse, ret, from;
-    int ok = 0, success = 0;
-    for (const Job* j : JobsOf(jobs, static_cast<int>(i))) {
-      ordered_json r;
-      r["seed"] = j->seed;
-      r["dir"] = j->dir;
-      if (!j->result) {
-        r["error"] = j->error;
-      } else {
-        ++ok;
-        for (const auto& [k, v] : j->result->summary.items()) r[k] = v;
-        if (ordered_json p = RunParameters(e, *j->result); !p.is_null()) r["parameters"] = p;
-        const auto& s = j->result->summary;
-        if (s.contains("tracking_mse") && s["tracking_mse"].is_number()) {
-          mse.push_back(s["tracking_mse"].get<double>());
-        }
-        if (s.contains("return")) ret.push_back(s["return"].get<double>());
-        if (s.value("success", false)) ++success;
-        if (s.contains("upright_from_step") && s["upright_from_step"].is_number()) {
-          from.push_back(s["upright_from_step"].get<double>());
-        }
-      }
-      runs.push_back(r);
-    }
-    item["runs"] = runs;
+    RunTally tally;
+    item["runs"] = RunsJson(e, JobsOf(jobs, static_cast<int>(i)), &tally);
+    const auto& [mse, ret, from, ok, success] = tally;
     ordered_json agg;
     agg["completed"] = ok;
     auto stats = [](const std::vector<double>& v) {
