@@ -55,19 +55,8 @@ std::string MeanStd(const std::vector<double>& v, int digits) {
   return Fixed(s.mean, digits) + " ± " + Fixed(s.std, digits);
 }
 
-void PendulumV1(const std::vector<Job>& jobs, std::ostream& md) {
-  const std::vector<size_t> ids = OfEnv(jobs, "gym-pendulum");
-  if (ids.empty()) return;
-  const auto& ex = Experiments();
-  size_t episodes = 0;
-  int64_t per_episode = 0;
-  for (size_t i : ids) {
-    for (const Job* j : JobsOf(jobs, static_cast<int>(i))) {
-      if (!j->result) continue;
-      episodes = std::max(episodes, j->result->episodes.size());
-      per_episode = j->result->summary["steps"].get<int64_t>();
-    }
-  }
+// The section's opening: how the runs are made and the published anchors.
+void PendulumV1Intro(size_t episodes, int64_t per_episode, std::ostream& md) {
   md << "### Pendulum-v1 (Gymnasium): learning across episodes\n\n"
      << "Each run is one session for " << episodes << " episodes of " << per_episode
      << " steps: the buffer and the model carry over, and each episode starts from its own "
@@ -87,7 +76,12 @@ void PendulumV1(const std::vector<Job>& jobs, std::ostream& md) {
                                           "× the steps of these episodes"
                                     : std::string("—"))
      << " (figure 8 draws them as reference lines).\n\n";
+}
 
+// Mean ± std of each experiment's return per episode over seeds, and over episodes 2–5.
+void PendulumV1Returns(const std::vector<Job>& jobs, const std::vector<size_t>& ids,
+                       size_t episodes, int64_t per_episode, std::ostream& md) {
+  const auto& ex = Experiments();
   md << "| agent | experiment |";
   for (size_t e = 1; e <= episodes; ++e) md << " ep. " << e << " |";
   md << " ep. 2–5 |\n|---|---|";
@@ -111,7 +105,12 @@ void PendulumV1(const std::vector<Job>& jobs, std::ostream& md) {
     }
     md << " " << MeanStd(later, 1) << " |\n";
   }
+}
 
+// SINDy-RL's returns per seed and episode.
+void PendulumV1PerSeed(const std::vector<Job>& jobs, const std::vector<size_t>& ids,
+                       size_t episodes, std::ostream& md) {
+  const auto& ex = Experiments();
   md << "\nPer seed (SINDy-RL):\n\n| experiment | seed |";
   for (size_t e = 1; e <= episodes; ++e) md << " ep. " << e << " |";
   md << " ep. 2–5 |\n|---|---|";
@@ -135,8 +134,10 @@ void PendulumV1(const std::vector<Job>& jobs, std::ostream& md) {
       md << " " << Fixed(MeanReturn(*j->result, 2, 5), 1) << " |\n";
     }
   }
+}
 
-  // The targets for SINDy-RL with CEM.
+// The targets for SINDy-RL with CEM.
+void PendulumV1Targets(const std::vector<Job>& jobs, std::ostream& md) {
   const int cem = ExperimentIndex("gym-pendulum-sindy-cem");
   if (cem >= 0) {
     std::vector<double> later;
@@ -154,6 +155,24 @@ void PendulumV1(const std::vector<Job>& jobs, std::ostream& md) {
          << "); episode 1 ≥ −400: " << first_ok << " of " << n << " seeds.\n";
     }
   }
+}
+
+void PendulumV1(const std::vector<Job>& jobs, std::ostream& md) {
+  const std::vector<size_t> ids = OfEnv(jobs, "gym-pendulum");
+  if (ids.empty()) return;
+  size_t episodes = 0;
+  int64_t per_episode = 0;
+  for (size_t i : ids) {
+    for (const Job* j : JobsOf(jobs, static_cast<int>(i))) {
+      if (!j->result) continue;
+      episodes = std::max(episodes, j->result->episodes.size());
+      per_episode = j->result->summary["steps"].get<int64_t>();
+    }
+  }
+  PendulumV1Intro(episodes, per_episode, md);
+  PendulumV1Returns(jobs, ids, episodes, per_episode, md);
+  PendulumV1PerSeed(jobs, ids, episodes, md);
+  PendulumV1Targets(jobs, md);
 }
 
 // "yes (ep. 2)" or "no".
