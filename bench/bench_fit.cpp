@@ -44,7 +44,7 @@ double ThreadSeconds() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
-// client/mechanics_fit.cpp's fit distribution: the cart within ±1 m, every angle anywhere.
+// client/paper/mechanics_fit.cpp's fit distribution: the cart within ±1 m, every angle anywhere.
 std::vector<Transition> RandomTransitions(const Environment& env, int n, uint64_t seed) {
   Rng rng(seed);
   std::vector<Transition> out;

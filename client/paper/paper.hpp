@@ -1,8 +1,9 @@
 #pragma once
 // `sindyrl paper`: every experiment of the study over N seeds, J runs at a time, each its own
 // session. Writes results.json (every number), one directory per run (trajectory CSV, summary,
-// model history), report.md and the PNG figures (gnuplot). The parts: paper_schedule (the
-// jobs), paper_figures, paper_report (report.md and results.json).
+// model history), report.md and the PNG figures (gnuplot). The parts, all in client/paper/:
+// schedule (the jobs), figures (a table of figures), report (report.md and results.json) and
+// the report's sections (parameters, beyond, gradient, mechanics, dyna).
 
 #include <optional>
 #include <ostream>
