@@ -2,6 +2,9 @@
 # Only client/http*.cpp include httplib.h.
 file(GLOB CLIENT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(FILTER CLIENT_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
+# The benchmark environments, a file each (client/envs/).
+file(GLOB CLIENT_ENV_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/envs/*.cpp)
+list(APPEND CLIENT_SOURCES ${CLIENT_ENV_SOURCES})
 if(CLIENT_SOURCES)
   add_library(sindyrl_client_lib STATIC ${CLIENT_SOURCES})
   target_include_directories(sindyrl_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -1,0 +1,42 @@
+// The environments MakeEnvironment knows, in the order the CLI lists them: a new environment is
+// its own file (client/envs/) and one entry here. Each name is its environment's name().
+
+#include <stdexcept>
+
+#include "shared.hpp"
+
+namespace sindyrl {
+
+namespace {
+
+using Factory = std::unique_ptr<Environment> (*)();
+constexpr Factory kRegistry[] = {
+    &envs::MakeDefaultPendulum,
+    &envs::MakeOscillator,
+    &envs::MakeGymPendulum,
+    &envs::MakeCartpole,
+    &envs::MakeDefaultCartDoublePendulum,
+};
+
+}  // namespace
+
+const std::vector<std::string>& EnvironmentNames() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> out;
+    for (const Factory make : kRegistry) out.push_back(make()->name());
+    return out;
+  }();
+  return names;
+}
+
+std::unique_ptr<Environment> MakeEnvironment(const std::string& name) {
+  for (const Factory make : kRegistry) {
+    std::unique_ptr<Environment> env = make();
+    if (env->name() == name) return env;
+  }
+  std::string known;
+  for (const std::string& n : EnvironmentNames()) known += (known.empty() ? "" : ", ") + n;
+  throw std::invalid_argument("unknown environment '" + name + "'; expected one of: " + known);
+}
+
+}  // namespace sindyrl
