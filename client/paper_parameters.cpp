@@ -25,17 +25,11 @@ constexpr double kRampEnd = 15.0, kSteadyFrom = 30.0;
 // state's own previous value (x[k+1] = x[k] + dt·ẋ).
 using Term = std::pair<std::string, std::string>;
 std::vector<Term> TrueTerms(const std::string& env, bool discrete) {
-  std::vector<Term> t;
-  if (env == "pendulum") {
-    t = {{"cos_th", "sin_th thdot"},
-         {"sin_th", "cos_th thdot"},
-         {"thdot", "sin_th"},
-         {"thdot", "thdot"},
-         {"thdot", "u"}};
-    if (discrete) t.insert(t.end(), {{"cos_th", "cos_th"}, {"sin_th", "sin_th"}});
-  } else {
-    t = {{"p", "v"}, {"v", "p"}, {"v", "v"}, {"v", "u"}};
-    if (discrete) t.push_back({"p", "p"});
+  std::vector<Term> t = ReportOf(env).true_terms;
+  if (discrete) {
+    for (const std::string& s : MakeEnvironment(env)->observation_names()) {
+      if (std::find(t.begin(), t.end(), Term{s, s}) == t.end()) t.push_back({s, s});
+    }
   }
   return t;
 }
@@ -139,7 +133,7 @@ bool HasEnsemble(const Experiment& e) { return !e.Setting("model.ensemble").is_n
 
 bool IsSparseAgent(const Experiment& e) {
   return (e.agent == "sindy" || e.agent == "sindy-offline" || e.agent == "ls") &&
-         (e.env == "pendulum" || e.env == "oscillator");
+         ReportOf(e.env).physics != EnvReport::Physics::kNone;
 }
 
 // "a / b / c" of a per-seed number from each run's parameters.
@@ -171,11 +165,11 @@ struct Row {
   std::vector<ordered_json> params;
 };
 
-std::vector<Row> Rows(const std::vector<Job>& jobs, const std::string& env) {
+std::vector<Row> Rows(const std::vector<Job>& jobs, EnvReport::Physics physics) {
   std::vector<Row> rows;
   for (const size_t i : ExperimentsIn(jobs)) {
     const Experiment& e = Experiments()[i];
-    if (e.env != env || !IsSparseAgent(e)) continue;
+    if (ReportOf(e.env).physics != physics || !IsSparseAgent(e)) continue;
     Row row{i, JobsOf(jobs, static_cast<int>(i)), {}};
     for (const Job* j : row.runs) {
       row.params.push_back(j->result ? RunParameters(e, *j->result) : ordered_json());
@@ -349,7 +343,7 @@ ordered_json RunParameters(const Experiment& e, const RunResult& r) {
   ordered_json out;
   out["derivative"] = DerivativeOf(e);
   const Spurious terms = Terms(model, TrueTerms(e.env, discrete));
-  if (e.env == "pendulum") {
+  if (ReportOf(e.env).physics == EnvReport::Physics::kGravityFriction) {
     const auto [g, b] = Physics(model, "thdot", "sin_th", discrete, MakeEnvironment(e.env)->dt());
     out["g"] = g;
     out["b"] = b;
@@ -422,8 +416,8 @@ std::string RecoveredHeadline(const std::vector<Job>& jobs) {
 }
 
 void WriteRecoveredParameters(const std::vector<Job>& jobs, std::ostream& md) {
-  const std::vector<Row> pendulum = Rows(jobs, "pendulum");
-  const std::vector<Row> oscillator = Rows(jobs, "oscillator");
+  const std::vector<Row> pendulum = Rows(jobs, EnvReport::Physics::kGravityFriction);
+  const std::vector<Row> oscillator = Rows(jobs, EnvReport::Physics::kStiffnessDamping);
   if (pendulum.empty() && oscillator.empty()) return;
   md << "\n## Recovered parameters\n\n"
      << "What the coefficients say about the physics under each derivative target "

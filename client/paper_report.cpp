@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <functional>
 #include <map>
 #include <sstream>
 
@@ -155,7 +156,7 @@ void OscillatorTables(const PaperOptions& options, const std::vector<Job>& jobs,
         "|---|---|---|---|---|---|\n";
   for (const size_t i : ExperimentsIn(jobs)) {
     const Experiment& e = ex[i];
-    if (e.env != "oscillator") continue;
+    if (ReportOf(e.env).headline != EnvReport::Headline::kTrackingMse) continue;
     std::vector<double> v;
     int failed = 0;
     for (const Job* j : JobsOf(jobs, static_cast<int>(i))) {
@@ -183,7 +184,7 @@ void OscillatorTables(const PaperOptions& options, const std::vector<Job>& jobs,
   for (int s = 0; s < options.seeds; ++s) md << "---|";
   md << "\n";
   for (const size_t i : ExperimentsIn(jobs)) {
-    if (ex[i].env != "oscillator") continue;
+    if (ReportOf(ex[i].env).headline != EnvReport::Headline::kTrackingMse) continue;
     md << "| `" << ex[i].id << "` |";
     for (const Job* j : JobsOf(jobs, static_cast<int>(i))) {
       md << " " << PerSeedCell(j, "tracking_mse", 4) << " |";
@@ -204,7 +205,7 @@ void PendulumTable(const std::vector<Job>& jobs, std::ostringstream& md) {
         "error per seed (rad) |\n|---|---|---|---|---|\n";
   for (const size_t i : ExperimentsIn(jobs)) {
     const Experiment& e = ex[i];
-    if (e.env != "pendulum") continue;
+    if (ReportOf(e.env).headline != EnvReport::Headline::kSwingUp) continue;
     int ok = 0, n = 0;
     std::string from, err;
     for (const Job* j : JobsOf(jobs, static_cast<int>(i))) {
@@ -225,7 +226,7 @@ void StudyEquations(const std::vector<Job>& jobs, std::ostringstream& md) {
   for (const size_t i : ExperimentsIn(jobs)) {
     const Experiment& e = ex[i];
     if (e.agent != "sindy" && e.agent != "sindy-offline") continue;
-    if (e.env != "pendulum" && e.env != "oscillator") continue;
+    if (!ReportOf(e.env).study) continue;
     WriteFinalEquations(JobsOf(jobs, static_cast<int>(i)), e.title + " (<code>" + e.id + "</code>)",
                         md);
   }
@@ -380,16 +381,22 @@ std::string Report(const PaperOptions& options, const std::vector<Job>& jobs,
        << " steps): a smoke test, not the study's experiment.**\n\n";
   }
 
-  auto any_of_env = [&](const char* env) {
+  // Whether some experiment's environment declares it.
+  auto any_of_env = [&](const std::function<bool(const EnvReport&)>& declares) {
     for (const size_t i : ExperimentsIn(jobs)) {
-      if (ex[i].env == env) return true;
+      if (declares(ReportOf(ex[i].env))) return true;
     }
     return false;
   };
+  using Headline = EnvReport::Headline;
   Summary(jobs, figures, lqr, fits, md);
-  if (any_of_env("oscillator")) OscillatorTables(options, jobs, md);
-  if (any_of_env("pendulum")) PendulumTable(jobs, md);
-  if (any_of_env("pendulum") || any_of_env("oscillator")) StudyEquations(jobs, md);
+  if (any_of_env([](const EnvReport& r) { return r.headline == Headline::kTrackingMse; })) {
+    OscillatorTables(options, jobs, md);
+  }
+  if (any_of_env([](const EnvReport& r) { return r.headline == Headline::kSwingUp; })) {
+    PendulumTable(jobs, md);
+  }
+  if (any_of_env([](const EnvReport& r) { return r.study; })) StudyEquations(jobs, md);
   WriteRecoveredParameters(jobs, md);
   WriteBeyondTheStudy(jobs, md);
   WriteGradientPlanning(jobs, lqr, md);
@@ -417,6 +424,54 @@ std::string Report(const PaperOptions& options, const std::vector<Job>& jobs,
   }
   return md.str();
 }
+
+namespace {
+
+// results.json's {n, mean, std} of a list.
+ordered_json StatsJson(const std::vector<double>& v) {
+  const Stats s = Summarize(v);
+  return ordered_json{{"n", s.n},
+                      {"mean", s.n ? json(s.mean) : json(nullptr)},
+                      {"std", s.n ? json(s.std) : json(nullptr)}};
+}
+
+// The aggregate of the headline an experiment's environment declares, over its completed runs.
+void AddHeadline(EnvReport::Headline headline, const std::vector<double>& mse,
+                 const std::vector<double>& ret, const std::vector<double>& from, int success,
+                 int ok, ordered_json* agg) {
+  switch (headline) {
+    case EnvReport::Headline::kTrackingMse:
+      (*agg)["tracking_mse"] = StatsJson(mse);
+      break;
+    case EnvReport::Headline::kSwingUp:
+      (*agg)["successes"] = success;
+      (*agg)["success_rate"] = ok ? json(static_cast<double>(success) / ok) : json(nullptr);
+      (*agg)["upright_from_step"] = StatsJson(from);
+      break;
+    case EnvReport::Headline::kReturn:
+      (*agg)["return"] = StatsJson(ret);
+      break;
+    case EnvReport::Headline::kNone:
+      break;
+  }
+}
+
+// The environment steps after which the runs stay upright (the learning runs' step budget).
+void AddStaysUpright(const std::vector<const Job*>& runs_of, ordered_json* agg) {
+  int within = 0;
+  std::vector<double> up;
+  for (const Job* j : runs_of) {
+    if (!j->result) continue;
+    const int64_t steps = StepsUntilUpright(*j->result);
+    if (steps < 0) continue;
+    up.push_back(static_cast<double>(steps));
+    if (steps <= kCartpoleStepBudget) ++within;
+  }
+  (*agg)["stays_upright_from_env_step"] = StatsJson(up);
+  (*agg)["stays_upright_within_1000_steps"] = within;
+}
+
+}  // namespace
 
 ordered_json ResultsJson(const PaperOptions& options, const std::vector<Job>& jobs,
                          const json& daemon, double seconds) {
@@ -470,19 +525,9 @@ ordered_json ResultsJson(const PaperOptions& options, const std::vector<Job>& jo
     item["runs"] = runs;
     ordered_json agg;
     agg["completed"] = ok;
-    auto stats = [](const std::vector<double>& v) {
-      const Stats s = Summarize(v);
-      return ordered_json{{"n", s.n},
-                          {"mean", s.n ? json(s.mean) : json(nullptr)},
-                          {"std", s.n ? json(s.std) : json(nullptr)}};
-    };
-    if (e.env == "oscillator") agg["tracking_mse"] = stats(mse);
-    if (e.env == "pendulum") {
-      agg["successes"] = success;
-      agg["success_rate"] = ok ? json(static_cast<double>(success) / ok) : json(nullptr);
-      agg["upright_from_step"] = stats(from);
-    }
-    if (e.env == "gym-pendulum" || e.env == "cartpole") agg["return"] = stats(ret);
+    const auto& stats = StatsJson;
+    const EnvReport declared = ReportOf(e.env);
+    AddHeadline(declared.headline, mse, ret, from, success, ok, &agg);
     const auto runs_of = JobsOf(jobs, static_cast<int>(i));
     if (e.episodes > 1) {
       // Per episode over seeds: the learning curve.
@@ -501,19 +546,7 @@ ordered_json ResultsJson(const PaperOptions& options, const std::vector<Job>& jo
       }
       agg["per_episode"] = curve;
     }
-    if (e.env == "cartpole") {
-      int within = 0;
-      std::vector<double> up;
-      for (const Job* j : runs_of) {
-        if (!j->result) continue;
-        const int64_t steps = StepsUntilUpright(*j->result);
-        if (steps < 0) continue;
-        up.push_back(static_cast<double>(steps));
-        if (steps <= kCartpoleStepBudget) ++within;
-      }
-      agg["stays_upright_from_env_step"] = stats(up);
-      agg["stays_upright_within_1000_steps"] = within;
-    }
+    if (declared.stays_upright) AddStaysUpright(runs_of, &agg);
     int64_t env_steps = 0, refits = 0;
     double wall = 0;
     for (const Job* j : runs_of) {

@@ -140,6 +140,8 @@ class Environment {
 std::unique_ptr<Environment> MakeEnvironment(const std::string& name);
 // The environments' names in the registry's order (client/envs/registry.cpp).
 const std::vector<std::string>& EnvironmentNames();
+// What the report reads of the named environment (MakeEnvironment(name)->report()).
+EnvReport ReportOf(const std::string& name);
 
 // The session body's problem part: the problem over the observation and action names.
 nlohmann::json WriteSessionProblem(const std::string& name,

@@ -39,4 +39,6 @@ std::unique_ptr<Environment> MakeEnvironment(const std::string& name) {
   throw std::invalid_argument("unknown environment '" + name + "'; expected one of: " + known);
 }
 
+EnvReport ReportOf(const std::string& name) { return MakeEnvironment(name)->report(); }
+
 }  // namespace sindyrl

@@ -1,6 +1,6 @@
 #pragma once
 // The true cart-pole for the mass-matrix tests on a daemon: PILCO's cart-pole as
-// client/envs.cpp simulates it, observed as (x, ẋ, cos θ, sin θ, θ̇), and random transitions
+// client/envs/cartpole.cpp simulates it, observed as (x, ẋ, cos θ, sin θ, θ̇), and random transitions
 // of it.
 
 #include <array>
