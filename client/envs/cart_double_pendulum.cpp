@@ -258,9 +258,12 @@ std::unique_ptr<Environment> MakeCartDoublePendulum(const CartDoublePendulumPara
   return std::make_unique<CartDoublePendulum>(params);
 }
 
-std::unique_ptr<Environment> envs::MakeDefaultCartDoublePendulum() {
+// The registry's entry (registry.cpp).
+namespace envs {
+std::unique_ptr<Environment> MakeDefaultCartDoublePendulum() {
   return MakeCartDoublePendulum(CartDoublePendulumParams{});
 }
+}  // namespace envs
 
 CartDoublePendulumAccel CartDoublePendulumAcceleration(double xdot, double c1, double s1, double c2,
                                                        double s2, double th1dot, double th2dot,

@@ -193,7 +193,10 @@ EnvDefaults Cartpole::defaults() const {
 
 }  // namespace
 
-std::unique_ptr<Environment> envs::MakeCartpole() { return std::make_unique<Cartpole>(); }
+// The registry's entry (registry.cpp).
+namespace envs {
+std::unique_ptr<Environment> MakeCartpole() { return std::make_unique<Cartpole>(); }
+}  // namespace envs
 
 CartpoleAccel CartpoleAcceleration(double xdot, double cos_th, double sin_th, double thdot,
                                    double u) {

@@ -107,7 +107,10 @@ class GymPendulum : public Environment {
 
 }  // namespace
 
-std::unique_ptr<Environment> envs::MakeGymPendulum() { return std::make_unique<GymPendulum>(); }
+// The registry's entry (registry.cpp).
+namespace envs {
+std::unique_ptr<Environment> MakeGymPendulum() { return std::make_unique<GymPendulum>(); }
+}  // namespace envs
 
 double GymNormalize(double a) {
   const double m = 2.0 * M_PI;

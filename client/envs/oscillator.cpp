@@ -132,7 +132,10 @@ class Oscillator : public Environment {
 
 }  // namespace
 
-std::unique_ptr<Environment> envs::MakeOscillator() { return std::make_unique<Oscillator>(); }
+// The registry's entry (registry.cpp).
+namespace envs {
+std::unique_ptr<Environment> MakeOscillator() { return std::make_unique<Oscillator>(); }
+}  // namespace envs
 
 double Smoothstep(double x) {
   x = std::clamp(x, 0.0, 1.0);

@@ -95,6 +95,9 @@ std::unique_ptr<Environment> MakePendulum(const PendulumParams& params) {
   return std::make_unique<Pendulum>(params);
 }
 
-std::unique_ptr<Environment> envs::MakeDefaultPendulum() { return MakePendulum(PendulumParams{}); }
+// The registry's entry (registry.cpp).
+namespace envs {
+std::unique_ptr<Environment> MakeDefaultPendulum() { return MakePendulum(PendulumParams{}); }
+}  // namespace envs
 
 }  // namespace sindyrl

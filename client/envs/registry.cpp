@@ -1,11 +1,21 @@
 // The environments MakeEnvironment knows, in the order the CLI lists them: a new environment is
-// its own file (client/envs/) and one entry here. Each name is its environment's name().
+// its own file (client/envs/) and its factory declared and listed here. Each name is its
+// environment's name(); nothing else states it.
 
 #include <stdexcept>
 
 #include "shared.hpp"
 
 namespace sindyrl {
+
+// Each defined in its environment's file.
+namespace envs {
+std::unique_ptr<Environment> MakeDefaultPendulum();
+std::unique_ptr<Environment> MakeOscillator();
+std::unique_ptr<Environment> MakeGymPendulum();
+std::unique_ptr<Environment> MakeCartpole();
+std::unique_ptr<Environment> MakeDefaultCartDoublePendulum();
+}  // namespace envs
 
 namespace {
 

@@ -13,13 +13,6 @@ namespace sindyrl::envs {
 
 constexpr int kSubsteps = 4;  // RK4 substeps per control step
 
-// The registry's entries (registry.cpp lists them, in the CLI's order).
-std::unique_ptr<Environment> MakeDefaultPendulum();
-std::unique_ptr<Environment> MakeOscillator();
-std::unique_ptr<Environment> MakeGymPendulum();
-std::unique_ptr<Environment> MakeCartpole();
-std::unique_ptr<Environment> MakeDefaultCartDoublePendulum();
-
 // The swing-up metrics over the states reached after each action, x_1..x_T: success (every one
 // of the last 100 is up), the step from which the run stays up to its end (null when the last
 // state is not up), and the largest angle error over the last 100.
