@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <exception>
+#include <stdexcept>
 
 #include "agents.hpp"
 #include "controller.hpp"
@@ -22,16 +23,15 @@ constexpr int kHeldOut = 400;   // states for the acceleration R²
 constexpr int kRollouts = 100;  // open-loop rollouts for the angle errors
 constexpr int kRollout1s = 20, kRollout2s = 40;
 
-// A true state from the fit distribution: the cart within ±1 m, every angle anywhere, speeds
-// as a swing-up meets them.
+// A true state from the fit distribution the environment declares (Environment::fit_box).
 Eigen::VectorXd RandomState(const Environment& env, Rng* rng) {
+  const auto box = env.fit_box();
+  if (static_cast<int>(box.size()) != env.state_dim()) {
+    throw std::invalid_argument(env.name() + " declares no mechanics fit distribution");
+  }
   Eigen::VectorXd x(env.state_dim());
-  if (env.name() == "cartpole") {
-    x << rng->Uniform(-1.0, 1.0), rng->Uniform(-1.5, 1.5), rng->Uniform(-M_PI, M_PI),
-        rng->Uniform(-5.0, 5.0);
-  } else {
-    x << rng->Uniform(-1.0, 1.0), rng->Uniform(-1.5, 1.5), rng->Uniform(-M_PI, M_PI),
-        rng->Uniform(-M_PI, M_PI), rng->Uniform(-4.0, 4.0), rng->Uniform(-4.0, 4.0);
+  for (int i = 0; i < env.state_dim(); ++i) {
+    x(i) = rng->Uniform(box[static_cast<size_t>(i)].first, box[static_cast<size_t>(i)].second);
   }
   return x;
 }

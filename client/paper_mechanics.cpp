@@ -5,6 +5,7 @@
 #include <map>
 #include <sstream>
 
+#include "envs.hpp"
 #include "paper_beyond.hpp"
 #include "paper_stats.hpp"
 
@@ -257,7 +258,7 @@ std::vector<MechanicsFitOptions> MechanicsFitPlan(const std::vector<Job>& jobs, 
   bool mechanical = false;
   for (size_t i : ExperimentsIn(jobs)) {
     const std::string& env = Experiments()[i].env;
-    mechanical = mechanical || env == "cartpole" || env == "cart-double-pendulum";
+    mechanical = mechanical || !MakeEnvironment(env)->defaults().mechanics.is_null();
   }
   std::vector<MechanicsFitOptions> out;
   if (!mechanical) return out;

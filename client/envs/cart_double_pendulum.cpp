@@ -213,6 +213,10 @@ class CartDoublePendulum : public Environment {
     out["pilco_cost"] = n > 0 ? json(pilco / n) : json(nullptr);
     return out;
   }
+  // The cart within ±1 m, both angles anywhere, speeds as a swing-up meets them.
+  std::vector<std::pair<double, double>> fit_box() const override {
+    return {{-1.0, 1.0}, {-1.5, 1.5}, {-M_PI, M_PI}, {-M_PI, M_PI}, {-4.0, 4.0}, {-4.0, 4.0}};
+  }
   EnvReport report() const override {
     EnvReport r;
     r.label = "cart-double-pendulum";

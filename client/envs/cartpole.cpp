@@ -143,6 +143,10 @@ class Cartpole : public Environment {
     out["return"] = envs::Return(*this, tr);
     return out;
   }
+  // The cart within ±1 m, the angle anywhere, speeds as a swing-up meets them.
+  std::vector<std::pair<double, double>> fit_box() const override {
+    return {{-1.0, 1.0}, {-1.5, 1.5}, {-M_PI, M_PI}, {-5.0, 5.0}};
+  }
   EnvReport report() const override {
     EnvReport r;
     r.headline = EnvReport::Headline::kReturn;
