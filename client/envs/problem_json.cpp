@@ -1,6 +1,7 @@
 // The one writer of a session body's problem part, from the ControlProblem the client's planner
 // (the oracle) uses: the daemon reads back the problem the oracle plans with.
 
+#include <stdexcept>
 #include <string>
 #include <vector>
 
