@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "envs.hpp"
 #include "paper/beyond.hpp"
 #include "paper/gradient.hpp"
 #include "paper/stats.hpp"
@@ -32,17 +33,29 @@ std::string MeanCell(const std::vector<double>& v, int digits) {
   return Fixed(s.mean, digits) + (v.size() > 1 ? " ± " + Fixed(s.std, digits) : "");
 }
 
+// How a dyna row reads: Pendulum-v1's returns by episode (the headline is the return and the
+// pole need not stay up), the tracking MSE, or the swing-ups that stay up.
+enum class DynaCell { kReturns, kTracking, kStaysUp };
+
+DynaCell CellOf(const std::string& env) {
+  const EnvReport r = ReportOf(env);
+  if (r.headline == EnvReport::Headline::kTrackingMse) return DynaCell::kTracking;
+  if (r.headline == EnvReport::Headline::kReturn && !r.stays_upright) return DynaCell::kReturns;
+  return DynaCell::kStaysUp;
+}
+
 std::string ResultCell(const Experiment& e, const std::vector<const Job*>& runs) {
   std::vector<double> first, later, from, mse;
   int n = 0, up = 0;
+  const DynaCell cell = CellOf(e.env);
   for (const Job* j : runs) {
     if (!j->result) continue;
     ++n;
     const RunResult& r = *j->result;
-    if (e.env == "gym-pendulum") {
+    if (cell == DynaCell::kReturns) {
       first.push_back(MeanReturn(r, 1, 1));
       if (r.episodes.size() >= 2) later.push_back(MeanReturn(r, 2, 5));
-    } else if (e.env == "oscillator") {
+    } else if (cell == DynaCell::kTracking) {
       const json& s = r.episodes.back().summary;
       if (s.contains("tracking_mse") && s["tracking_mse"].is_number()) {
         mse.push_back(s["tracking_mse"].get<double>());
@@ -56,10 +69,10 @@ std::string ResultCell(const Experiment& e, const std::vector<const Job*>& runs)
     }
   }
   if (!n) return "—";
-  if (e.env == "gym-pendulum") {
+  if (cell == DynaCell::kReturns) {
     return "ep. 1: " + MeanCell(first, 1) + "; ep. 2–5: " + MeanCell(later, 1);
   }
-  if (e.env == "oscillator") return "tracking MSE " + MeanCell(mse, 3);
+  if (cell == DynaCell::kTracking) return "tracking MSE " + MeanCell(mse, 3);
   std::string out = std::to_string(up) + " of " + std::to_string(n) + " up and staying up";
   if (!from.empty()) out += ", from step " + Fixed(Summarize(from).mean, 0) + " on average";
   return out;
@@ -87,7 +100,7 @@ void LearningCurves(const std::vector<Job>& jobs, const std::vector<size_t>& row
      << "):\n\n| experiment | ep. 1 | ep. 2 | ep. 3 | ep. 4 | ep. 5 |\n"
      << "|---|---|---|---|---|---|\n";
   for (size_t i : rows) {
-    if (ex[i].env != "gym-pendulum") continue;
+    if (CellOf(ex[i].env) != DynaCell::kReturns) continue;
     md << "| `" << ex[i].id << "` |";
     for (size_t e = 1; e <= 5; ++e) {
       std::vector<double> v;
