@@ -131,7 +131,7 @@ void PlanWith(benchmark::State& state, const std::string& model, PlannerOptions 
     benchmark::DoNotOptimize(planner->Plan(*c.model, c.problem, c.x0, t));
     t += c.problem.dt;
   }
-  const double passes = o.kind == PlannerOptions::Kind::kCem ? o.iterations : 1;
+  const double passes = o.kind == PlannerOptions::Kind::kCem ? o.cem.iterations : 1;
   const double copies =
       o.uncertainty == Uncertainty::kTsInf ? std::min(o.particles, c.model->ensemble_size()) : 1;
   SetPlanCounters(state, c, passes * copies * o.population * (o.horizon - 1));

@@ -5,7 +5,7 @@ list(FILTER CLIENT_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
 if(CLIENT_SOURCES)
   add_library(sindyrl_client_lib STATIC ${CLIENT_SOURCES})
   target_include_directories(sindyrl_client_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(sindyrl_client_lib PUBLIC sindyrl_core nlohmann_json::nlohmann_json
+  target_link_libraries(sindyrl_client_lib PUBLIC sindyrl_core sindyrl_codec nlohmann_json::nlohmann_json
     PkgConfig::HTTPLIB CLI11::CLI11 Threads::Threads)
   target_compile_definitions(sindyrl_client_lib PUBLIC SINDYRL_VERSION="${SINDYRL_VERSION}")
   add_executable(sindyrl ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)

@@ -2,6 +2,11 @@
 
 #include <stdexcept>
 
+#include "codec/planner_codec.hpp"
+#include "mechanics/mechanics.hpp"
+#include "model/model_kind.hpp"
+#include "session/session_config.hpp"
+
 namespace sindyrl {
 
 using nlohmann::json;
@@ -19,7 +24,7 @@ json Library(const Environment& env) {
 
 json SindyModel(const Environment& env) {
   const EnvDefaults d = env.defaults();
-  return {{"kind", "sindy"},
+  return {{"kind", ModelKindName(ModelKind::kSindy)},
           {"library", Library(env)},
           {"optimizer",
            {{"threshold", d.threshold},
@@ -44,7 +49,8 @@ constexpr int kDqnTrainingEpisodes = 5;
 // so it needs more training per new sample than STLSQ; chosen on seeds 100–104,
 // docs/experiments.md), and the run's seed for its weights and minibatches.
 json NnModel(const Environment& env, uint64_t seed) {
-  return {{"kind", "nn"}, {"nn", {{"steps", env.defaults().nn_steps}, {"seed", seed}}}};
+  return {{"kind", ModelKindName(ModelKind::kNn)},
+          {"nn", {{"steps", env.defaults().nn_steps}, {"seed", seed}}}};
 }
 
 // SINDy-RL's window and exploration (the oscillator's drift sets the window either way), with
@@ -56,7 +62,7 @@ json NnRefit(const Environment& env) {
 
 // agent.kind dqn with the study's settings (the core's defaults) and the run's seed.
 json Dqn(const std::string& observation, uint64_t seed) {
-  return {{"kind", "dqn"}, {"observation", observation}, {"seed", seed}};
+  return {{"kind", AgentKindName(AgentKind::kDqn)}, {"observation", observation}, {"seed", seed}};
 }
 
 // agent.kind dyna: SINDy-RL's model, refit every env.defaults().dyna_refit_every, a policy
@@ -75,7 +81,7 @@ json Dyna(const Environment& env, uint64_t seed, const json& planner, const char
   return {{"model", model},
           {"refit", refit},
           {"planner", planner},
-          {"agent", {{"kind", "dyna"}, {"policy", policy}}}};
+          {"agent", {{"kind", AgentKindName(AgentKind::kDyna)}, {"policy", policy}}}};
 }
 
 std::vector<Agent> BuildAgents() {
@@ -102,7 +108,9 @@ std::vector<Agent> BuildAgents() {
        [](const Environment& env, uint64_t, const json& planner) {
          return json{
              {"model",
-              {{"kind", "ls"}, {"library", Library(env)}, {"optimizer", {{"alpha", 1e-4}}}}},
+              {{"kind", ModelKindName(ModelKind::kLs)},
+               {"library", Library(env)},
+               {"optimizer", {{"alpha", 1e-4}}}}},
              {"refit",
               {{"every", 100}, {"window", 2000}, {"min_samples", env.defaults().min_samples}}},
              {"planner", planner}};
@@ -189,14 +197,25 @@ PlannerOptions AgentPlannerOptions(const Environment& env, std::optional<Planner
                                    uint64_t seed) {
   const EnvDefaults d = env.defaults();
   const PlannerOptions::Kind k = kind.value_or(d.planner);
-  PlannerOptions p = k == PlannerOptions::Kind::kCem ? d.cem : d.random_shooting;
-  if (k == PlannerOptions::Kind::kIlqr && d.ilqr) {
-    p = *d.ilqr;
-  } else if (k == PlannerOptions::Kind::kIlqr) {
-    // No measured iLQR settings on this environment: CEM's horizon, the contract's defaults.
-    p = d.cem;
-    p.kind = PlannerOptions::Kind::kIlqr;
-    p.ilqr = IlqrOptions{};
+  PlannerOptions p;
+  // The environment's settings per kind (EnvDefaults has one field per kind).
+  switch (k) {
+    case PlannerOptions::Kind::kRandomShooting:
+      p = d.random_shooting;
+      break;
+    case PlannerOptions::Kind::kCem:
+      p = d.cem;
+      break;
+    case PlannerOptions::Kind::kIlqr:
+      if (d.ilqr) {
+        p = *d.ilqr;
+      } else {
+        // No measured iLQR settings on this environment: CEM's horizon, the contract's defaults.
+        p = d.cem;
+        p.kind = PlannerOptions::Kind::kIlqr;
+        p.ilqr = IlqrOptions{};
+      }
+      break;
   }
   p.seed = seed;
   return p;
@@ -206,7 +225,7 @@ void CompleteSessionBody(const Environment& env, json* body) {
   if (!body->contains("model") || !(*body)["model"].is_object()) return;
   json& model = (*body)["model"];
   const json mechanics = env.defaults().mechanics;
-  if (model.value("form", "") != "mass_matrix") return;
+  if (model.value("form", "") != ModelFormName(ModelForm::kMassMatrix)) return;
   if (!model.contains("mechanics") && !mechanics.is_null()) model["mechanics"] = mechanics;
   // The environment's explicit library does not apply to the form (its libraries follow from
   // the mechanics); a library the run set itself stays, for the daemon to refuse by name.
@@ -214,44 +233,11 @@ void CompleteSessionBody(const Environment& env, json* body) {
 }
 
 json PlannerJson(const PlannerOptions& p) {
-  json planner = {{"kind", PlannerKindName(p.kind)},
-                  {"horizon", p.horizon},
-                  {"population", p.population},
-                  {"seed", p.seed}};
-  // Only where an environment's settings ask for it, so the other sessions' bodies stay as
-  // they were.
-  if (p.integrator != Integrator::kEuler) planner["integrator"] = IntegratorName(p.integrator);
-  if (p.kind == PlannerOptions::Kind::kCem) {
-    planner["iterations"] = p.iterations;
-    planner["elites"] = p.elites;
-    planner["alpha"] = p.alpha;
-    planner["init_std"] = p.init_std;
-    planner["min_std"] = p.min_std;
-  }
-  if (p.kind == PlannerOptions::Kind::kIlqr) {
-    const IlqrOptions& il = p.ilqr;
-    planner["ilqr"] = {{"iterations", il.iterations},
-                       {"line_search_steps", il.line_search_steps},
-                       {"min_step", il.min_step},
-                       {"regularization",
-                        {{"initial", il.regularization.initial},
-                         {"factor", il.regularization.factor},
-                         {"min", il.regularization.min},
-                         {"max", il.regularization.max}}},
-                       {"init", IlqrInitName(il.init)}};
-    // Only where an environment's settings ask for it (the contract's default is actions).
-    if (il.warm_start != IlqrOptions::WarmStart::kActions) {
-      planner["ilqr"]["warm_start"] = IlqrWarmStartName(il.warm_start);
-    }
-  }
-  return planner;
-}
-
-std::optional<PlannerOptions::Kind> ParsePlannerKind(const std::string& name) {
-  if (name == "random_shooting") return PlannerOptions::Kind::kRandomShooting;
-  if (name == "cem") return PlannerOptions::Kind::kCem;
-  if (name == "ilqr") return PlannerOptions::Kind::kIlqr;
-  return std::nullopt;
+  // Integrator and ilqr.warm_start only where an environment's settings ask for them, so the
+  // other sessions' bodies stay as they were.
+  codec::PlannerJsonStyle style;
+  style.defaults = false;
+  return codec::PlannerToJson(p, style);
 }
 
 }  // namespace sindyrl

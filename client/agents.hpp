@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "envs.hpp"
+#include "planner/planner_kinds.hpp"
 
 namespace sindyrl {
 
@@ -56,9 +57,7 @@ void CompleteSessionBody(const Environment& env, nlohmann::json* body);
 // for `kind` (default: the environment's kind) with the run's seed.
 PlannerOptions AgentPlannerOptions(const Environment& env, std::optional<PlannerOptions::Kind> kind,
                                    uint64_t seed);
-// The session body's planner object.
+// The session body's planner object (the daemon's codec, codec/planner_codec.hpp).
 nlohmann::json PlannerJson(const PlannerOptions& planner);
-// "random_shooting" or "cem"; nothing otherwise.
-std::optional<PlannerOptions::Kind> ParsePlannerKind(const std::string& name);
 
 }  // namespace sindyrl

@@ -82,14 +82,8 @@ std::string OneOf(const std::vector<std::string>& names) {
   return out;
 }
 
-std::string PlannerNames() {
-  std::vector<std::string> names;
-  for (auto k : {PlannerOptions::Kind::kRandomShooting, PlannerOptions::Kind::kCem,
-                 PlannerOptions::Kind::kIlqr}) {
-    names.push_back(PlannerKindName(k));
-  }
-  return OneOf(names);
-}
+// The planner kinds' table's names.
+std::string PlannerNames() { return PlannerKindList(); }
 
 // The options as typed, checked once the parse is done.
 struct RawOptions {

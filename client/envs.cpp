@@ -168,7 +168,7 @@ PlannerOptions CemPlanner(int population, int horizon, int iterations) {
   p.kind = PlannerOptions::Kind::kCem;
   p.population = population;
   p.horizon = horizon;
-  p.iterations = iterations;
+  p.cem.iterations = iterations;
   return p;
 }
 
@@ -587,8 +587,8 @@ EnvDefaults Cartpole::defaults() const {
   // 10 iterations from a narrow start (10% of the force range), no smoothing: the wide default
   // start returns noisy first actions that shake the pole out of the success band.
   d.cem = CemPlanner(300, 30, 10);
-  d.cem.init_std = 0.1;
-  d.cem.alpha = 0.0;
+  d.cem.cem.init_std = 0.1;
+  d.cem.cem.alpha = 0.0;
   // The previous plan as a policy (chosen on seeds 100–104: with SINDy 5/5 upright from step
   // 63–159 at 20 × 3, 5/5 from 116–184 with the open-loop shift, 4/5 at 15 × 3 and 30 × 3).
   d.ilqr = IlqrPlanner(20, 3);

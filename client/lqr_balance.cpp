@@ -7,6 +7,7 @@
 #include "controller.hpp"
 #include "envs.hpp"
 #include "http_client.hpp"
+#include "model/model_kind.hpp"
 #include "runner.hpp"
 #include "scoped_session.hpp"
 
@@ -39,7 +40,7 @@ json Transitions(const Environment& env, uint64_t seed) {
 
 json SessionBodyFor(const Environment& env) {
   json body = env.SessionProblem();
-  body["model"] = {{"kind", "sindy"},
+  body["model"] = {{"kind", ModelKindName(ModelKind::kSindy)},
                    {"library", {{"polynomial_degree", kLqrBalanceDegree}}},
                    {"optimizer", {{"threshold", 0.05}, {"alpha", 1e-4}}}};
   body["refit"] = {{"every", 0}, {"window", kLqrBalanceTransitions}};

@@ -9,6 +9,8 @@
 #include "controller.hpp"
 #include "envs.hpp"
 #include "http_client.hpp"
+#include "mechanics/mechanics.hpp"
+#include "model/model_kind.hpp"
 #include "runner.hpp"
 #include "scoped_session.hpp"
 
@@ -50,17 +52,19 @@ Eigen::VectorXd Noisy(const Eigen::VectorXd& o, double sigma, Rng* rng) {
 
 json Body(const Environment& env, const MechanicsFitOptions& o, const char* integrator) {
   json body = env.SessionProblem();
-  json model = {{"kind", "sindy"},
+  json model = {{"kind", ModelKindName(ModelKind::kSindy)},
                 {"derivative", "midpoint"},
                 {"optimizer", {{"threshold", o.threshold}, {"alpha", 1e-5}}}};
-  if (o.form == "mass_matrix") {
-    model["form"] = "mass_matrix";
+  const char* mass_matrix = ModelFormName(ModelForm::kMassMatrix);
+  if (o.form == mass_matrix) {
+    model["form"] = mass_matrix;
   } else {
     model["library"] = {{"polynomial_degree", o.explicit_degree}};
   }
   body["model"] = model;
   body["refit"] = {{"every", 0}, {"window", o.transitions}};
-  body["planner"] = {{"kind", "random_shooting"}, {"integrator", integrator}};
+  body["planner"] = {{"kind", PlannerKindName(PlannerOptions::Kind::kRandomShooting)},
+                     {"integrator", integrator}};
   CompleteSessionBody(env, &body);
   return body;
 }
@@ -232,7 +236,7 @@ json MechanicsFitJson(const MechanicsFit& r) {
               {"angle_error_2s", r.angle_error_2s},
               {"fit_seconds", r.fit_seconds},
               {"nonzero", r.nonzero}};
-  if (o.form == "explicit") out["explicit_degree"] = o.explicit_degree;
+  if (o.form == ModelFormName(ModelForm::kExplicit)) out["explicit_degree"] = o.explicit_degree;
   if (r.model.is_object() && r.model.contains("equations")) out["equations"] = r.model["equations"];
   if (r.model.is_object() && r.model.contains("mass_matrix")) {
     out["mass_matrix"] = r.model["mass_matrix"];

@@ -21,20 +21,7 @@ bool IsGradientRow(const Experiment& e) {
 std::string PlannerCell(const Experiment& e) {
   const auto env = MakeEnvironment(e.env);
   const PlannerOptions p = AgentPlannerOptions(*env, e.planner, 0);
-  std::string out = std::string(PlannerKindName(p.kind)) + " ";
-  switch (p.kind) {
-    case PlannerOptions::Kind::kIlqr:
-      out += std::to_string(p.horizon) + " × " + std::to_string(p.ilqr.iterations) + " it.";
-      if (p.ilqr.warm_start == IlqrOptions::WarmStart::kPolicy) out += ", policy start";
-      break;
-    case PlannerOptions::Kind::kCem:
-      out += std::to_string(p.population) + " × " + std::to_string(p.horizon) + " × " +
-             std::to_string(p.iterations) + " it.";
-      break;
-    case PlannerOptions::Kind::kRandomShooting:
-      out += std::to_string(p.population) + " × " + std::to_string(p.horizon);
-      break;
-  }
+  std::string out = std::string(PlannerKindName(p.kind)) + " " + PlannerKindOf(p.kind).describe(p);
   if (p.integrator == Integrator::kRk4) out += ", RK4";
   return out;
 }

@@ -44,8 +44,9 @@ std::string Outcome(const nlohmann::ordered_json& s) {
   return "";
 }
 
-// Rollout row-steps a run plans, roughly: steps × population × horizon (× iterations for
-// CEM), a network's row costing about 30 sparse ones; DQN and the zero action plan nothing.
+// Rollout row-steps a run plans, roughly: steps × the planner kind's plan budget (population ×
+// horizon × iterations for CEM), a network's row costing about 30 sparse ones; DQN and the zero
+// action plan nothing.
 double EstimatedWork(const Experiment& e, const PaperOptions& options) {
   const auto env = MakeEnvironment(e.env);
   const Agent& agent = FindAgent(e.agent);
@@ -55,12 +56,8 @@ double EstimatedWork(const Experiment& e, const PaperOptions& options) {
   const PlannerOptions p = AgentPlannerOptions(*env, e.planner, 0);
   // An uncertainty mode rolls every candidate out once per particle or member (20 by default).
   const double copies = e.Setting("planner.uncertainty").is_null() ? 1.0 : 20.0;
-  // iLQR: per iteration about 2·line_search_steps + nx + nu rows per step (budget.cpp).
-  const double rows =
-      p.kind == PlannerOptions::Kind::kIlqr
-          ? static_cast<double>(p.horizon) * p.ilqr.iterations * (2 * p.ilqr.line_search_steps + 10)
-          : static_cast<double>(p.population) * p.horizon * copies *
-                (p.kind == PlannerOptions::Kind::kCem ? p.iterations : 1);
+  // The planner kind's plan budget (the daemon's, budget.cpp), with nx + nu taken as 10.
+  const double rows = static_cast<double>(PlannerKindOf(p.kind).plan_budget(p, 5, 5)) * copies;
   return steps * rows * (e.agent == "nn" ? 30.0 : 1.0);
 }
 

@@ -13,6 +13,7 @@
 #include "envs.hpp"
 #include "episode.hpp"
 #include "http_client.hpp"
+#include "session/session_config.hpp"
 #include "simulate.hpp"
 
 namespace sindyrl {
@@ -74,7 +75,7 @@ class Session {
     }
     base_ = "/v1/sessions/" + created["id"].get<std::string>();
     dyna_ = body.contains("agent") && body["agent"].is_object() &&
-            body["agent"].value("kind", "") == "dyna";
+            body["agent"].value("kind", "") == AgentKindName(AgentKind::kDyna);
   }
   ~Session() {
     try {

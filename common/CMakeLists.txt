@@ -1,5 +1,6 @@
 # The core: libraries, optimizers, models, planners, costs, buffers, sessions. No HTTP here.
 file(GLOB_RECURSE SINDYRL_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(FILTER SINDYRL_CORE_SOURCES EXCLUDE REGEX ".*/common/codec/.*")
 add_library(sindyrl_core STATIC ${SINDYRL_CORE_SOURCES})
 target_include_directories(sindyrl_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # SLEEF (libsleef-dev): the vector atan2, sin/cos, sqrt, hypot, log of the rollout kernel.
@@ -30,3 +31,9 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$"
     -mavx512f)
   target_compile_definitions(sindyrl_core PRIVATE SINDYRL_X86_KERNELS=1)
 endif()
+
+# The JSON of the core's options that both the daemon and the client write (codec/): the
+# readers with the field's path in every message, and the planner's options. JSON, no HTTP.
+file(GLOB SINDYRL_CODEC_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/codec/*.cpp)
+add_library(sindyrl_codec STATIC ${SINDYRL_CODEC_SOURCES})
+target_link_libraries(sindyrl_codec PUBLIC sindyrl_core nlohmann_json::nlohmann_json)

@@ -6,7 +6,7 @@ add_library(sindyrld_lib STATIC ${SERVER_SOURCES})
 include(${CMAKE_CURRENT_SOURCE_DIR}/ui/ui_assets.cmake)
 sindyrl_add_ui_assets(sindyrld_lib)
 target_include_directories(sindyrld_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(sindyrld_lib PUBLIC sindyrl_core nlohmann_json::nlohmann_json
+target_link_libraries(sindyrld_lib PUBLIC sindyrl_core sindyrl_codec nlohmann_json::nlohmann_json
   spdlog::spdlog CLI11::CLI11 Threads::Threads simdjson::simdjson)
 target_compile_definitions(sindyrld_lib PUBLIC SINDYRL_VERSION="${SINDYRL_VERSION}")
 add_executable(sindyrld ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)

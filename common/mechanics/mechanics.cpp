@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "core/names.hpp"
+
 namespace sindyrl {
 namespace {
 
@@ -12,14 +14,26 @@ std::string At(const char* field, size_t i) {
 }  // namespace
 
 const char* ModelFormName(ModelForm form) {
-  return form == ModelForm::kMassMatrix ? "mass_matrix" : "explicit";
+  switch (form) {
+    case ModelForm::kExplicit:
+      return "explicit";
+    case ModelForm::kMassMatrix:
+      return "mass_matrix";
+  }
+  return "explicit";
 }
 
 std::optional<ModelForm> ParseModelForm(std::string_view name) {
-  for (ModelForm f : {ModelForm::kExplicit, ModelForm::kMassMatrix}) {
+  for (ModelForm f : kModelForms) {
     if (name == ModelFormName(f)) return f;
   }
   return std::nullopt;
+}
+
+std::string ModelFormList() {
+  std::vector<std::string> names;
+  for (ModelForm f : kModelForms) names.emplace_back(ModelFormName(f));
+  return JoinNames(names);
 }
 
 std::vector<AnglePair> Mechanics::angle_pairs() const {

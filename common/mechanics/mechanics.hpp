@@ -18,6 +18,8 @@ namespace sindyrl {
 enum class ModelForm { kExplicit, kMassMatrix };
 const char* ModelFormName(ModelForm form);  // "explicit", "mass_matrix"
 std::optional<ModelForm> ParseModelForm(std::string_view name);
+inline constexpr ModelForm kModelForms[] = {ModelForm::kExplicit, ModelForm::kMassMatrix};
+std::string ModelFormList();  // "explicit or mass_matrix"
 
 struct Coordinate {
   int index = -1;                  // a linear coordinate's state (when angle is empty)

@@ -15,6 +15,7 @@
 #include "core/error.hpp"
 #include "core/random.hpp"
 #include "model/dynamics_model.hpp"
+#include "model/model_kind.hpp"
 #include "nn/mlp.hpp"
 #include "nn/mlp_f32.hpp"
 #include "replay/replay_buffer.hpp"
@@ -55,7 +56,7 @@ class NnModel final : public DynamicsModel {
   // network maps (x, u), states then actions, to ẋ in the data's own units.
   NnModel(Mlp network, int state_dim, int action_dim, NnFitReport report);
 
-  std::string kind() const override { return "nn"; }
+  std::string kind() const override { return ModelKindName(ModelKind::kNn); }
   int state_dim() const override { return nx_; }
   int action_dim() const override { return nu_; }
   // Autonomous (ignores t). Evaluates the float32 copy of the network (inputs rounded to

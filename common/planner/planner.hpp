@@ -86,18 +86,25 @@ struct IlqrOptions {
 const char* IlqrInitName(IlqrOptions::Init init);         // "zero", "sampling"
 const char* IlqrWarmStartName(IlqrOptions::WarmStart w);  // "actions", "policy"
 
-struct PlannerOptions {
-  enum class Kind { kRandomShooting, kCem, kIlqr };
-  Kind kind = Kind::kRandomShooting;
-  int horizon = 30;
-  int population = 500;
-  uint64_t seed = 1;
-  // CEM only.
+// CEM only (planner/cem.hpp). On the wire these are planner.iterations etc., flat.
+struct CemOptions {
   int iterations = 5;
   int elites = 0;         // 0: max(2, population / 10)
   double alpha = 0.1;     // smoothing: new = alpha·old + (1 − alpha)·elite statistic
   double init_std = 0.5;  // initial std as a fraction of (high − low)
   double min_std = 0.0;   // floor on the std (same units as the action)
+
+  Issue Validate(int population) const;  // "iterations", "elites", ...
+};
+
+struct PlannerOptions {
+  // A new kind: a row in planner_kinds.cpp (and its name in PlannerKindName).
+  enum class Kind { kRandomShooting, kCem, kIlqr };
+  Kind kind = Kind::kRandomShooting;
+  int horizon = 30;
+  int population = 500;
+  uint64_t seed = 1;
+  CemOptions cem;  // kCem only
   // Rollouts and ensembles.
   Integrator integrator = Integrator::kEuler;
   Uncertainty uncertainty = Uncertainty::kAggregate;
@@ -109,6 +116,7 @@ struct PlannerOptions {
   Issue Validate() const;  // the first field that is wrong ("horizon"), or nothing
 };
 
+// The kind's name on the wire; the rest of what a kind is: planner/planner_kinds.hpp.
 const char* PlannerKindName(PlannerOptions::Kind kind);
 
 struct PlanResult {

@@ -4,6 +4,9 @@
 #include <cctype>
 #include <cmath>
 #include <set>
+#include <vector>
+
+#include "core/names.hpp"
 
 namespace sindyrl {
 namespace {
@@ -149,10 +152,25 @@ const char* AgentKindName(AgentKind kind) {
 }
 
 std::optional<AgentKind> ParseAgentKind(std::string_view name) {
-  for (AgentKind k : {AgentKind::kMbrl, AgentKind::kDqn, AgentKind::kDyna}) {
-    if (name == AgentKindName(k)) return k;
+  for (const AgentKindRow& r : kAgentKinds) {
+    if (name == AgentKindName(r.kind)) return r.kind;
   }
   return std::nullopt;
+}
+
+std::string AgentKindList(const char* last) {
+  std::vector<std::string> names;
+  for (const AgentKindRow& r : kAgentKinds) names.emplace_back(AgentKindName(r.kind));
+  return JoinNames(names, last);
+}
+
+std::string AgentRefusedHint(AgentKind kind) {
+  std::vector<std::string> with_options;
+  for (const AgentKindRow& r : kAgentKinds) {
+    if (r.options) with_options.emplace_back(AgentKindName(r.kind));
+  }
+  return std::string(" for agent.kind ") + AgentKindName(kind) + " (only " +
+         JoinNames(with_options, " and ") + " take options)";
 }
 
 bool IsVariableName(std::string_view name) {

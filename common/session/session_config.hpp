@@ -29,9 +29,22 @@ namespace sindyrl {
 // Who chooses actions: the model-based agent (a learned model inside the planner), the
 // model-free DQN baseline, which ignores `model` and `planner` and learns from the costs, or
 // Dyna: the model-based agent's model plus a policy trained inside it (agent.policy).
+// A new kind: its name in AgentKindName, its row in kAgentKinds, its learner
+// (learner/learner.cpp), its JSON (server/codec/kind_codecs.hpp) and its limits (budget.cpp).
 enum class AgentKind { kMbrl, kDqn, kDyna };
 const char* AgentKindName(AgentKind kind);  // "mbrl", "dqn", "dyna"
 std::optional<AgentKind> ParseAgentKind(std::string_view name);
+
+struct AgentKindRow {
+  AgentKind kind;
+  bool options;  // agent.* fields beyond kind (mbrl has none)
+};
+inline constexpr AgentKindRow kAgentKinds[] = {
+    {AgentKind::kMbrl, false}, {AgentKind::kDqn, true}, {AgentKind::kDyna, true}};
+// "mbrl, dqn or dyna" (`last` between the last two).
+std::string AgentKindList(const char* last = " or ");
+// " for agent.kind mbrl (only dqn and dyna take options)": what refuses a kind's fields.
+std::string AgentRefusedHint(AgentKind kind);
 
 struct ModelOptions {
   ModelKind kind = ModelKind::kSindy;

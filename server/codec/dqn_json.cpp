@@ -44,7 +44,7 @@ void ReadDqnAgent(const json& v, bool request, AgentOptions* a) {
 
 json DqnAgentOptionsToJson(const AgentOptions& a) {
   const DqnOptions& d = a.dqn;
-  return {{"kind", "dqn"},
+  return {{"kind", AgentKindName(AgentKind::kDqn)},
           {"hidden", d.hidden},
           {"actions", d.actions},
           {"epsilon_start", d.epsilon_start},
@@ -69,7 +69,7 @@ void AddDqnReport(const DqnStats& stats, const SessionConfig& c, json* out) {
   const DqnOptions& d = c.agent.dqn;
   const std::vector<int> layers = c.dqn_layers();
   const Eigen::VectorXd grid = Eigen::VectorXd::LinSpaced(d.actions, c.u_low(0), c.u_high(0));
-  (*out)["agent"] = {{"kind", "dqn"},
+  (*out)["agent"] = {{"kind", AgentKindName(AgentKind::kDqn)},
                      {"architecture", Architecture(layers)},
                      {"layers", layers},
                      {"parameters", ParameterCount(layers)},

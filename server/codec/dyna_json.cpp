@@ -134,7 +134,7 @@ json DynaAgentOptionsToJson(const AgentOptions& a, const SessionConfig& c) {
                  {"serve", DynaServeName(d.serve)},
                  {"terminal", DynaTerminalName(d.terminal)},
                  {"sparse", {{"library", LibraryOptionsToJson(d.sparse.library, identities)}}}};
-  return {{"kind", "dyna"}, {"policy", std::move(policy)}};
+  return {{"kind", AgentKindName(AgentKind::kDyna)}, {"policy", std::move(policy)}};
 }
 
 }  // namespace sindyrl::codec

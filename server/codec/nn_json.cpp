@@ -78,7 +78,7 @@ void ReadNnModel(const json& model, bool request, ModelOptions* m) {
 
 json NnModelOptionsToJson(const ModelOptions& m) {
   const NnOptions& nn = m.nn;
-  return {{"kind", "nn"},
+  return {{"kind", ModelKindName(ModelKind::kNn)},
           {"nn",
            {{"hidden", nn.hidden},
             {"lr", nn.lr},

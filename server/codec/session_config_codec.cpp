@@ -4,6 +4,7 @@
 
 #include "codec/json_read.hpp"
 #include "codec/kind_codecs.hpp"
+#include "codec/planner_codec.hpp"
 #include "library/feature_library.hpp"
 #include "limits/budget.hpp"
 
@@ -106,13 +107,13 @@ void ParseModel(const json* v, const Reader& r, SessionConfig* c) {
            {"kind", "form", "derivative", "mechanics", "library", "optimizer", "ensemble", "nn"});
   if (const json* k = f.Find("kind")) {
     const std::optional<ModelKind> kind = ParseModelKind(String(*k, "model.kind"));
-    if (!kind) ThrowInvalid("model.kind must be sindy, ls or nn, got " + Shown(*k));
+    if (!kind) ThrowInvalid("model.kind must be " + ModelKindList() + ", got " + Shown(*k));
     c->model.kind = *kind;
   }
   // The form and the mechanics first: they decide whether a library applies.
   if (const json* x = f.Find("form")) {
     const std::optional<ModelForm> form = ParseModelForm(String(*x, "model.form"));
-    if (!form) ThrowInvalid("model.form must be explicit or mass_matrix, got " + Shown(*x));
+    if (!form) ThrowInvalid("model.form must be " + ModelFormList() + ", got " + Shown(*x));
     c->model.form = *form;
   }
   if (const json* x = f.Find("mechanics")) c->model.mechanics = ParseMechanics(*x, r, *c);
@@ -132,12 +133,12 @@ void ParseAgent(const json& v, const Reader& r, SessionConfig* c) {
   if (!v.is_object()) ThrowInvalid("agent must be an object, not " + std::string(TypeName(v)));
   if (const auto k = v.find("kind"); k != v.end() && !k->is_null()) {
     const std::optional<AgentKind> kind = ParseAgentKind(String(*k, "agent.kind"));
-    if (!kind) ThrowInvalid("agent.kind must be mbrl, dqn or dyna, got " + Shown(*k));
+    if (!kind) ThrowInvalid("agent.kind must be " + AgentKindList() + ", got " + Shown(*k));
     c->agent.kind = *kind;
   }
   switch (c->agent.kind) {
     case AgentKind::kMbrl:
-      Fields(v, "agent", {"kind"}, " for agent.kind mbrl (only dqn and dyna take options)");
+      Fields(v, "agent", {"kind"}, AgentRefusedHint(AgentKind::kMbrl));
       return;
     case AgentKind::kDqn:
       ReadDqnAgent(v, r.request, &c->agent);
@@ -148,122 +149,8 @@ void ParseAgent(const json& v, const Reader& r, SessionConfig* c) {
   }
 }
 
-void ParseIlqr(const json& v, IlqrOptions* o) {
-  Fields f(v, "planner.ilqr",
-           {"iterations", "line_search_steps", "min_step", "regularization", "init", "warm_start"});
-  if (const json* x = f.Find("iterations")) o->iterations = IntegerInt(*x, f.Path("iterations"));
-  if (const json* x = f.Find("line_search_steps")) {
-    o->line_search_steps = IntegerInt(*x, f.Path("line_search_steps"));
-  }
-  if (const json* x = f.Find("min_step")) o->min_step = Number(*x, f.Path("min_step"));
-  if (const json* x = f.Find("init")) {
-    const std::string name = String(*x, f.Path("init"));
-    if (name == "zero") {
-      o->init = IlqrOptions::Init::kZero;
-    } else if (name == "sampling") {
-      o->init = IlqrOptions::Init::kSampling;
-    } else {
-      ThrowInvalid("planner.ilqr.init must be zero or sampling, got " + Shown(*x));
-    }
-  }
-  if (const json* x = f.Find("warm_start")) {
-    const std::string name = String(*x, f.Path("warm_start"));
-    if (name == "actions") {
-      o->warm_start = IlqrOptions::WarmStart::kActions;
-    } else if (name == "policy") {
-      o->warm_start = IlqrOptions::WarmStart::kPolicy;
-    } else {
-      ThrowInvalid("planner.ilqr.warm_start must be actions or policy, got " + Shown(*x));
-    }
-  }
-  if (const json* r = f.Find("regularization")) {
-    Fields rf(*r, "planner.ilqr.regularization", {"initial", "factor", "min", "max"});
-    IlqrOptions::Regularization& g = o->regularization;
-    if (const json* x = rf.Find("initial")) g.initial = Number(*x, rf.Path("initial"));
-    if (const json* x = rf.Find("factor")) g.factor = Number(*x, rf.Path("factor"));
-    if (const json* x = rf.Find("min")) g.min = Number(*x, rf.Path("min"));
-    if (const json* x = rf.Find("max")) g.max = Number(*x, rf.Path("max"));
-  }
-}
-
 void ParsePlanner(const json* v, SessionConfig* c) {
-  if (!v) return;
-  PlannerOptions& p = c->planner;
-  Fields kinds(*v, "planner",
-               {"kind", "horizon", "population", "seed", "iterations", "elites", "alpha",
-                "init_std", "min_std", "integrator", "uncertainty", "ilqr"});
-  if (const json* k = kinds.Find("kind")) {
-    const std::string kind = String(*k, "planner.kind");
-    if (kind == "cem") {
-      p.kind = PlannerOptions::Kind::kCem;
-    } else if (kind == "ilqr") {
-      p.kind = PlannerOptions::Kind::kIlqr;
-    } else if (kind != "random_shooting") {
-      ThrowInvalid("planner.kind must be random_shooting, cem or ilqr, got " + Shown(*k));
-    }
-  }
-  const bool cem = p.kind == PlannerOptions::Kind::kCem;
-  const bool ilqr = p.kind == PlannerOptions::Kind::kIlqr;
-  const Fields f =
-      cem ? Fields(*v, "planner",
-                   {"kind", "horizon", "population", "seed", "iterations", "elites", "alpha",
-                    "init_std", "min_std", "integrator", "uncertainty"})
-      : ilqr
-          ? Fields(*v, "planner",
-                   {"kind", "horizon", "population", "seed", "integrator", "uncertainty", "ilqr"},
-                   " for planner.kind ilqr (its options are under planner.ilqr)")
-          : Fields(*v, "planner",
-                   {"kind", "horizon", "population", "seed", "integrator", "uncertainty"},
-                   " for planner.kind random_shooting (only cem or ilqr takes it)");
-  if (const json* x = f.Find("ilqr")) ParseIlqr(*x, &p.ilqr);
-  if (const json* x = f.Find("integrator")) {
-    const std::string name = String(*x, f.Path("integrator"));
-    if (name == "rk4") {
-      p.integrator = Integrator::kRk4;
-    } else if (name != "euler") {
-      ThrowInvalid("planner.integrator must be euler or rk4, got " + Shown(*x));
-    }
-  }
-  if (const json* u = f.Find("uncertainty")) {
-    Fields uf(*u, "planner.uncertainty", {"mode", "particles", "kappa", "divergence"});
-    if (const json* x = uf.Find("mode")) {
-      const std::string name = String(*x, uf.Path("mode"));
-      bool known = false;
-      for (Uncertainty m : {Uncertainty::kAggregate, Uncertainty::kTsInf, Uncertainty::kTs1,
-                            Uncertainty::kMeanStd}) {
-        if (name == UncertaintyName(m)) {
-          p.uncertainty = m;
-          known = true;
-        }
-      }
-      if (!known) {
-        ThrowInvalid("planner.uncertainty.mode must be aggregate, tsinf, ts1 or mean_std, got " +
-                     Shown(*x));
-      }
-    }
-    if (const json* x = uf.Find("particles")) p.particles = IntegerInt(*x, uf.Path("particles"));
-    if (const json* x = uf.Find("kappa")) p.kappa = Number(*x, uf.Path("kappa"));
-    if (const json* x = uf.Find("divergence")) {
-      const std::string name = String(*x, uf.Path("divergence"));
-      if (name == "any") {
-        p.divergence = DivergencePolicy::kAnyDiverged;
-      } else if (name == "drop") {
-        p.divergence = DivergencePolicy::kDropDiverged;
-      } else {
-        ThrowInvalid("planner.uncertainty.divergence must be drop or any, got " + Shown(*x));
-      }
-    }
-  }
-  if (const json* x = f.Find("horizon")) p.horizon = IntegerInt(*x, f.Path("horizon"));
-  if (const json* x = f.Find("population")) p.population = IntegerInt(*x, f.Path("population"));
-  if (const json* x = f.Find("seed")) p.seed = Unsigned(*x, f.Path("seed"));
-  if (cem) {
-    if (const json* x = f.Find("iterations")) p.iterations = IntegerInt(*x, f.Path("iterations"));
-    if (const json* x = f.Find("elites")) p.elites = IntegerInt(*x, f.Path("elites"));
-    if (const json* x = f.Find("alpha")) p.alpha = Number(*x, f.Path("alpha"));
-    if (const json* x = f.Find("init_std")) p.init_std = Number(*x, f.Path("init_std"));
-    if (const json* x = f.Find("min_std")) p.min_std = Number(*x, f.Path("min_std"));
-  }
+  if (v) ReadPlanner(*v, &c->planner);
 }
 
 CostTerm ParseCostTerm(const json& v, const std::string& path, const SessionConfig& c) {
@@ -380,7 +267,7 @@ json AgentOptionsToJson(const SessionConfig& c) {
   const AgentOptions& a = c.agent;
   switch (a.kind) {
     case AgentKind::kMbrl:
-      return {{"kind", "mbrl"}};
+      return {{"kind", AgentKindName(a.kind)}};
     case AgentKind::kDqn:
       return DqnAgentOptionsToJson(a);
     case AgentKind::kDyna:
@@ -468,40 +355,9 @@ json SessionConfigToJson(const SessionConfig& c) {
   out["refit"] = {
       {"every", c.refit.every}, {"window", c.refit.window}, {"min_samples", c.refit.min_samples}};
   if (c.refit.half_life) out["refit"]["half_life"] = *c.refit.half_life;
-  const PlannerOptions& p = c.planner;
-  json planner = {{"kind", PlannerKindName(p.kind)},
-                  {"horizon", p.horizon},
-                  {"population", p.population},
-                  {"seed", p.seed},
-                  {"integrator", IntegratorName(p.integrator)}};
-  if (c.model.ensemble) {
-    planner["uncertainty"] = {
-        {"mode", UncertaintyName(p.uncertainty)},
-        {"particles", p.particles},
-        {"kappa", p.kappa},
-        {"divergence", p.divergence == DivergencePolicy::kDropDiverged ? "drop" : "any"}};
-  }
-  if (p.kind == PlannerOptions::Kind::kCem) {
-    planner["iterations"] = p.iterations;
-    planner["elites"] = p.elites;
-    planner["alpha"] = p.alpha;
-    planner["init_std"] = p.init_std;
-    planner["min_std"] = p.min_std;
-  }
-  if (p.kind == PlannerOptions::Kind::kIlqr) {
-    const IlqrOptions& il = p.ilqr;
-    planner["ilqr"] = {{"iterations", il.iterations},
-                       {"line_search_steps", il.line_search_steps},
-                       {"min_step", il.min_step},
-                       {"regularization",
-                        {{"initial", il.regularization.initial},
-                         {"factor", il.regularization.factor},
-                         {"min", il.regularization.min},
-                         {"max", il.regularization.max}}},
-                       {"init", IlqrInitName(il.init)},
-                       {"warm_start", IlqrWarmStartName(il.warm_start)}};
-  }
-  out["planner"] = planner;
+  PlannerJsonStyle style;
+  style.uncertainty = c.model.ensemble.has_value();
+  out["planner"] = PlannerToJson(c.planner, style);
   json terms = json::array();
   for (const CostTerm& t : c.cost.terms()) terms.push_back(CostTermToJson(t, c));
   out["cost"] = {{"terms", terms}};

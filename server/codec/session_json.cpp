@@ -87,7 +87,7 @@ std::optional<json> LearnerReportToJson(const Session& s) {
     case AgentKind::kDyna:  // its model is a dynamics model (the policy: GET .../policy)
       return std::nullopt;
     case AgentKind::kDqn: {
-      json out = ModelHeader("dqn", c);
+      json out = ModelHeader(AgentKindName(AgentKind::kDqn), c);
       DqnStats stats;
       if (!s.learner().AgentStats(&stats)) return std::nullopt;
       AddDqnReport(stats, c, &out);

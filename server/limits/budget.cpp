@@ -6,6 +6,7 @@
 #include <string>
 
 #include "core/error.hpp"
+#include "planner/planner_kinds.hpp"
 
 namespace sindyrl {
 namespace {
@@ -230,23 +231,7 @@ void CheckSupported(const SessionConfig& c) {
 }
 
 int64_t PlanBudget(const SessionConfig& c) {
-  const PlannerOptions& p = c.planner;
-  if (p.kind == PlannerOptions::Kind::kIlqr) {
-    // In row-steps of a rollout: per iteration the line search rolls line_search_steps
-    // closed loops and scores them again as the planners do (2 row-steps each per step), and
-    // the linearization takes one Jacobian of nx × (nx + nu) per step, costed as nx + nu
-    // evaluations; the nominal is rolled and scored (and, with warm_start policy, rolled once
-    // more as the previous policy); sampling's first plan adds a random shooting.
-    const int64_t h = p.horizon;
-    const int64_t per_iteration =
-        h * (2 * static_cast<int64_t>(p.ilqr.line_search_steps) + c.state_dim() + c.action_dim());
-    const int64_t sampling =
-        p.ilqr.init == IlqrOptions::Init::kSampling ? static_cast<int64_t>(p.population) * h : 0;
-    const int64_t nominal = p.ilqr.warm_start == IlqrOptions::WarmStart::kPolicy ? 3 * h : 2 * h;
-    return p.ilqr.iterations * per_iteration + nominal + sampling;
-  }
-  const bool cem = p.kind == PlannerOptions::Kind::kCem;
-  return static_cast<int64_t>(p.population) * p.horizon * (cem ? p.iterations : 1);
+  return PlannerKindOf(c.planner.kind).plan_budget(c.planner, c.state_dim(), c.action_dim());
 }
 
 double PlanCost(const SessionConfig& c) {
@@ -282,17 +267,11 @@ void CheckSessionLimits(const SessionConfig& c, const SessionLimits& limits) {
   }
   const int64_t budget = PlanBudget(c);
   if (budget > limits.max_plan_budget) {
-    const bool cem = c.planner.kind == PlannerOptions::Kind::kCem;
-    const bool ilqr = c.planner.kind == PlannerOptions::Kind::kIlqr;
-    Exhausted(ilqr  ? "the ilqr planner's work per act (planner.horizon × planner.ilqr)"
-              : cem ? "planner.population × planner.horizon × planner.iterations"
-                    : "planner.population × planner.horizon",
-              budget, limits.max_plan_budget, "--max-plan-budget");
+    Exhausted(PlannerKindOf(c.planner.kind).budget_terms, budget, limits.max_plan_budget,
+              "--max-plan-budget");
   }
   if (const double cost = PlanCost(c); cost > static_cast<double>(limits.max_plan_cost)) {
-    const bool cem = c.planner.kind == PlannerOptions::Kind::kCem;
-    std::string what = cem ? "planner.population × planner.horizon × planner.iterations"
-                           : "planner.population × planner.horizon";
+    std::string what = PlannerKindOf(c.planner.kind).cost_terms;
     if (PlanCopies(c) > 1)
       what += " × the planner.uncertainty copies (" + Count(PlanCopies(c)) + ")";
     if (c.planner.integrator == Integrator::kRk4) what += " × 4 rk4 stages";

@@ -36,8 +36,8 @@ inline constexpr int64_t kMaxSubset = kMaxBufferCapacity;  // model.ensemble.n_s
 
 struct SessionLimits {
   int64_t max_buffer_capacity = 1000000;  // buffer.capacity, agent.buffer_capacity
-  // planner.population × planner.horizon × planner.iterations (1 for random_shooting): the
-  // rollouts one act costs.
+  // The rollout row-steps one act costs (the planner kind's plan_budget,
+  // planner/planner_kinds.hpp: planner.population × planner.horizon × planner.iterations for cem).
   int64_t max_plan_budget = 10000000;
   // What one act costs the rollout kernel (PlanCost): its time is about this × the kernel's
   // cost per unit (docs/operations.md, "Limits": under 2 s at the default on the measured machine).

@@ -181,7 +181,7 @@ TEST_CASE("each environment's planner reaches the session and the oracle", "[epi
   const json body = SessionBody(FindAgent("sindy"), *cart, 9, cem);
   CHECK(body["planner"]["kind"] == "cem");
   CHECK(body["planner"]["population"] == cart->defaults().cem.population);
-  CHECK(body["planner"]["iterations"] == cart->defaults().cem.iterations);
+  CHECK(body["planner"]["iterations"] == cart->defaults().cem.cem.iterations);
   CHECK(body["planner"]["seed"] == 9);
   const json rs = SessionBody(FindAgent("sindy"), *cart, 9,
                               AgentPlannerOptions(*cart, PlannerOptions::Kind::kRandomShooting, 9));

@@ -11,7 +11,7 @@ if(SINDYRL_FUZZ)
   include(${PROJECT_SOURCE_DIR}/server/ui/ui_assets.cmake)
   sindyrl_add_ui_assets(sindyrl_fuzz_server)
   target_include_directories(sindyrl_fuzz_server PUBLIC ${PROJECT_SOURCE_DIR}/server)
-  target_link_libraries(sindyrl_fuzz_server PUBLIC sindyrl_core nlohmann_json::nlohmann_json
+  target_link_libraries(sindyrl_fuzz_server PUBLIC sindyrl_core sindyrl_codec nlohmann_json::nlohmann_json
     spdlog::spdlog simdjson::simdjson)
   target_compile_definitions(sindyrl_fuzz_server PUBLIC SINDYRL_VERSION="${SINDYRL_VERSION}")
   add_library(sindyrl_fuzz_harness STATIC harness.cpp)

@@ -29,7 +29,7 @@ SessionConfig DynaPendulum(DynaOptions::Train train, PolicyTrainerOptions::Kind 
   c.planner.kind = PlannerOptions::Kind::kCem;
   c.planner.horizon = 15;
   c.planner.population = 64;
-  c.planner.iterations = 2;
+  c.planner.cem.iterations = 2;
   CostTerm angle;
   angle.kind = CostTerm::Kind::kAngle;
   angle.index = 0;

@@ -14,6 +14,7 @@
 #include "model/sparse_model.hpp"
 #include "nn/mlp.hpp"
 #include "planner/planner.hpp"
+#include "planner/planner_kinds.hpp"
 #include "test_util.hpp"
 
 namespace sindyrl {
@@ -230,7 +231,7 @@ TEST_CASE("Two-thread planners choose what one-thread planners choose", "[planne
   const auto model = Sparse(poly, {"cos_th", "sin_th", "thdot", "u"}, 3, 9);
   const ControlProblem problem = Pendulum();
   const Eigen::VectorXd x0 = Eigen::Vector3d(1.0, 0.0, 0.0);  // exactly hanging down
-  for (auto kind : {PlannerOptions::Kind::kRandomShooting, PlannerOptions::Kind::kCem}) {
+  for (auto kind : SamplingPlannerKinds()) {
     PlannerOptions o;
     o.kind = kind;
     o.population = 700;

@@ -7,6 +7,7 @@
 #include "library/feature_library.hpp"
 #include "model/sparse_model.hpp"
 #include "planner/planner.hpp"
+#include "planner/planner_kinds.hpp"
 #include "test_util.hpp"
 
 namespace sindyrl {
@@ -122,10 +123,11 @@ void CheckWithinBounds(const PlanResult& r, const ControlProblem& p, int horizon
   CHECK(r.plan.row(0).transpose() == r.action);
 }
 
-const auto kKinds = {PlannerOptions::Kind::kRandomShooting, PlannerOptions::Kind::kCem};
+// The kinds that sample candidates (the table's; iLQR: test_ilqr.cpp).
+const std::vector<PlannerOptions::Kind> kKinds = SamplingPlannerKinds();
 
 TEST_CASE("planner: drives a double integrator to its target", "[planner]") {
-  const auto kind = GENERATE(values(kKinds));
+  const auto kind = GENERATE(from_range(kKinds));
   CAPTURE(PlannerKindName(kind));
   const auto model = DoubleIntegrator();
   const ControlProblem problem =
@@ -141,7 +143,7 @@ TEST_CASE("planner: drives a double integrator to its target", "[planner]") {
 }
 
 TEST_CASE("planner: holds a first-order system at its set point", "[planner]") {
-  const auto kind = GENERATE(values(kKinds));
+  const auto kind = GENERATE(from_range(kKinds));
   CAPTURE(PlannerKindName(kind));
   const auto model = FirstOrder();
   const ControlProblem problem = Problem(-1.0, 1.0, {State(0, 0.5, 1.0)});
@@ -159,7 +161,7 @@ TEST_CASE("planner: holds a first-order system at its set point", "[planner]") {
 }
 
 TEST_CASE("planner: the same seed gives the same actions", "[planner]") {
-  const auto kind = GENERATE(values(kKinds));
+  const auto kind = GENERATE(from_range(kKinds));
   CAPTURE(PlannerKindName(kind));
   const auto model = DoubleIntegrator();
   const ControlProblem problem = Problem(-2.0, 2.0, {State(0, 1.0, 1.0), Action(0, 0.01)});
@@ -181,7 +183,7 @@ TEST_CASE("planner: the same seed gives the same actions", "[planner]") {
 }
 
 TEST_CASE("planner: Reset forgets the warm start, not the random stream", "[planner]") {
-  const auto kind = GENERATE(values(kKinds));
+  const auto kind = GENERATE(from_range(kKinds));
   CAPTURE(PlannerKindName(kind));
   const auto model = FirstOrder();
   const ControlProblem problem = Problem(-1.0, 1.0, {State(0, 0.5, 1.0)});
@@ -197,7 +199,7 @@ TEST_CASE("planner: Reset forgets the warm start, not the random stream", "[plan
 }
 
 TEST_CASE("planner: actions stay within asymmetric bounds", "[planner]") {
-  const auto kind = GENERATE(values(kKinds));
+  const auto kind = GENERATE(from_range(kKinds));
   CAPTURE(PlannerKindName(kind));
   // Two actions: ṗ = v + u2, v̇ = u1, with targets that push u against its bounds.
   Eigen::MatrixXd coef(2, 5);  // features 1, p, v, u1, u2
@@ -210,7 +212,7 @@ TEST_CASE("planner: actions stay within asymmetric bounds", "[planner]") {
   problem.u_high = Eigen::Vector2d(2.0, 3.0);
   problem.cost = Cost({State(0, -50.0, 1.0), State(1, 40.0, 1.0)});
   PlannerOptions options = Options(kind);
-  options.min_std = 0.0;
+  options.cem.min_std = 0.0;
   auto planner = MakePlanner(options);
   Eigen::VectorXd x = Eigen::Vector2d(0, 0);
   for (int k = 0; k < 8; ++k) {
@@ -221,7 +223,7 @@ TEST_CASE("planner: actions stay within asymmetric bounds", "[planner]") {
 }
 
 TEST_CASE("planner: a diverging model gives +inf cost, never NaN actions", "[planner]") {
-  const auto kind = GENERATE(values(kKinds));
+  const auto kind = GENERATE(from_range(kKinds));
   CAPTURE(PlannerKindName(kind));
   PlannerOptions options = Options(kind);
 
@@ -381,7 +383,7 @@ TEST_CASE("Rollout keeps angle pairs on the unit circle", "[planner][rollout]") 
 }
 
 TEST_CASE("planner: expected_cost is the cost of the returned plan", "[planner]") {
-  const auto kind = GENERATE(values(kKinds));
+  const auto kind = GENERATE(from_range(kKinds));
   CAPTURE(PlannerKindName(kind));
   const auto model = DoubleIntegrator();
   const ControlProblem problem =
@@ -446,15 +448,15 @@ TEST_CASE("PlannerOptions: defaults, names, validation", "[planner]") {
         std::string::npos);
   CHECK(message([](PlannerOptions& o) {
           o.kind = PlannerOptions::Kind::kCem;
-          o.iterations = 0;
+          o.cem.iterations = 0;
         }).find("iterations") != std::string::npos);
   CHECK(message([](PlannerOptions& o) {
           o.kind = PlannerOptions::Kind::kCem;
-          o.alpha = -0.5;
+          o.cem.alpha = -0.5;
         }).find("alpha") != std::string::npos);
   CHECK(message([](PlannerOptions& o) {
           o.kind = PlannerOptions::Kind::kCem;
-          o.init_std = -1.0;
+          o.cem.init_std = -1.0;
         }).find("init_std") != std::string::npos);
 }
 

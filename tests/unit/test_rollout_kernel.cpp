@@ -19,6 +19,7 @@
 #include "model/sparse_model.hpp"
 #include "nn/kernel_isa.hpp"
 #include "planner/planner.hpp"
+#include "planner/planner_kinds.hpp"
 #include "planner/rollout_internal.hpp"
 #include "test_util.hpp"
 
@@ -790,14 +791,14 @@ TEST_CASE("ensembles: identical members plan exactly as the aggregate model",
                                    std::vector<Eigen::MatrixXd>(6, xi));
   const ControlProblem p = AngleProblem();
   const Eigen::VectorXd x0 = Eigen::Vector3d(1.0, 0.0, 0.1);
-  for (auto kind : {PlannerOptions::Kind::kRandomShooting, PlannerOptions::Kind::kCem}) {
+  for (auto kind : SamplingPlannerKinds()) {
     for (Uncertainty mode : {Uncertainty::kTsInf, Uncertainty::kTs1, Uncertainty::kMeanStd}) {
       CAPTURE(PlannerKindName(kind), UncertaintyName(mode));
       PlannerOptions o;
       o.kind = kind;
       o.population = 200;
       o.horizon = 15;
-      o.iterations = 3;
+      o.cem.iterations = 3;
       o.particles = 4;
       PlannerOptions e = o;
       e.uncertainty = mode;
@@ -823,7 +824,7 @@ struct IsaGuard {
 TEST_CASE("planners: every path chooses the portable path's actions", "[planner][kernel]") {
   IsaGuard guard;
   const Case c = Cases()[0];
-  for (auto kind : {PlannerOptions::Kind::kRandomShooting, PlannerOptions::Kind::kCem}) {
+  for (auto kind : SamplingPlannerKinds()) {
     PlannerOptions o;
     o.kind = kind;
     o.population = 1000;
@@ -899,9 +900,9 @@ class LinearTerminal final : public TerminalCost {
 TEST_CASE("planners: a guide's terminal cost is in every sequence's cost for that plan only",
           "[planner]") {
   const Case c = Cases()[0];
-  for (auto kind : {PlannerOptions::Kind::kRandomShooting, PlannerOptions::Kind::kCem,
-                    PlannerOptions::Kind::kIlqr}) {
-    CAPTURE(PlannerKindName(kind));
+  for (const PlannerKindRow& row : PlannerKinds()) {
+    const PlannerOptions::Kind kind = row.kind;
+    CAPTURE(row.name);
     PlannerOptions o;
     o.kind = kind;
     o.population = 300;
@@ -954,7 +955,7 @@ TEST_CASE("planners: the same bits on one thread or two, with ensembles too", "[
   const auto ensemble = PendulumEnsemble(5);
   const ControlProblem p = AngleProblem();
   const Eigen::VectorXd x0 = Eigen::Vector3d(1.0, 0.0, 0.0);
-  for (auto kind : {PlannerOptions::Kind::kRandomShooting, PlannerOptions::Kind::kCem}) {
+  for (auto kind : SamplingPlannerKinds()) {
     for (Uncertainty mode : {Uncertainty::kAggregate, Uncertainty::kTsInf, Uncertainty::kTs1}) {
       CAPTURE(PlannerKindName(kind), UncertaintyName(mode));
       PlannerOptions o;

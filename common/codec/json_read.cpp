@@ -36,16 +36,26 @@ std::string Shown(const json& v) {
 }
 
 Fields::Fields(const json& v, std::string path, std::initializer_list<const char*> allowed,
-               const char* hint)
+               const std::string& hint)
     : v_(v), path_(std::move(path)) {
-  if (!v.is_object()) {
+  Check(allowed.begin(), allowed.end(), hint);
+}
+
+Fields::Fields(const json& v, std::string path, const std::vector<const char*>& allowed,
+               const std::string& hint)
+    : v_(v), path_(std::move(path)) {
+  Check(allowed.data(), allowed.data() + allowed.size(), hint);
+}
+
+void Fields::Check(const char* const* begin, const char* const* end,
+                   const std::string& hint) const {
+  if (!v_.is_object()) {
     ThrowInvalid((path_.empty() ? std::string("the body") : path_) + " must be an object, not " +
-                 TypeName(v));
+                 TypeName(v_));
   }
-  for (const auto& item : v.items()) {
+  for (const auto& item : v_.items()) {
     const std::string& key = item.key();  // not a structured binding: clang 14 cannot capture one
-    const bool known =
-        std::any_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; });
+    const bool known = std::any_of(begin, end, [&](const char* a) { return key == a; });
     if (!known) {
       ThrowInvalid(Join(path_, ShownText(key, 40)) + " is not a known field" + hint);
     }

@@ -1,8 +1,8 @@
 #pragma once
-// Reading request JSON with the field's path in every message ("planner.horizon must be an
-// integer, not a string"). Types, shapes and finiteness are checked here; ranges are the
-// core's (SessionConfig::Validate and the options' Validate), and ThrowIssue puts a core
-// FieldIssue into the request's terms.
+// Reading request JSON (the daemon's, and the client's where it shares a codec) with the field's
+// path in every message ("planner.horizon must be an integer, not a string"). Types, shapes and
+// finiteness are checked here; ranges are the core's (SessionConfig::Validate and the options'
+// Validate), and ThrowIssue puts a core FieldIssue into the request's terms.
 
 #include <Eigen/Dense>
 #include <cstdint>
@@ -28,7 +28,10 @@ std::string Shown(const json& v);
 class Fields {
  public:
   Fields(const json& v, std::string path, std::initializer_list<const char*> allowed,
-         const char* hint = "");
+         const std::string& hint = "");
+  // The same over a list built at run time (a kind table's fields).
+  Fields(const json& v, std::string path, const std::vector<const char*>& allowed,
+         const std::string& hint = "");
 
   const json* Find(const char* key) const;
   const json& Need(const char* key) const;  // "<path>.key is required"
@@ -38,6 +41,8 @@ class Fields {
  private:
   const json& v_;
   std::string path_;
+
+  void Check(const char* const* begin, const char* const* end, const std::string& hint) const;
 };
 
 double Number(const json& v, const std::string& field);  // finite
