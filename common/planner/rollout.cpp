@@ -352,30 +352,14 @@ rollout::KernelProgram ProgramOf(const SparseProgram& p) {
   return {p.ops.data(), static_cast<int32_t>(p.ops.size()), p.outputs.data(), p.nonzeros.data()};
 }
 
-void RunKernel(const Evaluation& e, const KernelForm& form, nn::KernelIsa isa, RolloutScratch* s,
-               int threads) {
+// The programs (0 the model's own, 1 + m member m's; the union for drawn members), the member
+// draws and the slot layout.
+void SetPrograms(const Evaluation& e, const KernelForm& form, RolloutScratch* s,
+                 rollout::KernelArgs* args) {
+  rollout::KernelArgs& a = *args;
   const DynamicsModel& model = e.model;
   const SparseProgram& program = *form.program;
-  const int nx = model.state_dim(), h = e.actions.horizon, nv = program.nv;
-  if (nv > kKernelMaxVelocities) {
-    throw Error(ErrorCode::kInternal, "rollout: the kernel solves nv ≤ 3");
-  }
-  const Eigen::Index n = e.actions.rows;
-  rollout::KernelArgs a;
-  a.nx = nx;
-  a.nu = model.action_dim();
-  a.horizon = h;
-  a.last_step = e.last_step;
-  a.score = e.score;
-  a.step = model.time() == ModelTime::kDiscrete ? rollout::Step::kDiscrete
-           : e.integrator == Integrator::kRk4   ? rollout::Step::kRk4
-                                                : rollout::Step::kEuler;
-  a.dt = e.problem.dt;
-  a.x0 = e.x0.data();
-  a.nv = nv;
-  a.velocities = program.velocities.data();
-
-  // Programs: 0 the model's own, 1 + m member m's; the union for drawn members.
+  const int nx = model.state_dim(), nv = program.nv;
   const int members = model.ensemble_size();
   s->programs.clear();
   s->programs.push_back(ProgramOf(program));
@@ -401,7 +385,12 @@ void RunKernel(const Evaluation& e, const KernelForm& form, nn::KernelIsa isa, R
   a.slot_base = slot_base;
   a.mass_base = slot_base + 5 * nx;
   a.slots = a.mass_base + nv * nv + 2;
+}
 
+// The angle pairs and the cost terms, references sampled at every step.
+void SetCost(const Evaluation& e, RolloutScratch* s, rollout::KernelArgs* args) {
+  rollout::KernelArgs& a = *args;
+  const int nx = e.model.state_dim(), h = e.actions.horizon;
   s->angles.clear();
   for (const AnglePair& p : e.problem.angles) {
     s->angles.push_back(p.cos_index);
@@ -442,15 +431,11 @@ void RunKernel(const Evaluation& e, const KernelForm& form, nn::KernelIsa isa, R
   a.cost = s->cost.data();
   a.num_cost = static_cast<int32_t>(s->cost.size());
   a.references = s->references.data();
-  a.actions = e.actions.steps;
-  a.ld = e.actions.ld;
-  a.costs = e.costs;
-  a.states = e.states;
-  a.terminal = e.terminal;
-  a.terminal_ld = e.terminal_ld;
-  a.draw = e.draw;
-  a.draw_normal = e.draw_normal;
+}
 
+// Every copy's candidates in blocks of kBlockRows rows: the work items.
+void SetBlocks(const Evaluation& e, RolloutScratch* s) {
+  const Eigen::Index n = e.actions.rows;
   s->blocks.clear();
   const int copies = static_cast<int>(e.batch.members.size());
   for (int copy = 0; copy < copies; ++copy) {
@@ -465,6 +450,44 @@ void RunKernel(const Evaluation& e, const KernelForm& form, nn::KernelIsa isa, R
       s->blocks.push_back(b);
     }
   }
+}
+
+void RunKernel(const Evaluation& e, const KernelForm& form, nn::KernelIsa isa, RolloutScratch* s,
+               int threads) {
+  const DynamicsModel& model = e.model;
+  const SparseProgram& program = *form.program;
+  const int nx = model.state_dim(), h = e.actions.horizon, nv = program.nv;
+  if (nv > kKernelMaxVelocities) {
+    throw Error(ErrorCode::kInternal, "rollout: the kernel solves nv ≤ 3");
+  }
+  const Eigen::Index n = e.actions.rows;
+  rollout::KernelArgs a;
+  a.nx = nx;
+  a.nu = model.action_dim();
+  a.horizon = h;
+  a.last_step = e.last_step;
+  a.score = e.score;
+  a.step = model.time() == ModelTime::kDiscrete ? rollout::Step::kDiscrete
+           : e.integrator == Integrator::kRk4   ? rollout::Step::kRk4
+                                                : rollout::Step::kEuler;
+  a.dt = e.problem.dt;
+  a.x0 = e.x0.data();
+  a.nv = nv;
+  a.velocities = program.velocities.data();
+
+  SetPrograms(e, form, s, &a);
+  SetCost(e, s, &a);
+  a.actions = e.actions.steps;
+  a.ld = e.actions.ld;
+  a.costs = e.costs;
+  a.states = e.states;
+  a.terminal = e.terminal;
+  a.terminal_ld = e.terminal_ld;
+  a.draw = e.draw;
+  a.draw_normal = e.draw_normal;
+
+  SetBlocks(e, s);
+  const int copies = static_cast<int>(e.batch.members.size());
   const rollout::IsaKernels& kernels = KernelsFor(isa);
   const size_t scratch = static_cast<size_t>(a.slots) * rollout::kBlockRows;
   const double work = static_cast<double>(n) * copies * h;
@@ -609,75 +632,6 @@ Eigen::MatrixXd Rollout(const DynamicsModel& model, const ControlProblem& proble
     Run(e, options, &ws);
   }
   return states;
-}
-
-// ---- uncertainty ---------------------------------------------------------------------------
-
-UncertaintyBatch MakeUncertaintyBatch(Uncertainty mode, int members, int particles,
-                                      const DrawStream& member_draws) {
-  UncertaintyBatch u;
-  u.batch.member_draws = member_draws;
-  u.mode = members > 0 ? mode : Uncertainty::kAggregate;
-  switch (u.mode) {
-    case Uncertainty::kAggregate:
-      u.batch.members = {kAggregateMember};
-      u.weights = {1.0};
-      break;
-    case Uncertainty::kTsInf:
-      for (int m = 0; m < members && m < particles; ++m) {
-        u.batch.members.push_back(m);
-        // Particles p ≡ m (mod members), p < particles.
-        u.weights.push_back(static_cast<double>((particles - 1 - m) / members + 1));
-      }
-      break;
-    case Uncertainty::kTs1:
-      u.batch.members.assign(static_cast<size_t>(particles), kDrawnMember);
-      u.weights.assign(static_cast<size_t>(particles), 1.0);
-      break;
-    case Uncertainty::kMeanStd:
-      for (int m = 0; m < members; ++m) u.batch.members.push_back(m);
-      u.weights.assign(static_cast<size_t>(members), 1.0);
-      break;
-  }
-  return u;
-}
-
-void AggregateCosts(const Eigen::MatrixXd& copy_costs, const UncertaintyBatch& batch, double kappa,
-                    DivergencePolicy policy, Eigen::VectorXd* costs) {
-  const Eigen::Index n = copy_costs.rows(), copies = copy_costs.cols();
-  if (copies != static_cast<Eigen::Index>(batch.weights.size())) {
-    throw Error(ErrorCode::kInternal, "AggregateCosts: one weight per copy");
-  }
-  costs->resize(n);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    double weight = 0.0, sum = 0.0;
-    bool diverged = false;
-    for (Eigen::Index s = 0; s < copies; ++s) {
-      const double c = copy_costs(i, s);
-      if (!std::isfinite(c)) {
-        diverged = true;
-        continue;
-      }
-      weight += batch.weights[static_cast<size_t>(s)];
-      sum += batch.weights[static_cast<size_t>(s)] * c;
-    }
-    if ((diverged && policy == DivergencePolicy::kAnyDiverged) || weight == 0.0) {
-      (*costs)(i) = kInf;
-      continue;
-    }
-    const double mean = sum / weight;
-    if (batch.mode != Uncertainty::kMeanStd) {
-      (*costs)(i) = mean;
-      continue;
-    }
-    double ss = 0.0;
-    for (Eigen::Index s = 0; s < copies; ++s) {
-      const double c = copy_costs(i, s);
-      if (std::isfinite(c)) ss += batch.weights[static_cast<size_t>(s)] * (c - mean) * (c - mean);
-    }
-    const double cost = mean + kappa * std::sqrt(ss / weight);
-    (*costs)(i) = std::isfinite(cost) ? cost : kInf;
-  }
 }
 
 }  // namespace sindyrl
