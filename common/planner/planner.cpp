@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "core/error.hpp"
+#include "planner/planner_kinds.hpp"
 
 namespace sindyrl {
 
@@ -81,18 +82,8 @@ Issue PlannerOptions::Validate() const {
   if (population < 1 || population > 1000000) {
     return FieldIssue{"population", IntegerRange(1, 1000000)};
   }
-  if (kind == Kind::kCem) {
-    if (Issue i = cem.Validate(population)) return i;
-  }
-  if (kind == Kind::kIlqr) {
-    if (Issue i = ilqr.Validate()) return i->Under("ilqr");
-    // The backward pass needs one differentiable model: particles or members' statistics have
-    // no Jacobian to follow.
-    if (uncertainty != Uncertainty::kAggregate) {
-      return FieldIssue{"uncertainty.mode", std::string("is ") + UncertaintyName(uncertainty) +
-                                                "; the ilqr planner supports only aggregate"};
-    }
-  }
+  // The kind's own options (its row's validate).
+  if (Issue i = PlannerKindOf(kind).validate(*this)) return i;
   if (particles < 1 || particles > 1000) {
     return FieldIssue{"uncertainty.particles", IntegerRange(1, 1000)};
   }

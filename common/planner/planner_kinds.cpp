@@ -36,6 +36,7 @@ PlannerKindRow RandomShootingRow() {
   PlannerKindRow r;
   r.kind = PlannerOptions::Kind::kRandomShooting;
   r.sampling = true;
+  r.validate = [](const PlannerOptions&) -> Issue { return std::nullopt; };
   r.make = MakeRandomShootingPlanner;
   r.plan_budget = [](const PlannerOptions& p, int, int) { return SampledRows(p, 1); };
   r.budget_terms = "planner.population × planner.horizon";
@@ -49,6 +50,7 @@ PlannerKindRow CemRow() {
   r.kind = PlannerOptions::Kind::kCem;
   r.sampling = true;
   r.fields = {"iterations", "elites", "alpha", "init_std", "min_std"};
+  r.validate = [](const PlannerOptions& p) { return p.cem.Validate(p.population); };
   r.make = MakeCemPlanner;
   r.plan_budget = [](const PlannerOptions& p, int, int) {
     return SampledRows(p, p.cem.iterations);
@@ -66,6 +68,16 @@ PlannerKindRow IlqrRow() {
   r.kind = PlannerOptions::Kind::kIlqr;
   r.fields = {"ilqr"};
   r.refused_hint = " for planner.kind ilqr (its options are under planner.ilqr)";
+  r.validate = [](const PlannerOptions& p) -> Issue {
+    if (Issue i = p.ilqr.Validate()) return i->Under("ilqr");
+    // The backward pass needs one differentiable model: particles or members' statistics have
+    // no Jacobian to follow.
+    if (p.uncertainty != Uncertainty::kAggregate) {
+      return FieldIssue{"uncertainty.mode", std::string("is ") + UncertaintyName(p.uncertainty) +
+                                                "; the ilqr planner supports only aggregate"};
+    }
+    return std::nullopt;
+  };
   r.make = MakeIlqrPlanner;
   // In row-steps of a rollout: per iteration the line search rolls line_search_steps closed
   // loops and scores them again as the planners do (2 row-steps each per step), and the

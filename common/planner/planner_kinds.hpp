@@ -26,6 +26,9 @@ struct PlannerKindRow {
   bool sampling = false;
   // Appended to "planner.x is not a known field" when x is another kind's field.
   std::string refused_hint;
+  // The kind's own options, after the common fields and before the uncertainty's (ids as
+  // PlannerOptions::Validate's); nothing when they are right.
+  Issue (*validate)(const PlannerOptions& options);
   std::unique_ptr<Planner> (*make)(const PlannerOptions& options);  // options already valid
   // The daemon's plan budget: rollout row-steps of one plan on nx states and nu actions.
   int64_t (*plan_budget)(const PlannerOptions& options, int nx, int nu);
