@@ -69,7 +69,7 @@ PlannerOptions CemPlanner(int population, int horizon, int iterations) {
   p.kind = PlannerOptions::Kind::kCem;
   p.population = population;
   p.horizon = horizon;
-  p.iterations = iterations;
+  p.cem.iterations = iterations;
   return p;
 }
 
