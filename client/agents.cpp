@@ -5,6 +5,7 @@
 #include "codec/planner_codec.hpp"
 #include "mechanics/mechanics.hpp"
 #include "model/model_kind.hpp"
+#include "names.hpp"
 #include "session/session_config.hpp"
 
 namespace sindyrl {
@@ -88,12 +89,13 @@ std::vector<Agent> BuildAgents() {
   std::vector<Agent> agents;
 
   agents.push_back(
-      {"sindy", "online SINDy-RL: STLSQ refit periodically on a sliding window",
+      {names::kSindy, "online SINDy-RL: STLSQ refit periodically on a sliding window",
        Agent::Driver::kSession, [](const Environment& env, uint64_t, const json& planner) {
          return json{{"model", SindyModel(env)}, {"refit", OnlineRefit(env)}, {"planner", planner}};
        }});
 
-  Agent offline{"sindy-offline", "SINDy fitted once on a short random-action dataset, then fixed",
+  Agent offline{names::kSindyOffline,
+                "SINDy fitted once on a short random-action dataset, then fixed",
                 Agent::Driver::kSession, [](const Environment& env, uint64_t, const json& planner) {
                   return json{{"model", SindyModel(env)},
                               {"refit", {{"every", 0}, {"window", 0}, {"min_samples", 1}}},
@@ -104,8 +106,8 @@ std::vector<Agent> BuildAgents() {
 
   // The study's least-squares baseline: ridge α = 1e-4, refit every 100 on the latest 2,000.
   agents.push_back(
-      {"ls", "ridge least squares on the same library, no thresholding", Agent::Driver::kSession,
-       [](const Environment& env, uint64_t, const json& planner) {
+      {names::kLs, "ridge least squares on the same library, no thresholding",
+       Agent::Driver::kSession, [](const Environment& env, uint64_t, const json& planner) {
          return json{
              {"model",
               {{"kind", ModelKindName(ModelKind::kLs)},
@@ -119,7 +121,7 @@ std::vector<Agent> BuildAgents() {
   // The study's neural-network model in the same loop as SINDy-RL: the daemon trains it on
   // the sliding window and plans through it (settings and their reasons: docs/experiments.md).
   agents.push_back(
-      {"nn", "feed-forward network dynamics model (model.kind nn) in the planner",
+      {names::kNn, "feed-forward network dynamics model (model.kind nn) in the planner",
        Agent::Driver::kSession, [](const Environment& env, uint64_t seed, const json& planner) {
          return json{{"model", NnModel(env, seed)}, {"refit", NnRefit(env)}, {"planner", planner}};
        }});
@@ -134,11 +136,12 @@ std::vector<Agent> BuildAgents() {
     a.plans = false;
     return a;
   };
-  agents.push_back(dqn("dqn", "model-free DQN on the state (agent.kind dqn), online", "state"));
+  agents.push_back(
+      dqn(names::kDqn, "model-free DQN on the state (agent.kind dqn), online", "state"));
   // The tracking task is not Markov in the state alone: the reference is part of it.
-  agents.push_back(dqn("dqn-ref", "DQN observing the state and the cost's reference, online",
+  agents.push_back(dqn(names::kDqnRef, "DQN observing the state and the cost's reference, online",
                        "state+reference"));
-  Agent trained = dqn("dqn-ref-trained",
+  Agent trained = dqn(names::kDqnRefTrained,
                       "dqn-ref after " + std::to_string(kDqnTrainingEpisodes) +
                           " training episodes in the same session; scored greedily",
                       "state+reference");
@@ -148,7 +151,7 @@ std::vector<Agent> BuildAgents() {
 
   // Policies learned in the model (agent.kind dyna): the policy alone, and the planner it
   // guides (before the first trained policy the planner acts in both).
-  agents.push_back({"dyna",
+  agents.push_back({names::kDyna,
                     "SINDy-RL's model plus a policy trained in it after each refit; acts with "
                     "the policy (agent.kind dyna)",
                     Agent::Driver::kSession,
@@ -156,14 +159,14 @@ std::vector<Agent> BuildAgents() {
                       return Dyna(env, seed, planner, "policy");
                     }});
   agents.push_back(
-      {"dyna-guided", "dyna with the planner seeded by the policy's rollout (act guided)",
+      {names::kDynaGuided, "dyna with the planner seeded by the policy's rollout (act guided)",
        Agent::Driver::kSession, [](const Environment& env, uint64_t seed, const json& planner) {
          return Dyna(env, seed, planner, "guided");
        }});
 
-  agents.push_back({"oracle", "the true dynamics inside the core's planner, client side",
+  agents.push_back({names::kOracle, "the true dynamics inside the core's planner, client side",
                     Agent::Driver::kOracle, nullptr});
-  Agent zero{"zero", "u = 0 throughout", Agent::Driver::kZero, nullptr};
+  Agent zero{names::kZero, "u = 0 throughout", Agent::Driver::kZero, nullptr};
   zero.plans = false;
   agents.push_back(zero);
   return agents;

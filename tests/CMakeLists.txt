@@ -67,6 +67,14 @@ else()
   message(STATUS "no python3: the fixture drift check is not registered")
 endif()
 
+# Source rules: no function over 100 lines in common/, server/, client/ (the kernel exempt),
+# with a self-test of the checker on synthetic sources.
+if(SINDYRL_REFERENCE_PYTHON)
+  add_test(NAME "source/no function over 100 lines"
+    COMMAND ${SINDYRL_REFERENCE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/source/test_long_functions.py)
+  set_tests_properties("source/no function over 100 lines" PROPERTIES TIMEOUT 60)
+endif()
+
 # `sindyrl simulate` against an independent implementation of the benchmark environments
 # (docs/environments.md restates their definition).
 if(SINDYRL_REFERENCE_PYTHON AND TARGET sindyrl)

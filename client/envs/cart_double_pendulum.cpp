@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "names.hpp"
 #include "shared.hpp"
 
 namespace sindyrl {
@@ -115,7 +116,7 @@ class CartDoublePendulumModel : public DynamicsModel {
 class CartDoublePendulum : public Environment {
  public:
   explicit CartDoublePendulum(const CartDoublePendulumParams& params) : params_(params) {}
-  std::string name() const override { return "cart-double-pendulum"; }
+  std::string name() const override { return names::kCartDoublePendulum; }
   double dt() const override { return 0.05; }
   int episode_steps() const override { return 400; }
   double u_low() const override { return -kCdpForce; }
@@ -219,7 +220,7 @@ class CartDoublePendulum : public Environment {
   }
   EnvReport report() const override {
     EnvReport r;
-    r.label = "cart-double-pendulum";
+    r.label = names::kCartDoublePendulum;
     return r;
   }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "names.hpp"
 #include "shared.hpp"
 
 namespace sindyrl {
@@ -69,7 +70,7 @@ class CartpoleModel : public DynamicsModel {
 
 class Cartpole : public Environment {
  public:
-  std::string name() const override { return "cartpole"; }
+  std::string name() const override { return names::kCartpole; }
   double dt() const override { return 0.05; }
   int episode_steps() const override { return 400; }
   double u_low() const override { return -kCartForce; }

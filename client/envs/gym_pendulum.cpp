@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "names.hpp"
 #include "shared.hpp"
 
 namespace sindyrl {
@@ -25,7 +26,7 @@ struct GymAccel {
 
 class GymPendulum : public Environment {
  public:
-  std::string name() const override { return "gym-pendulum"; }
+  std::string name() const override { return names::kGymPendulum; }
   double dt() const override { return 0.05; }
   int episode_steps() const override { return 200; }
   double u_low() const override { return -kMaxTorque; }

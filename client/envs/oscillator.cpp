@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "names.hpp"
 #include "shared.hpp"
 
 namespace sindyrl {
@@ -42,7 +43,7 @@ class OscillatorModel : public DynamicsModel {
 
 class Oscillator : public Environment {
  public:
-  std::string name() const override { return "oscillator"; }
+  std::string name() const override { return names::kOscillator; }
   double dt() const override { return 0.05; }
   int episode_steps() const override { return 1000; }
   double u_low() const override { return -4.0; }
@@ -125,7 +126,7 @@ class Oscillator : public Environment {
     r.study = true;
     r.physics = EnvReport::Physics::kStiffnessDamping;
     r.true_terms = {{"p", "v"}, {"v", "p"}, {"v", "v"}, {"v", "u"}};
-    r.label = "oscillator";
+    r.label = names::kOscillator;
     return r;
   }
 };

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "names.hpp"
 #include "shared.hpp"
 
 namespace sindyrl {
@@ -21,7 +22,7 @@ struct PendulumAccel {
 class Pendulum : public Environment {
  public:
   explicit Pendulum(const PendulumParams& params) : params_(params) {}
-  std::string name() const override { return "pendulum"; }
+  std::string name() const override { return names::kPendulum; }
   double dt() const override { return 0.05; }
   int episode_steps() const override { return 400; }
   double u_low() const override { return -4.0; }
@@ -80,7 +81,7 @@ class Pendulum : public Environment {
                     {"thdot", "sin_th"},
                     {"thdot", "thdot"},
                     {"thdot", "u"}};
-    r.label = "pendulum";
+    r.label = names::kPendulum;
     return r;
   }
 

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "agents.hpp"
+#include "names.hpp"
 #include "paper/report.hpp"
 #include "paper/stats.hpp"
 
@@ -117,7 +118,7 @@ void PendulumV1PerSeed(const std::vector<Job>& jobs, const std::vector<size_t>& 
   for (size_t e = 1; e <= episodes; ++e) md << "---|";
   md << "---|\n";
   for (size_t i : ids) {
-    if (ex[i].agent != "sindy") continue;
+    if (ex[i].agent != names::kSindy) continue;
     for (const Job* j : JobsOf(jobs, static_cast<int>(i))) {
       md << "| `" << ex[i].id << "` | " << j->seed << " |";
       if (!j->result) {
@@ -158,7 +159,7 @@ void PendulumV1Targets(const std::vector<Job>& jobs, std::ostream& md) {
 }
 
 void PendulumV1(const std::vector<Job>& jobs, std::ostream& md) {
-  const std::vector<size_t> ids = OfEnv(jobs, "gym-pendulum");
+  const std::vector<size_t> ids = OfEnv(jobs, names::kGymPendulum);
   if (ids.empty()) return;
   size_t episodes = 0;
   int64_t per_episode = 0;
@@ -186,7 +187,7 @@ std::string SuccessCell(const RunResult& r) {
 }
 
 void Cartpole(const std::vector<Job>& jobs, std::ostream& md) {
-  const std::vector<size_t> ids = OfEnv(jobs, "cartpole");
+  const std::vector<size_t> ids = OfEnv(jobs, names::kCartpole);
   if (ids.empty()) return;
   const auto& ex = Experiments();
   md << "\n### Cart-pole swing-up (PILCO's)\n\n"
@@ -221,7 +222,7 @@ void Cartpole(const std::vector<Job>& jobs, std::ostream& md) {
     }
   }
   for (size_t i : ids) {
-    if (ex[i].agent != "sindy") continue;
+    if (ex[i].agent != names::kSindy) continue;
     int within = 0, pilco = 0, n = 0;
     for (const Job* j : JobsOf(jobs, static_cast<int>(i))) {
       if (!j->result) continue;
@@ -292,7 +293,7 @@ int64_t StepsUntilUpright(const RunResult& result) {
 }
 
 void WriteBeyondTheStudy(const std::vector<Job>& jobs, std::ostream& md) {
-  if (OfEnv(jobs, "gym-pendulum").empty() && OfEnv(jobs, "cartpole").empty()) return;
+  if (OfEnv(jobs, names::kGymPendulum).empty() && OfEnv(jobs, names::kCartpole).empty()) return;
   md << "\n## Beyond the study\n\n"
      << "The study's claim is sample efficiency, and its second extension is harder control "
         "problems. These experiments measure both where the field compares: Gymnasium's "

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "envs.hpp"
+#include "names.hpp"
 #include "paper/beyond.hpp"
 #include "paper/gradient.hpp"
 #include "paper/stats.hpp"
@@ -13,7 +14,7 @@ using nlohmann::json;
 
 namespace {
 
-bool IsDyna(const Experiment& e) { return e.agent.rfind("dyna", 0) == 0; }
+bool IsDyna(const Experiment& e) { return e.agent.rfind(names::kDyna, 0) == 0; }
 
 // The rows beside dyna's on its environments: the planners and the oracle, as run elsewhere.
 bool IsReference(const Experiment& e) {

@@ -7,6 +7,7 @@
 
 #include "agents.hpp"
 #include "envs.hpp"
+#include "names.hpp"
 #include "paper/beyond.hpp"
 #include "paper/gradient.hpp"
 #include "paper/parameters.hpp"
@@ -361,7 +362,7 @@ const std::vector<FigureRow>& FigureTable() {
        "environment steps; dashed: SAC and TD3 after 20,000 steps (rl-baselines3-zoo); "
        "dotted black: the best achievable mean return (dynamic programming)",
        {},
-       "gym-pendulum",
+       names::kGymPendulum,
        DrawPendulumV1Learning},
       // SINDy-RL, every episode, beside the oracle and the zero action.
       {"fig9_cartpole",

@@ -4,6 +4,7 @@
 
 #include "agents.hpp"
 #include "envs.hpp"
+#include "names.hpp"
 #include "paper/beyond.hpp"
 #include "paper/stats.hpp"
 
@@ -11,10 +12,11 @@ namespace sindyrl {
 
 namespace {
 
-constexpr const char* kEnvs[] = {"pendulum", "gym-pendulum", "cartpole", "cart-double-pendulum"};
+constexpr const char* kEnvs[] = {names::kPendulum, names::kGymPendulum, names::kCartpole,
+                                 names::kCartDoublePendulum};
 
 bool IsGradientRow(const Experiment& e) {
-  return e.planner == PlannerOptions::Kind::kIlqr || e.env == "cart-double-pendulum";
+  return e.planner == PlannerOptions::Kind::kIlqr || e.env == names::kCartDoublePendulum;
 }
 
 // "ilqr 40 × 3" / "cem 300 × 30 × 10": the planner a row ran with.
@@ -34,7 +36,7 @@ std::string ResultCell(const std::string& env, const std::vector<const Job*>& ru
     if (!j->result) continue;
     ++n;
     const RunResult& r = *j->result;
-    if (env == "gym-pendulum") {
+    if (env == names::kGymPendulum) {
       returns.push_back(r.episodes.size() >= 2 ? MeanReturn(r, 2, 5) : MeanReturn(r, 1, 1));
       continue;
     }
@@ -49,7 +51,7 @@ std::string ResultCell(const std::string& env, const std::vector<const Job*>& ru
     }
   }
   if (!n) return "—";
-  if (env == "gym-pendulum") {
+  if (env == names::kGymPendulum) {
     const Stats s = Summarize(returns);
     return "return, ep. 2–5 (or ep. 1): " + Fixed(s.mean, 1) + " ± " + Fixed(s.std, 1);
   }
@@ -174,7 +176,7 @@ void WriteGradientPlanning(const std::vector<Job>& jobs, const std::vector<LqrBa
       const Agent& agent = FindAgent(ex[i].agent);
       // Each planner's plain row: online SINDy-RL or the oracle, no setting changed.
       const bool plain = ex[i].overrides.empty() && !ex[i].offline &&
-                         (ex[i].agent == "sindy" || ex[i].agent == "oracle");
+                         (ex[i].agent == names::kSindy || ex[i].agent == names::kOracle);
       if (ex[i].env == env && agent.plans && plain) rows.push_back(i);
     }
     if (rows.empty()) continue;

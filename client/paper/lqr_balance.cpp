@@ -8,6 +8,7 @@
 #include "envs.hpp"
 #include "http_client.hpp"
 #include "model/model_kind.hpp"
+#include "names.hpp"
 #include "runner.hpp"
 #include "scoped_session.hpp"
 
@@ -77,7 +78,7 @@ LqrBalance RunLqrBalance(const std::string& server, uint64_t seed) {
   LqrBalance r;
   r.seed = seed;
   try {
-    const auto env = MakeEnvironment("cartpole");
+    const auto env = MakeEnvironment(names::kCartpole);
     HttpClient http(server);
     Eigen::RowVectorXd k;
     Eigen::VectorXd upright(4);

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "envs.hpp"
+#include "names.hpp"
 #include "paper/beyond.hpp"
 #include "paper/stats.hpp"
 
@@ -26,11 +27,11 @@ struct Setting {
   double threshold;
 };
 constexpr Setting kSettings[] = {
-    {"cartpole", "mass_matrix", 400, 0.0, 0.08},
-    {"cartpole", "mass_matrix", 400, 0.05, 0.08},
-    {"cartpole", "explicit", 400, 0.0, 0.05},
-    {"cart-double-pendulum", "mass_matrix", 2000, 0.0, 0.05},
-    {"cart-double-pendulum", "explicit", 2000, 0.0, 0.05},
+    {names::kCartpole, "mass_matrix", 400, 0.0, 0.08},
+    {names::kCartpole, "mass_matrix", 400, 0.05, 0.08},
+    {names::kCartpole, "explicit", 400, 0.0, 0.05},
+    {names::kCartDoublePendulum, "mass_matrix", 2000, 0.0, 0.05},
+    {names::kCartDoublePendulum, "explicit", 2000, 0.0, 0.05},
 };
 
 // One term of a true equation: the velocity row it is in, its name with the factors in any

@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "http_client.hpp"
+#include "names.hpp"
 #include "paper/figures.hpp"
 #include "paper/gradient.hpp"
 #include "paper/lqr_balance.hpp"
@@ -74,9 +75,9 @@ std::vector<Experiment> OnlineEnsembleRows() {
   for (const std::string mode : kModes) {
     const std::string id =
         mode == "aggregate" ? "pendulum-ensemble" : "pendulum-ensemble-" + IdPart(mode);
-    out.push_back(Ensemble(
-        Midpoint(E(id, "pendulum", "sindy", 0.01, "E-SINDy online, midpoint, reduce, " + mode)),
-        mode));
+    out.push_back(Ensemble(Midpoint(E(id, names::kPendulum, names::kSindy, 0.01,
+                                      "E-SINDy online, midpoint, reduce, " + mode)),
+                           mode));
   }
   return out;
 }
@@ -94,7 +95,7 @@ std::vector<Experiment> UncertaintyRows() {
       for (const char* mode : kModes) {
         const std::string id =
             std::string("pendulum-offline") + std::to_string(n) + "-" + target + "-" + IdPart(mode);
-        Experiment e = E(id, "pendulum", "sindy-offline", 0.0,
+        Experiment e = E(id, names::kPendulum, names::kSindyOffline, 0.0,
                          std::string("E-SINDy offline, ") + std::to_string(n) + " transitions, " +
                              target + ", " + mode)
                            .Offline(n)
@@ -112,32 +113,34 @@ std::vector<Experiment> UncertaintyRows() {
 // The study's own: the pendulum swing-up and the drifting oscillator, every agent.
 std::vector<Experiment> StudyRows() {
   return {
-      E("pendulum-sindy", "pendulum", "sindy", 0.01, "SINDy-RL online"),
-      E("pendulum-sindy-offline", "pendulum", "sindy-offline", 0.0, "SINDy offline"),
-      E("oscillator-sindy", "oscillator", "sindy", 0.0, "SINDy-RL online"),
-      E("oscillator-nn", "oscillator", "nn", 0.0, "NN model"),
-      E("oscillator-dqn", "oscillator", "dqn", 0.0, "DQN (state), online"),
-      E("oscillator-dqn-ref", "oscillator", "dqn-ref", 0.0, "DQN (state + reference), online"),
-      E("oscillator-dqn-ref-trained", "oscillator", "dqn-ref-trained", 0.0,
+      E("pendulum-sindy", names::kPendulum, names::kSindy, 0.01, "SINDy-RL online"),
+      E("pendulum-sindy-offline", names::kPendulum, names::kSindyOffline, 0.0, "SINDy offline"),
+      E("oscillator-sindy", names::kOscillator, names::kSindy, 0.0, "SINDy-RL online"),
+      E("oscillator-nn", names::kOscillator, names::kNn, 0.0, "NN model"),
+      E("oscillator-dqn", names::kOscillator, names::kDqn, 0.0, "DQN (state), online"),
+      E("oscillator-dqn-ref", names::kOscillator, names::kDqnRef, 0.0,
+        "DQN (state + reference), online"),
+      E("oscillator-dqn-ref-trained", names::kOscillator, names::kDqnRefTrained, 0.0,
         "DQN (state + reference), trained 5 episodes first, scored greedy"),
-      E("oscillator-ls", "oscillator", "ls", 0.0, "LS (ridge α = 1e-4)"),
-      E("oscillator-oracle", "oscillator", "oracle", 0.0, "oracle (true model; spec ≈ 0.010)"),
-      E("oscillator-zero", "oscillator", "zero", 0.0, "zero action (spec 0.50)"),
+      E("oscillator-ls", names::kOscillator, names::kLs, 0.0, "LS (ridge α = 1e-4)"),
+      E("oscillator-oracle", names::kOscillator, names::kOracle, 0.0,
+        "oracle (true model; spec ≈ 0.010)"),
+      E("oscillator-zero", names::kOscillator, names::kZero, 0.0, "zero action (spec 0.50)"),
   };
 }
 
 // Beyond the study: the coefficient additions on the study's pendulum.
 std::vector<Experiment> PendulumCoefficientRows() {
   return {
-      Midpoint(E("pendulum-sindy-midpoint", "pendulum", "sindy", 0.01,
+      Midpoint(E("pendulum-sindy-midpoint", names::kPendulum, names::kSindy, 0.01,
                  "SINDy-RL online, midpoint, reduce")),
-      Midpoint(E("pendulum-sindy-midpoint-clean", "pendulum", "sindy", 0.0,
+      Midpoint(E("pendulum-sindy-midpoint-clean", names::kPendulum, names::kSindy, 0.0,
                  "SINDy-RL online, clean observations, midpoint, reduce")),
-      Discrete(E("pendulum-sindy-discrete", "pendulum", "sindy", 0.01,
+      Discrete(E("pendulum-sindy-discrete", names::kPendulum, names::kSindy, 0.01,
                  "SINDy-RL online, discrete map, reduce")),
-      Midpoint(E("pendulum-sindy-offline-midpoint", "pendulum", "sindy-offline", 0.0,
+      Midpoint(E("pendulum-sindy-offline-midpoint", names::kPendulum, names::kSindyOffline, 0.0,
                  "SINDy offline, midpoint, reduce")),
-      Discrete(E("pendulum-sindy-offline-discrete", "pendulum", "sindy-offline", 0.0,
+      Discrete(E("pendulum-sindy-offline-discrete", names::kPendulum, names::kSindyOffline, 0.0,
                  "SINDy offline, discrete map, reduce")),
   };
 }
@@ -145,25 +148,27 @@ std::vector<Experiment> PendulumCoefficientRows() {
 // The coefficient additions on the oscillator, and forgetting.
 std::vector<Experiment> OscillatorCoefficientRows() {
   return {
-      E("oscillator-sindy-midpoint", "oscillator", "sindy", 0.0, "SINDy-RL online, midpoint")
+      E("oscillator-sindy-midpoint", names::kOscillator, names::kSindy, 0.0,
+        "SINDy-RL online, midpoint")
           .With("model.derivative", "midpoint"),
-      E("oscillator-sindy-forget", "oscillator", "sindy", 0.0,
+      E("oscillator-sindy-forget", names::kOscillator, names::kSindy, 0.0,
         "SINDy-RL online, midpoint, half-life 10")
           .With("model.derivative", "midpoint")
           .With("refit.half_life", kOscillatorHalfLife),
       // The oscillator is linear: with the degree-1 library the short effective window of
       // forgetting has no quadratic terms to lend the stiffness to (half-life chosen on
       // seeds 10–14 among 3, 4, 5, 7).
-      E("oscillator-sindy-linear", "oscillator", "sindy", 0.0,
+      E("oscillator-sindy-linear", names::kOscillator, names::kSindy, 0.0,
         "SINDy-RL online, midpoint, degree-1 library")
           .With("model.derivative", "midpoint")
           .With("model.library.polynomial_degree", 1),
-      E("oscillator-sindy-linear-forget", "oscillator", "sindy", 0.0,
+      E("oscillator-sindy-linear-forget", names::kOscillator, names::kSindy, 0.0,
         "SINDy-RL online, midpoint, degree-1 library, half-life 4")
           .With("model.derivative", "midpoint")
           .With("model.library.polynomial_degree", 1)
           .With("refit.half_life", kLinearHalfLife),
-      E("oscillator-sindy-discrete", "oscillator", "sindy", 0.0, "SINDy-RL online, discrete map")
+      E("oscillator-sindy-discrete", names::kOscillator, names::kSindy, 0.0,
+        "SINDy-RL online, discrete map")
           .With("model.derivative", "discrete")
           .With("model.optimizer.threshold", 0.0025),
   };
@@ -173,28 +178,29 @@ std::vector<Experiment> OscillatorCoefficientRows() {
 // cart-pole swing-up (docs/experiments.md).
 std::vector<Experiment> BeyondRows() {
   return {
-      E("gym-pendulum-sindy-rs", "gym-pendulum", "sindy", 0.0, "SINDy-RL, random shooting",
-        kLearningEpisodes, PlannerOptions::Kind::kRandomShooting),
-      E("gym-pendulum-sindy-cem", "gym-pendulum", "sindy", 0.0, "SINDy-RL, CEM", kLearningEpisodes,
-        PlannerOptions::Kind::kCem),
-      E("gym-pendulum-nn", "gym-pendulum", "nn", 0.0, "NN model", kLearningEpisodes),
-      E("gym-pendulum-dqn", "gym-pendulum", "dqn", 0.0, "DQN", kLearningEpisodes),
-      E("gym-pendulum-oracle", "gym-pendulum", "oracle", 0.0, "oracle (true model, CEM)",
+      E("gym-pendulum-sindy-rs", names::kGymPendulum, names::kSindy, 0.0,
+        "SINDy-RL, random shooting", kLearningEpisodes, PlannerOptions::Kind::kRandomShooting),
+      E("gym-pendulum-sindy-cem", names::kGymPendulum, names::kSindy, 0.0, "SINDy-RL, CEM",
+        kLearningEpisodes, PlannerOptions::Kind::kCem),
+      E("gym-pendulum-nn", names::kGymPendulum, names::kNn, 0.0, "NN model", kLearningEpisodes),
+      E("gym-pendulum-dqn", names::kGymPendulum, names::kDqn, 0.0, "DQN", kLearningEpisodes),
+      E("gym-pendulum-oracle", names::kGymPendulum, names::kOracle, 0.0, "oracle (true model, CEM)",
         kLearningEpisodes),
-      E("cartpole-sindy", "cartpole", "sindy", 0.0, "SINDy-RL", kCartpoleEpisodes),
+      E("cartpole-sindy", names::kCartpole, names::kSindy, 0.0, "SINDy-RL", kCartpoleEpisodes),
       // Midpoint targets with RK4 rollouts, and an ensemble of 20 on them (chosen on seeds
       // 100–109, docs/experiments.md; ts1 there was worse at 40× the time, so it has no row).
-      E("cartpole-sindy-midpoint", "cartpole", "sindy", 0.0, "SINDy-RL, midpoint, RK4 rollouts",
-        kCartpoleEpisodes)
+      E("cartpole-sindy-midpoint", names::kCartpole, names::kSindy, 0.0,
+        "SINDy-RL, midpoint, RK4 rollouts", kCartpoleEpisodes)
           .With("model.derivative", "midpoint")
           .With("planner.integrator", "rk4"),
-      Ensemble(E("cartpole-ensemble", "cartpole", "sindy", 0.0,
+      Ensemble(E("cartpole-ensemble", names::kCartpole, names::kSindy, 0.0,
                  "E-SINDy (20), midpoint, RK4, aggregate", kCartpoleEpisodes)
                    .With("model.derivative", "midpoint")
                    .With("planner.integrator", "rk4"),
                "aggregate"),
-      E("cartpole-oracle", "cartpole", "oracle", 0.0, "oracle (true model, same planner)"),
-      E("cartpole-zero", "cartpole", "zero", 0.0, "zero action"),
+      E("cartpole-oracle", names::kCartpole, names::kOracle, 0.0,
+        "oracle (true model, same planner)"),
+      E("cartpole-zero", names::kCartpole, names::kZero, 0.0, "zero action"),
   };
 }
 
@@ -202,21 +208,23 @@ std::vector<Experiment> BeyondRows() {
 // rows above that sample, and the oracle with each planner (docs/experiments.md).
 std::vector<Experiment> GradientRows() {
   return {
-      E("pendulum-sindy-ilqr", "pendulum", "sindy", 0.01, "SINDy-RL online, iLQR", 1, kIlqr),
-      E("pendulum-oracle-ilqr", "pendulum", "oracle", 0.0, "oracle, iLQR", 1, kIlqr),
-      E("gym-pendulum-sindy-ilqr", "gym-pendulum", "sindy", 0.0, "SINDy-RL, iLQR",
+      E("pendulum-sindy-ilqr", names::kPendulum, names::kSindy, 0.01, "SINDy-RL online, iLQR", 1,
+        kIlqr),
+      E("pendulum-oracle-ilqr", names::kPendulum, names::kOracle, 0.0, "oracle, iLQR", 1, kIlqr),
+      E("gym-pendulum-sindy-ilqr", names::kGymPendulum, names::kSindy, 0.0, "SINDy-RL, iLQR",
         kLearningEpisodes, kIlqr),
-      E("gym-pendulum-oracle-ilqr", "gym-pendulum", "oracle", 0.0, "oracle (true model, iLQR)",
-        kLearningEpisodes, kIlqr),
-      E("cartpole-sindy-ilqr", "cartpole", "sindy", 0.0, "SINDy-RL, iLQR", kCartpoleEpisodes,
-        kIlqr),
-      E("cartpole-oracle-ilqr", "cartpole", "oracle", 0.0, "oracle (true model, iLQR)", 1, kIlqr),
-      E("cdp-oracle-ilqr", "cart-double-pendulum", "oracle", 0.0, "oracle (true model), iLQR", 1,
-        kIlqr),
-      E("cdp-oracle-cem", "cart-double-pendulum", "oracle", 0.0, "oracle (true model), CEM", 1,
-        kCem),
-      E("cdp-sindy-ilqr", "cart-double-pendulum", "sindy", 0.0, "SINDy-RL (degree 2), iLQR", 1,
-        kIlqr),
+      E("gym-pendulum-oracle-ilqr", names::kGymPendulum, names::kOracle, 0.0,
+        "oracle (true model, iLQR)", kLearningEpisodes, kIlqr),
+      E("cartpole-sindy-ilqr", names::kCartpole, names::kSindy, 0.0, "SINDy-RL, iLQR",
+        kCartpoleEpisodes, kIlqr),
+      E("cartpole-oracle-ilqr", names::kCartpole, names::kOracle, 0.0, "oracle (true model, iLQR)",
+        1, kIlqr),
+      E("cdp-oracle-ilqr", names::kCartDoublePendulum, names::kOracle, 0.0,
+        "oracle (true model), iLQR", 1, kIlqr),
+      E("cdp-oracle-cem", names::kCartDoublePendulum, names::kOracle, 0.0,
+        "oracle (true model), CEM", 1, kCem),
+      E("cdp-sindy-ilqr", names::kCartDoublePendulum, names::kSindy, 0.0,
+        "SINDy-RL (degree 2), iLQR", 1, kIlqr),
   };
 }
 
@@ -226,11 +234,11 @@ std::vector<Experiment> MassMatrixRows() {
     return e.With("model.form", "mass_matrix").With("model.derivative", "midpoint");
   };
   return {
-      mass_matrix(E("cartpole-sindy-mass-matrix", "cartpole", "sindy", 0.0,
+      mass_matrix(E("cartpole-sindy-mass-matrix", names::kCartpole, names::kSindy, 0.0,
                     "SINDy-RL, mass-matrix form, midpoint", kCartpoleEpisodes)),
       // Two iterations per act (chosen on seeds 100–102: 3/3 swing up and hold within three
       // episodes, one iteration 2/3): the learned model's plans need the second.
-      mass_matrix(E("cdp-sindy-mass-matrix-ilqr", "cart-double-pendulum", "sindy", 0.0,
+      mass_matrix(E("cdp-sindy-mass-matrix-ilqr", names::kCartDoublePendulum, names::kSindy, 0.0,
                     "SINDy-RL, mass-matrix form, midpoint, iLQR 40 × 2", kCartpoleEpisodes, kIlqr))
           .With("planner.ilqr.iterations", 2),
   };
@@ -241,17 +249,17 @@ std::vector<Experiment> MassMatrixRows() {
 std::vector<Experiment> DynaRows() {
   return {
       // Five episodes: the target is set at 1,000 real steps.
-      E("gym-pendulum-dyna", "gym-pendulum", "dyna", 0.0, "dyna, PPO, the policy acts",
+      E("gym-pendulum-dyna", names::kGymPendulum, names::kDyna, 0.0, "dyna, PPO, the policy acts",
         kDynaEpisodes),
-      E("gym-pendulum-dyna-gradient", "gym-pendulum", "dyna", 0.0,
+      E("gym-pendulum-dyna-gradient", names::kGymPendulum, names::kDyna, 0.0,
         "dyna, model gradients, the policy acts", kDynaEpisodes)
           .With("agent.policy.trainer", "gradient"),
-      E("gym-pendulum-dyna-guided", "gym-pendulum", "dyna-guided", 0.0,
+      E("gym-pendulum-dyna-guided", names::kGymPendulum, names::kDynaGuided, 0.0,
         "dyna, PPO, the policy guides CEM", kDynaEpisodes, PlannerOptions::Kind::kCem),
       // Five episodes: the target is set at 2,000 real steps.
-      E("cartpole-dyna", "cartpole", "dyna", 0.0,
+      E("cartpole-dyna", names::kCartpole, names::kDyna, 0.0,
         "dyna, PPO in the mass-matrix model, the policy acts", kDynaEpisodes),
-      E("oscillator-dyna", "oscillator", "dyna", 0.0, "dyna, PPO, the policy acts"),
+      E("oscillator-dyna", names::kOscillator, names::kDyna, 0.0, "dyna, PPO, the policy acts"),
   };
 }
 

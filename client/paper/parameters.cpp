@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "envs.hpp"
+#include "names.hpp"
 #include "paper/report.hpp"
 #include "paper/stats.hpp"
 
@@ -132,7 +133,7 @@ std::string ModeOf(const Experiment& e) {
 bool HasEnsemble(const Experiment& e) { return !e.Setting("model.ensemble").is_null(); }
 
 bool IsSparseAgent(const Experiment& e) {
-  return (e.agent == "sindy" || e.agent == "sindy-offline" || e.agent == "ls") &&
+  return (e.agent == names::kSindy || e.agent == names::kSindyOffline || e.agent == names::kLs) &&
          ReportOf(e.env).physics != EnvReport::Physics::kNone;
 }
 

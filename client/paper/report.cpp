@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "agents.hpp"
+#include "names.hpp"
 #include "paper/beyond.hpp"
 #include "paper/dyna.hpp"
 #include "paper/gradient.hpp"
@@ -27,7 +28,7 @@ namespace {
 // The study's table 1 (tracking MSE on its version of the oscillator), by agent. Its DQN
 // learned online for one episode, as our dqn and dqn-ref do.
 const std::map<std::string, double> kStudyMse = {
-    {"sindy", 0.18}, {"nn", 0.17}, {"dqn", 11.15}, {"dqn-ref", 11.15}};
+    {names::kSindy, 0.18}, {names::kNn, 0.17}, {names::kDqn, 11.15}, {names::kDqnRef, 11.15}};
 
 std::string PerSeedCell(const Job* j, const std::string& key, int digits) {
   if (!j->result) return "failed";
@@ -85,8 +86,8 @@ void BaselineDetails(const std::vector<Job>& jobs, std::ostringstream& md) {
   bool any = false;
   for (const size_t i : ExperimentsIn(jobs)) {
     const Experiment& e = ex[i];
-    const bool nn = e.agent == "nn";
-    const bool dqn = e.agent.rfind("dqn", 0) == 0;
+    const bool nn = e.agent == names::kNn;
+    const bool dqn = e.agent.rfind(names::kDqn, 0) == 0;
     if (!nn && !dqn) continue;
     if (!any) {
       md << "\n## Baselines: what the learners did (per seed)\n\n";
@@ -225,7 +226,7 @@ void StudyEquations(const std::vector<Job>& jobs, std::ostringstream& md) {
   md << "\n## Final equations of the SINDy models\n\n";
   for (const size_t i : ExperimentsIn(jobs)) {
     const Experiment& e = ex[i];
-    if (e.agent != "sindy" && e.agent != "sindy-offline") continue;
+    if (e.agent != names::kSindy && e.agent != names::kSindyOffline) continue;
     if (!ReportOf(e.env).study) continue;
     WriteFinalEquations(JobsOf(jobs, static_cast<int>(i)), e.title + " (<code>" + e.id + "</code>)",
                         md);

@@ -11,6 +11,7 @@
 
 #include "agents.hpp"
 #include "envs.hpp"
+#include "names.hpp"
 
 namespace sindyrl {
 
@@ -58,7 +59,7 @@ double EstimatedWork(const Experiment& e, const PaperOptions& options) {
   const double copies = e.Setting("planner.uncertainty").is_null() ? 1.0 : 20.0;
   // The planner kind's plan budget (the daemon's, budget.cpp), with nx + nu taken as 10.
   const double rows = static_cast<double>(PlannerKindOf(p.kind).plan_budget(p, 5, 5)) * copies;
-  return steps * rows * (e.agent == "nn" ? 30.0 : 1.0);
+  return steps * rows * (e.agent == names::kNn ? 30.0 : 1.0);
 }
 
 }  // namespace
