@@ -41,8 +41,8 @@ constexpr int kEvalStarts = 20, kTrainStarts = 4000, kEpisode = 200;
 int64_t ppo_budget = 3000000, gradient_budget = 20000000;
 
 // Pendulum-v1 (Gymnasium) as a discrete map on its observation (cos θ, sin θ, θ̇), as
-// client/envs.cpp's GymPendulum steps it: the speed first, clipped to ±8, then the angle by the
-// new speed, here a rotation of (cos θ, sin θ) so the map needs no atan2.
+// client/envs/gym_pendulum.cpp's GymPendulum steps it: the speed first, clipped to ±8, then the
+// angle by the new speed, here a rotation of (cos θ, sin θ) so the map needs no atan2.
 class GymPendulumMap final : public DynamicsModel {
  public:
   static constexpr double kA = 3.0 * 10.0 / 2.0, kB = 3.0, kDt = 0.05, kMaxSpeed = 8.0,

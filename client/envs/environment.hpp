@@ -129,7 +129,7 @@ class Environment {
   virtual nlohmann::json Metrics(const Trajectory& trajectory) const = 0;
   // What the paper's report reads of this environment's runs.
   virtual EnvReport report() const { return {}; }
-  // The mechanics fits' state distribution (client/mechanics_fit.cpp): a uniform box over the
+  // The mechanics fits' state distribution (client/paper/mechanics_fit.cpp): a uniform box over the
   // true state, (low, high) per component, drawn in state order; empty where no fit is made.
   virtual std::vector<std::pair<double, double>> fit_box() const { return {}; }
 

@@ -154,7 +154,7 @@ void WriteDynaPolicies(const std::vector<Job>& jobs, std::ostream& md) {
         "planner with the policy's rollout. Before the first trained policy the planner acts. "
         "Surrogate steps and training seconds are the session's totals (`GET .../policy`); "
         "the sparse policy's return is in the model, beside the network's on the same starts. "
-        "The rows' settings (client/envs.cpp) were chosen on seeds 100–104. Acting alone "
+        "The rows' settings (client/envs/) were chosen on seeds 100–104. Acting alone "
         "costs microseconds (`docs/performance.md`); a run's wall time is its trainings'.\n\n"
      << "| experiment | agent | result | surrogate steps | training s | wall ms per real step "
         "(training included) | sparse terms | sparse / network return (model) |\n"

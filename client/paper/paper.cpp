@@ -204,7 +204,7 @@ std::vector<Experiment> BeyondRows() {
   };
 }
 
-// Gradient-based planning: iLQR (each environment's settings, client/envs.cpp) beside the
+// Gradient-based planning: iLQR (each environment's settings, client/envs/) beside the
 // rows above that sample, and the oracle with each planner (docs/experiments.md).
 std::vector<Experiment> GradientRows() {
   return {

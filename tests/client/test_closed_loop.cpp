@@ -295,11 +295,10 @@ TEST_CASE("sindyrl paper --only runs a subset", "[closed_loop][cli]") {
     CHECK(e["runs"].size() == 2);
   }
   // In the table's order, whatever the order on the command line.
-  CHECK(ids == std::vector<std::string>{"gym-pendulum-dqn", "cartpole-sindy",
-                                        "cartpole-sindy-midpoint", "cartpole-ensemble",
-                                        "cartpole-oracle", "cartpole-zero",
-                                        "cartpole-sindy-ilqr", "cartpole-oracle-ilqr",
-                                        "cartpole-sindy-mass-matrix", "cartpole-dyna"});
+  CHECK(ids == std::vector<std::string>{
+                   "gym-pendulum-dqn", "cartpole-sindy", "cartpole-sindy-midpoint",
+                   "cartpole-ensemble", "cartpole-oracle", "cartpole-zero", "cartpole-sindy-ilqr",
+                   "cartpole-oracle-ilqr", "cartpole-sindy-mass-matrix", "cartpole-dyna"});
   CHECK_FALSE(std::filesystem::exists(out / "runs" / "oscillator-sindy-seed0"));
   const std::string report = ReadText(out / "report.md");
   CHECK_THAT(report, Catch::Contains("--only cartpole-* gym-pendulum-dqn") &&

@@ -1,7 +1,7 @@
 #pragma once
 // The true cart-pole for the mass-matrix tests on a daemon: PILCO's cart-pole as
-// client/envs/cartpole.cpp simulates it, observed as (x, ẋ, cos θ, sin θ, θ̇), and random transitions
-// of it.
+// client/envs/cartpole.cpp simulates it, observed as (x, ẋ, cos θ, sin θ, θ̇), and random
+// transitions of it.
 
 #include <array>
 #include <cmath>
