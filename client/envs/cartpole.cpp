@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "mechanics/mechanics.hpp"
 #include "names.hpp"
 #include "shared.hpp"
 
@@ -192,7 +193,7 @@ EnvDefaults Cartpole::defaults() const {
   // up and holds (seeds 100–102: from real step 838, 1223, 822; docs/experiments.md).
   d.dyna_refit_every = 100;
   d.dyna_policy = {{"steps_per_fit", 40000}, {"ppo", {{"epochs", 10}}}};
-  d.dyna_model = {{"form", "mass_matrix"}, {"derivative", "midpoint"}};
+  d.dyna_model = {{"form", ModelFormName(ModelForm::kMassMatrix)}, {"derivative", "midpoint"}};
   return d;
 }
 

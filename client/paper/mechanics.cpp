@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "envs.hpp"
+#include "mechanics/mechanics.hpp"
 #include "names.hpp"
 #include "paper/beyond.hpp"
 #include "paper/stats.hpp"
@@ -21,17 +22,17 @@ namespace {
 // friction (0.1); the cart-double-pendulum's friction term is 0.1/1.5 = 0.067, so 0.05 there.
 struct Setting {
   const char* env;
-  const char* form;
+  ModelForm form;
   int transitions;
   double sigma;
   double threshold;
 };
 constexpr Setting kSettings[] = {
-    {names::kCartpole, "mass_matrix", 400, 0.0, 0.08},
-    {names::kCartpole, "mass_matrix", 400, 0.05, 0.08},
-    {names::kCartpole, "explicit", 400, 0.0, 0.05},
-    {names::kCartDoublePendulum, "mass_matrix", 2000, 0.0, 0.05},
-    {names::kCartDoublePendulum, "explicit", 2000, 0.0, 0.05},
+    {names::kCartpole, ModelForm::kMassMatrix, 400, 0.0, 0.08},
+    {names::kCartpole, ModelForm::kMassMatrix, 400, 0.05, 0.08},
+    {names::kCartpole, ModelForm::kExplicit, 400, 0.0, 0.05},
+    {names::kCartDoublePendulum, ModelForm::kMassMatrix, 2000, 0.0, 0.05},
+    {names::kCartDoublePendulum, ModelForm::kExplicit, 2000, 0.0, 0.05},
 };
 
 // One term of a true equation: the velocity row it is in, its name with the factors in any
@@ -111,7 +112,7 @@ std::vector<const MechanicsFit*> Of(const std::vector<MechanicsFit>& fits, const
   std::vector<const MechanicsFit*> out;
   for (const MechanicsFit& f : fits) {
     const MechanicsFitOptions& o = f.options;
-    if (o.env == s.env && o.form == s.form && o.sigma == s.sigma) out.push_back(&f);
+    if (o.env == s.env && o.form == ModelFormName(s.form) && o.sigma == s.sigma) out.push_back(&f);
   }
   return out;
 }
@@ -158,10 +159,10 @@ void QualityTable(const std::vector<MechanicsFit>& fits, std::ostream& md) {
     }
     std::string r2cell;
     for (const auto& v : r2) r2cell += (r2cell.empty() ? "" : " / ") + Fixed(Summarize(v).mean, 4);
-    md << "| " << s.env << " | " << s.form << " | " << Count(s.transitions) << " | " << s.sigma
-       << " | " << (r2cell.empty() ? "—" : r2cell) << " | " << Fixed(Summarize(e1).mean, 3) << " / "
-       << Fixed(Summarize(e2).mean, 3) << " | " << Fixed(Summarize(terms).mean, 1) << " | "
-       << Fixed(Summarize(ms).mean, 1) << " |";
+    md << "| " << s.env << " | " << ModelFormName(s.form) << " | " << Count(s.transitions) << " | "
+       << s.sigma << " | " << (r2cell.empty() ? "—" : r2cell) << " | "
+       << Fixed(Summarize(e1).mean, 3) << " / " << Fixed(Summarize(e2).mean, 3) << " | "
+       << Fixed(Summarize(terms).mean, 1) << " | " << Fixed(Summarize(ms).mean, 1) << " |";
     if (failed)
       md << " (" << failed << " of " << runs.size() << " failed: " << runs[0]->error << ")";
     md << "\n";
@@ -212,7 +213,9 @@ void CartpoleConstants(const std::vector<const MechanicsFit*>& runs, std::ostrea
      << " N·s/m (0.1), m = " << MeanStdCell(m, 4) << " kg (0.5).\n";
 }
 
-bool IsMassMatrixRow(const Experiment& e) { return e.Setting("model.form") == json("mass_matrix"); }
+bool IsMassMatrixRow(const Experiment& e) {
+  return e.Setting("model.form") == json(ModelFormName(ModelForm::kMassMatrix));
+}
 
 bool HasMassMatrixRows(const std::vector<Job>& jobs) {
   for (size_t i : ExperimentsIn(jobs)) {
@@ -267,7 +270,7 @@ std::vector<MechanicsFitOptions> MechanicsFitPlan(const std::vector<Job>& jobs, 
     for (int seed = 0; seed < seeds; ++seed) {
       MechanicsFitOptions o;
       o.env = s.env;
-      o.form = s.form;
+      o.form = ModelFormName(s.form);
       o.transitions = s.transitions;
       o.sigma = s.sigma;
       o.threshold = s.threshold;

@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "http_client.hpp"
+#include "mechanics/mechanics.hpp"
 #include "names.hpp"
 #include "paper/figures.hpp"
 #include "paper/gradient.hpp"
@@ -231,7 +232,8 @@ std::vector<Experiment> GradientRows() {
 // Mass-matrix models (docs/experiments.md): the learned mechanics in the loop.
 std::vector<Experiment> MassMatrixRows() {
   const auto mass_matrix = [](Experiment e) {
-    return e.With("model.form", "mass_matrix").With("model.derivative", "midpoint");
+    return e.With("model.form", ModelFormName(ModelForm::kMassMatrix))
+        .With("model.derivative", "midpoint");
   };
   return {
       mass_matrix(E("cartpole-sindy-mass-matrix", names::kCartpole, names::kSindy, 0.0,
