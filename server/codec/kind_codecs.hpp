@@ -5,6 +5,7 @@
 // (session_config_codec.cpp; the model report in session_json.cpp).
 
 #include <nlohmann/json.hpp>
+#include <vector>
 
 #include "agent/dqn.hpp"
 #include "codec/json_read.hpp"
@@ -12,6 +13,12 @@
 #include "session/session_config.hpp"
 
 namespace sindyrl::codec {
+
+// The fields of `model` (every kind's, so a field of another kind is refused by its kind's
+// reader with a message saying whose it is, not as unknown).
+inline std::vector<const char*> ModelFields() {
+  return {"kind", "form", "derivative", "mechanics", "library", "optimizer", "ensemble", "nn"};
+}
 
 // model.kind sindy, ls: `model` holds kind, derivative, library, optimizer and ensemble.
 void ReadSparseModel(const json& model, bool request, ModelOptions* options);

@@ -42,8 +42,7 @@ void NoCoefficients(const std::string& why, json* out) {
 
 void ReadNnModel(const json& model, bool request, ModelOptions* m) {
   // form and mechanics are read before (and refused by the configuration's check).
-  Fields f(model, "model",
-           {"kind", "form", "derivative", "mechanics", "library", "optimizer", "ensemble", "nn"});
+  Fields f(model, "model", ModelFields());
   // A network has no feature library and is trained, not solved for.
   if (f.Has("derivative")) {
     ThrowInvalid(

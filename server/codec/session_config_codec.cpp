@@ -103,8 +103,7 @@ json MechanicsToJson(const Mechanics& m, const SessionConfig& c) {
 
 void ParseModel(const json* v, const Reader& r, SessionConfig* c) {
   if (!v) return;
-  Fields f(*v, "model",
-           {"kind", "form", "derivative", "mechanics", "library", "optimizer", "ensemble", "nn"});
+  Fields f(*v, "model", ModelFields());
   if (const json* k = f.Find("kind")) {
     const std::optional<ModelKind> kind = ParseModelKind(String(*k, "model.kind"));
     if (!kind) ThrowInvalid("model.kind must be " + ModelKindList() + ", got " + Shown(*k));

@@ -79,8 +79,7 @@ void ReadEnsemble(const json& v, EnsembleOptions* e) {
 }  // namespace
 
 void ReadSparseModel(const json& model, bool request, ModelOptions* m) {
-  Fields f(model, "model",
-           {"kind", "form", "derivative", "mechanics", "library", "optimizer", "ensemble", "nn"});
+  Fields f(model, "model", ModelFields());
   if (f.Has("nn")) {
     ThrowInvalid(std::string("model.nn applies to model.kind nn only, not ") +
                  ModelKindName(m->kind));
