@@ -169,28 +169,12 @@ class CartDoublePendulum : public Environment {
     p.u_high = Eigen::VectorXd::Constant(1, kCdpForce);
     p.angles = {AnglePair{2, 3}, AnglePair{4, 5}};
     std::vector<CostTerm> terms;
-    for (int c : {2, 4}) {
-      CostTerm angle;
-      angle.kind = CostTerm::Kind::kAngle;
-      angle.index = c;
-      angle.sin_index = c + 1;
-      angle.target = M_PI;
-      angle.weight = 1.0;
-      terms.push_back(angle);
-    }
+    for (int c : {2, 4}) terms.push_back(envs::AngleTerm(c, M_PI, 1.0));
     const std::pair<int, double> kStateWeights[] = {{0, 1.0}, {1, 0.3}, {6, 0.05}, {7, 0.05}};
     for (const auto& [index, weight] : kStateWeights) {
-      CostTerm state;
-      state.kind = CostTerm::Kind::kState;
-      state.index = index;
-      state.weight = weight;
-      terms.push_back(state);
+      terms.push_back(envs::StateTerm(index, weight));
     }
-    CostTerm effort;
-    effort.kind = CostTerm::Kind::kAction;
-    effort.index = 0;
-    effort.weight = 1e-4;
-    terms.push_back(effort);
+    terms.push_back(envs::ActionTerm(1e-4));
     p.cost = Cost(terms);
     return p;
   }

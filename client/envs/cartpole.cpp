@@ -113,25 +113,8 @@ class Cartpole : public Environment {
     p.u_low = Eigen::VectorXd::Constant(1, -kCartForce);
     p.u_high = Eigen::VectorXd::Constant(1, kCartForce);
     p.angles = {AnglePair{2, 3}};
-    CostTerm angle;
-    angle.kind = CostTerm::Kind::kAngle;
-    angle.index = 2;
-    angle.sin_index = 3;
-    angle.target = M_PI;
-    angle.weight = 1.0;
-    CostTerm position;
-    position.kind = CostTerm::Kind::kState;
-    position.index = 0;
-    position.weight = 0.1;
-    CostTerm speed;
-    speed.kind = CostTerm::Kind::kState;
-    speed.index = 4;
-    speed.weight = 0.01;
-    CostTerm effort;
-    effort.kind = CostTerm::Kind::kAction;
-    effort.index = 0;
-    effort.weight = 0.001;
-    p.cost = Cost({angle, position, speed, effort});
+    p.cost = Cost({envs::AngleTerm(2, M_PI, 1.0), envs::StateTerm(0, 0.1), envs::StateTerm(4, 0.01),
+                   envs::ActionTerm(0.001)});
     return p;
   }
   ModelPtr TrueModel() const override { return std::make_shared<CartpoleModel>(); }

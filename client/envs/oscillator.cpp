@@ -102,11 +102,7 @@ class Oscillator : public Environment {
     track.reference.amplitude = 1.0;
     track.reference.period = 10.0;
     track.weight = 1.0;
-    CostTerm effort;
-    effort.kind = CostTerm::Kind::kAction;
-    effort.index = 0;
-    effort.weight = 0.01;
-    p.cost = Cost({track, effort});
+    p.cost = Cost({track, envs::ActionTerm(0.01)});
     return p;
   }
   ModelPtr TrueModel() const override { return std::make_shared<OscillatorModel>(); }

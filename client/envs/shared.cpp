@@ -94,27 +94,39 @@ Eigen::VectorXd AngleObservation(const Eigen::VectorXd& x) {
   return o;
 }
 
+CostTerm AngleTerm(int cos_index, double target, double weight) {
+  CostTerm t;
+  t.kind = CostTerm::Kind::kAngle;
+  t.index = cos_index;
+  t.sin_index = cos_index + 1;
+  t.target = target;
+  t.weight = weight;
+  return t;
+}
+
+CostTerm StateTerm(int index, double weight) {
+  CostTerm t;
+  t.kind = CostTerm::Kind::kState;
+  t.index = index;
+  t.weight = weight;
+  return t;
+}
+
+CostTerm ActionTerm(double weight) {
+  CostTerm t;
+  t.kind = CostTerm::Kind::kAction;
+  t.index = 0;
+  t.weight = weight;
+  return t;
+}
+
 ControlProblem AngleControlProblem(double dt, double u_max, double target) {
   ControlProblem p;
   p.dt = dt;
   p.u_low = Eigen::VectorXd::Constant(1, -u_max);
   p.u_high = Eigen::VectorXd::Constant(1, u_max);
   p.angles = {AnglePair{0, 1}};
-  CostTerm angle;
-  angle.kind = CostTerm::Kind::kAngle;
-  angle.index = 0;
-  angle.sin_index = 1;
-  angle.target = target;
-  angle.weight = 1.0;
-  CostTerm speed;
-  speed.kind = CostTerm::Kind::kState;
-  speed.index = 2;
-  speed.weight = 0.1;
-  CostTerm effort;
-  effort.kind = CostTerm::Kind::kAction;
-  effort.index = 0;
-  effort.weight = 0.001;
-  p.cost = Cost({angle, speed, effort});
+  p.cost = Cost({AngleTerm(0, target, 1.0), StateTerm(2, 0.1), ActionTerm(0.001)});
   return p;
 }
 

@@ -22,6 +22,12 @@ nlohmann::json UprightMetrics(const Trajectory& tr, const std::function<double(i
 // −Σ_{k<T} ℓ(x_k, u_k, t_k): the state before each action scored, as Gymnasium's reward.
 double Return(const Environment& env, const Trajectory& tr);
 
+// The cost terms the environments' problems are made of: w·wrap(θ − target)² of the angle whose
+// cos is at `cos_index` (its sin at cos_index + 1), w·x_i², and w·u².
+CostTerm AngleTerm(int cos_index, double target, double weight);
+CostTerm StateTerm(int index, double weight);
+CostTerm ActionTerm(double weight);
+
 // The planner settings the environments' defaults are built from.
 PlannerOptions RandomShooting(int population, int horizon);
 // CEM with the core's smoothing and initial spread; warm-started by construction.
