@@ -3,9 +3,10 @@
 
 A heuristic brace matcher, not a parser: a `{` opened directly in a namespace or class scope
 whose preceding declaration contains a `)` is a function body (lambdas and blocks inside it
-count toward it). Strings, characters and comments are blanked first. Used by
-tests/CMakeLists.txt (test `function_length`) over common/, server/ and client/; kernel code
-(the ISA-templated rollout kernel) is exempt, as are generated sources.
+count toward it). Strings, characters and comments are blanked first. The ctest
+"source/no function over 100 lines" (tests/source/test_long_functions.py) runs it over common/,
+server/ and client/; the ISA-templated rollout kernel is exempt, and generated sources live in
+the build tree, which it does not read.
 """
 import re
 import sys
